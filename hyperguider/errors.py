@@ -1,0 +1,36 @@
+"""The project's exceptions: one base class so callers (CLI, session, front ends) can catch
+everything HyperGuider raises on purpose, and specific subclasses for what went wrong."""
+
+from __future__ import annotations
+
+
+class HyperGuiderError(Exception):
+    """Base class of every error HyperGuider raises on purpose."""
+
+
+class SceneError(HyperGuiderError, ValueError):
+    """A scene file or scene description is malformed (names the file, the key and the problem)."""
+
+
+class RobotError(HyperGuiderError, ValueError):
+    """A robot name is unknown or a URDF is not a usable quadruped."""
+
+
+class PlanningError(HyperGuiderError):
+    """Planning could not run (bad start/goal, inconsistent inputs)."""
+
+
+class InvalidPoseError(PlanningError, ValueError):
+    """A start, goal or waypoint is out of the map, not finite, or inside an obstacle."""
+
+
+class PlanningCancelled(PlanningError):
+    """A search or planning run was stopped because its result became stale."""
+
+
+class NoPathError(PlanningError):
+    """The goal cannot be reached from the start on the traversable cells."""
+
+
+class SessionError(HyperGuiderError, ValueError):
+    """A session edit or session file is invalid (unknown obstacle id, corrupt file, ...)."""
