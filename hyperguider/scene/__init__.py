@@ -1,0 +1,20 @@
+"""Scenes: TOML files (plus standard mesh files) describing a robot's world as world-frame
+meshes labelled with terrain classes, with default start/goal poses. See docs/scenes.md."""
+
+from hyperguider.scene._load import list_scenes as list_scenes
+from hyperguider.scene._load import load_scene as load_scene
+from hyperguider.scene._load import scene_from_dict as scene_from_dict
+from hyperguider.scene._model import DEFAULT_TERRAINS as DEFAULT_TERRAINS
+from hyperguider.scene._model import Scene as Scene
+from hyperguider.scene._model import SceneMesh as SceneMesh
+from hyperguider.scene._model import Terrain as Terrain
+
+__all__ = [
+    "DEFAULT_TERRAINS",
+    "Scene",
+    "SceneMesh",
+    "Terrain",
+    "list_scenes",
+    "load_scene",
+    "scene_from_dict",
+]

@@ -1,0 +1,319 @@
+"""The scene file schema and its validator.
+
+Every key a scene file may hold is declared once here (type, default, constraint), so that the
+loader, the error messages and docs/scenes.md agree. `validate` turns raw TOML data into plain
+Python values or raises SceneError naming the file, the key path (``stairs[0].rise``) and what
+is wrong; nothing below it ever sees an unknown key, a wrong type or a non-finite number.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import re
+from dataclasses import dataclass
+from typing import Any
+
+from hyperguider.errors import SceneError
+
+REQUIRED = object()
+"""Marker default: the key must be given."""
+
+MAX_MAGNITUDE = 1e6
+"""No number in a scene file may exceed this in magnitude (1000 km: surely a unit mistake)."""
+
+MIN_LENGTH = 1e-4
+"""Smallest size, length or voxel edge (0.1 mm): below it geometry degenerates."""
+
+_HEX_COLOR = re.compile(r"^#?([0-9a-fA-F]{6})$")
+_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+
+
+@dataclass(frozen=True)
+class Field:
+    """One key of a table: its kind, default and constraint."""
+
+    kind: str
+    """str | float | int | bool | vec2 | vec3 | scale | color | choice | table | tables
+    | map (a table of user-named sub-tables, like [terrains.NAME])."""
+    default: Any = REQUIRED
+    """Value when absent; REQUIRED makes the key mandatory, None makes it optional."""
+    check: str | None = None
+    """None | "positive" (> 0) | "length" (>= MIN_LENGTH) | "nonneg" (>= 0); applies to every
+    number of the value."""
+    fields: dict[str, Field] | None = None
+    """Sub-keys of a table / of each entry of tables / of each value of a map."""
+    choices: tuple[str, ...] = ()
+    """Allowed strings of a choice."""
+    maximum: float = MAX_MAGNITUDE
+    """Largest allowed |number| (keeps geometry finite and loops bounded)."""
+    doc: str = ""
+
+
+@dataclass
+class Context:
+    """Where the data came from, for error messages."""
+
+    source: str
+    """File path (or a caller-given label) that every error message starts with."""
+
+    def error(self, path: str, message: str) -> SceneError:
+        where = f"{self.source}: {path}" if path else self.source
+        return SceneError(f"{where}: {message}")
+
+
+def _describe(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _type_name(value: Any) -> str:
+    return {
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        list: "an array",
+        dict: "a table",
+    }.get(type(value), type(value).__name__)
+
+
+def _number(
+    ctx: Context,
+    path: str,
+    value: Any,
+    check: str | None,
+    integer: bool,
+    maximum: float = MAX_MAGNITUDE,
+) -> float | int:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        want = "an integer" if integer else "a number"
+        raise ctx.error(path, f"must be {want}, got {_type_name(value)} {_describe(value)}")
+    if integer and not isinstance(value, int):
+        raise ctx.error(path, f"must be an integer, got {_describe(value)}")
+    if not math.isfinite(value):
+        raise ctx.error(path, f"must be a finite number, got {value}")
+    if abs(value) > maximum:
+        raise ctx.error(path, f"must be at most {maximum:g} in magnitude, got {value}")
+    if check == "length" and not value >= MIN_LENGTH:
+        raise ctx.error(path, f"must be a length of at least {MIN_LENGTH:g} m, got {value}")
+    if check == "positive" and not value > 0:
+        raise ctx.error(path, f"must be positive (> 0), got {value}")
+    if check == "nonneg" and not value >= 0:
+        raise ctx.error(path, f"must not be negative, got {value}")
+    return int(value) if integer else float(value)
+
+
+def _vector(ctx: Context, path: str, value: Any, n: int, check: str | None) -> tuple[float, ...]:
+    if not isinstance(value, list) or len(value) != n:
+        raise ctx.error(path, f"must be an array of {n} numbers, got {_describe(value)}")
+    return tuple(_number(ctx, f"{path}[{i}]", v, check, False) for i, v in enumerate(value))
+
+
+def _color(ctx: Context, path: str, value: Any) -> tuple[int, int, int]:
+    if isinstance(value, str):
+        m = _HEX_COLOR.match(value)
+        if not m:
+            raise ctx.error(path, f"must be [r, g, b] (0-255) or '#rrggbb', got {value!r}")
+        h = m.group(1)
+        return (int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16))
+    if not isinstance(value, list) or len(value) != 3:
+        raise ctx.error(path, f"must be [r, g, b] (0-255) or '#rrggbb', got {_describe(value)}")
+    out = []
+    for i, v in enumerate(value):
+        c = _number(ctx, f"{path}[{i}]", v, "nonneg", True)
+        if c > 255:
+            raise ctx.error(f"{path}[{i}]", f"must be at most 255, got {c}")
+        out.append(c)
+    return (out[0], out[1], out[2])
+
+
+def _table(ctx: Context, path: str, value: Any, fields: dict[str, Field]) -> dict[str, Any]:
+    if not isinstance(value, dict):
+        raise ctx.error(path, f"must be a table, got {_type_name(value)} {_describe(value)}")
+    for key in value:
+        if key not in fields:
+            near = difflib.get_close_matches(key, list(fields), n=1)
+            hint = f" (did you mean {near[0]!r}?)" if near else ""
+            allowed = ", ".join(fields)
+            raise ctx.error(_join(path, key), f"unknown key{hint}; allowed here: {allowed}")
+    out: dict[str, Any] = {}
+    for key, spec in fields.items():
+        sub = _join(path, key)
+        if key not in value:
+            if spec.default is REQUIRED:
+                raise ctx.error(sub, "is required but missing")
+            out[key] = spec.default
+            continue
+        out[key] = validate_value(ctx, sub, value[key], spec)
+    return out
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def validate_value(ctx: Context, path: str, value: Any, spec: Field) -> Any:
+    """Check one value against its Field and return it as plain Python data."""
+    kind = spec.kind
+    if kind == "str":
+        if not isinstance(value, str):
+            raise ctx.error(path, f"must be a string, got {_type_name(value)} {_describe(value)}")
+        return value
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise ctx.error(path, f"must be true or false, got {_describe(value)}")
+        return value
+    if kind in ("float", "int"):
+        return _number(ctx, path, value, spec.check, kind == "int", spec.maximum)
+    if kind == "vec2":
+        return _vector(ctx, path, value, 2, spec.check)
+    if kind == "vec3":
+        return _vector(ctx, path, value, 3, spec.check)
+    if kind == "scale":
+        # A scalar (uniform) or 3 numbers, one per axis.
+        if isinstance(value, list):
+            return _vector(ctx, path, value, 3, spec.check)
+        v = _number(ctx, path, value, spec.check, False)
+        return (v, v, v)
+    if kind == "color":
+        return _color(ctx, path, value)
+    if kind == "choice":
+        if not isinstance(value, str) or value not in spec.choices:
+            allowed = ", ".join(repr(c) for c in spec.choices)
+            raise ctx.error(path, f"must be one of {allowed}, got {_describe(value)}")
+        return value
+    if kind == "table":
+        return _table(ctx, path, value, spec.fields or {})
+    if kind == "tables":
+        if not isinstance(value, list):
+            key = path.rsplit(".", 1)[-1]
+            raise ctx.error(
+                path, f"must be an array of tables (write [[{key}]]), got {_type_name(value)}"
+            )
+        return [
+            _table(ctx, f"{path}[{i}]", entry, spec.fields or {}) for i, entry in enumerate(value)
+        ]
+    if kind == "map":
+        if not isinstance(value, dict):
+            raise ctx.error(path, f"must be a table of named tables, got {_type_name(value)}")
+        out = {}
+        for name, entry in value.items():
+            if not _NAME.match(name):
+                raise ctx.error(
+                    _join(path, name), "names may hold only letters, digits, '_', '-' and '.'"
+                )
+            out[name] = _table(ctx, _join(path, name), entry, spec.fields or {})
+        return out
+    raise AssertionError(f"unknown field kind {kind!r}")  # a bug in SCHEMA, not in the file
+
+
+# --- The schema ---------------------------------------------------------------------------
+
+_NAME_FIELD = Field("str", None, doc="mesh name shown in the UI; default `<section>[<i>]`")
+_TERRAIN_FIELD = Field("str", "concrete", doc="terrain class name")
+
+POSE = {
+    "position": Field("vec3", doc="trunk position [x, y, z], metres"),
+    "yaw_deg": Field("float", 0.0, doc="heading about world z, degrees (0 = +x)"),
+}
+
+GROUND = {
+    "min": Field("vec2", doc="[x, y] of the ground's minimum corner, metres"),
+    "max": Field("vec2", doc="[x, y] of the ground's maximum corner, metres"),
+    "thickness": Field("float", 0.1, "length", doc="slab thickness below z = 0, metres"),
+    "terrain": _TERRAIN_FIELD,
+}
+
+SCENE = {
+    "name": Field("str", None, doc="scene name; default: the file's stem"),
+    "description": Field("str", "", doc="one-line description"),
+    "voxel_size": Field("float", 0.05, "length", doc="voxel edge for mapping, metres"),
+    "robot": Field("str", "go1", doc="robot name"),
+    "ground": Field("table", None, fields=GROUND, doc="optional ground slab, top at z = 0"),
+    "start": Field("table", fields=POSE, doc="default start pose"),
+    "goal": Field("table", fields=POSE, doc="default goal pose"),
+}
+
+TERRAIN = {
+    "cost": Field("float", None, "nonneg", doc="extra traversal cost (>= 0)"),
+    "color": Field("color", None, doc="display colour [r, g, b] 0-255 or '#rrggbb'"),
+}
+
+MESH = {
+    "file": Field("str", doc="mesh file, relative to the scene file"),
+    "name": _NAME_FIELD,
+    "scale": Field("scale", (1.0, 1.0, 1.0), "positive", doc="scalar or [sx, sy, sz]"),
+    "up_axis": Field("choice", "z", choices=("z", "y"), doc="the file's up axis"),
+    "position": Field("vec3", (0.0, 0.0, 0.0), doc="translation, metres"),
+    "rpy_deg": Field("vec3", (0.0, 0.0, 0.0), doc="roll, pitch, yaw about fixed x, y, z, deg"),
+    "terrain": _TERRAIN_FIELD,
+    "fill": Field("bool", False, doc="closed mesh: fill its inside when voxelizing"),
+}
+
+BOX = {
+    "name": _NAME_FIELD,
+    "center": Field("vec3", doc="box centre [x, y, z], metres"),
+    "size": Field("scale", REQUIRED, "length", doc="[sx, sy, sz] or a scalar, metres"),
+    "yaw_deg": Field("float", 0.0, doc="rotation about z, degrees"),
+    "terrain": _TERRAIN_FIELD,
+}
+
+STAIRS = {
+    "name": _NAME_FIELD,
+    "origin": Field("vec3", doc="centre of the first step's front-bottom edge, metres"),
+    "yaw_deg": Field("float", 0.0, doc="direction of ascent, degrees (0 = +x)"),
+    "steps": Field("int", REQUIRED, "positive", maximum=1000, doc="number of steps"),
+    "rise": Field("float", REQUIRED, "length", doc="height of one step, metres"),
+    "tread": Field("float", REQUIRED, "length", doc="depth of one step, metres"),
+    "width": Field("float", REQUIRED, "length", doc="width across the stairs, metres"),
+    "landing": Field("float", 0.0, "nonneg", doc="extra top length past the last tread, m"),
+    "terrain": _TERRAIN_FIELD,
+}
+
+RAMP = {
+    "name": _NAME_FIELD,
+    "start": Field("vec3", doc="centre of the low edge [x, y, z], metres"),
+    "length": Field("float", REQUIRED, "length", doc="horizontal run, metres"),
+    "width": Field("float", REQUIRED, "length", doc="width, metres"),
+    "height": Field("float", REQUIRED, "length", doc="rise from low to high edge, metres"),
+    "yaw_deg": Field("float", 0.0, doc="direction of ascent, degrees (0 = +x)"),
+    "thickness": Field("float", None, "length", doc="slab thickness; absent: solid wedge"),
+    "terrain": _TERRAIN_FIELD,
+}
+
+RUBBLE = {
+    "name": _NAME_FIELD,
+    "center": Field("vec3", doc="centre of the field; z is the level the blocks rest on"),
+    "extent": Field("vec2", REQUIRED, "length", doc="[x, y] size of the field, metres"),
+    "count": Field("int", REQUIRED, "positive", maximum=10000, doc="number of blocks"),
+    "min_size": Field("scale", REQUIRED, "length", doc="smallest block edge(s), metres"),
+    "max_size": Field("scale", REQUIRED, "length", doc="largest block edge(s), metres"),
+    "seed": Field("int", 0, "nonneg", maximum=2**63 - 1, doc="random seed (numpy Generator)"),
+    "terrain": _TERRAIN_FIELD,
+}
+
+GAP = {
+    "name": _NAME_FIELD,
+    "min": Field("vec2", doc="[x, y] minimum corner of the cut, metres"),
+    "max": Field("vec2", doc="[x, y] maximum corner of the cut, metres"),
+    "depth": Field("float", None, "length", doc="floor this far below z = 0; absent: a hole"),
+    "terrain": Field("str", None, doc="terrain of the floor; default: the ground's"),
+}
+
+TOP = {
+    "scene": Field("table", fields=SCENE),
+    "terrains": Field("map", {}, fields=TERRAIN),
+    "mesh": Field("tables", [], fields=MESH),
+    "box": Field("tables", [], fields=BOX),
+    "stairs": Field("tables", [], fields=STAIRS),
+    "ramp": Field("tables", [], fields=RAMP),
+    "rubble": Field("tables", [], fields=RUBBLE),
+    "gap": Field("tables", [], fields=GAP),
+}
+"""Every top-level key of a scene file."""
+
+
+def validate(ctx: Context, data: Any) -> dict[str, Any]:
+    """The whole scene file, checked against TOP: plain values with defaults filled in."""
+    return _table(ctx, "", data, TOP)
