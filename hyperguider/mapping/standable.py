@@ -1,0 +1,181 @@
+"""Standable cells: the free voxels where the robot's trunk centre may be.
+
+A cell is standable when the trunk fits there and something supports it from below within the
+legs' reach (the paper's h_th). Computed for the whole grid with column-wise cumulative
+max/min along z (several layers per column, e.g. under a table and on top of it, come out
+naturally), and locally after an obstacle edit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from hyperguider.errors import PlanningError
+from hyperguider.mapping.grid import GridSpec
+from hyperguider.mapping.voxels import NO_TERRAIN, Region
+
+_EPS = 1e-9
+
+
+@dataclass(frozen=True)
+class Standability:
+    """What the trunk needs around a cell (metres)."""
+
+    h_min: float
+    """Lowest allowed height of the trunk centre above the top face of the supporting voxel."""
+    h_max: float
+    """Highest allowed such height (the paper's maximum standing height h_th)."""
+    clearance: float
+    """Free space needed straight above the trunk centre."""
+    body_radius: float
+    """Horizontal half-size of the trunk: the disk of this radius at the cell's height is free."""
+
+    def __post_init__(self) -> None:
+        values = (self.h_min, self.h_max, self.clearance, self.body_radius)
+        if not all(isinstance(v, int | float) and math.isfinite(v) for v in values):
+            raise PlanningError(f"standability values must be finite numbers, got {values}")
+        if self.h_min < 0 or self.h_max < self.h_min:
+            raise PlanningError(
+                f"need 0 <= h_min <= h_max, got h_min={self.h_min} h_max={self.h_max}"
+            )
+        if self.clearance < 0 or self.body_radius < 0:
+            raise PlanningError(
+                f"clearance and body_radius must be >= 0, got {self.clearance}, {self.body_radius}"
+            )
+
+
+def _reach(spec: GridSpec, params: Standability) -> tuple[int, int, int]:
+    """(cells a support may lie below, free cells needed above, footprint radius in cells)."""
+    h = spec.voxel_size
+    below = int(math.floor(params.h_max / h + 0.5 + _EPS)) + 1
+    above = max(int(math.ceil(0.5 + params.clearance / h - _EPS)) - 1, 0)
+    radius = int(math.ceil(params.body_radius / h - 0.5 - _EPS)) if params.body_radius else 0
+    return below, above, max(radius, 0)
+
+
+def _footprint(spec: GridSpec, params: Standability) -> np.ndarray:
+    """(2R+1, 2R+1, 1) bool: the cells whose square meets the open disk of body_radius."""
+    _, _, r = _reach(spec, params)
+    d = np.arange(-r, r + 1, dtype=float)
+    gap = np.maximum(np.abs(d) - 0.5, 0) * spec.voxel_size
+    dist2 = gap[:, None] ** 2 + gap[None, :] ** 2
+    return (dist2 < params.body_radius**2 * (1 - _EPS))[:, :, None]
+
+
+def _nearest_below(occ: np.ndarray) -> np.ndarray:
+    """Index of the highest occupied voxel at or below each cell in its column, -1 if none."""
+    k = np.arange(occ.shape[2], dtype=np.int32)
+    return np.maximum.accumulate(np.where(occ, k, np.int32(-1)), axis=2)
+
+
+def _block(occ: np.ndarray, spec: GridSpec, params: Standability) -> np.ndarray:
+    """Standable cells of a block of voxels (outside the block counts as free, unsupported)."""
+    h = spec.voxel_size
+    _, above_n, _ = _reach(spec, params)
+    nz = occ.shape[2]
+    k = np.arange(nz, dtype=np.int32)
+    below = _nearest_below(occ)
+    # Height of the cell centre above the supporting top face, in voxels.
+    height = k - below - 0.5
+    ok = (below >= 0) & (height >= params.h_min / h - _EPS) & (height <= params.h_max / h + _EPS)
+    ok &= ~occ
+    if above_n > 0:
+        big = np.int32(nz + above_n + 1)
+        nxt = np.minimum.accumulate(np.where(occ, k, big)[:, :, ::-1], axis=2)[:, :, ::-1]
+        ok &= nxt > k + above_n
+    if params.body_radius > 0:
+        ok &= ~ndimage.binary_dilation(occ, structure=_footprint(spec, params))
+    return ok
+
+
+def _check(occupied: np.ndarray, spec: GridSpec, params: Standability) -> None:
+    if not isinstance(params, Standability):
+        raise PlanningError(f"expected Standability, got {type(params).__name__}")
+    if occupied.shape != spec.shape or occupied.dtype != np.bool_:
+        raise PlanningError(
+            f"occupied must be a bool array of shape {spec.shape}, got "
+            f"{occupied.dtype} {occupied.shape}"
+        )
+
+
+def affected_region(region: Region, spec: GridSpec, params: Standability) -> Region:
+    """The cells whose standability can change when voxels in `region` change."""
+    below, above, r = _reach(spec, params)
+    pad_lo = (r, r, above)
+    pad_hi = (r, r, below)
+    return tuple(
+        slice(max(s.start - a, 0), min(s.stop + b, n))
+        for s, a, b, n in zip(region, pad_lo, pad_hi, spec.shape, strict=True)
+    )
+
+
+def standable_cells(
+    occupied: np.ndarray,
+    spec: GridSpec,
+    params: Standability,
+    *,
+    region: Region | None = None,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
+    """(nx, ny, nz) bool: free cells with support h_min..h_max below, clearance above and the
+    body disk free around them.
+
+    With `region` (the voxels that changed, e.g. VoxelMap.last_region), only the cells that
+    change can affect are recomputed, in place in `out` (the previous full result), which is
+    returned; the answer equals a full recompute.
+    """
+    _check(occupied, spec, params)
+    if region is None:
+        result = _block(occupied, spec, params)
+        if out is not None:
+            out[...] = result
+            return out
+        return result
+    if out is None or out.shape != spec.shape or out.dtype != np.bool_:
+        raise PlanningError(
+            f"a region update needs out: the previous bool result of shape {spec.shape}"
+        )
+    if len(region) != 3 or not all(isinstance(s, slice) for s in region):
+        raise PlanningError(f"region must be three slices, got {region!r}")
+    region = tuple(slice(*s.indices(n)[:2]) for s, n in zip(region, spec.shape, strict=True))
+    if any(s.start >= s.stop for s in region):
+        return out
+    target = affected_region(region, spec, params)
+    below, above, r = _reach(spec, params)
+    source = tuple(
+        slice(max(t.start - a, 0), min(t.stop + b, n))
+        for t, a, b, n in zip(target, (r, r, below), (r, r, above), spec.shape, strict=True)
+    )
+    block = _block(occupied[source], spec, params)
+    crop = tuple(
+        slice(t.start - s.start, t.stop - s.start) for t, s in zip(target, source, strict=True)
+    )
+    out[target] = block[crop]
+    return out
+
+
+def support_terrain(
+    occupied: np.ndarray,
+    terrain_ids: np.ndarray,
+    spec: GridSpec,
+    params: Standability,
+    standable: np.ndarray | None = None,
+) -> np.ndarray:
+    """(nx, ny, nz) uint8: terrain id of the voxel supporting each standable cell, else 255.
+
+    `standable` defaults to standable_cells(occupied, spec, params).
+    """
+    _check(occupied, spec, params)
+    if terrain_ids.shape != spec.shape or terrain_ids.dtype != np.uint8:
+        raise PlanningError(f"terrain_ids must be a uint8 array of shape {spec.shape}")
+    if standable is None:
+        standable = standable_cells(occupied, spec, params)
+    elif standable.shape != spec.shape:
+        raise PlanningError(f"standable must have shape {spec.shape}")
+    below = _nearest_below(occupied)
+    ids = np.take_along_axis(terrain_ids, np.maximum(below, 0), axis=2)
+    return np.where(standable & (below >= 0), ids, np.uint8(NO_TERRAIN)).astype(np.uint8)
