@@ -1,0 +1,311 @@
+"""The global planner (paper IV.A): A* over discrete trunk positions on a voxel grid.
+
+Moves are the 26 neighbour moves of `hyperguider.mapping.actions.ACTIONS`; a move from cell q
+with action a costs ‖a‖ + f̂(a, q) (eq. 2, the action weight map), and the heuristic is
+‖g − q‖ + ĥ(q) (eq. 1, the positional weight map enters the heuristic, not the edge cost).
+Without positional weights the heuristic is consistent and the returned path is optimal; with
+them the search is steered away from weighted cells, as the paper intends, at the price of
+optimality.
+
+The search itself runs in a numba kernel (`_astar_kernel`) that releases the GIL, so a
+planner thread can run it while the UI thread stays responsive, and stop it through `cancel`.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from hyperguider.errors import InvalidPoseError, NoPathError, PlanningCancelled, PlanningError
+from hyperguider.mapping.actions import ACTION_LENGTHS, ACTIONS
+from hyperguider.planning import _astar_kernel as _k
+
+__all__ = ["GridPath", "PlanningCancelled", "grid_astar"]
+
+_CANCEL_POLL = 4096
+"""Expansions between two reads of the cancel flag (a read costs nothing next to 4096 pops)."""
+
+_MAX_PADDED_CELLS = 2**31 - 1
+"""Node indices are int32 in the kernel."""
+
+
+@dataclass(frozen=True)
+class GridPath:
+    """A global plan: the cells from start to goal and what it cost to find them."""
+
+    cells: np.ndarray
+    """(N, 3) int64 voxel indices, start first, goal last (the best reached cell if partial)."""
+    cost: float
+    """Sum over the moves of ‖a‖ + action weight, in voxels (the heuristic is not included)."""
+    expansions: int
+    """Number of cells the search expanded (closed)."""
+    partial: bool = False
+    """True when `max_expansions` ran out: `cells` ends at the expanded cell nearest the goal."""
+
+
+def grid_astar(
+    traversable: np.ndarray,
+    start: Any,
+    goal: Any,
+    *,
+    action_weights: Any = None,
+    position_weights: Any = None,
+    max_expansions: int | None = None,
+    cancel: np.ndarray | None = None,
+) -> GridPath:
+    """Plan on the cells where `traversable` (3D bool) is True, from `start` to `goal` (i, j, k).
+
+    `action_weights`: {((i, j, k), (di, dj, dk)): w} or an object with `to_arrays()` returning
+    ((N, 4) int keys (i, j, k, action index), (N,) values); extra cost of that move from that
+    cell. `position_weights`: {(i, j, k): w} or an object whose `to_arrays()` returns ((N, 3)
+    int keys, (N,) values); added to the heuristic. Weights must be finite and ≥ 0; weights on
+    cells outside the grid are ignored. `max_expansions`: stop after that many expansions and
+    return the best partial path (`partial=True`). `cancel`: a 1-element int8/uint8 array read
+    every few thousand expansions; when non-zero the search raises `PlanningCancelled`.
+
+    Raises `InvalidPoseError` for a start/goal outside the grid or on a blocked cell,
+    `NoPathError` when the goal is unreachable and `PlanningError` for malformed inputs.
+    """
+    grid = _check_grid(traversable)
+    shape = grid.shape
+    s = _check_cell("start", start, grid)
+    t = _check_cell("goal", goal, grid)
+    limit = _check_max_expansions(max_expansions)
+    flag = _check_cancel(cancel)
+
+    dims = np.array(shape, dtype=np.int64) + 2
+    n_padded = int(np.prod(dims))
+    if n_padded > _MAX_PADDED_CELLS:
+        raise PlanningError(f"grid of shape {shape} is too large for the planner (2^31 cells)")
+    pos = np.empty(tuple(dims), dtype=np.int32)
+    n_traversable = _k.fill_states(np.ascontiguousarray(grid), pos)
+    pos = pos.reshape(-1)
+    strides = np.array([dims[1] * dims[2], dims[2], 1], dtype=np.int64)
+    offsets = ACTIONS @ strides
+
+    pos_w, has_pos_w = _position_table(position_weights, shape, dims, strides)
+    a_row, a_table, has_act_w = _action_tables(action_weights, shape, dims, strides)
+
+    g = np.empty(n_padded, dtype=np.float64)
+    parent = np.empty(n_padded, dtype=np.int32)
+    start_flat = int((np.asarray(s) + 1) @ strides)
+    goal_flat = int((np.asarray(t) + 1) @ strides)
+    status, end, expansions = _k.astar_search(
+        pos,
+        g,
+        parent,
+        n_traversable + 1,
+        offsets,
+        ACTIONS,
+        ACTION_LENGTHS,
+        dims,
+        start_flat,
+        goal_flat,
+        pos_w,
+        has_pos_w,
+        a_row,
+        a_table,
+        has_act_w,
+        limit,
+        flag,
+        _CANCEL_POLL,
+    )
+    if status == _k.CANCELLED:
+        raise PlanningCancelled(f"cancelled after {expansions} expansions")
+    if status == _k.NO_PATH:
+        raise NoPathError(
+            f"goal {t} is unreachable from start {s} on the traversable cells "
+            f"({expansions} cells reachable)"
+        )
+    flat = _k.trace_path(parent, end)
+    cells = np.stack(np.unravel_index(flat, tuple(dims)), axis=1).astype(np.int64) - 1
+    return GridPath(
+        cells=cells,
+        cost=float(g[end]),
+        expansions=int(expansions),
+        partial=status == _k.PARTIAL,
+    )
+
+
+def _check_grid(traversable: Any) -> np.ndarray:
+    if not isinstance(traversable, np.ndarray):
+        raise PlanningError(
+            f"traversable must be a numpy bool array, got {type(traversable).__name__}"
+        )
+    if traversable.ndim != 3:
+        raise PlanningError(
+            f"traversable must be 3D, got {traversable.ndim}D with shape {traversable.shape}"
+        )
+    if traversable.dtype != np.bool_:
+        raise PlanningError(f"traversable must have dtype bool, got {traversable.dtype}")
+    return traversable
+
+
+def _check_cell(name: str, cell: Any, grid: np.ndarray) -> tuple[int, int, int]:
+    arr = np.asarray(cell)
+    if arr.shape != (3,) or not np.issubdtype(arr.dtype, np.integer):
+        raise InvalidPoseError(f"{name} must be three integers (i, j, k), got {cell!r}")
+    idx = tuple(int(v) for v in arr)
+    if any(v < 0 or v >= n for v, n in zip(idx, grid.shape, strict=True)):
+        raise InvalidPoseError(f"{name} {idx} is outside the grid of shape {grid.shape}")
+    if not grid[idx]:
+        raise InvalidPoseError(f"{name} {idx} is not a traversable cell (grid shape {grid.shape})")
+    return idx
+
+
+def _check_max_expansions(max_expansions: int | None) -> int:
+    if max_expansions is None:
+        return np.iinfo(np.int64).max
+    if isinstance(max_expansions, bool) or not isinstance(max_expansions, int | np.integer):
+        raise PlanningError(f"max_expansions must be an int or None, got {max_expansions!r}")
+    if max_expansions < 1:
+        raise PlanningError(f"max_expansions must be at least 1, got {max_expansions}")
+    return int(max_expansions)
+
+
+def _check_cancel(cancel: np.ndarray | None) -> np.ndarray:
+    if cancel is None:
+        return np.zeros(1, dtype=np.uint8)
+    if (
+        not isinstance(cancel, np.ndarray)
+        or cancel.size != 1
+        or cancel.dtype not in (np.int8, np.uint8, np.bool_)
+    ):
+        raise PlanningError(
+            "cancel must be a 1-element int8/uint8 numpy array, got "
+            f"{type(cancel).__name__} {getattr(cancel, 'dtype', '')} "
+            f"{getattr(cancel, 'shape', '')}"
+        )
+    # A view, not a copy: another thread sets the flag while the kernel runs.
+    return cancel.reshape(1).view(np.uint8)
+
+
+def _weight_arrays(weights: Any, key_len: int, what: str) -> tuple[np.ndarray, np.ndarray]:
+    """(keys (N, key_len) int64, values (N,) float64) from a mapping or a weight-map object."""
+    if hasattr(weights, "to_arrays"):
+        keys, values = weights.to_arrays()
+        keys = np.asarray(keys)
+        values = np.asarray(values, dtype=np.float64)
+        if keys.size == 0 and values.size == 0:
+            keys = keys.reshape(0, key_len)
+        if keys.ndim != 2 or keys.shape[1] != key_len or values.shape != (keys.shape[0],):
+            raise PlanningError(
+                f"{what}.to_arrays() must return keys (N, {key_len}) and values (N,), got "
+                f"{keys.shape} and {values.shape}"
+            )
+        if not np.issubdtype(keys.dtype, np.integer):
+            raise PlanningError(f"{what} keys must be integers, got dtype {keys.dtype}")
+        keys = keys.astype(np.int64)
+    elif isinstance(weights, Mapping):
+        keys = _mapping_keys(weights, key_len, what)
+        try:
+            values = np.fromiter(weights.values(), dtype=np.float64, count=len(weights))
+        except (TypeError, ValueError):
+            key, value = next(
+                (k, v) for k, v in weights.items() if not isinstance(v, int | float | np.number)
+            )
+            raise PlanningError(f"{what}[{key!r}] is not a number: {value!r}") from None
+    else:
+        raise PlanningError(
+            f"{what} must be a mapping or a weight map with to_arrays(), "
+            f"got {type(weights).__name__}"
+        )
+    bad = ~np.isfinite(values) | (values < 0)
+    if bad.any():
+        n = int(np.flatnonzero(bad)[0])
+        raise PlanningError(
+            f"{what} must be finite and >= 0; key {tuple(int(v) for v in keys[n])} "
+            f"has {values[n]} ({int(bad.sum())} bad value(s) in all)"
+        )
+    return keys, values
+
+
+_ACTION_OF_CODE = np.full(27, -1, dtype=np.int64)
+_ACTION_OF_CODE[(ACTIONS + 1) @ np.array([9, 3, 1])] = np.arange(len(ACTIONS))
+"""Action index of a move by its code 9(di+1) + 3(dj+1) + (dk+1); -1 for (0, 0, 0)."""
+
+
+def _mapping_keys(weights: Mapping, key_len: int, what: str) -> np.ndarray:
+    """(N, key_len) int64 keys of a weight mapping; action keys end with the action index."""
+    if not weights:
+        return np.empty((0, key_len), dtype=np.int64)
+    want = (len(weights), 3) if key_len == 3 else (len(weights), 2, 3)
+    try:
+        raw = np.array(list(weights.keys()))
+    except ValueError:  # ragged keys
+        raw = None
+    if raw is None or raw.shape != want or not np.issubdtype(raw.dtype, np.integer):
+        for key in weights:  # find the culprit for the message
+            k = np.asarray(key, dtype=object)
+            flat = k.reshape(-1) if k.ndim else []
+            if k.shape != want[1:] or not all(
+                isinstance(v, int | np.integer) and not isinstance(v, bool) for v in flat
+            ):
+                break
+        else:
+            key = next(iter(weights))
+        form = "(i, j, k)" if key_len == 3 else "((i, j, k), (di, dj, dk))"
+        raise PlanningError(f"{what} key {key!r} is not {form} of integers")
+    raw = raw.astype(np.int64)
+    if key_len == 3:
+        return raw
+    delta = raw[:, 1]
+    code = (np.clip(delta, -1, 1) + 1) @ np.array([9, 3, 1])
+    index = _ACTION_OF_CODE[code]
+    bad = (np.abs(delta).max(axis=1) > 1) | (index < 0)
+    if bad.any():
+        n = int(np.flatnonzero(bad)[0])
+        raise PlanningError(
+            f"{what} key {list(weights)[n]!r}: {tuple(int(v) for v in delta[n])} is not one "
+            "of the 26 neighbour moves"
+        )
+    return np.concatenate([raw[:, 0], index[:, None]], axis=1)
+
+
+def _inside(cells: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
+    return np.all((cells >= 0) & (cells < np.asarray(shape)), axis=1)
+
+
+def _position_table(
+    weights: Any, shape: tuple[int, ...], dims: np.ndarray, strides: np.ndarray
+) -> tuple[np.ndarray, bool]:
+    """Dense ĥ over the padded grid (float64), or a 1-element dummy when there is none."""
+    if weights is None:
+        return np.zeros(1), False
+    keys, values = _weight_arrays(weights, 3, "position_weights")
+    keep = _inside(keys, shape)
+    if not keep.any():
+        return np.zeros(1), False
+    # Duplicate keys add up (a prior and a learned weight on the same cell).
+    flat = (keys[keep].astype(np.int64) + 1) @ strides
+    table = np.bincount(flat, weights=values[keep], minlength=int(np.prod(dims)))
+    return table, True
+
+
+def _action_tables(
+    weights: Any, shape: tuple[int, ...], dims: np.ndarray, strides: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Per-cell row index (int32, -1 none) into an (m, 26) table of f̂, or 1-element dummies."""
+    dummy = (np.full(1, -1, dtype=np.int32), np.zeros((1, 26)), False)
+    if weights is None:
+        return dummy
+    keys, values = _weight_arrays(weights, 4, "action_weights")
+    bad = (keys[:, 3] < 0) | (keys[:, 3] >= len(ACTIONS))
+    if bad.any():
+        raise PlanningError(
+            f"action_weights action index must be in 0..25, got {int(keys[bad][0, 3])}"
+        )
+    keep = _inside(keys[:, :3], shape)
+    if not keep.any():
+        return dummy
+    keys, values = keys[keep], values[keep]
+    flat = (keys[:, :3] + 1) @ strides
+    uniq, rows = np.unique(flat, return_inverse=True)
+    table = np.zeros((len(uniq), 26), dtype=np.float64)
+    table[rows, keys[:, 3]] = values
+    row_of = np.full(int(np.prod(dims)), -1, dtype=np.int32)
+    row_of[uniq] = np.arange(len(uniq), dtype=np.int32)
+    return row_of, table, True
