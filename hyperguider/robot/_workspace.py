@@ -1,0 +1,315 @@
+"""Per-thread scratch for one robot (pinocchio Data, collision data) and the collision scene.
+
+Collision runs on coal (hpp-fcl's successor, shipped with pinocchio): `pin.computeCollisions`
+does forward kinematics, shape placement and every robot-vs-scene narrow phase in one C++ call,
+about 6x faster than driving python-fcl object by object (see docs/robots.md)."""
+
+from __future__ import annotations
+
+import math
+import threading
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+from hyperguider.errors import RobotError
+
+if TYPE_CHECKING:
+    import trimesh
+
+    from hyperguider.robot._model import Quadruped
+
+_MAX_CONTACTS = 4  # per robot shape / world object pair
+
+
+@dataclass(frozen=True, eq=False)
+class Contact:
+    """One point where the robot touches or penetrates the scene or a virtual obstacle."""
+
+    point: np.ndarray
+    """(3,) world position of the contact (m)."""
+    normal: np.ndarray
+    """(3,) unit vector pointing from the world object toward the robot."""
+    depth: float
+    """Penetration depth (m, >= 0)."""
+    link: str
+    """The robot link whose shape is in contact."""
+    obstacle: str | None = None
+    """Id of the virtual obstacle box hit, None for the scene mesh."""
+
+
+class CollisionWorld:
+    """The scene's triangles (one BVH, built once) plus virtual obstacle boxes by id.
+
+    Boxes can be added, moved and removed without touching the BVH. Edits bump `version`;
+    workspaces rebuild their collision pairs when they see a new version. Safe to edit from one
+    thread while others collide: each collide works on a snapshot."""
+
+    def __init__(
+        self,
+        mesh: trimesh.Trimesh | None = None,
+        *,
+        vertices: np.ndarray | None = None,
+        faces: np.ndarray | None = None,
+    ) -> None:
+        if mesh is not None:
+            vertices, faces = mesh.vertices, mesh.faces
+        self._scene: Any = None
+        if vertices is not None and faces is not None:
+            v = np.ascontiguousarray(vertices, dtype=float)
+            f = np.ascontiguousarray(faces, dtype=np.int64)
+            if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3:
+                raise RobotError(
+                    f"scene needs (n,3) vertices and (m,3) faces, got {v.shape}, {f.shape}"
+                )
+            if len(f) and (f.min() < 0 or f.max() >= len(v)):
+                raise RobotError("scene faces index vertices that do not exist")
+            if len(f):
+                bvh = coal.BVHModelOBBRSS()
+                bvh.beginModel(len(f), len(v))
+                bvh.addVertices(v)
+                bvh.addTriangles(f)
+                bvh.endModel()
+                self._scene = bvh
+        self._boxes: dict[str, tuple[Any, pin.SE3, np.ndarray]] = {}
+        self._lock = threading.Lock()
+        self.version = 0
+        """Bumped by every obstacle edit."""
+
+    # ------------------------------------------------------------------ obstacle boxes
+    def add_box(
+        self,
+        box_id: str,
+        center: np.ndarray,
+        size: np.ndarray,
+        yaw: float = 0.0,
+        rotation: np.ndarray | None = None,
+    ) -> None:
+        """Add a box of full edge lengths `size` at `center`, turned by `yaw` about world z (or
+        by a 3x3 `rotation`). RobotError if the id is taken."""
+        with self._lock:
+            if box_id in self._boxes:
+                raise RobotError(f"obstacle box {box_id!r} already exists")
+            self._boxes[box_id] = _box(box_id, center, size, yaw, rotation)
+            self.version += 1
+
+    def update_box(
+        self,
+        box_id: str,
+        center: np.ndarray,
+        size: np.ndarray,
+        yaw: float = 0.0,
+        rotation: np.ndarray | None = None,
+    ) -> None:
+        """Move/resize an existing box (same arguments as add_box)."""
+        with self._lock:
+            if box_id not in self._boxes:
+                raise RobotError(f"no obstacle box {box_id!r} to update")
+            self._boxes[box_id] = _box(box_id, center, size, yaw, rotation)
+            self.version += 1
+
+    def remove_box(self, box_id: str) -> None:
+        """Remove a box; RobotError if there is none with that id."""
+        with self._lock:
+            if self._boxes.pop(box_id, None) is None:
+                raise RobotError(f"no obstacle box {box_id!r} to remove")
+            self.version += 1
+
+    def box_ids(self) -> list[str]:
+        """Ids of the current obstacle boxes."""
+        with self._lock:
+            return list(self._boxes)
+
+    def box(self, box_id: str) -> tuple[np.ndarray, np.ndarray]:
+        """(4x4 pose, size) of a box."""
+        with self._lock:
+            if box_id not in self._boxes:
+                raise RobotError(f"no obstacle box {box_id!r}")
+            _, m, size = self._boxes[box_id]
+            return m.homogeneous, size.copy()
+
+    @property
+    def has_scene(self) -> bool:
+        """Whether a scene mesh was given."""
+        return self._scene is not None
+
+    def _snapshot(self) -> tuple[int, list[tuple[str | None, Any, pin.SE3]]]:
+        with self._lock:
+            objs: list[tuple[str | None, Any, pin.SE3]] = []
+            if self._scene is not None:
+                objs.append((None, self._scene, pin.SE3.Identity()))
+            objs += [(k, g, m) for k, (g, m, _) in self._boxes.items()]
+            return self.version, objs
+
+
+def _box(
+    box_id: str, center: Any, size: Any, yaw: float, rotation: Any
+) -> tuple[Any, pin.SE3, np.ndarray]:
+    c = np.asarray(center, dtype=float).reshape(-1)
+    s = np.asarray(size, dtype=float).reshape(-1)
+    if c.shape != (3,) or s.shape != (3,) or not (np.isfinite(c).all() and np.isfinite(s).all()):
+        raise RobotError(f"box {box_id!r}: center and size need 3 finite numbers, got {c}, {s}")
+    if np.any(s <= 0):
+        raise RobotError(f"box {box_id!r}: sizes must be positive, got {s}")
+    if rotation is None:
+        if not math.isfinite(float(yaw)):
+            raise RobotError(f"box {box_id!r}: yaw must be finite, got {yaw}")
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        R = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    else:
+        R = np.asarray(rotation, dtype=float)
+        if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-6):
+            raise RobotError(f"box {box_id!r}: rotation must be a 3x3 rotation matrix")
+    return coal.Box(*s), pin.SE3(R, c), s
+
+
+class RobotWorkspace:
+    """Scratch buffers for one thread: IK, forward kinematics and collision checks.
+
+    Make one per thread with `Quadruped.workspace()`; never share one between threads."""
+
+    def __init__(self, robot: Quadruped) -> None:
+        self.robot = robot
+        self.data = robot.model.createData()
+        """Pinocchio Data owned by this workspace."""
+        self._seed = [np.empty((len(robot._seeds(i)) + 1, 3)) for i in range(4)]
+        self._world: CollisionWorld | None = None
+        self._world_version = -1
+        self._gmodel: pin.GeometryModel | None = None
+        self._gdata: pin.GeometryData | None = None
+        self._pair_info: list[tuple[str, str | None]] = []
+        self._foot_pairs: list[int] = []
+        self._feet_active = True
+
+    # -------------------------------------------------------------------------- kinematics
+    def leg_ik(
+        self, leg_index: int, foot_in_trunk: np.ndarray, q_seed: np.ndarray | None = None
+    ) -> tuple[np.ndarray, bool]:
+        """Joint angles (3,) within limits putting leg `leg_index`'s foot at a trunk-frame point.
+
+        Newton steps from q_seed (then the stance pose); ok is False when unreachable."""
+        robot = self.robot
+        target = np.asarray(foot_in_trunk, dtype=float).reshape(3)
+        fallback = robot._seeds(leg_index)
+        if q_seed is None:
+            seeds = fallback
+        else:
+            seeds = self._seed[leg_index]
+            seeds[0] = q_seed
+            seeds[1:] = fallback
+        q, ok = robot._ik(leg_index, target, seeds)
+        return q, bool(ok)
+
+    def full_ik(
+        self, trunk_pose: np.ndarray, feet_world: np.ndarray, q_seed: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(12 joint angles, ok per leg (4,) bool) putting the feet at world points for a 4x4
+        world trunk pose. q_seed: 12 joint angles (e.g. the previous state's)."""
+        T = np.asarray(trunk_pose, dtype=float)
+        feet = np.asarray(feet_world, dtype=float).reshape(4, 3)
+        local = (feet - T[:3, 3]) @ T[:3, :3]
+        seed = None if q_seed is None else np.asarray(q_seed, dtype=float).reshape(12)
+        joints = np.empty(12)
+        ok = np.zeros(4, dtype=bool)
+        for i in range(4):
+            s = None if seed is None else seed[3 * i : 3 * i + 3]
+            joints[3 * i : 3 * i + 3], ok[i] = self.leg_ik(i, local[i], s)
+        return joints, ok
+
+    def forward(self, q_full: np.ndarray) -> np.ndarray:
+        """(4, 3) world foot positions for a pinocchio q (pinocchio's own FK)."""
+        model, data = self.robot.model, self.data
+        pin.forwardKinematics(model, data, np.asarray(q_full, dtype=float))
+        out = np.empty((4, 3))
+        for i, leg in enumerate(self.robot.legs):
+            out[i] = pin.updateFramePlacement(model, data, leg.foot_frame).translation
+        return out
+
+    # --------------------------------------------------------------------------- collision
+    def collide(
+        self, world: CollisionWorld, q_full: np.ndarray, *, ignore_feet: bool = True
+    ) -> list[Contact]:
+        """Contacts between the robot at pinocchio configuration q_full and the world.
+
+        Feet are left out by default: stance feet touch the ground by design."""
+        gmodel, gdata = self._sync(world, ignore_feet)
+        if not gmodel.collisionPairs:
+            return []
+        q = np.asarray(q_full, dtype=float)
+        if not pin.computeCollisions(self.robot.model, self.data, gmodel, gdata, q, False):
+            return []
+        out: list[Contact] = []
+        for k, res in enumerate(gdata.collisionResults):
+            if not res.isCollision():
+                continue
+            link, obstacle = self._pair_info[k]
+            for c in res.getContacts():
+                n = -np.asarray(c.normal, dtype=float)  # coal: from o1 (robot) to o2 (world)
+                norm = float(np.linalg.norm(n))
+                if norm > 0:
+                    n = n / norm
+                out.append(
+                    Contact(
+                        point=np.array(c.pos, dtype=float),
+                        normal=n,
+                        depth=float(abs(c.penetration_depth)),
+                        link=link,
+                        obstacle=obstacle,
+                    )
+                )
+        return out
+
+    def collides(
+        self, world: CollisionWorld, q_full: np.ndarray, *, ignore_feet: bool = True
+    ) -> bool:
+        """Whether the robot touches the world (stops at the first contact)."""
+        gmodel, gdata = self._sync(world, ignore_feet)
+        if not gmodel.collisionPairs:
+            return False
+        q = np.asarray(q_full, dtype=float)
+        return bool(pin.computeCollisions(self.robot.model, self.data, gmodel, gdata, q, True))
+
+    def _sync(
+        self, world: CollisionWorld, ignore_feet: bool
+    ) -> tuple[pin.GeometryModel, pin.GeometryData]:
+        if world is not self._world or world.version != self._world_version:
+            self._rebuild(world)
+        assert self._gmodel is not None and self._gdata is not None
+        if self._feet_active == ignore_feet:  # state differs from what is wanted
+            for k in self._foot_pairs:
+                if ignore_feet:
+                    self._gdata.deactivateCollisionPair(k)
+                else:
+                    self._gdata.activateCollisionPair(k)
+            self._feet_active = not ignore_feet
+        return self._gmodel, self._gdata
+
+    def _rebuild(self, world: CollisionWorld) -> None:
+        robot = self.robot
+        version, objs = world._snapshot()
+        gm = robot.geometry.copy()
+        n_robot = gm.ngeoms
+        world_ids = []
+        for k, (name, shape, placement) in enumerate(objs):
+            label = "scene" if name is None else f"box:{name}"
+            go = pin.GeometryObject(f"world/{k}/{label}", 0, 0, placement, shape)
+            world_ids.append(gm.addGeometryObject(go))
+        info: list[tuple[str, str | None]] = []
+        feet: list[int] = []
+        for i in range(n_robot):
+            for w, (name, _, _) in zip(world_ids, objs, strict=True):
+                gm.addCollisionPair(pin.CollisionPair(i, w))
+                if robot.geometry_is_foot[i]:
+                    feet.append(len(info))
+                info.append((robot.geometry_links[i], name))
+        gd = pin.GeometryData(gm)
+        for req in gd.collisionRequests:
+            req.num_max_contacts = _MAX_CONTACTS
+            req.enable_contact = True
+        self._gmodel, self._gdata = gm, gd
+        self._pair_info, self._foot_pairs = info, feet
+        self._feet_active = True
+        self._world, self._world_version = world, version

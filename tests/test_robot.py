@@ -1,0 +1,217 @@
+"""The quadruped model: leg detection, IK, height band, collisions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import trimesh
+
+from hyperguider.errors import RobotError
+from hyperguider.robot import (
+    CollisionWorld,
+    Contact,
+    list_robots,
+    load_robot,
+    package_share_dir,
+    urdf_path,
+)
+
+NAMES = [n for n, _ in list_robots()]
+
+
+@pytest.fixture(scope="module")
+def go1():
+    return load_robot("go1")
+
+
+@pytest.fixture(scope="module")
+def ws(go1):
+    return go1.workspace()
+
+
+def _pose(z: float, x: float = 0.0, y: float = 0.0) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def test_catalog_lists_the_nine_quadrupeds():
+    assert NAMES == ["go1", "go2", "a1", "b1", "laikago", "solo12", "anymal_b", "anymal_c", "hyq"]
+    assert all(desc for _, desc in list_robots())
+    assert (package_share_dir() / "example-robot-data").is_dir()
+    assert urdf_path("solo12").name == "solo12.urdf"
+    with pytest.raises(RobotError, match="unknown robot 'spot'"):
+        urdf_path("spot")
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_every_robot_loads_with_four_sensible_legs(name):
+    robot = load_robot(name)
+    assert [leg.name for leg in robot.legs] == ["FL", "FR", "RL", "RR"]
+    hips = np.stack([leg.hip_in_trunk for leg in robot.legs])
+    assert min(hips[0, 0], hips[1, 0]) > max(hips[2, 0], hips[3, 0])  # front ahead of rear
+    assert hips[0, 1] > hips[1, 1] and hips[2, 1] > hips[3, 1]  # left of right
+    assert len({i for leg in robot.legs for i in leg.q_index}) == 12
+    # Standing: feet level below the trunk at the nominal height, within the band.
+    h_min, h_max = robot.height_band()
+    assert 0 < h_min < robot.standing_height < h_max
+    feet = robot.nominal_feet_in_trunk
+    assert np.allclose(feet[:, 2], -robot.standing_height + robot.sole_offset, atol=1e-5)
+    # Our chain FK agrees with pinocchio's.
+    rng = np.random.default_rng(1)
+    joints = rng.uniform(robot.lower, robot.upper).clip(-2, 2)
+    q = robot.configuration(_pose(0.0), joints)
+    world = robot.workspace().forward(q)
+    assert np.allclose(world, robot.feet_in_trunk(joints), atol=1e-9)
+
+
+def test_load_is_cached_and_accepts_paths(go1):
+    assert load_robot("go1") is go1
+    assert load_robot(urdf_path("go1")) is go1
+    assert load_robot(str(urdf_path("go1"))).name == "go1"
+
+
+def test_non_quadrupeds_and_bad_files_raise_robot_error(tmp_path):
+    robots = package_share_dir() / "example-robot-data" / "robots"
+    with pytest.raises(RobotError, match="not a quadruped"):
+        load_robot(robots / "ur_description" / "urdf" / "ur5_robot.urdf")
+    with pytest.raises(RobotError, match="not a quadruped"):
+        load_robot(robots / "panda_description" / "urdf" / "panda.urdf")
+    bad = tmp_path / "broken.urdf"
+    bad.write_text("<robot name='x'><link name='a'></robot")
+    with pytest.raises(RobotError, match="broken.urdf"):
+        load_robot(bad)
+    with pytest.raises(RobotError, match="nor a URDF file"):
+        load_robot(tmp_path / "missing.urdf")
+    with pytest.raises(RobotError, match="nor a URDF file"):
+        load_robot("not-a-robot")
+
+
+def test_ik_round_trip_respects_limits(go1, ws):
+    rng = np.random.default_rng(0)
+    solved = 0
+    for _ in range(200):
+        leg = int(rng.integers(4))
+        g = go1.legs[leg]
+        q_true = rng.uniform(g.lower, g.upper)
+        joints = np.array(go1.nominal_joints)
+        joints[3 * leg : 3 * leg + 3] = q_true
+        target = go1.feet_in_trunk(joints)[leg]
+        q, ok = ws.leg_ik(leg, target)
+        assert ok, (leg, q_true)
+        assert np.all(q >= g.lower - 1e-12) and np.all(q <= g.upper + 1e-12)
+        joints[3 * leg : 3 * leg + 3] = q
+        world = ws.forward(go1.configuration(np.eye(4), joints))[leg]
+        assert np.linalg.norm(world - target) < 1e-4
+        solved += 1
+    assert solved == 200
+
+
+def test_ik_unreachable_is_not_ok(go1, ws):
+    far = go1.legs[0].hip_in_trunk + [0, 0, -1.0]
+    q, ok = ws.leg_ik(0, far)
+    assert not ok and q.shape == (3,)
+    # Within the links' reach but straight inward at hip height: the hip roll limit blocks it.
+    target = go1.legs[0].hip_in_trunk + [0.0, -0.35, 0.0]
+    assert np.linalg.norm(target - go1.legs[0].hip_in_trunk) < go1.legs[0].reach
+    q, ok = ws.leg_ik(0, target)
+    assert not ok
+    assert np.all(q >= go1.legs[0].lower) and np.all(q <= go1.legs[0].upper)
+
+
+def test_full_ik_and_configuration_round_trip(go1, ws):
+    T = _pose(go1.standing_height - 0.03, 1.0, 2.0)
+    c, s = np.cos(0.4), np.sin(0.4)
+    T[:3, :3] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    feet = (go1.nominal_feet_in_trunk @ T[:3, :3].T) + T[:3, 3]
+    feet[:, 2] = 0.0 + go1.sole_offset
+    joints, ok = ws.full_ik(T, feet, go1.nominal_joints)
+    assert ok.all()
+    q = go1.configuration(T, joints)
+    assert np.allclose(ws.forward(q), feet, atol=1e-5)
+    T2, j2 = go1.split_configuration(q)
+    assert np.allclose(T2, T) and np.allclose(j2, joints)
+    feet[0, 2] += 1.0  # a foot a metre up is out of reach
+    _, ok = ws.full_ik(T, feet)
+    assert list(ok) == [False, True, True, True]
+
+
+def test_go1_height_band_and_standability(go1):
+    h_min, h_max = go1.height_band()
+    assert h_min < go1.standing_height < h_max < 0.45
+    assert 0.05 < go1.max_step_height < h_max
+    assert np.all(go1.trunk_half_extents > 0.02)
+    st = go1.standability(0.05)
+    assert st.h_min == pytest.approx(h_min - 0.025)
+    assert st.h_max == pytest.approx(h_max + 0.025)
+    assert st.clearance == pytest.approx(go1.trunk_top)
+    assert st.body_radius == pytest.approx(go1.trunk_half_extents[1])
+    with pytest.raises(RobotError, match="voxel_size"):
+        go1.standability(0.0)
+
+
+def test_standing_on_flat_ground_is_collision_free(go1, ws):
+    ground = trimesh.creation.box(extents=(4, 4, 0.2))
+    ground.apply_translation((0, 0, -0.1))  # top face at z = 0
+    world = CollisionWorld(ground)
+    q = go1.nominal_q  # trunk at standing height above z = 0
+    assert ws.collide(world, q) == []
+    assert not ws.collides(world, q)
+    # The feet do touch the ground.
+    feet = ws.collide(world, q, ignore_feet=False)
+    assert {c.link for c in feet} == {leg_foot for leg_foot in _foot_links(go1)}
+    # Sinking the trunk 10 cm pushes the legs into the ground.
+    low = np.array(q)
+    low[2] -= 0.10
+    assert ws.collides(world, low)
+
+
+def _foot_links(robot):
+    return {robot.model.frames[leg.foot_frame].name for leg in robot.legs}
+
+
+def test_trunk_inside_obstacle_box_reports_contacts(go1, ws):
+    world = CollisionWorld()
+    q = np.array(go1.nominal_q)
+    assert ws.collide(world, q) == []
+    world.add_box("crate", center=[0.0, 0.0, go1.standing_height + 0.10], size=[0.6, 0.6, 0.2])
+    contacts = ws.collide(world, q)
+    assert contacts and all(isinstance(c, Contact) for c in contacts)
+    trunk = [c for c in contacts if c.obstacle == "crate" and c.link in ("base", "trunk")]
+    assert trunk
+    for c in contacts:
+        assert np.linalg.norm(c.normal) == pytest.approx(1.0)
+        assert c.depth >= 0
+    # The box sits above the trunk centre: it pushes the trunk down.
+    assert all(c.normal[2] < -0.9 for c in trunk)
+    # Move the box away, back, then remove it.
+    world.update_box("crate", center=[3.0, 0.0, 0.5], size=[0.6, 0.6, 0.2])
+    assert ws.collide(world, q) == []
+    world.update_box("crate", center=[0.0, 0.0, go1.standing_height], size=[0.2, 0.2, 0.2], yaw=0.3)
+    assert ws.collides(world, q)
+    world.remove_box("crate")
+    assert world.box_ids() == [] and not ws.collides(world, q)
+    with pytest.raises(RobotError, match="no obstacle box 'crate'"):
+        world.remove_box("crate")
+    with pytest.raises(RobotError, match="sizes must be positive"):
+        world.add_box("flat", [0, 0, 0], [1, 1, 0])
+
+
+def test_workspaces_are_independent(go1):
+    a, b = go1.workspace(), go1.workspace()
+    assert a.data is not b.data
+    qa = np.array(go1.nominal_q)
+    qb = go1.configuration(_pose(1.0, 5.0), go1.nominal_joints)
+    fa, fb = a.forward(qa), b.forward(qb)
+    assert np.allclose(a.forward(qa), fa) and not np.allclose(fa, fb)
+
+
+def test_mesh_collision_shapes_become_convex(go1):
+    solo = load_robot("solo12")
+    import coal
+
+    kinds = {type(g.geometry).__name__ for g in solo.geometry.geometryObjects}
+    assert kinds <= {"Convex", "Box"}
+    assert isinstance(go1.geometry.geometryObjects[0].geometry, coal.Box)
+    assert pin.GeometryModel  # pinocchio geometry model is the container
