@@ -1,0 +1,219 @@
+"""Everything the planners need to know about one scene for one robot, kept in sync with the
+virtual obstacles: the voxel map, standable cells, terrain priors, collision world, surfaces.
+
+A PlanningWorld is mutable and not thread-safe: the session's planner thread owns it and
+brings it up to date with `sync_obstacles` before each plan.
+"""
+
+from __future__ import annotations
+
+import threading
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..mapping import (
+    BoxObstacle,
+    GridSpec,
+    PositionWeights,
+    Standability,
+    VoxelMap,
+    standable_cells,
+    support_terrain,
+    terrain_prior,
+    voxelize_meshes,
+)
+from ..pose import Pose
+from .footholds import SurfaceQuery
+from .global_planner import GlobalPlanner, snap_to_standable
+from .local_planner import LocalPlanner, LocalPlannerParams
+
+
+class CombinedPositionWeights:
+    """Terrain prior + learned positional weights as one ĥ for A*; `add` goes to the learned map.
+
+    The prior is fixed per world, so its arrays are computed once.
+    """
+
+    def __init__(self, prior_keys: np.ndarray, prior_values: np.ndarray, learned: PositionWeights):
+        self._pk = prior_keys
+        self._pv = prior_values
+        self.learned = learned
+
+    def add(self, key, w: float) -> None:
+        self.learned.add(key, w)
+
+    def __len__(self) -> int:
+        return len(self.learned)
+
+    def to_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Prior and learned entries side by side; A* adds up duplicate keys."""
+        lk, lv = self.learned.to_arrays()
+        if len(lk) == 0:
+            return self._pk, self._pv
+        return np.concatenate([self._pk, lk]), np.concatenate([self._pv, lv])
+
+
+@dataclass(frozen=True)
+class _BaseMaps:
+    """The obstacle-free maps of one (scene, robot, voxel size), shared by the worlds on them."""
+
+    spec: GridSpec
+    grid: object  # VoxelGrid
+    standable: np.ndarray
+    prior_keys: np.ndarray
+    prior_values: np.ndarray
+    params: Standability
+
+
+_BASE_CACHE: dict[tuple, _BaseMaps] = {}
+_BASE_LOCK = threading.Lock()
+
+
+def _base_maps(scene, robot, voxel_size: float) -> _BaseMaps:
+    key = (id(scene), scene.name, robot.name, round(float(voxel_size), 9))
+    with _BASE_LOCK:
+        hit = _BASE_CACHE.get(key)
+        if hit is not None and hit.spec.voxel_size == voxel_size:
+            return hit
+    params: Standability = robot.standability(voxel_size)
+    lo, hi = scene.bounds()
+    # Room above the highest surface for the trunk and its clearance.
+    hi = hi + np.array([0.0, 0.0, params.h_max + params.clearance + voxel_size])
+    spec = GridSpec.covering(lo, hi, voxel_size)
+    # Shift the grid half a voxel down so that floors and step tops at multiples of the voxel
+    # size lie inside a voxel rather than on a boundary (where a conservative voxelizer would
+    # mark the layers on both sides): every surface is then off by at most half a voxel.
+    spec = GridSpec(
+        (spec.origin[0], spec.origin[1], spec.origin[2] - voxel_size / 2),
+        voxel_size,
+        (spec.shape[0], spec.shape[1], spec.shape[2] + 1),
+    )
+    names = scene.terrain_names()
+    grid = voxelize_meshes(
+        [m.mesh for m in scene.meshes],
+        voxel_size,
+        terrains=[names.index(m.terrain) for m in scene.meshes],
+        fill=[m.fill for m in scene.meshes],
+        spec=spec,
+    )
+    standable = standable_cells(grid.occupied, spec, params)
+    costs = np.array([scene.terrains[n].cost for n in names], dtype=float)
+    ids = support_terrain(grid.occupied, grid.terrain, spec, params, standable)
+    pk, pv = terrain_prior(standable, ids, costs).to_arrays()
+    for arr in (standable, pk, pv, grid.occupied):
+        arr.setflags(write=False)
+    base = _BaseMaps(spec, grid, standable, pk, pv, params)
+    with _BASE_LOCK:
+        if len(_BASE_CACHE) > 8:
+            _BASE_CACHE.clear()
+        _BASE_CACHE[key] = base
+    return base
+
+
+class PlanningWorld:
+    """One scene + one robot + the current virtual obstacles, ready to plan on."""
+
+    def __init__(self, scene, robot, voxel_size: float | None = None) -> None:
+        from ..robot import CollisionWorld
+
+        self.scene = scene
+        self.robot = robot
+        self.voxel_size = float(voxel_size or scene.voxel_size)
+        base = _base_maps(scene, robot, self.voxel_size)
+        self.spec: GridSpec = base.spec
+        self.standability = base.params
+        self.voxels = VoxelMap(base.grid)
+        self._standable = base.standable.copy()
+        self._prior = (base.prior_keys, base.prior_values)
+        mesh = scene.combined_mesh()
+        self.mesh = mesh
+        self.collision = CollisionWorld(mesh)
+        self.surface = SurfaceQuery(mesh)
+        # session obstacle id -> (voxel map id, box)
+        self._obstacles: dict[int, tuple[int, BoxObstacle]] = {}
+        self.version = 0
+        """Bumped whenever the occupancy or standable cells change."""
+
+    # ------------------------------------------------------------------ state
+    @property
+    def standable(self) -> np.ndarray:
+        """(nx, ny, nz) bool standable cells with the current obstacles (read-only view)."""
+        view = self._standable.view()
+        view.setflags(write=False)
+        return view
+
+    @property
+    def occupied(self) -> np.ndarray:
+        return self.voxels.occupied
+
+    def weights_for_search(self, learned: PositionWeights) -> CombinedPositionWeights:
+        return CombinedPositionWeights(self._prior[0], self._prior[1], learned)
+
+    def prior_count(self) -> int:
+        return len(self._prior[0])
+
+    # ------------------------------------------------------------------ obstacles
+    def sync_obstacles(self, obstacles: dict[int, BoxObstacle]) -> bool:
+        """Make the maps hold exactly `obstacles` (session id → box), touching only what changed."""
+        changed = False
+        for oid in [k for k in self._obstacles if k not in obstacles]:
+            vid, _ = self._obstacles.pop(oid)
+            self._update_standable(self.voxels.remove_obstacle(vid))
+            self.collision.remove_box(str(oid))
+            changed = True
+        for oid, box in obstacles.items():
+            have = self._obstacles.get(oid)
+            if have is None:
+                vid = self.voxels.add_obstacle(box)
+                self._update_standable(self.voxels.last_region)
+                self.collision.add_box(str(oid), box.center, box.size, box.yaw)
+                self._obstacles[oid] = (vid, box)
+                changed = True
+            elif have[1] != box:
+                vid, _ = have
+                self._update_standable(self.voxels.update_obstacle(vid, box))
+                self.collision.update_box(str(oid), box.center, box.size, box.yaw)
+                self._obstacles[oid] = (vid, box)
+                changed = True
+        if changed:
+            self.version += 1
+        return changed
+
+    def _update_standable(self, region) -> None:
+        if region is not None:
+            standable_cells(
+                self.voxels.occupied,
+                self.spec,
+                self.standability,
+                region=region,
+                out=self._standable,
+            )
+
+    def obstacle_containing(self, point: np.ndarray) -> int | None:
+        """Session id of a synced obstacle box that contains `point`, if any."""
+        for oid, (_, box) in self._obstacles.items():
+            if box_contains(box, point):
+                return oid
+        return None
+
+    # ------------------------------------------------------------------ planning helpers
+    def snap(self, pose: Pose, what: str) -> tuple[int, int, int]:
+        return snap_to_standable(self._standable, self.spec, pose.xyz, what=what)
+
+    def global_planner(self) -> GlobalPlanner:
+        return GlobalPlanner(self._standable, self.spec)
+
+    def local_planner(self, params: LocalPlannerParams | None = None) -> LocalPlanner:
+        """A local planner with its own robot workspace (one per planning thread)."""
+        return LocalPlanner(
+            self.robot, self.robot.workspace(), self.collision, self.surface, self.spec, params
+        )
+
+
+def box_contains(box: BoxObstacle, point: np.ndarray) -> bool:
+    """Whether a world point lies inside an oriented obstacle box."""
+    c, s = np.cos(box.yaw), np.sin(box.yaw)
+    d = np.asarray(point, dtype=float) - np.asarray(box.center, dtype=float)
+    local = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
+    return bool(np.all(np.abs(local) <= np.asarray(box.size) / 2))
