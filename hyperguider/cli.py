@@ -1,0 +1,162 @@
+"""`hyperguider` command line: argument parsing and wiring only."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+from .errors import HyperGuiderError
+
+
+def _obstacle(text: str) -> tuple[tuple[float, float, float], tuple[float, float, float], float]:
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"obstacle {text!r}: numbers expected") from None
+    if len(values) not in (6, 7) or not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(
+            f"obstacle {text!r}: expected cx,cy,cz,sx,sy,sz[,yaw_deg] (finite numbers)"
+        )
+    yaw = math.radians(values[6]) if len(values) == 7 else 0.0
+    return tuple(values[:3]), tuple(values[3:6]), yaw
+
+
+def _cmd_scenes(args: argparse.Namespace) -> int:
+    from .scene import list_scenes
+
+    for name, description in list_scenes():
+        print(f"{name:<14} {description}")
+    return 0
+
+
+def _cmd_robots(args: argparse.Namespace) -> int:
+    from .robot import list_robots
+
+    for name, description in list_robots():
+        print(f"{name:<10} {description}")
+    return 0
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    if args.global_only:
+        return _plan_global_only(args)
+    from .session import Session
+
+    t0 = time.perf_counter()
+    with Session(args.scene, args.robot, voxel_size=args.voxel_size, autoplan=False) as session:
+        for center, size, yaw in args.obstacle or []:
+            session.add_obstacle(center, size, yaw)
+        setup = time.perf_counter() - t0
+        result = session.learn(args.max_iterations)
+        print(
+            f"scene {session.scene.name}  robot {session.robot.name}  "
+            f"voxel {session.world.spec.voxel_size:g} m  (setup {setup:.2f} s)"
+        )
+        print(result.table())
+        print(
+            f"{'converged' if result.converged else 'not converged'} after "
+            f"{len(result.iterations)} iterations, {result.total_time_s:.2f} s in all"
+        )
+        if args.json:
+            doc = {
+                "scene": session.scene.name,
+                "robot": session.robot.name,
+                "voxel_size": session.world.spec.voxel_size,
+                "converged": result.converged,
+                "total_time_s": result.total_time_s,
+                "iterations": [
+                    {
+                        "index": it.index,
+                        "time_s": it.time_s,
+                        "path_states": it.path_states,
+                        "requests": it.requests,
+                        "position_weights": it.position_weights,
+                        "action_weights": it.action_weights,
+                        "reached_goal": it.reached_goal,
+                    }
+                    for it in result.iterations
+                ],
+            }
+            Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
+            print(f"wrote {args.json}")
+        return 0 if result.iterations and result.iterations[-1].reached_goal else 1
+
+
+def _plan_global_only(args: argparse.Namespace) -> int:
+    from .mapping import PositionWeights
+    from .planning.world import PlanningWorld
+    from .robot import load_robot
+    from .scene import load_scene
+    from .session.state import make_box
+
+    scene = load_scene(args.scene)
+    robot = load_robot(args.robot or scene.robot)
+    t0 = time.perf_counter()
+    world = PlanningWorld(scene, robot, args.voxel_size)
+    boxes = {k + 1: make_box(c, s, y) for k, (c, s, y) in enumerate(args.obstacle or [])}
+    world.sync_obstacles(boxes)
+    build = time.perf_counter() - t0
+    start = world.snap(scene.start, "start")
+    goal = world.snap(scene.goal, "goal")
+    t1 = time.perf_counter()
+    plan = world.global_planner().plan(
+        start, [goal], position_weights=world.weights_for_search(PositionWeights())
+    )
+    dt = time.perf_counter() - t1
+    spec = world.spec
+    print(f"scene {scene.name}  robot {robot.name}  voxel {spec.voxel_size:g} m  grid {spec.shape}")
+    print(f"standable cells {int(world.standable.sum())}  (maps built in {build:.2f} s)")
+    print(
+        f"global path: cost {plan.cost:.3f} voxels ({plan.cost * spec.voxel_size:.3f} m)  "
+        f"cells {len(plan.cells)}  expansions {plan.expansions}  time {dt * 1000:.1f} ms"
+    )
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="hyperguider",
+        description="Human-in-the-loop path planning for quadruped robots.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("scenes", help="list the built-in scenes")
+    p.set_defaults(func=_cmd_scenes)
+    p = sub.add_parser("robots", help="list the supported robots")
+    p.set_defaults(func=_cmd_robots)
+
+    p = sub.add_parser("plan", help="plan headless and print the per-iteration table")
+    p.add_argument("--scene", default="stairs10", help="built-in scene name or a .toml path")
+    p.add_argument("--robot", default=None, help="robot name or URDF path (default: the scene's)")
+    p.add_argument("--voxel-size", type=float, default=None, help="metres (default: the scene's)")
+    p.add_argument("--max-iterations", type=int, default=10)
+    p.add_argument(
+        "--obstacle",
+        type=_obstacle,
+        action="append",
+        metavar="cx,cy,cz,sx,sy,sz[,yaw_deg]",
+        help="a virtual obstacle box (repeatable)",
+    )
+    p.add_argument("--global-only", action="store_true", help="only the global A* path")
+    p.add_argument("--json", default=None, metavar="FILE", help="also write the table as JSON")
+    p.set_defaults(func=_cmd_plan)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except HyperGuiderError as exc:
+        print(f"hyperguider: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,115 @@
+"""What a Session tells its subscribers. Small frozen dataclasses, one per kind of news.
+
+Subscribers (the viser app, the XR bridge, tests, batch runners) are called on the session's
+planner thread, or on the editing thread for `EditApplied`; they must return quickly and must
+not call blocking Session methods such as `wait()` or `learn()` from inside the callback.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..planning.learning import IterationStats
+
+
+@dataclass(frozen=True)
+class EditApplied:
+    """The edit state changed (an edit, undo, redo or load); `version` counts edits."""
+
+    version: int
+    """Edit-state version the session now holds."""
+    what: str
+    """Short description of the edit, e.g. 'set_goal' or 'add_obstacle 3'."""
+
+
+@dataclass(frozen=True)
+class StatusChanged:
+    """The planner's status line."""
+
+    version: int
+    """Edit-state version the status refers to."""
+    status: str
+    """'idle', 'planning', 'learning' or 'error'."""
+    detail: str = ""
+    """Human-readable detail: 'iteration 2', an error message, ..."""
+
+
+@dataclass(frozen=True)
+class GlobalPathReady:
+    """A global plan was computed (the first of a run, or a replan request of the local planner)."""
+
+    version: int
+    """Edit-state version it was planned for."""
+    cells: np.ndarray
+    """(N, 3) int voxel cells, start to goal."""
+    points: np.ndarray
+    """(N, 3) float world positions of the cells' centres."""
+    cost: float
+    """A* cost in voxel units."""
+    expansions: int
+    """A* expansions it took."""
+    request: int
+    """1 for the first plan of an iteration, then 2, 3, ... for the local planner's requests."""
+    partial: bool = False
+    """True when the search budget ran out before the goal."""
+
+
+@dataclass(frozen=True)
+class LocalProgress:
+    """The local planner is walking the global path."""
+
+    version: int
+    """Edit-state version."""
+    states: int
+    """Local states so far."""
+    requests: int
+    """Global plan requests so far."""
+
+
+@dataclass(frozen=True)
+class IterationFinished:
+    """One planning iteration (global + local) finished; its result is now the session's."""
+
+    version: int
+    """Edit-state version."""
+    stats: IterationStats
+    """The iteration's row of the paper's Table I."""
+    trunk_path: np.ndarray = field(repr=False)
+    """(N, 3) trunk positions of the local path."""
+
+
+@dataclass(frozen=True)
+class LearningFinished:
+    """A learning run (several iterations) ended."""
+
+    version: int
+    """Edit-state version."""
+    converged: bool
+    """Whether the path length stopped changing with the goal reached."""
+    iterations: tuple[IterationStats, ...]
+    """All iterations of the run."""
+
+
+@dataclass(frozen=True)
+class PlanningFailed:
+    """Planning for this edit state failed; the previous completed result stays on show."""
+
+    version: int
+    """Edit-state version."""
+    message: str
+    """What went wrong, for the operator."""
+    kind: str
+    """The error's class name (NoPathError, InvalidPoseError, ...)."""
+
+
+Event = (
+    EditApplied
+    | StatusChanged
+    | GlobalPathReady
+    | LocalProgress
+    | IterationFinished
+    | LearningFinished
+    | PlanningFailed
+)
