@@ -16,6 +16,7 @@ from hyperguider.robot import (
     package_share_dir,
     urdf_path,
 )
+from hyperguider.robot._model import COMFORT_BAND
 
 NAMES = [n for n, _ in list_robots()]
 
@@ -142,9 +143,14 @@ def test_go1_height_band_and_standability(go1):
     assert h_min < go1.standing_height < h_max < 0.45
     assert 0.05 < go1.max_step_height < h_max
     assert np.all(go1.trunk_half_extents > 0.02)
+    # The planner's band: the comfortable part of the kinematic band around the stance ...
+    lo, hi = go1.comfort_band()
+    assert h_min <= lo < go1.standing_height < hi <= h_max
+    assert hi - lo == pytest.approx(2 * COMFORT_BAND * go1.standing_height, rel=0.05)
+    # ... measured from the top of the supporting voxel, half a voxel above the surface.
     st = go1.standability(0.05)
-    assert st.h_min == pytest.approx(h_min - 0.025)
-    assert st.h_max == pytest.approx(h_max + 0.025)
+    assert st.h_min == pytest.approx(lo - 0.025)
+    assert st.h_max == pytest.approx(hi - 0.025)
     assert st.clearance == pytest.approx(go1.trunk_top)
     assert st.body_radius == pytest.approx(go1.trunk_half_extents[1])
     with pytest.raises(RobotError, match="voxel_size"):

@@ -27,7 +27,7 @@ from hyperguider.scene import (
 from hyperguider.scene._load import builtin_dir
 
 TRUNK = 0.28
-BUILTINS = ["cluttered", "multiterrain", "stairs10", "two-level"]
+BUILTINS = ["cluttered", "multiterrain", "stairs10", "stairs10-low", "two-level"]
 
 
 def surface_below(mesh: trimesh.Trimesh, x: float, y: float, z: float) -> float | None:
@@ -86,7 +86,9 @@ def test_list_scenes_names_the_builtins_with_one_line_descriptions():
 def test_builtin_loads_with_finite_geometry_and_supported_poses(name):
     scene = load_scene(name)
     assert scene.name == name and scene.path == builtin_dir() / f"{name}.toml"
-    assert scene.voxel_size == 0.05 and scene.robot == "go1"
+    assert scene.voxel_size == 0.05 and scene.robot == (
+        "solo12" if name == "stairs10-low" else "go1"
+    )
     assert scene.meshes
     for m in scene.meshes:
         assert len(m.mesh.faces) > 0 and np.isfinite(m.mesh.vertices).all(), m.name

@@ -66,11 +66,13 @@ class LearningResult:
 
 
 def is_converged(iterations: list[IterationStats]) -> bool:
-    """The paper's stopping rule: the path length (states) equals the previous iteration's."""
+    """The paper's stopping rule, made exact: the path length (states) equals the previous
+    iteration's and the last iteration learned nothing (one request: its first plan), so
+    every further iteration would repeat it."""
     if len(iterations) < 2:
         return False
     a, b = iterations[-2], iterations[-1]
-    return a.reached_goal and b.reached_goal and a.path_states == b.path_states
+    return a.reached_goal and b.reached_goal and a.path_states == b.path_states and b.requests == 1
 
 
 def learn(

@@ -46,14 +46,22 @@ class LocalPlannerParams:
     """A new foothold lands this far ahead of the nominal one along the direction of travel."""
     lift_height: float = 0.04
     """Height of the swing foot above its next foothold."""
-    repulsion_gain: float = 0.02
+    foothold_shifts: tuple[float, ...] = (0.0, -0.04, 0.04, -0.08)
+    """Candidate shifts of a foothold along the heading, tried in order until one is flat."""
+    edge_margin: float = 0.03
+    """A foothold is flat when the surface ± this along the heading is level with it."""
+    flat_tolerance: float = 0.01
+    """Height difference that still counts as level."""
+    repulsion_gain: float = 0.005
     """Scale of d per failed state when there are contacts (eq. 6, N > 0)."""
-    drop_gain: float = 0.1
+    drop_gain: float = 0.05
     """d = -k · h_th · drop_gain per failed state when there are no contacts (eq. 6, N = 0)."""
     backup: int = 1
     """j: how many more achieved global poses to back up after an invalidation."""
     action_penalty: float = 2.0
     """Added (in voxel units) to an action weight on top of ‖d‖ per invalidation."""
+    position_penalty: float = 1.0
+    """Added (in voxel units) to a positional weight on top of ‖d‖ per invalidation."""
     max_attempts: int = 12
     """Failed states at one target after which it is declared invalid even if d stays put."""
     max_requests: int = 400
@@ -62,6 +70,8 @@ class LocalPlannerParams:
     """States per iteration before the iteration stops as partial."""
     max_expansions: int | None = 5_000_000
     """A* budget per request."""
+    time_budget_s: float | None = 20.0
+    """Wall-clock budget of one iteration; past it the iteration stops as partial."""
 
 
 @dataclass(frozen=True)
@@ -149,7 +159,8 @@ def _heading_frame(direction: np.ndarray, fallback: np.ndarray, max_pitch: float
 
 
 def _yaw_frame(yaw: float) -> np.ndarray:
-    return pin.rpy.rpyToMatrix(0.0, 0.0, yaw)
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class LocalPlanner:
@@ -187,18 +198,37 @@ class LocalPlanner:
         return T
 
     def _footholds(self, position: np.ndarray, rotation: np.ndarray, legs, lead: np.ndarray):
-        """Nominal footholds of `legs` under the trunk (heading only), moved by `lead`, dropped
-        onto the surface; NaN z where no surface lies within reach."""
+        """Footholds of `legs`: the nominal ones under the trunk (heading only) moved by `lead`,
+        dropped onto the surface; NaN z where no surface lies within reach.
+
+        Goes past the paper: a foothold on a step edge puts the shank against the nosing, so
+        each foot takes the first of a few candidates along the heading whose patch (± the
+        edge margin) is flat."""
+        prm = self.params
         yaw = math.atan2(rotation[1, 0], rotation[0, 0])
         Ryaw = _yaw_frame(yaw)
         legs = list(legs)
-        xy = position + (Ryaw @ self._nominal_feet[legs].T).T + lead
-        hips = position + (rotation @ self._hips[legs].T).T
-        origins = xy.copy()
-        origins[:, 2] = hips[:, 2] + 0.02
-        # The foot frame sits `sole` above the ground it touches.
-        xy[:, 2] = self.surface.height_below(origins, self._max_drop) + self._sole
-        return xy
+        base = position + (Ryaw @ self._nominal_feet[legs].T).T + lead
+        hips_z = position[2] + (rotation @ self._hips[legs].T).T[:, 2]
+        heading = Ryaw[:, 0]
+        shifts = np.asarray(prm.foothold_shifts)  # (C,)
+        probe = np.array([0.0, -prm.edge_margin, prm.edge_margin])  # (3,)
+        # (legs, C, 3 probes, 3): every probe point of every candidate of every leg.
+        pts = (
+            base[:, None, None, :]
+            + (shifts[None, :, None] + probe[None, None, :])[..., None] * heading
+        )
+        pts[..., 2] = hips_z[:, None, None] + 0.02
+        z = self.surface.height_below(pts.reshape(-1, 3), self._max_drop).reshape(pts.shape[:3])
+        with np.errstate(invalid="ignore"):
+            flat = np.all(np.isfinite(z), axis=2) & (np.ptp(z, axis=2) < prm.flat_tolerance)
+        out = base.copy()
+        for k in range(len(legs)):
+            c = int(np.argmax(flat[k])) if flat[k].any() else 0
+            out[k, :2] = pts[k, c, 0, :2]
+            # The foot frame sits `sole` above the ground it touches.
+            out[k, 2] = z[k, c, 0] + self._sole
+        return out
 
     def initial_state(self, start: Pose) -> RobotState:
         """The robot standing at the start pose with its nominal footprint on the surface."""
@@ -224,7 +254,7 @@ class LocalPlanner:
         return RobotState(p, R, np.asarray(joints).reshape(4, 3), feet, on, -1)
 
     # ----------------------------------------------------------------- one propagation step
-    def _propagate(
+    def propagate(
         self, s: RobotState, target: np.ndarray, frame: np.ndarray, acc: np.ndarray
     ) -> tuple[RobotState, np.ndarray, np.ndarray, float, float]:
         """s_{i+1} from s_i toward `target` and orientation `frame` (eqs. 3–5), with the gait.
@@ -254,32 +284,30 @@ class LocalPlanner:
         land = [leg for leg in ([s.swing] if s.swing >= 0 else []) if leg != swing]
         # A foot that found no surface earlier tries again whenever it is not the swing leg.
         land += [leg for leg in np.flatnonzero(~on) if leg != swing and leg not in land]
-        if land:
-            hold = self._footholds(p, R, land, lead)
-            for k, leg in enumerate(land):
-                if np.isfinite(hold[k, 2]):
-                    feet[leg] = hold[k]
-                    on[leg] = True
-                else:
-                    feet[leg] = hold[k]
-                    feet[leg, 2] = new_hips[leg, 2] - self.robot.standing_height
-                    on[leg] = False
-                acc[leg] = 0.0
-        if swing >= 0:
-            hold = self._footholds(p, R, [swing], lead)[0]
-            if np.isfinite(hold[2]):
-                feet[swing] = hold + np.array([0.0, 0.0, prm.lift_height])
-            else:
-                feet[swing] = hold
-                feet[swing, 2] = new_hips[swing, 2] - self.robot.standing_height
-            on[swing] = False
-            # Its new foothold lies under the new hip: it starts accumulating afresh.
-            acc[swing] = 0.0
+        moving = land + ([swing] if swing >= 0 else [])
+        if moving:
+            hold = self._footholds(p, R, moving, lead)
+            found = np.isfinite(hold[:, 2])
+            # No surface in reach: the foot hangs at standing height below its hip.
+            hang = new_hips[moving, 2] - self.robot.standing_height
+            hold[:, 2] = np.where(found, hold[:, 2], hang)
+            feet[moving] = hold
+            on[land] = found[: len(land)]
+            if swing >= 0:
+                # Lifted above its next foothold; it lands there in a later state.
+                if found[-1]:
+                    feet[swing, 2] += prm.lift_height
+                on[swing] = False
+            # Landed legs and the newly lifted one (its foothold lies under the new hip)
+            # accumulate afresh.
+            acc[moving] = 0.0
         cand = RobotState(p, R, s.joints, feet, on, swing)
         return cand, acc, dp_hat, float(np.linalg.norm(dp)), float(np.linalg.norm(dr))
 
-    def _validate(self, cand: RobotState) -> tuple[RobotState | None, np.ndarray, str]:
-        """The valid state with its joint angles, or None with the repulsive step d (eq. 6)."""
+    def validate(self, cand: RobotState) -> tuple[RobotState | None, np.ndarray, str]:
+        """Check a candidate (paper IV.B): at least three feet on a surface, every leg's IK
+        solvable, no collision. Returns (the state with its joint angles, 0, "") when valid,
+        else (None, the repulsive step d of eq. 6, "support" | "ik" | "collision")."""
         prm = self.params
         T = self._trunk_pose(cand.position, cand.rotation)
         down = np.array([0.0, 0.0, -self.h_th * prm.drop_gain])
@@ -370,6 +398,9 @@ class LocalPlanner:
             if attempts >= prm.max_states or len(states) >= prm.max_states:
                 reason = f"stopped after {attempts} propagated states (max_states)"
                 break
+            if prm.time_budget_s is not None and time.perf_counter() - t0 > prm.time_budget_s:
+                reason = f"stopped after the iteration's {prm.time_budget_s:g} s time budget"
+                break
             last = i >= n_cells - 1
             g = goal.xyz if last and not plan.partial else centres[i]
             target = g + d
@@ -381,9 +412,9 @@ class LocalPlanner:
                 if last and not plan.partial:
                     ahead = goal.xyz
                 frame = _heading_frame(ahead + d - s.position, s.rotation, prm.max_pitch)
-            cand, new_acc, _, dp_norm, dr_norm = self._propagate(s, target, frame, acc)
+            cand, new_acc, _, dp_norm, dr_norm = self.propagate(s, target, frame, acc)
             attempts += 1
-            valid, d_step, why = self._validate(cand)
+            valid, d_step, why = self.validate(cand)
             if valid is not None:
                 states.append(valid)
                 acc = new_acc
@@ -421,7 +452,7 @@ class LocalPlanner:
                 action_weights.add(
                     (prev, action_index(np.subtract(gi, prev))), prm.action_penalty + dn
                 )
-            position_weights.add(gi, max(dn, 1.0))
+            position_weights.add(gi, prm.position_penalty + dn)
             invalidations.append(Invalidation(gi, prev, d.copy(), why))
             if requests >= prm.max_requests:
                 reason = f"gave up after {requests} global plan requests (max_requests)"

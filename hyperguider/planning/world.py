@@ -134,6 +134,7 @@ class PlanningWorld:
         self._obstacles: dict[int, tuple[int, BoxObstacle]] = {}
         self.version = 0
         """Bumped whenever the occupancy or standable cells change."""
+        _warm_up(robot)
 
     # ------------------------------------------------------------------ state
     @property
@@ -198,6 +199,15 @@ class PlanningWorld:
         return None
 
     # ------------------------------------------------------------------ planning helpers
+    def seat(self, pose: Pose) -> Pose:
+        """The pose with its trunk at the robot's standing height above the surface under it
+        (scene files give poses for one robot; another robot stands higher or lower)."""
+        p = pose.xyz
+        z = self.surface.height_below(p[None] + [0.0, 0.0, 0.05], 1.5)[0]
+        if not np.isfinite(z):
+            return pose
+        return Pose((p[0], p[1], float(z) + self.robot.standing_height), pose.yaw)
+
     def snap(self, pose: Pose, what: str) -> tuple[int, int, int]:
         return snap_to_standable(self._standable, self.spec, pose.xyz, what=what)
 
@@ -209,6 +219,23 @@ class PlanningWorld:
         return LocalPlanner(
             self.robot, self.robot.workspace(), self.collision, self.surface, self.spec, params
         )
+
+
+_WARM = False
+
+
+def _warm_up(robot) -> None:
+    """Load the compiled kernels (A*, leg IK) now, so the first plan is not charged for it."""
+    global _WARM
+    if _WARM:
+        return
+    from .grid_astar import grid_astar
+
+    grid = np.ones((3, 3, 3), dtype=bool)
+    grid_astar(grid, (0, 0, 0), (2, 2, 2))
+    ws = robot.workspace()
+    ws.leg_ik(0, np.asarray(robot.nominal_feet_in_trunk[0]), None)
+    _WARM = True
 
 
 def box_contains(box: BoxObstacle, point: np.ndarray) -> bool:

@@ -80,6 +80,10 @@ class Leg:
     """Upper bound on the hip-to-foot distance (sum of link offsets)."""
 
 
+COMFORT_BAND = 0.3
+"""Half-width of the global planner's trunk-height band, as a fraction of standing height."""
+
+
 class Quadruped:
     """The fixed description of a quadruped, built once per URDF (see `load_robot`)."""
 
@@ -146,20 +150,32 @@ class Quadruped:
         maximum standing height h_th."""
         return self._band
 
+    def comfort_band(self) -> tuple[float, float]:
+        """(low, high) trunk heights the global planner aims for: the kinematic band cut to
+        the nominal standing height ± COMFORT_BAND of it."""
+        h_min, h_max = self._band
+        d = COMFORT_BAND * self.standing_height
+        return max(h_min, self.standing_height - d), min(h_max, self.standing_height + d)
+
     def standability(self, voxel_size: float) -> Standability:
         """What a voxel map needs to mark cells standable for this robot, for one voxel size.
 
-        The band is widened by half a voxel on each side: the trunk centre may sit anywhere in
-        its cell, so a cell counts when some height inside it lies in the band."""
+        The global planner's band is the comfortable part of the kinematic band: within
+        COMFORT_BAND x standing height of the nominal stance (a trunk crouched to h_min or
+        stretched to h_th leaves the gait no room to step, and every such cell costs the local
+        planner a replan request). Heights in a Standability are measured from the top face of
+        the supporting voxel, which lies half a voxel above a surface at a multiple of the
+        voxel size (the planning grid is shifted so), so the band moves down by half a voxel;
+        the local planner puts the trunk at the cell centre, so no widening is needed."""
         from hyperguider.mapping.standable import Standability
 
         vs = float(voxel_size)
         if not (math.isfinite(vs) and vs > 0):
             raise RobotError(f"voxel_size must be a positive number, got {voxel_size!r}")
-        h_min, h_max = self._band
+        h_min, h_max = self.comfort_band()
         return Standability(
             h_min=max(0.0, h_min - vs / 2),
-            h_max=h_max + vs / 2,
+            h_max=max(0.0, h_max - vs / 2),
             clearance=float(self.trunk_top),
             body_radius=float(self.trunk_half_extents[1]),
         )

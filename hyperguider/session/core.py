@@ -128,7 +128,9 @@ class Session:
 
         self._lock = threading.RLock()
         self._wake = threading.Condition(self._lock)
-        self._state = EditState(start=self.scene.start, goal=self.scene.goal)
+        self._state = EditState(
+            start=self.world.seat(self.scene.start), goal=self.world.seat(self.scene.goal)
+        )
         self._undo: deque[EditState] = deque(maxlen=history_limit)
         self._redo: deque[EditState] = deque(maxlen=history_limit)
         self._learned_pos = PositionWeights()
