@@ -152,7 +152,8 @@ def test_go1_height_band_and_standability(go1):
     assert st.h_min == pytest.approx(lo - 0.025)
     assert st.h_max == pytest.approx(hi - 0.025)
     assert st.clearance == pytest.approx(go1.trunk_top)
-    assert st.body_radius == pytest.approx(go1.trunk_half_extents[1])
+    assert st.body_radius == pytest.approx(go1.footprint_radius)
+    assert go1.footprint_radius > go1.trunk_half_extents[1]
     with pytest.raises(RobotError, match="voxel_size"):
         go1.standability(0.0)
 

@@ -157,6 +157,13 @@ class Quadruped:
         d = COMFORT_BAND * self.standing_height
         return max(h_min, self.standing_height - d), min(h_max, self.standing_height + d)
 
+    @property
+    def footprint_radius(self) -> float:
+        """Horizontal distance from the trunk centre to the farthest nominal foot (or the
+        trunk's half-width, whichever is larger)."""
+        feet = float(np.linalg.norm(self.nominal_feet_in_trunk[:, :2], axis=1).max())
+        return max(feet, float(self.trunk_half_extents[1]))
+
     def standability(self, voxel_size: float) -> Standability:
         """What a voxel map needs to mark cells standable for this robot, for one voxel size.
 
@@ -177,7 +184,9 @@ class Quadruped:
             h_min=max(0.0, h_min - vs / 2),
             h_max=max(0.0, h_max - vs / 2),
             clearance=float(self.trunk_top),
-            body_radius=float(self.trunk_half_extents[1]),
+            # The legs reach out to the feet: keep the whole footprint clear at trunk height,
+            # not only the trunk (else every box next to the path costs replan requests).
+            body_radius=self.footprint_radius,
         )
 
     def workspace(self) -> RobotWorkspace:
