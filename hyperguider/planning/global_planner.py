@@ -45,7 +45,7 @@ def snap_to_standable(
     if not spec.contains(idx):
         lo, hi = spec.origin_array, spec.upper
         raise InvalidPoseError(
-            f"{what} {tuple(np.round(p, 3))} is outside the map "
+            f"{what} {tuple(np.round(p, 3).tolist())} is outside the map "
             f"(x {lo[0]:.2f}..{hi[0]:.2f}, y {lo[1]:.2f}..{hi[1]:.2f}, z {lo[2]:.2f}..{hi[2]:.2f})"
         )
     if standable[tuple(idx)]:
@@ -57,7 +57,7 @@ def snap_to_standable(
     cand = np.argwhere(block)
     if len(cand) == 0:
         raise InvalidPoseError(
-            f"{what} {tuple(np.round(p, 3))} is not a place the robot can stand "
+            f"{what} {tuple(np.round(p, 3).tolist())} is not a place the robot can stand "
             "(inside an obstacle, too high or too low above the ground, or too close to a wall)"
         )
     cand = cand + lo

@@ -233,24 +233,23 @@ class LocalPlanner:
     def initial_state(self, start: Pose) -> RobotState:
         """The robot standing at the start pose with its nominal footprint on the surface."""
         p = start.xyz
+        where = f"start {tuple(np.round(p, 3).tolist())}"
         R = _yaw_frame(start.yaw)
         feet = self._footholds(p, R, range(4), np.zeros(3))
         on = np.isfinite(feet[:, 2])
         if on.sum() < 3:
-            raise InvalidPoseError(
-                f"start {tuple(np.round(p, 3))}: fewer than three feet find ground below them"
-            )
+            raise InvalidPoseError(f"{where}: fewer than three feet find ground below them")
         hips_z = p[2] + (R @ self._hips.T).T[:, 2]
         feet[~on, 2] = hips_z[~on] - self.robot.standing_height
         joints, ok = self.ws.full_ik(self._trunk_pose(p, R), feet, self._nominal_q.reshape(-1))
         if not np.all(ok):
             raise InvalidPoseError(
-                f"start {tuple(np.round(p, 3))}: the legs cannot reach the ground from there "
+                f"{where}: the legs cannot reach the ground from there "
                 f"(trunk height band {self.robot.height_band()[0]:.2f}..{self.h_th:.2f} m)"
             )
         q = self.robot.configuration(self._trunk_pose(p, R), joints)
         if self.ws.collides(self.world, q):
-            raise InvalidPoseError(f"start {tuple(np.round(p, 3))}: the robot collides there")
+            raise InvalidPoseError(f"{where}: the robot collides there")
         return RobotState(p, R, np.asarray(joints).reshape(4, 3), feet, on, -1)
 
     # ----------------------------------------------------------------- one propagation step

@@ -21,6 +21,7 @@ from ..mapping import (
     standable_cells,
     support_terrain,
     terrain_prior,
+    union_region,
     voxelize_meshes,
 )
 from ..pose import Pose
@@ -157,29 +158,37 @@ class PlanningWorld:
     # ------------------------------------------------------------------ obstacles
     def sync_obstacles(self, obstacles: dict[int, BoxObstacle]) -> bool:
         """Make the maps hold exactly `obstacles` (session id → box), touching only what changed."""
-        changed = False
+        regions = []
         for oid in [k for k in self._obstacles if k not in obstacles]:
             vid, _ = self._obstacles.pop(oid)
-            self._update_standable(self.voxels.remove_obstacle(vid))
+            regions.append(self.voxels.remove_obstacle(vid))
             self.collision.remove_box(str(oid))
-            changed = True
         for oid, box in obstacles.items():
             have = self._obstacles.get(oid)
             if have is None:
                 vid = self.voxels.add_obstacle(box)
-                self._update_standable(self.voxels.last_region)
+                regions.append(self.voxels.last_region)
                 self.collision.add_box(str(oid), box.center, box.size, box.yaw)
                 self._obstacles[oid] = (vid, box)
-                changed = True
             elif have[1] != box:
                 vid, _ = have
-                self._update_standable(self.voxels.update_obstacle(vid, box))
+                regions.append(self.voxels.update_obstacle(vid, box))
                 self.collision.update_box(str(oid), box.center, box.size, box.yaw)
                 self._obstacles[oid] = (vid, box)
-                changed = True
-        if changed:
-            self.version += 1
-        return changed
+        if not regions:
+            return False
+        # One drag is one or two small regions; a session load may bring thousands of boxes:
+        # then one recompute over their union beats one per box.
+        if len(regions) <= 8:
+            for region in regions:
+                self._update_standable(region)
+        else:
+            union = None
+            for region in regions:
+                union = union_region(union, region)
+            self._update_standable(union)
+        self.version += 1
+        return True
 
     def _update_standable(self, region) -> None:
         if region is not None:

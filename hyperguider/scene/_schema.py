@@ -91,7 +91,7 @@ def _number(
         raise ctx.error(path, f"must be {want}, got {_type_name(value)} {_describe(value)}")
     if integer and not isinstance(value, int):
         raise ctx.error(path, f"must be an integer, got {_describe(value)}")
-    if not math.isfinite(value):
+    if isinstance(value, float) and not math.isfinite(value):
         raise ctx.error(path, f"must be a finite number, got {value}")
     if abs(value) > maximum:
         raise ctx.error(path, f"must be at most {maximum:g} in magnitude, got {value}")

@@ -1,5 +1,6 @@
 """The session layer: the one owner of an operator's state and of the planner thread."""
 
+from .autosave import Autosaver as Autosaver
 from .core import PlanResult as PlanResult
 from .core import Session as Session
 from .core import SessionSnapshot as SessionSnapshot
@@ -11,4 +12,11 @@ from .events import LearningFinished as LearningFinished
 from .events import LocalProgress as LocalProgress
 from .events import PlanningFailed as PlanningFailed
 from .events import StatusChanged as StatusChanged
+from .persist import SceneRef as SceneRef
+from .persist import SessionFile as SessionFile
+from .persist import load_session as load_session
+from .persist import read_session_file as read_session_file
+from .persist import resume_into as resume_into
+from .persist import save_session as save_session
+from .persist import write_session_file as write_session_file
 from .state import EditState as EditState

@@ -189,6 +189,26 @@ class Session:
                 action_weights=self._learned_act.to_arrays(),
             )
 
+    # ================================================================== persistence
+    def save(self, path, *, meta: dict | None = None) -> None:
+        """Write the session to one file, atomically (format: docs/sessions.md)."""
+        from .persist import save_session
+
+        save_session(self, path, meta=meta)
+
+    @classmethod
+    def load(cls, path, **kwargs) -> Session:
+        """A new Session resumed from a session file."""
+        from .persist import load_session
+
+        return load_session(path, **kwargs)
+
+    def autosave(self, path, **kwargs):
+        """Keep `path` up to date after edits and iterations; returns the Autosaver (close it)."""
+        from .autosave import Autosaver
+
+        return Autosaver(self, path, **kwargs)
+
     def subscribe(self, callback: Subscriber) -> Callable[[], None]:
         """Call `callback(event)` for every event from now on; returns the unsubscribe function."""
         with self._lock:
@@ -209,18 +229,18 @@ class Session:
         if not spec.contains(idx):
             lo, hi = spec.origin_array, spec.upper
             raise InvalidPoseError(
-                f"{what} {tuple(np.round(pose.xyz, 3))} is outside the map "
+                f"{what} {tuple(np.round(pose.xyz, 3).tolist())} is outside the map "
                 f"(x {lo[0]:.2f}..{hi[0]:.2f}, y {lo[1]:.2f}..{hi[1]:.2f}, "
                 f"z {lo[2]:.2f}..{hi[2]:.2f})"
             )
         if self.world.voxels.base[tuple(idx)]:
             raise InvalidPoseError(
-                f"{what} {tuple(np.round(pose.xyz, 3))} is inside the scene geometry"
+                f"{what} {tuple(np.round(pose.xyz, 3).tolist())} is inside the scene geometry"
             )
         for oid, box in state.obstacles:
             if box_contains(box, pose.xyz):
                 raise InvalidPoseError(
-                    f"{what} {tuple(np.round(pose.xyz, 3))} is inside obstacle {oid}"
+                    f"{what} {tuple(np.round(pose.xyz, 3).tolist())} is inside obstacle {oid}"
                 )
 
     def _apply(self, what: str, make: Callable[[EditState], EditState]) -> EditState:
@@ -351,6 +371,8 @@ class Session:
 
     def restore(self, state: EditState, what: str = "restore") -> None:
         """Replace the whole edit state (session load); undoable."""
+        if not isinstance(state, EditState):
+            raise SessionError(f"restore needs an EditState, got {type(state).__name__}")
         self._apply(what, lambda s: replace(state, version=s.version))
 
     def reset_weights(self) -> None:
@@ -366,6 +388,11 @@ class Session:
 
     def set_weights(self, position: PositionWeights, action: ActionWeights) -> None:
         """Replace the learned weights (session load) and replan."""
+        if not isinstance(position, PositionWeights) or not isinstance(action, ActionWeights):
+            raise SessionError(
+                "set_weights needs PositionWeights and ActionWeights, got "
+                f"{type(position).__name__} and {type(action).__name__}"
+            )
         with self._lock:
             self._ensure_open()
             self._learned_pos = position.copy()
@@ -391,7 +418,12 @@ class Session:
         Blocks until done when `wait` (edits from other threads during the run restart the
         remaining iterations on the new state); raises the planning error if it failed.
         """
-        n = self.max_iterations if max_iterations is None else int(max_iterations)
+        if max_iterations is None:
+            n = self.max_iterations
+        elif isinstance(max_iterations, bool) or not isinstance(max_iterations, int | np.integer):
+            raise SessionError(f"max_iterations must be an integer, got {max_iterations!r}")
+        else:
+            n = int(max_iterations)
         if n < 1:
             raise SessionError(f"max_iterations must be at least 1, got {max_iterations}")
         with self._lock:
@@ -511,7 +543,7 @@ class Session:
                     else:
                         job.ticket.done.set()
                     if self._pending is None and self._status[0] in ("planning", "learning"):
-                        self._status = ("idle", self._status[1])
+                        self._status = ("idle", "")
                         idle = True
                     else:
                         idle = False
@@ -537,16 +569,18 @@ class Session:
             oid = world.obstacle_containing(pose.xyz)
             if oid is not None:
                 raise InvalidPoseError(
-                    f"{what} {tuple(np.round(pose.xyz, 3))} is inside obstacle {oid}"
+                    f"{what} {tuple(np.round(pose.xyz, 3).tolist())} is inside obstacle {oid}"
                 )
         start_cell = world.snap(state.start, "start")
         targets = [world.snap(p, f"waypoint {wid}") for wid, p in state.waypoints]
         targets.append(world.snap(state.goal, "goal"))
         planner = world.global_planner()
         request_no = [0]
+        plan_cells = [0]
 
         def on_plan(plan: GlobalPlan) -> None:
             request_no[0] += 1
+            plan_cells[0] = len(plan.cells)
             self._emit(
                 GlobalPathReady(
                     version,
@@ -559,8 +593,8 @@ class Session:
                 )
             )
 
-        def on_progress(states: int, requests: int, _target: int) -> None:
-            self._emit(LocalProgress(version, states, requests))
+        def on_progress(states: int, requests: int, target: int) -> None:
+            self._emit(LocalProgress(version, states, requests, target, plan_cells[0]))
 
         search_pos = world.weights_for_search(pos)
 

@@ -66,6 +66,10 @@ class LocalProgress:
     """Local states so far."""
     requests: int
     """Global plan requests so far."""
+    target: int = 0
+    """Index of the global-path cell the local planner is heading for."""
+    cells: int = 0
+    """Number of cells in the global path it follows."""
 
 
 @dataclass(frozen=True)

@@ -14,6 +14,9 @@ from ..pose import Pose
 MAX_OBSTACLES = 5000
 """More boxes than this is refused: each one costs map updates and collision checks."""
 
+MAX_COORDINATE = 1e6
+"""No position coordinate may exceed this (m) in magnitude, as in scene files."""
+
 
 @dataclass(frozen=True)
 class EditState:
@@ -67,6 +70,10 @@ class EditState:
     def with_waypoint(self, pose: Pose, index: int | None = None) -> tuple[EditState, int]:
         wid = self.next_id
         items = list(self.waypoints)
+        if index is not None and (
+            isinstance(index, bool) or not isinstance(index, int | np.integer)
+        ):
+            raise SessionError(f"waypoint index must be an integer or None, got {index!r}")
         pos = len(items) if index is None else max(0, min(int(index), len(items)))
         items.insert(pos, (wid, pose))
         return replace(self, waypoints=tuple(items), next_id=wid + 1), wid
@@ -86,16 +93,20 @@ def make_pose(position, yaw: float | None, *, what: str, default_yaw: float = 0.
     """A Pose from client input, with an error that names the field when it is not finite."""
     try:
         p = np.asarray(position, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise SessionError(f"{what}: position must be three numbers, got {position!r}") from None
     if p.shape != (3,):
         raise SessionError(f"{what}: position must be three numbers, got {position!r}")
     if not np.all(np.isfinite(p)):
         raise SessionError(f"{what}: position must be finite, got {p.tolist()}")
+    if np.any(np.abs(p) > MAX_COORDINATE):
+        raise SessionError(
+            f"{what}: position must be within {MAX_COORDINATE:g} m of the origin, got {p.tolist()}"
+        )
     y = default_yaw if yaw is None else yaw
     try:
         y = float(y)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise SessionError(f"{what}: yaw must be a number, got {yaw!r}") from None
     if not math.isfinite(y):
         raise SessionError(f"{what}: yaw must be finite, got {y}")
@@ -107,7 +118,7 @@ def make_box(center, size, yaw: float, *, what: str = "obstacle") -> BoxObstacle
     c = make_pose(center, yaw, what=what)
     try:
         s = np.asarray(size, dtype=float).reshape(-1)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise SessionError(f"{what}: size must be three numbers, got {size!r}") from None
     if s.shape != (3,) or not np.all(np.isfinite(s)):
         raise SessionError(f"{what}: size must be three finite numbers, got {size!r}")
