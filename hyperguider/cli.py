@@ -117,6 +117,37 @@ def _plan_global_only(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_serve(args: argparse.Namespace) -> int:
+    from .app import serve
+
+    serve(
+        args.scene,
+        args.robot,
+        host=args.host,
+        port=args.port,
+        session_file=args.session,
+        export_dir=Path(args.export_dir),
+        open_browser=args.open,
+    )
+    return 0
+
+
+def _cmd_render(args: argparse.Namespace) -> int:
+    from .app import render_png
+
+    out = render_png(
+        args.scene,
+        Path(args.out),
+        session_file=args.session,
+        width=args.width,
+        height=args.height,
+        robot=args.robot,
+        learn=args.learn,
+    )
+    print(f"wrote {out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="hyperguider",
@@ -144,6 +175,31 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--global-only", action="store_true", help="only the global A* path")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the table as JSON")
     p.set_defaults(func=_cmd_plan)
+
+    p = sub.add_parser("serve", help="run the operator app (prints the URL)")
+    p.add_argument("--scene", default="stairs10", help="built-in scene name or a .toml path")
+    p.add_argument("--robot", default=None, help="robot name or URDF path (default: the scene's)")
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to bind (default 127.0.0.1; anything else exposes an unauthenticated "
+        "server, see docs/security.md)",
+    )
+    p.add_argument("--port", type=int, default=8080)
+    p.add_argument("--session", default=None, metavar="FILE", help="resume a saved session")
+    p.add_argument("--export-dir", default="hyperguider-exports", help="screenshots, saves")
+    p.add_argument("--open", action="store_true", help="open a browser on the URL")
+    p.set_defaults(func=_cmd_serve)
+
+    p = sub.add_parser("render", help="screenshot a scene and its plan headless (needs chromium)")
+    p.add_argument("--scene", default="stairs10")
+    p.add_argument("--robot", default=None)
+    p.add_argument("--session", default=None, metavar="FILE")
+    p.add_argument("--out", required=True, metavar="FILE.png")
+    p.add_argument("--width", type=int, default=1280)
+    p.add_argument("--height", type=int, default=720)
+    p.add_argument("--learn", type=int, default=0, help="learning iterations before the shot")
+    p.set_defaults(func=_cmd_render)
     return parser
 
 

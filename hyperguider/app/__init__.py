@@ -1,0 +1,135 @@
+"""The viser operator app: `serve` runs it for browsers, `render_png` makes a screenshot headless.
+
+viser has no authentication, no TLS and no Origin check: serve on 127.0.0.1 (the default) and
+read docs/security.md before binding another address."""
+
+from __future__ import annotations
+
+import ipaddress
+import logging
+import socket
+import tempfile
+import time
+import webbrowser
+from pathlib import Path
+
+from ._app import OperatorApp as OperatorApp
+from ._export import (
+    CAMERA_FOV,
+    browser_page,
+    default_camera,
+    render_client,
+    wait_for_client,
+    write_png,
+)
+from ._export import RenderError as RenderError
+
+log = logging.getLogger(__name__)
+
+__all__ = ["OperatorApp", "RenderError", "free_port", "render_png", "serve"]
+
+
+def free_port(host: str = "127.0.0.1") -> int:
+    """A TCP port nobody listens on right now."""
+    with socket.socket() as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def _is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def serve(
+    scene: str = "stairs10",
+    robot: str | None = None,
+    *,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    session_file: str | Path | None = None,
+    export_dir: Path = Path("hyperguider-exports"),
+    open_browser: bool = False,
+) -> None:
+    """Run the operator app until Ctrl-C; prints the URL. A session_file (a saved session
+    folder or its session.json) brings its own scene, robot and voxel size."""
+    if not _is_loopback(host):
+        print(
+            f"WARNING: serving on {host}: viser has no authentication, no TLS and no Origin "
+            "check; anyone who can reach this port can edit the session and write exports. "
+            "See docs/security.md (prefer 127.0.0.1 with an SSH tunnel)."
+        )
+    app = OperatorApp(
+        scene, robot, host=host, port=port, session_file=session_file, export_dir=export_dir
+    )
+    print(
+        f"HyperGuider: {app.session.scene.name} with {app.session.robot.name} at {app.url}",
+        flush=True,
+    )
+    if open_browser:
+        webbrowser.open(app.url)
+    try:
+        while True:
+            time.sleep(1.0)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        app.close()
+
+
+def render_png(
+    scene: str,
+    out: Path,
+    *,
+    session_file: str | Path | None = None,
+    width: int = 1280,
+    height: int = 720,
+    robot: str | None = None,
+    camera: tuple | None = None,
+    learn: int = 0,
+    setup=None,
+) -> Path:
+    """Screenshot of `scene` with its plan and robot: serve headless on a free loopback port,
+    wait for the plan, render through headless Chromium from a camera that sees the scene.
+
+    camera: optional (position, look_at); learn: learning iterations to run first;
+    setup: optional callable(app) run before planning finishes (docs, tests)."""
+    width, height = int(width), int(height)
+    if not (16 <= width <= 4096 and 16 <= height <= 4096):
+        raise RenderError(f"width and height must be 16..4096 pixels, got {width}x{height}")
+    with tempfile.TemporaryDirectory(prefix="hyperguider-render-") as tmp:
+        app = OperatorApp(
+            scene,
+            robot,
+            host="127.0.0.1",
+            port=free_port(),
+            session_file=session_file,
+            export_dir=Path(tmp),
+        )
+        try:
+            if setup is not None:
+                setup(app)
+            if learn:
+                app.session.learn(int(learn), wait=True)
+            if not app.wait_drawn(timeout=300):
+                raise RenderError("planning did not finish within 300 s")
+            pos, look = (
+                camera if camera is not None else default_camera(app.session.scene, CAMERA_FOV)
+            )
+            t0 = time.perf_counter()
+            with browser_page(app.url, width, height):
+                client = wait_for_client(app.server)
+                log.info("browser connected in %.1f s", time.perf_counter() - t0)
+                client.camera.fov = CAMERA_FOV
+                client.camera.up_direction = (0.0, 0.0, 1.0)
+                client.camera.position = tuple(float(v) for v in pos)
+                client.camera.look_at = tuple(float(v) for v in look)
+                image = render_client(client, width, height)
+                log.info("rendered in %.1f s", time.perf_counter() - t0)
+            return write_png(image, Path(out))
+        finally:
+            app.close()

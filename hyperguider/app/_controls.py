@@ -1,0 +1,233 @@
+"""The GUI panel (shared by every browser on the server): status line, progress, plots, the
+planning buttons, obstacle and waypoint editing, layer toggles, the robot player, and the
+session/scene/robot/export controls. Callbacks only translate to OperatorApp calls."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import viser
+
+from ..robot import list_robots
+from ..scene import list_scenes
+from ._plots import PlotsPanel
+
+_NONE = "(none)"
+
+
+class Controls:
+    def __init__(self, app) -> None:
+        self.app = app
+        gui: viser.GuiApi = app.server.gui
+        self.gui = gui
+        gui.configure_theme(control_width="medium", dark_mode=False, show_logo=False)
+        g = app.guard
+
+        with gui.add_folder("Status"):
+            self.status = gui.add_markdown("**idle**")
+            self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
+            self.summary = gui.add_markdown("")
+
+        with gui.add_folder("Plan"):
+            self.max_iter = gui.add_number("max iterations", 10, min=1, max=100, step=1)
+            self.learn = gui.add_button("Learn (iterate to convergence)", icon=viser.Icon.SCHOOL)
+            self.iterate = gui.add_button("One iteration", icon=viser.Icon.PLAYER_TRACK_NEXT)
+            self.reset = gui.add_button("Reset weights", icon=viser.Icon.ERASER)
+            self.undo_redo = gui.add_button_group("history", ("Undo", "Redo"))
+        self.learn.on_click(g("learn", lambda e: app.learn(_int(self.max_iter.value, 10))))
+        self.iterate.on_click(g("one iteration", lambda e: app.iterate()))
+        self.reset.on_click(g("reset weights", lambda e: app.reset_weights()))
+        self.undo_redo.on_click(
+            g("undo/redo", lambda e: app.undo() if e.target.value == "Undo" else app.redo())
+        )
+
+        with gui.add_folder("Obstacles and waypoints"):
+            self.add_box = gui.add_button("Add box", icon=viser.Icon.BOX)
+            self.clear_boxes = gui.add_button("Clear obstacles", icon=viser.Icon.TRASH)
+            self.box_pick = gui.add_dropdown("box", (_NONE,))
+            self.box_size = gui.add_vector3(
+                "size (m)", (0.3, 0.3, 0.3), min=(0.01,) * 3, max=(20.0,) * 3, step=0.01
+            )
+            self.box_yaw = gui.add_number("yaw (deg)", 0.0, min=-360.0, max=360.0, step=1.0)
+            self.box_delete = gui.add_button("Delete box", icon=viser.Icon.X)
+            self.box_list = gui.add_markdown("no boxes")
+            self.add_wp = gui.add_button("Add waypoint", icon=viser.Icon.MAP_PIN)
+            self.wp_pick = gui.add_dropdown("waypoint", (_NONE,))
+            self.wp_delete = gui.add_button("Delete waypoint", icon=viser.Icon.X)
+        self.add_box.on_click(g("add box", lambda e: app.add_box(client=e.client)))
+        self.clear_boxes.on_click(g("clear obstacles", lambda e: app.clear_obstacles()))
+        self.box_pick.on_update(g("select box", lambda e: self._picked_box()))
+        self.box_size.on_update(g("resize box", lambda e: self._resize_box(e)))
+        self.box_yaw.on_update(g("turn box", lambda e: self._turn_box(e)))
+        self.box_delete.on_click(g("delete box", lambda e: self._delete_box()))
+        self.add_wp.on_click(g("add waypoint", lambda e: app.add_waypoint(client=e.client)))
+        self.wp_delete.on_click(g("delete waypoint", lambda e: self._delete_waypoint()))
+
+        with gui.add_folder("Layers"):
+            self.toggles = {
+                "voxels": gui.add_checkbox("voxel map", False),
+                "standable": gui.add_checkbox("standable cells", False),
+                "weights": gui.add_checkbox("positional weights", True),
+                "prior": gui.add_checkbox("…include terrain prior", False),
+                "actions": gui.add_checkbox("action weights", True),
+                "global": gui.add_checkbox("global path", True),
+                "local": gui.add_checkbox("local path (trunk poses)", True),
+                "footholds": gui.add_checkbox("footholds", True),
+                "robot": gui.add_checkbox("robot", True),
+            }
+            self.weight_legend = gui.add_html("")
+            self.action_legend = gui.add_html("")
+            self.terrain_legend = gui.add_html("")
+        for key, box in self.toggles.items():
+            box.on_update(
+                g(f"toggle {key}", lambda e, key=key: app.set_layer(key, bool(e.target.value)))
+            )
+
+        with gui.add_folder("Robot"):
+            self.play = gui.add_button("Play / pause", icon=viser.Icon.PLAYER_PLAY)
+            self.frame = gui.add_slider("state", min=0, max=1, step=1, initial_value=0)
+        self.play.on_click(g("play", lambda e: app.toggle_play()))
+        self.frame.on_update(g("scrub", lambda e: app.robot_layer.show(_int(e.target.value, 0))))
+
+        with gui.add_folder("Learning plots", expand_by_default=True):
+            self.plots = PlotsPanel(gui)
+
+        with gui.add_folder("Session", expand_by_default=False):
+            self.scene_pick = gui.add_dropdown(
+                "scene", tuple(n for n, _ in list_scenes()) or ("stairs10",)
+            )
+            self.robot_pick = gui.add_dropdown(
+                "robot", ("(scene default)", *(n for n, _ in list_robots()))
+            )
+            self.voxel = gui.add_number("voxel size (m)", 0.05, min=0.01, max=0.5, step=0.005)
+            self.rebuild = gui.add_button(
+                "Load scene / robot / voxel size", icon=viser.Icon.REFRESH
+            )
+            self.save = gui.add_button("Save session", icon=viser.Icon.DEVICE_FLOPPY)
+            self.load_pick = gui.add_dropdown("saved", (_NONE,))
+            self.load = gui.add_button("Load saved session", icon=viser.Icon.FOLDER_OPEN)
+            self.shot = gui.add_button("Screenshot (PNG)", icon=viser.Icon.CAMERA)
+            self.html = gui.add_button("Export HTML", icon=viser.Icon.FILE_CODE)
+            self.path = gui.add_button("Export path (JSON)", icon=viser.Icon.ROUTE)
+        self.rebuild.on_click(g("switch scene", lambda e: self._rebuild()))
+        self.save.on_click(g("save session", lambda e: self._save(e)))
+        self.load.on_click(g("load session", lambda e: self._load()))
+        self.shot.on_click(g("screenshot", lambda e: app.screenshot(e.client)))
+        self.html.on_click(g("export HTML", lambda e: app.export_html(e.client)))
+        self.path.on_click(g("export path", lambda e: app.export_path(e.client)))
+
+    # ------------------------------------------------------------------ callbacks
+    def _picked(self, handle) -> int | None:
+        v = handle.value
+        if v == _NONE or not isinstance(v, str) or not v.startswith("#"):
+            return None
+        try:
+            return int(v[1:].split()[0])
+        except ValueError:
+            return None
+
+    def _picked_box(self) -> None:
+        oid = self._picked(self.box_pick)
+        if oid is not None:
+            self.app.edit_layer.select(oid)
+
+    def _resize_box(self, e) -> None:
+        oid = self._picked(self.box_pick)
+        if oid is not None and e.client is not None:
+            self.app.resize_obstacle(oid, self.box_size.value)
+
+    def _turn_box(self, e) -> None:
+        oid = self._picked(self.box_pick)
+        if oid is not None and e.client is not None:
+            self.app.turn_obstacle(oid, math.radians(float(self.box_yaw.value)))
+
+    def _delete_box(self) -> None:
+        oid = self._picked(self.box_pick)
+        if oid is not None:
+            self.app.remove_obstacle(oid)
+
+    def _delete_waypoint(self) -> None:
+        wid = self._picked(self.wp_pick)
+        if wid is not None:
+            self.app.remove_waypoint(wid)
+
+    def _rebuild(self) -> None:
+        robot = self.robot_pick.value
+        self.app.switch(
+            scene=self.scene_pick.value,
+            robot=None if robot.startswith("(") else robot,
+            voxel_size=float(self.voxel.value),
+        )
+
+    def _save(self, e) -> None:
+        path = self.app.save()
+        self.app.notify("Session saved", str(path), client=e.client)
+
+    def _load(self) -> None:
+        v = self.load_pick.value
+        if v != _NONE:
+            self.app.load(self.app.export_dir / v)
+
+    # ------------------------------------------------------------------ app → GUI
+    def show_selected(self, oid: int) -> None:
+        box = self.app.session.state.obstacle(oid)
+        label = f"#{oid}"
+        for opt in self.box_pick.options:
+            if opt.startswith(label + " ") or opt == label:
+                self.box_pick.value = opt
+        self.box_size.value = tuple(round(float(v), 3) for v in box.size)
+        self.box_yaw.value = round(math.degrees(box.yaw), 1)
+
+    def show_state(self, state) -> None:
+        boxes = [
+            f"#{oid} ({b.center[0]:.2f}, {b.center[1]:.2f}, {b.center[2]:.2f})"
+            for oid, b in state.obstacles
+        ]
+        options = tuple(boxes) or (_NONE,)
+        if tuple(self.box_pick.options) != options:
+            keep = self.box_pick.value
+            self.box_pick.options = options
+            ids = [o.split()[0] for o in options]
+            if isinstance(keep, str) and keep.split()[0] in ids:
+                self.box_pick.value = options[ids.index(keep.split()[0])]
+        self.box_list.content = (
+            "\n".join(
+                f"- box #{oid}: {b.size[0]:.2f}×{b.size[1]:.2f}×{b.size[2]:.2f} m at "
+                f"({b.center[0]:.2f}, {b.center[1]:.2f}, {b.center[2]:.2f}), "
+                f"yaw {math.degrees(b.yaw):.0f}°"
+                for oid, b in state.obstacles
+            )
+            or "no boxes"
+        )
+        wps = tuple(
+            f"#{wid} ({p.position[0]:.2f}, {p.position[1]:.2f})" for wid, p in state.waypoints
+        ) or (_NONE,)
+        if tuple(self.wp_pick.options) != wps:
+            self.wp_pick.options = wps
+
+    def show_saved(self, names: list[str]) -> None:
+        options = tuple(names) or (_NONE,)
+        if tuple(self.load_pick.options) != options:
+            self.load_pick.options = options
+
+    def show_session(self, session) -> None:
+        names = tuple(self.scene_pick.options)
+        if session.scene.name not in names:
+            self.scene_pick.options = (*names, session.scene.name)
+        self.scene_pick.value = session.scene.name
+        if session.robot.name in self.robot_pick.options:
+            self.robot_pick.value = session.robot.name
+        self.voxel.value = float(session.world.voxel_size)
+
+    def set_frames(self, n: int) -> None:
+        self.frame.max = max(1, n - 1)
+        self.frame.value = max(0, n - 1)
+
+
+def _int(value, default: int) -> int:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        return default
+    return int(v) if np.isfinite(v) else default

@@ -1,0 +1,330 @@
+"""The operator's handles on the edit state: start and goal gizmos (position and yaw), virtual
+obstacle boxes with their gizmos, waypoint gizmos; and the pump that turns drags into session
+edits at a bounded rate (only the latest pose of a drag is sent; drag end is sent at once)."""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from collections.abc import Callable
+
+import numpy as np
+import viser
+import viser.transforms as vtf
+
+from ..errors import HyperGuiderError, SessionError
+
+log = logging.getLogger(__name__)
+
+START_COLOR = (40, 190, 80)
+GOAL_COLOR = (220, 50, 50)
+BOX_COLOR = (235, 140, 40)
+SELECTED_COLOR = (250, 200, 40)
+WAYPOINT_COLOR = (120, 80, 220)
+
+
+def finite_vector(value, n: int, what: str) -> np.ndarray:
+    """`value` as n finite floats, or SessionError naming `what` (client input is untrusted)."""
+    try:
+        v = np.asarray(value, dtype=float).reshape(-1)
+    except (TypeError, ValueError):
+        raise SessionError(f"{what} must be {n} numbers, got {value!r}") from None
+    if v.shape != (n,) or not np.all(np.isfinite(v)):
+        raise SessionError(f"{what} must be {n} finite numbers, got {np.asarray(value).tolist()}")
+    return v
+
+
+def yaw_from_wxyz(wxyz) -> float:
+    """Heading about world z of a gizmo's quaternion (its roll and pitch are dropped)."""
+    q = finite_vector(wxyz, 4, "orientation")
+    norm = float(np.linalg.norm(q))
+    if norm < 1e-9:
+        raise SessionError("orientation quaternion is zero")
+    w, x, y, z = q / norm
+    return math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+
+
+def yaw_wxyz(yaw: float) -> np.ndarray:
+    return vtf.SO3.from_z_radians(float(yaw)).wxyz
+
+
+class EditPump:
+    """Sends the latest pending edit per key at most every `interval` seconds (drag end: now).
+
+    Edits run on the pump's own thread, so a gizmo callback never waits for the session."""
+
+    def __init__(
+        self, on_error: Callable[[str, BaseException, bool], None], interval: float = 0.1
+    ) -> None:
+        self.interval = float(interval)
+        self.on_error = on_error
+        self._cond = threading.Condition()
+        self._pending: dict[str, tuple[Callable[[], None], bool]] = {}
+        self._last: dict[str, float] = {}
+        self._busy = False
+        self._closed = False
+        self.sent = 0
+        """Edits actually sent to the session (for tests and measurements)."""
+        self._thread = threading.Thread(target=self._loop, name="hyperguider-edits", daemon=True)
+        self._thread.start()
+
+    def submit(self, key: str, fn: Callable[[], None], *, final: bool = False) -> None:
+        with self._cond:
+            prev = self._pending.get(key)
+            self._pending[key] = (fn, final or (prev is not None and prev[1]))
+            if final:
+                self._last.pop(key, None)
+            self._cond.notify_all()
+
+    def flush(self, timeout: float = 5.0) -> bool:
+        """Wait until every pending edit was sent (tests, render)."""
+        deadline = time.monotonic() + timeout
+        with self._cond:
+            while self._pending or self._busy:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    return False
+                self._cond.wait(min(left, 0.05))
+            return True
+
+    def close(self) -> None:
+        with self._cond:
+            self._closed = True
+            self._cond.notify_all()
+
+    def _loop(self) -> None:
+        while True:
+            with self._cond:
+                while True:
+                    if self._closed:
+                        return
+                    now = time.monotonic()
+                    due = None
+                    wait = None
+                    for key, (_, final) in self._pending.items():
+                        t = self._last.get(key, -1e9) + (0.0 if final else self.interval)
+                        if t <= now:
+                            due = key
+                            break
+                        wait = t - now if wait is None else min(wait, t - now)
+                    if due is not None:
+                        fn, final = self._pending.pop(due)
+                        self._last[due] = now
+                        self._busy = True
+                        break
+                    self._cond.wait(wait)
+            try:
+                fn()
+                self.sent += 1
+            except HyperGuiderError as exc:
+                self.on_error(due, exc, final)
+            except Exception as exc:  # never let a bad edit stop the pump
+                log.exception("edit %s failed", due)
+                self.on_error(due, exc, final)
+            finally:
+                with self._cond:
+                    self._busy = False
+                    self._cond.notify_all()
+
+
+class EditLayer:
+    """Draws the edit state as gizmos and turns gizmo drags into session edits."""
+
+    def __init__(self, server: viser.ViserServer, app) -> None:
+        self.server = server
+        self.app = app
+        self.pump = EditPump(self._edit_failed)
+        self.dragging: set[str] = set()
+        self._lock = threading.RLock()
+        self.gizmos: dict[str, viser.TransformControlsHandle] = {}
+        self.visuals: dict[str, list] = {}
+        self.boxes: dict[int, object] = {}
+        self.drawn: dict[str, object] = {}
+        self.selected: int | None = None
+        self.scale = 0.4
+        self.on_select: Callable[[int], None] | None = None
+
+    # ------------------------------------------------------------------ drags → edits
+    def drag(self, key: str, position, wxyz, phase: str = "update") -> None:
+        """What a gizmo callback does: queue the edit for `key` at this pose.
+
+        key: "start", "goal", "obstacle:<id>" or "waypoint:<id>"; phase: start/update/end."""
+        with self._lock:
+            if phase == "start":
+                self.dragging.add(key)
+                return
+            if phase == "end":
+                self.dragging.discard(key)
+        session = self.app.session
+        final = phase == "end"
+        try:
+            pos = finite_vector(position, 3, f"{key} position")
+            yaw = yaw_from_wxyz(wxyz)
+        except SessionError as exc:
+            self._edit_failed(key, exc, final)
+            return
+
+        def send() -> None:
+            if self.app.session is not session:
+                return  # the scene was switched meanwhile
+            kind, _, ident = key.partition(":")
+            if kind == "start":
+                session.set_start(pos, yaw)
+            elif kind == "goal":
+                session.set_goal(pos, yaw)
+            elif kind == "obstacle":
+                session.move_obstacle(int(ident), pos, yaw)
+            elif kind == "waypoint":
+                session.move_waypoint(int(ident), pos)
+            else:
+                raise SessionError(f"unknown handle {key!r}")
+            self.app.clear_edit_error()
+
+        self.pump.submit(key, send, final=final)
+
+    def _edit_failed(self, key: str, exc: BaseException, final: bool) -> None:
+        self.app.report_error(f"{key}: {exc}", notify=final)
+        if final:
+            self.drawn.pop(key, None)  # put the gizmo back where the session has it
+            self.app.request_redraw("state")
+
+    def _gizmo(
+        self, key: str, name: str, pose_pos, yaw: float, **kw
+    ) -> viser.TransformControlsHandle:
+        g = self.server.scene.add_transform_controls(
+            name,
+            scale=self.scale,
+            position=np.asarray(pose_pos, dtype=float),
+            wxyz=yaw_wxyz(yaw),
+            depth_test=False,
+            line_width=3.0,
+            **kw,
+        )
+
+        @g.on_update
+        async def _(event: viser.TransformControlsEvent) -> None:
+            # Async: runs in order on the event loop and only queues (no waiting here).
+            self.drag(key, event.target.position, event.target.wxyz, event.phase)
+
+        self.gizmos[key] = g
+        return g
+
+    # ------------------------------------------------------------------ state → drawing
+    def clear(self) -> None:
+        with self._lock:
+            for g in self.gizmos.values():
+                g.remove()
+            self.gizmos.clear()
+            self.visuals.clear()
+            self.boxes.clear()
+            self.drawn.clear()
+            self.selected = None
+
+    def _remove(self, key: str) -> None:
+        g = self.gizmos.pop(key, None)
+        if g is not None:
+            g.remove()  # children (markers, boxes) go with it
+        self.visuals.pop(key, None)
+        self.drawn.pop(key, None)
+
+    def _place(self, key: str, position, yaw: float) -> None:
+        if key in self.dragging:
+            return
+        g = self.gizmos[key]
+        g.position = np.asarray(position, dtype=float)
+        g.wxyz = yaw_wxyz(yaw)
+
+    def _marker(self, key: str, name: str, color, label: str, heading: bool) -> None:
+        items = [
+            self.server.scene.add_icosphere(
+                f"{name}/marker", radius=self.scale * 0.12, color=color
+            ),
+            self.server.scene.add_label(f"{name}/label", label, position=(0, 0, self.scale * 0.35)),
+        ]
+        if heading:
+            items.append(
+                self.server.scene.add_arrows(
+                    f"{name}/heading",
+                    np.array([[[0, 0, 0], [self.scale * 0.9, 0, 0]]], np.float32),
+                    colors=color,
+                    shaft_radius=self.scale * 0.03,
+                    head_radius=self.scale * 0.07,
+                    head_length=self.scale * 0.15,
+                )
+            )
+        self.visuals[key] = items
+
+    def sync(self, state, voxel_size: float) -> None:
+        """Make the gizmos match `state` (gizmos being dragged keep the operator's pose)."""
+        with self._lock:
+            self.scale = max(0.25, 6 * voxel_size)
+            for key, pose, color in (
+                ("start", state.start, START_COLOR),
+                ("goal", state.goal, GOAL_COLOR),
+            ):
+                if key not in self.gizmos:
+                    self._gizmo(key, f"/edit/{key}", pose.position, pose.yaw, disable_sliders=True)
+                    self._marker(key, f"/edit/{key}", color, key, heading=True)
+                    self.drawn[key] = pose
+                elif self.drawn.get(key) != pose:
+                    self._place(key, pose.position, pose.yaw)
+                    self.drawn[key] = pose
+            boxes = dict(state.obstacles)
+            for oid in [k for k in self.boxes if k not in boxes]:
+                self._remove(f"obstacle:{oid}")
+                self.boxes.pop(oid, None)
+                if self.selected == oid:
+                    self.selected = None
+            for oid, box in boxes.items():
+                key = f"obstacle:{oid}"
+                name = f"/edit/obstacles/o{oid}"
+                if key not in self.gizmos:
+                    self._gizmo(key, name, box.center, box.yaw, disable_sliders=True)
+                    handle = self.server.scene.add_box(
+                        f"{name}/box",
+                        color=SELECTED_COLOR if oid == self.selected else BOX_COLOR,
+                        dimensions=tuple(box.size),
+                        opacity=0.75,
+                    )
+
+                    @handle.on_click
+                    def _(event, oid=oid) -> None:
+                        self.select(oid)
+
+                    self.boxes[oid] = handle
+                    self.drawn[key] = box
+                elif self.drawn.get(key) != box:
+                    self._place(key, box.center, box.yaw)
+                    self.boxes[oid].dimensions = tuple(float(v) for v in box.size)
+                    self.drawn[key] = box
+            wps = dict(state.waypoints)
+            for key in [k for k in self.gizmos if k.startswith("waypoint:")]:
+                if int(key.split(":")[1]) not in wps:
+                    self._remove(key)
+            for n, (wid, pose) in enumerate(state.waypoints):
+                key = f"waypoint:{wid}"
+                name = f"/edit/waypoints/w{wid}"
+                if key not in self.gizmos:
+                    self._gizmo(
+                        key, name, pose.position, 0.0, disable_rotations=True, disable_sliders=True
+                    )
+                    self._marker(key, name, WAYPOINT_COLOR, f"waypoint {n + 1}", heading=False)
+                    self.drawn[key] = pose
+                elif self.drawn.get(key) != pose:
+                    self._place(key, pose.position, 0.0)
+                    self.drawn[key] = pose
+
+    def select(self, oid: int | None) -> None:
+        """Highlight obstacle `oid` (the GUI's size/yaw fields act on it)."""
+        with self._lock:
+            for k, h in self.boxes.items():
+                h.color = SELECTED_COLOR if k == oid else BOX_COLOR
+            self.selected = oid if oid in self.boxes else None
+        cb = self.on_select
+        if cb is not None and self.selected is not None:
+            cb(self.selected)
+
+    def close(self) -> None:
+        self.pump.close()

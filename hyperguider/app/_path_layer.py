@@ -1,0 +1,156 @@
+"""The planned paths: the global path (voxel cells), the local path's trunk poses and
+footholds, and a faint preview of global plans of the run in progress."""
+
+from __future__ import annotations
+
+import numpy as np
+import viser
+import viser.transforms as vtf
+
+GLOBAL_COLOR = (40, 110, 230)
+PREVIEW_COLOR = (150, 180, 235)
+TRUNK_COLOR = (240, 120, 30)
+LEG_COLORS = np.array([(220, 50, 50), (50, 160, 60), (230, 180, 20), (150, 60, 200)], np.uint8)
+"""FL, FR, RL, RR."""
+
+
+def polyline(points: np.ndarray) -> np.ndarray:
+    """(N-1, 2, 3) segments joining consecutive points (viser's line-segment layout)."""
+    p = np.asarray(points, dtype=np.float32).reshape(-1, 3)
+    if len(p) < 2:
+        return np.zeros((0, 2, 3), np.float32)
+    return np.stack([p[:-1], p[1:]], axis=1)
+
+
+def footholds(states) -> tuple[np.ndarray, np.ndarray]:
+    """Distinct foot contact points of a local path (to the millimetre) and their leg index."""
+    if not states:
+        return np.zeros((0, 3)), np.zeros(0, np.int64)
+    feet = np.concatenate([np.asarray(s.feet, dtype=float).reshape(4, 3) for s in states])
+    on = np.concatenate(
+        [
+            np.asarray(getattr(s, "on_surface", np.ones(4, bool)), dtype=bool).reshape(4)
+            for s in states
+        ]
+    )
+    legs = np.tile(np.arange(4), len(states))
+    key = np.round(feet, 3)
+    keep = on & np.all(np.isfinite(key), axis=1)
+    key, legs, feet = key[keep], legs[keep], feet[keep]
+    _, first = np.unique(np.column_stack([key, legs]), axis=0, return_index=True)
+    first.sort()
+    return feet[first], legs[first]
+
+
+class PathLayer:
+    """Draws one PlanResult at a time (all of its parts in one atomic update)."""
+
+    def __init__(self, server: viser.ViserServer) -> None:
+        self.server = server
+        self.show = {"global": True, "local": True, "footholds": True}
+        self.handles: dict[str, object] = {}
+        self.drawn_version: int | None = None
+        self.global_points = np.zeros((0, 3))
+        self.trunk_points = np.zeros((0, 3))
+
+    def _put(self, key: str, handle) -> None:
+        """Keep `handle` as layer `key`; a node re-added under the same name was already
+        replaced by viser, so only a differently named (or dropped) old node is removed."""
+        old = self.handles.pop(key, None)
+        if old is not None and old is not handle and (handle is None or old.name != handle.name):
+            old.remove()
+        if handle is not None:
+            self.handles[key] = handle
+
+    def set_visible(self, key: str, visible: bool) -> None:
+        self.show[key] = bool(visible)
+        for name in [n for n in self.handles if n.startswith(key)]:
+            self.handles[name].visible = bool(visible)
+
+    def clear(self) -> None:
+        for h in self.handles.values():
+            h.remove()
+        self.handles.clear()
+        self.drawn_version = None
+        self.global_points = np.zeros((0, 3))
+        self.trunk_points = np.zeros((0, 3))
+
+    def draw_preview(self, points: np.ndarray, voxel: float) -> None:
+        """A global plan of the run in progress: drawn thin and pale, never mixed into a result."""
+        seg = polyline(points)
+        self._put(
+            "preview",
+            self.server.scene.add_line_segments(
+                "/path/preview", seg, PREVIEW_COLOR, thickness=voxel * 0.15
+            )
+            if len(seg)
+            else None,
+        )
+
+    def clear_preview(self) -> None:
+        self._put("preview", None)
+
+    def draw_result(self, result, spec) -> None:
+        """The global path, trunk poses and footholds of one completed result."""
+        vs = spec.voxel_size
+        cells = result.global_plan.cells if result.global_plan is not None else np.zeros((0, 3))
+        self.global_points = (
+            spec.index_to_world(np.asarray(cells)) if len(cells) else np.zeros((0, 3))
+        )
+        states = result.states
+        self.trunk_points = (
+            np.array([s.position for s in states], dtype=float) if states else np.zeros((0, 3))
+        )
+        seg = polyline(self.global_points)
+        self._put(
+            "global",
+            self.server.scene.add_line_segments(
+                "/path/global", seg, GLOBAL_COLOR, thickness=vs * 0.3, visible=self.show["global"]
+            )
+            if len(seg)
+            else None,
+        )
+        seg = polyline(self.trunk_points)
+        self._put(
+            "local_line",
+            self.server.scene.add_line_segments(
+                "/path/local_line", seg, TRUNK_COLOR, thickness=vs * 0.2, visible=self.show["local"]
+            )
+            if len(seg)
+            else None,
+        )
+        if states:
+            step = max(1, len(states) // 40)
+            picked = states[::step]
+            wxyz = np.array([vtf.SO3.from_matrix(np.asarray(s.rotation)).wxyz for s in picked])
+            pos = np.array([s.position for s in picked], dtype=np.float32)
+            self._put(
+                "local_poses",
+                self.server.scene.add_batched_axes(
+                    "/path/local_poses",
+                    batched_wxyzs=wxyz.astype(np.float32),
+                    batched_positions=pos,
+                    axes_length=vs * 2.0,
+                    axes_radius=vs * 0.12,
+                    visible=self.show["local"],
+                ),
+            )
+        else:
+            self._put("local_poses", None)
+        feet, legs = footholds(states)
+        self._put(
+            "footholds",
+            self.server.scene.add_point_cloud(
+                "/path/footholds",
+                feet.astype(np.float32),
+                colors=LEG_COLORS[legs],
+                point_size=vs * 0.35,
+                point_shape="circle",
+                precision="float32",
+                visible=self.show["footholds"],
+            )
+            if len(feet)
+            else None,
+        )
+        self.clear_preview()
+        self.drawn_version = result.version

@@ -1,0 +1,215 @@
+"""The robot's digital twin: its URDF with the real meshes (ViserUrdf), posed from local-path
+states, and a player that walks it along the final local path (play/pause, scrub)."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from pathlib import Path
+
+import numpy as np
+import viser
+import viser.transforms as vtf
+
+from ..errors import RobotError
+
+log = logging.getLogger(__name__)
+
+_URDF_CACHE: dict[str, object] = {}
+_URDF_LOCKS: dict[str, threading.Lock] = {}
+_CACHE_LOCK = threading.Lock()
+
+
+def load_urdf(name: str):
+    """The yourdfpy URDF of a built-in robot with its meshes, loaded once per process (≈2.4 s for
+    go1's Collada meshes). Returns (urdf, lock): ViserUrdf mutates the URDF on update_cfg, so
+    every pose update holds the lock."""
+    import yourdfpy
+
+    from ..robot import package_share_dir, urdf_path
+
+    with _CACHE_LOCK:
+        lock = _URDF_LOCKS.setdefault(name, threading.Lock())
+    with lock:
+        if name not in _URDF_CACHE:
+            path = Path(urdf_path(name))
+            share = Path(package_share_dir())
+
+            def handler(fname: str) -> str:
+                if fname.startswith("package://"):
+                    return str(share / fname[len("package://") :])
+                return yourdfpy.filename_handler_magic(fname, dir=path.parent)
+
+            try:
+                urdf = yourdfpy.URDF.load(
+                    str(path), filename_handler=handler, load_meshes=True, build_scene_graph=True
+                )
+                if urdf.scene is not None:
+                    for key, geom in list(urdf.scene.geometry.items()):
+                        urdf.scene.geometry[key] = simplify_for_display(geom)
+                _URDF_CACHE[name] = urdf
+            except Exception as exc:  # yourdfpy raises many kinds on a broken file
+                raise RobotError(
+                    f"cannot load the meshes of robot {name!r} from {path}: {exc}"
+                ) from exc
+    return _URDF_CACHE[name], lock
+
+
+DISPLAY_CELL = 0.004
+"""Vertex-clustering cell (m) for the robot's display meshes: go1's Collada meshes hold 685k
+triangles, which software WebGL renders at ~10 s a frame; clustered they keep their shape."""
+
+
+def simplify_for_display(mesh, cell: float = DISPLAY_CELL, min_faces: int = 4000):
+    """A lighter copy of a trimesh for drawing (vertex clustering, one colour per mesh)."""
+    import trimesh
+
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) < min_faces:
+        return mesh
+    v = np.asarray(mesh.vertices, dtype=float)
+    f = np.asarray(mesh.faces, dtype=np.int64)
+    keys = np.floor(v / cell).astype(np.int64)
+    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    centres = np.zeros((len(counts), 3))
+    np.add.at(centres, inverse, v)
+    centres /= counts[:, None]
+    nf = inverse[f]
+    ok = (nf[:, 0] != nf[:, 1]) & (nf[:, 1] != nf[:, 2]) & (nf[:, 0] != nf[:, 2])
+    nf = np.unique(np.sort(nf[ok], axis=1), axis=0, return_index=True)[1]
+    faces = inverse[f][ok][np.sort(nf)]
+    try:
+        color = np.asarray(mesh.visual.main_color, dtype=np.uint8)
+    except (AttributeError, ValueError):
+        color = np.array([160, 160, 170, 255], np.uint8)
+    out = trimesh.Trimesh(centres, faces, process=False)
+    out.visual.face_colors = np.tile(color, (len(faces), 1))
+    return out
+
+
+def joint_permutation(robot, urdf_joint_names) -> np.ndarray:
+    """perm such that cfg = joints.reshape(12)[perm] is in the URDF's actuated-joint order
+    (entries -1: a joint the legs don't drive, held at 0)."""
+    flat = {
+        jn: 3 * i + j for i, leg in enumerate(robot.legs) for j, jn in enumerate(leg.joint_names)
+    }
+    return np.array([flat.get(n, -1) for n in urdf_joint_names], dtype=np.int64)
+
+
+class RobotLayer:
+    """One ViserUrdf under /robot; `show(state)` poses it; a player thread animates the path."""
+
+    FPS = 25.0
+
+    def __init__(self, server: viser.ViserServer) -> None:
+        self.server = server
+        self.robot = None
+        self.urdf = None
+        self._urdf_lock = threading.Lock()
+        self.viser_urdf = None
+        self.root = None
+        self.perm = np.zeros(0, np.int64)
+        self.states: tuple = ()
+        self.frame = 0
+        self.playing = False
+        self.visible = True
+        self.on_frame = None
+        """Called with the frame index when the player advances (the app moves its slider)."""
+        self._lock = threading.RLock()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(
+            target=self._play_loop, name="hyperguider-player", daemon=True
+        )
+        self._thread.start()
+
+    def load(self, robot, start_pose=None) -> None:
+        """Show `robot` (a Quadruped); replaces any robot on show."""
+        from viser.extras import ViserUrdf
+
+        urdf, lock = load_urdf(robot.name)
+        with self._lock:
+            self.remove()
+            self.robot = robot
+            self.urdf, self._urdf_lock = urdf, lock
+            self.root = self.server.scene.add_frame("/robot", show_axes=False, visible=self.visible)
+            with lock:
+                self.viser_urdf = ViserUrdf(self.server, urdf, root_node_name="/robot")
+            self.perm = joint_permutation(robot, self.viser_urdf.get_actuated_joint_names())
+            if start_pose is not None:
+                self.root.position = np.asarray(start_pose.position, dtype=float)
+                self.root.wxyz = vtf.SO3.from_z_radians(start_pose.yaw).wxyz
+                self._set_joints(self._nominal_joints())
+
+    def _nominal_joints(self) -> np.ndarray:
+        robot = self.robot
+        for attr in ("nominal_joints", "standing_joints"):
+            q = getattr(robot, attr, None)
+            if q is not None:
+                try:
+                    return np.asarray(q, dtype=float).reshape(12)
+                except ValueError:
+                    pass
+        return np.zeros(12)
+
+    def remove(self) -> None:
+        with self._lock:
+            if self.root is not None:  # the URDF's frames and meshes are its children
+                self.root.remove()
+            self.viser_urdf = None
+            self.root = None
+            self.states = ()
+            self.frame = 0
+
+    def _set_joints(self, joints: np.ndarray) -> None:
+        j = np.asarray(joints, dtype=float).reshape(-1)
+        cfg = np.where(self.perm >= 0, j[np.clip(self.perm, 0, len(j) - 1)], 0.0)
+        with self._urdf_lock:
+            self.viser_urdf.update_cfg(cfg)
+
+    def set_states(self, states) -> None:
+        """A new local path to animate; shows its last state (the goal) until played."""
+        with self._lock:
+            self.states = tuple(states)
+            self.frame = max(0, len(self.states) - 1) if not self.playing else 0
+            if self.states:
+                self.show(self.frame)
+
+    def show(self, frame: int) -> None:
+        """Pose the twin at local-path state `frame` (clamped), in one atomic scene update."""
+        with self._lock:
+            if self.viser_urdf is None or not self.states:
+                return
+            k = int(np.clip(int(frame), 0, len(self.states) - 1))
+            s = self.states[k]
+            self.frame = k
+            with self.server.atomic():
+                self.root.position = np.asarray(s.position, dtype=float)
+                self.root.wxyz = vtf.SO3.from_matrix(np.asarray(s.rotation, dtype=float)).wxyz
+                self._set_joints(np.asarray(s.joints))
+
+    def set_visible(self, visible: bool) -> None:
+        self.visible = bool(visible)
+        with self._lock:
+            if self.root is not None:
+                self.root.visible = self.visible
+
+    def _play_loop(self) -> None:
+        while not self._stop.wait(1.0 / self.FPS):
+            if not self.playing:
+                continue
+            try:
+                with self._lock:
+                    n = len(self.states)
+                    if n == 0:
+                        continue
+                    k = (self.frame + 1) % n
+                cb = self.on_frame
+                if cb is not None:
+                    cb(k)  # the app moves its slider, whose callback shows the frame
+                else:
+                    self.show(k)
+            except Exception:  # the player must survive a removed scene node
+                log.exception("robot player step failed")
+
+    def close(self) -> None:
+        self._stop.set()

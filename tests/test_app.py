@@ -1,0 +1,230 @@
+"""The operator app's wiring without a browser: the same handlers the GUI and gizmos call,
+checked against the Session and the scene handles the app keeps."""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from _app_scenes import tiny_scene
+
+from hyperguider.app import OperatorApp, free_port
+from hyperguider.errors import SessionError
+from hyperguider.session import Session
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory):
+    session = Session(tiny_scene())
+    a = OperatorApp(
+        session=session, port=free_port(), export_dir=tmp_path_factory.mktemp("exports")
+    )
+    assert a.wait_drawn(60)
+    yield a
+    a.close()
+
+
+def _settle(app) -> None:
+    assert app.edit_layer.pump.flush(10)
+    assert app.wait_drawn(60)
+
+
+def test_binds_loopback_and_draws_every_layer(app):
+    assert app.server.get_host() == "127.0.0.1"
+    assert len(app.scene_layer.handles) == len(app.session.scene.meshes)
+    assert {"start", "goal"} <= set(app.edit_layer.gizmos)
+    snap = app.session.snapshot()
+    assert snap.result is not None
+    assert app.path_layer.drawn_version == snap.state.version
+    assert {"global", "local_line", "local_poses", "footholds"} <= set(app.path_layer.handles)
+    assert app.robot_layer.viser_urdf is not None
+    assert sorted(app.robot_layer.perm.tolist()) == list(range(12))
+    assert app.controls.plots.rows == len(snap.history) >= 1
+    assert "idle" in app.controls.status.content
+
+
+def test_goal_drag_end_replans_and_redraws(app):
+    before = app.session.state.version
+    app.edit_layer.drag("goal", (1.4, 0.3, 0.28), (math.cos(0.2), 0, 0, math.sin(0.2)), "end")
+    _settle(app)
+    state = app.session.state
+    assert state.version == before + 1
+    assert state.goal.position[1] == pytest.approx(0.3)
+    assert state.goal.yaw == pytest.approx(0.4)
+    assert app.path_layer.drawn_version == state.version
+    assert np.linalg.norm(app.path_layer.global_points[-1][:2] - [1.4, 0.3]) < 0.1
+
+
+def test_drag_updates_are_coalesced_to_a_bounded_rate(app):
+    sent = app.edit_layer.pump.sent
+    v0 = app.session.state.version
+    t0 = time.monotonic()
+    app.edit_layer.drag("goal", None, None, "start")
+    for k in range(30):
+        app.edit_layer.drag("goal", (1.4, 0.3 - 0.01 * k, 0.28), (1, 0, 0, 0), "update")
+    app.edit_layer.drag("goal", (1.4, -0.2, 0.28), (1, 0, 0, 0), "end")
+    _settle(app)
+    elapsed = time.monotonic() - t0
+    n = app.edit_layer.pump.sent - sent
+    assert n <= 2 + elapsed / app.edit_layer.pump.interval
+    assert n < 10
+    assert app.session.state.goal.position[1] == pytest.approx(-0.2)
+    assert app.session.state.version - v0 == n
+
+
+@pytest.mark.parametrize(
+    "position, wxyz",
+    [
+        ((math.nan, 0.0, 0.28), (1, 0, 0, 0)),
+        ((1.0, 0.0, 0.28), (math.inf, 0, 0, 0)),
+        ("junk", None),
+    ],
+)
+def test_garbage_pose_from_a_client_is_rejected_and_the_app_keeps_working(app, position, wxyz):
+    goal = app.session.state.goal
+    app.edit_layer.drag("goal", position, wxyz, "end")
+    _settle(app)
+    assert app.session.state.goal == goal
+    assert "⚠ goal:" in app.controls.status.content and "must be" in app.controls.status.content
+    # The operator's gizmo is put back where the session has the goal.
+    assert np.allclose(app.edit_layer.gizmos["goal"].position, goal.position)
+    app.edit_layer.drag("goal", (1.4, 0.1, 0.28), (1, 0, 0, 0), "end")
+    _settle(app)
+    assert app.session.state.goal.position[1] == pytest.approx(0.1)
+    assert "⚠" not in app.controls.status.content
+
+
+def test_pose_inside_geometry_is_reported_not_raised(app):
+    goal = app.session.state.goal
+    app.edit_layer.drag("goal", (0.5, 0.55, 0.05), (1, 0, 0, 0), "end")
+    _settle(app)
+    assert app.session.state.goal == goal
+    assert "inside" in app.controls.status.content
+
+
+def test_add_resize_turn_delete_box(app):
+    n = len(app.session.state.obstacles)
+    oid = app.add_box(size=(0.2, 0.2, 0.2))
+    _settle(app)
+    box = app.session.state.obstacle(oid)
+    assert len(app.session.state.obstacles) == n + 1
+    assert box.center[2] == pytest.approx(0.1, abs=0.01)  # resting on the ground
+    assert oid in app.edit_layer.boxes and f"obstacle:{oid}" in app.edit_layer.gizmos
+    assert any(o.startswith(f"#{oid} ") for o in app.controls.box_pick.options)
+    app.resize_obstacle(oid, (0.3, 0.1, 0.2))
+    app.turn_obstacle(oid, 0.5)
+    _settle(app)
+    box = app.session.state.obstacle(oid)
+    assert box.size == (0.3, 0.1, 0.2) and box.yaw == pytest.approx(0.5)
+    assert tuple(app.edit_layer.boxes[oid].dimensions) == pytest.approx((0.3, 0.1, 0.2))
+    with pytest.raises(SessionError):
+        app.resize_obstacle(oid, (math.nan, 1, 1))
+    # What a GUI callback does with the same garbage: reported, never raised.
+    event = SimpleNamespace(client=None, target=None)
+    app.guard("resize box", lambda e: app.resize_obstacle(oid, (math.nan, 1, 1)))(event)
+    app.edit_layer.drag(f"obstacle:{oid}", (0.9, -0.4, 0.1), (1, 0, 0, 0), "end")
+    _settle(app)
+    assert app.session.state.obstacle(oid).center[:2] == pytest.approx((0.9, -0.4))
+    app.remove_obstacle(oid)
+    _settle(app)
+    assert oid not in app.edit_layer.boxes
+    assert len(app.session.state.obstacles) == n
+
+
+def test_waypoint_add_drag_remove(app):
+    wid = app.add_waypoint()
+    _settle(app)
+    assert f"waypoint:{wid}" in app.edit_layer.gizmos
+    app.edit_layer.drag(f"waypoint:{wid}", (0.5, -0.3, 0.28), (1, 0, 0, 0), "end")
+    _settle(app)
+    assert app.session.state.waypoint(wid).position[:2] == pytest.approx((0.5, -0.3))
+    d = np.linalg.norm(app.path_layer.global_points[:, :2] - [0.5, -0.3], axis=1)
+    assert d.min() < 0.06  # the drawn path passes the waypoint
+    app.remove_waypoint(wid)
+    _settle(app)
+    assert f"waypoint:{wid}" not in app.edit_layer.gizmos
+
+
+def test_undo_redo_and_stale_results_are_never_drawn(app):
+    goal = app.session.state.goal
+    app.edit_layer.drag("goal", (1.3, 0.2, 0.28), (1, 0, 0, 0), "end")
+    _settle(app)
+    assert app.undo()
+    _settle(app)
+    assert app.session.state.goal == goal
+    assert app.path_layer.drawn_version == app.session.state.version
+    drawn = app.path_layer.drawn_version
+    snap = app.session.snapshot()
+    stale = SimpleNamespace(
+        state=SimpleNamespace(version=snap.state.version + 1), result=snap.result
+    )
+    app._drawn_result = None
+    app._draw_result(stale)
+    assert app.path_layer.drawn_version == drawn
+    assert app.redo()
+    _settle(app)
+
+
+def test_learn_fills_plots_and_layers_toggle(app):
+    app.learn(2)
+    _settle(app)
+    assert app.controls.plots.rows >= 1
+    assert len(app.controls.plots.handles[0].data[0]) == app.controls.plots.rows
+    app.set_layer("voxels", True)
+    app.set_layer("standable", True)
+    _settle(app)
+    assert app.map_layer.counts["voxels"] > 0 and app.map_layer.counts["standable"] > 0
+    assert app.map_layer.handles["voxels"].visible
+    app.set_layer("voxels", False)
+    assert not app.map_layer.handles["voxels"].visible
+    app.reset_weights()
+    _settle(app)
+    with pytest.raises(SessionError):
+        app.set_layer("nonsense", True)
+
+
+def test_robot_player_scrubs_and_plays(app):
+    n = len(app.session.snapshot().result.states)
+    app.controls.frame.value = 0
+    assert app.robot_layer.frame == 0
+    p0 = app.robot_layer.root.position.copy()
+    app.controls.frame.value = n - 1
+    assert app.robot_layer.frame == n - 1
+    assert not np.allclose(app.robot_layer.root.position, p0)
+    assert app.toggle_play()
+    time.sleep(0.5)
+    assert not app.toggle_play()
+    assert app.controls.frame.value == app.robot_layer.frame
+
+
+def test_save_load_and_exports(app):
+    app.edit_layer.drag("goal", (1.4, -0.1, 0.28), (1, 0, 0, 0), "end")
+    _settle(app)
+    saved_goal = app.session.state.goal
+    folder = app.save("roundtrip")
+    assert (folder / "session.json").exists() and (folder / "weights.npz").exists()
+    app.edit_layer.drag("goal", (1.4, 0.2, 0.28), (1, 0, 0, 0), "end")
+    _settle(app)
+    app.load(folder)
+    _settle(app)
+    assert app.session.state.goal == saved_goal
+    with pytest.raises(SessionError):
+        app.load("/etc")  # only the export folder
+    doc = json.loads(app.export_path().read_text())
+    assert len(doc["states"]) == len(app.session.snapshot().result.states)
+    assert np.asarray(doc["states"][0]["joints"]).shape == (4, 3)
+    assert "<html" in app.export_html().read_text().lower()
+
+
+def test_switch_scene_swaps_the_session(app):
+    old = app.session
+    app.switch(scene=tiny_scene("tiny2", goal_y=0.3), wait=True)
+    assert app.session is not old and app.session.scene.name == "tiny2"
+    assert app.wait_drawn(60)
+    assert app.path_layer.drawn_version == app.session.state.version
+    with pytest.raises(SessionError):
+        old.plan()  # closed
