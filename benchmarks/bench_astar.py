@@ -203,7 +203,8 @@ def _rss_bytes() -> int:
 
 
 def time_ours(graph: BenchGraph, repeat: int) -> tuple[GridPath, float, float, int]:
-    """(path, first-call seconds (cache load), best seconds, tracemalloc peak bytes)."""
+    """(path, first-call seconds (cache load), best seconds, tracemalloc peak bytes of a call
+    with warm per-thread buffers)."""
     tiny = np.ones((2, 2, 2), dtype=bool)
     t0 = time.perf_counter()
     grid_astar(tiny, (0, 0, 0), (1, 1, 1), action_weights={((0, 0, 0), (1, 1, 1)): 1.0})
@@ -220,6 +221,18 @@ def time_ours(graph: BenchGraph, repeat: int) -> tuple[GridPath, float, float, i
     peak = tracemalloc.get_traced_memory()[1]
     tracemalloc.stop()
     return path, warm, best, peak
+
+
+def kept_buffer_bytes() -> int:
+    """Bytes of the work buffers `grid_astar` keeps for this thread between calls (allocated
+    before the tracemalloc window above, so not in its peak)."""
+    import importlib
+
+    module = importlib.import_module("hyperguider.planning.grid_astar")
+    bufs = getattr(getattr(module, "_local", None), "bufs", None)
+    if bufs is None:
+        return 0
+    return sum(v.nbytes for v in vars(bufs).values() if isinstance(v, np.ndarray))
 
 
 _COLD_SNIPPET = """
@@ -303,6 +316,7 @@ def main(argv: list[str] | None = None) -> None:
 
     graph = build_graph(args.source)
     path, warm, ours, ours_peak = time_ours(graph, args.repeat)
+    kept = kept_buffer_bytes()
     cold = cold_compile_seconds()
     edges = edge_list(graph)
     n_edges = len(edges[0])
@@ -319,7 +333,8 @@ def main(argv: list[str] | None = None) -> None:
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cpus"
     print(
         "| date | machine | graph | cells / edges | path cost | expansions | ours ms | "
-        "exp/s | compile s (cold / cached) | ours peak | scipy dijkstra ms | networkx A* ms | "
+        "exp/s | compile s (cold / cached) | ours peak (+ kept buffers) | scipy dijkstra ms | "
+        "networkx A* ms | "
         "nx / ours | nx peak | process max RSS |"
     )
     print("|" + "---|" * 15)
@@ -327,7 +342,8 @@ def main(argv: list[str] | None = None) -> None:
         f"| {datetime.date.today()} | {machine} | {graph.name} | "
         f"{int(graph.traversable.sum())} / {n_edges} | {path.cost:.4f} | {path.expansions} | "
         f"{ours * 1e3:.1f} | {path.expansions / ours / 1e6:.2f} M | {cold:.1f} / {warm:.2f} | "
-        f"{ours_peak / 2**20:.1f} MiB | {sp_time * 1e3:.0f} | {nx_cols} | {rss:.0f} MiB |"
+        f"{ours_peak / 2**20:.1f} MiB (+ {kept / 2**20:.0f} MiB) | {sp_time * 1e3:.0f} | "
+        f"{nx_cols} | {rss:.0f} MiB |"
     )
     if not math.isnan(nx_build):
         print(f"\n(networkx graph build {nx_build:.1f} s, not included above)", file=sys.stderr)

@@ -33,9 +33,7 @@ def test_plan_global_only_prints_cost_cells_expansions_time(capsys):
 
 def test_plan_prints_table_and_writes_json(tmp_path, capsys):
     out_file = tmp_path / "run.json"
-    code = main(
-        ["plan", "--scene", "stairs10", "--max-iterations", "6", "--json", str(out_file)]
-    )
+    code = main(["plan", "--scene", "stairs10", "--max-iterations", "6", "--json", str(out_file)])
     assert code == 0
     out = capsys.readouterr().out
     assert "iter" in out and "requests" in out and "converged" in out

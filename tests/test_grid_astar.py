@@ -394,3 +394,172 @@ def test_benchmark_peers_agree_on_a_small_graph(monkeypatch):
     edges = bench.edge_list(graph)
     assert bench.time_scipy(graph, edges)[0] == pytest.approx(ours.cost, rel=1e-9)
     assert bench.time_networkx(graph, edges)[0] == pytest.approx(ours.cost, rel=1e-9)
+
+
+def _oracle_case(seed: int, shape, density: float, *, positional: bool = False):
+    """A random grid with action weights, a start and goal and Dijkstra's cost (inf if none)."""
+    rng = np.random.default_rng(seed)
+    traversable = rng.random(shape) < density
+    traversable.flat[[0, -1]] = True
+    cells = np.argwhere(traversable)
+    weights = random_action_weights(rng, traversable, count=len(cells) // 3)
+    start, goal = (tuple(int(v) for v in cells[rng.integers(len(cells))]) for _ in range(2))
+    dist = dijkstra(
+        reference_graph(traversable, weights), indices=np.ravel_multi_index(start, shape)
+    )
+    positions = None
+    if positional:
+        positions = {tuple(int(v) for v in c): float(rng.uniform(0, 3)) for c in cells[::3]}
+    return traversable, start, goal, weights, positions, dist[np.ravel_multi_index(goal, shape)]
+
+
+def _check_against_oracle(case) -> None:
+    traversable, start, goal, weights, positions, expected = case
+    if np.isinf(expected):
+        with pytest.raises(NoPathError):
+            grid_astar(traversable, start, goal, action_weights=weights)
+        return
+    path = grid_astar(traversable, start, goal, action_weights=weights)
+    assert path.cost == pytest.approx(expected, rel=1e-9)
+    assert_valid(path, traversable, start, goal, weights)
+    if positions is not None:  # steered, not optimal, but a valid path with its true cost
+        steered = grid_astar(
+            traversable, start, goal, action_weights=weights, position_weights=positions
+        )
+        assert steered.cost >= expected - 1e-9
+        assert_valid(steered, traversable, start, goal, weights)
+
+
+# Shapes that grow, shrink below a quarter (buffers reallocated) and repeat (buffers reused).
+_SEQUENCE = [
+    (shape, density)
+    for shape, density in [
+        ((12, 9, 5), 0.6),
+        ((12, 9, 5), 0.8),
+        ((30, 20, 6), 0.7),
+        ((3, 3, 3), 0.9),
+        ((30, 20, 6), 0.55),
+        ((1, 15, 11), 0.8),
+        ((12, 9, 5), 0.7),
+    ]
+]
+
+
+def test_repeated_calls_in_one_thread_do_not_see_stale_state():
+    # Per-thread buffers are reused across calls without clearing: a search must not see the
+    # cells, costs or heap of the one before, whatever it was (other grid, weights, outcome).
+    cases = [
+        _oracle_case(100 + n, shape, density, positional=n % 2 == 0)
+        for n, (shape, density) in enumerate(_SEQUENCE)
+    ]
+    blocked = np.ones((6, 6, 6), dtype=bool)
+    blocked[3] = False
+    big = np.ones((40, 40, 3), dtype=bool)
+    for round_ in range(2):
+        for case in cases:
+            _check_against_oracle(case)
+            # Leave the buffers dirty in every way before the next case.
+            with pytest.raises(NoPathError):
+                grid_astar(blocked, (0, 0, 0), (5, 5, 5))
+            part = grid_astar(big, (0, 0, 1), (39, 39, 1), max_expansions=7 + round_)
+            assert part.partial and part.expansions == 7 + round_
+            with pytest.raises(PlanningCancelled):
+                grid_astar(big, (0, 0, 0), (39, 39, 2), cancel=np.ones(1, dtype=np.uint8))
+
+
+def test_concurrent_calls_from_two_threads_match_dijkstra():
+    # Larger grids and pre-converted weights keep the threads inside the GIL-free kernel most
+    # of the time, so their searches overlap (shared buffers would corrupt each other).
+    shapes = [((40, 30, 8), 0.85), ((36, 34, 8), 0.8), ((30, 20, 6), 0.7), ((12, 9, 5), 0.6)]
+    cases = []
+    for n, (shape, density) in enumerate(shapes):
+        traversable, start, goal, weights, _, expected = _oracle_case(200 + n, shape, density)
+        keys = [(*c, action_index(d)) for c, d in weights]
+        raw = _RawArrays(keys, list(weights.values()))
+        cases.append((traversable, start, goal, raw, weights, expected))
+    grid_astar(np.ones((2, 2, 2), dtype=bool), (0, 0, 0), (1, 1, 1))  # compile / load first
+    barrier = threading.Barrier(2)
+    failures: list[BaseException] = []
+
+    def work(order):
+        try:
+            barrier.wait(timeout=10)
+            for _ in range(12):
+                for n in order:
+                    traversable, start, goal, raw, _, expected = cases[n]
+                    if np.isinf(expected):
+                        with pytest.raises(NoPathError):
+                            grid_astar(traversable, start, goal, action_weights=raw)
+                        continue
+                    path = grid_astar(traversable, start, goal, action_weights=raw)
+                    assert path.cost == pytest.approx(expected, rel=1e-9), n
+                    assert tuple(path.cells[0]) == start and tuple(path.cells[-1]) == goal
+                    assert np.abs(np.diff(path.cells, axis=0)).max(initial=1) == 1
+                    assert traversable[tuple(path.cells.T)].all()
+        except BaseException as e:  # reported by the main thread
+            failures.append(e)
+
+    threads = [
+        threading.Thread(target=work, args=([0, 1, 2, 3],), daemon=True),
+        threading.Thread(target=work, args=([1, 0, 3, 2],), daemon=True),
+    ]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(timeout=60)
+    assert not any(thread.is_alive() for thread in threads)  # daemons: a hang fails, not blocks
+    assert not failures, failures
+    for traversable, start, goal, _, weights, expected in cases:  # the full check, once
+        _check_against_oracle((traversable, start, goal, weights, None, expected))
+
+
+def _in_fresh_thread(fn):
+    """Run `fn` in a new thread (so it gets new per-thread buffers) and return its result."""
+    out = []
+    thread = threading.Thread(target=lambda: out.append(fn()), daemon=True)
+    thread.start()
+    thread.join(timeout=60)
+    assert len(out) == 1
+    return out[0]
+
+
+def test_heap_growth_and_generation_wrap_keep_results(monkeypatch):
+    import importlib
+
+    module = importlib.import_module("hyperguider.planning.grid_astar")
+    traversable = np.ones((30, 20, 10), dtype=bool)
+    traversable[15, :19, :] = False
+    start, goal = (0, 0, 0), (29, 0, 9)
+    expected = grid_astar(traversable, start, goal)
+    case = _oracle_case(300, (20, 14, 6), 0.7)
+
+    def run():
+        bufs = []
+        results = []
+        for _ in range(5):
+            results.append(grid_astar(traversable, start, goal))
+            bufs.append((module._local.bufs.gen, len(module._local.bufs.heap)))
+            _check_against_oracle(case)
+        return results, bufs
+
+    monkeypatch.setattr(module, "_HEAP_START", 1)  # the kernel must grow it many times
+    monkeypatch.setattr(module, "_MAX_GEN", 3)  # and the stamps wrap around twice
+    results, bufs = _in_fresh_thread(run)
+    for got in results:
+        assert np.array_equal(got.cells, expected.cells)
+        assert got.cost == expected.cost and got.expansions == expected.expansions
+    assert all(length > 3 * 26 for _, length in bufs)
+    assert max(gen for gen, _ in bufs) <= 3
+
+
+def test_duplicate_positional_keys_add_up():
+    # Positional weights on the same cell add up (a prior plus a learned weight); this holds
+    # for both mappings merged by the caller and raw to_arrays() output with repeated keys.
+    traversable = np.ones((5, 3, 1), dtype=bool)
+    start, goal = (0, 1, 0), (4, 1, 0)
+    twice = _RawArrays([[2, 1, 0], [1, 0, 0], [2, 1, 0]], [60.0, 0.5, 40.0])
+    once = {(2, 1, 0): 100.0, (1, 0, 0): 0.5}
+    a = grid_astar(traversable, start, goal, position_weights=twice)
+    b = grid_astar(traversable, start, goal, position_weights=once)
+    assert np.array_equal(a.cells, b.cells) and a.expansions == b.expansions
+    assert (2, 1, 0) not in map(tuple, a.cells)

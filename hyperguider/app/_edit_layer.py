@@ -229,12 +229,26 @@ class EditLayer:
         self.visuals.pop(key, None)
         self.drawn.pop(key, None)
 
-    def _place(self, key: str, position, yaw: float) -> None:
+    def _place(self, key: str, position, yaw: float) -> bool:
+        """Move a gizmo to the session's pose; False when the gizmo had to be dropped.
+
+        viser stores a client's gizmo update without checking it, so a malformed pose (say four
+        numbers) sits in the handle and makes the next assignment raise; such a gizmo is removed
+        and made anew by the next sync."""
         if key in self.dragging:
-            return
+            return True
         g = self.gizmos[key]
-        g.position = np.asarray(position, dtype=float)
-        g.wxyz = yaw_wxyz(yaw)
+        try:
+            g.position = np.asarray(position, dtype=float)
+            g.wxyz = yaw_wxyz(yaw)
+        except Exception:
+            log.warning("gizmo %s held a malformed pose from a client; recreating it", key)
+            self._remove(key)
+            if key.startswith("obstacle:"):
+                self.boxes.pop(int(key.split(":")[1]), None)
+            self.app.request_redraw("state")
+            return False
+        return True
 
     def _marker(self, key: str, name: str, color, label: str, heading: bool) -> None:
         items = [
@@ -268,8 +282,7 @@ class EditLayer:
                     self._gizmo(key, f"/edit/{key}", pose.position, pose.yaw, disable_sliders=True)
                     self._marker(key, f"/edit/{key}", color, key, heading=True)
                     self.drawn[key] = pose
-                elif self.drawn.get(key) != pose:
-                    self._place(key, pose.position, pose.yaw)
+                elif self.drawn.get(key) != pose and self._place(key, pose.position, pose.yaw):
                     self.drawn[key] = pose
             boxes = dict(state.obstacles)
             for oid in [k for k in self.boxes if k not in boxes]:
@@ -295,8 +308,7 @@ class EditLayer:
 
                     self.boxes[oid] = handle
                     self.drawn[key] = box
-                elif self.drawn.get(key) != box:
-                    self._place(key, box.center, box.yaw)
+                elif self.drawn.get(key) != box and self._place(key, box.center, box.yaw):
                     self.boxes[oid].dimensions = tuple(float(v) for v in box.size)
                     self.drawn[key] = box
             wps = dict(state.waypoints)
@@ -312,8 +324,7 @@ class EditLayer:
                     )
                     self._marker(key, name, WAYPOINT_COLOR, f"waypoint {n + 1}", heading=False)
                     self.drawn[key] = pose
-                elif self.drawn.get(key) != pose:
-                    self._place(key, pose.position, 0.0)
+                elif self.drawn.get(key) != pose and self._place(key, pose.position, 0.0):
                     self.drawn[key] = pose
 
     def select(self, oid: int | None) -> None:

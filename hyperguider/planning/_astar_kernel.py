@@ -1,14 +1,22 @@
-"""The numba kernel behind `grid_astar`: A* over a padded, flattened voxel grid.
+"""The numba kernel behind `grid_astar`: A* over a flattened (C-order) voxel grid.
 
 Kept apart from the Python wrapper so the wrapper stays readable and the compiled kernel is
 cached on disk (`cache=True`) independently of it. Everything here takes plain arrays.
 
-Node state lives in one int32 array `pos` over the padded grid:
-  -3  not traversable (incl. the one-voxel padding, which removes bounds checks),
-  -2  closed (expanded),
-  -1  traversable and not seen yet,
-  >=0 the node's slot in the open heap (an indexed binary heap with decrease-key).
-`g` and `parent` are only read for nodes that have been seen, so they need no initialisation.
+The per-call cost is O(cells visited) + O(weights), never O(grid): the wrapper hands in work
+buffers it keeps per thread and reuses across calls, and the kernel only touches the entries
+of the cells it reaches.
+
+  * `state` (int64, one per cell) packs `gen << 32 | slot + 1`: `gen` is a generation number
+    the wrapper bumps on every call, so a cell whose high half is not `gen` is unseen by this
+    search and nothing needs clearing between searches; the low half is the cell's slot + 1
+    in the open heap (an indexed binary heap with decrease-key), 0 once it is closed. One
+    load per neighbour answers "seen? closed? where in the heap?". `g` (float64) and `parent`
+    (int32) are only read for seen cells, so they need no initialisation either.
+  * Traversability is read straight from the caller's bool grid; neighbours are bounds-checked
+    on their unravelled (i, j, k) only when the expanded cell lies on the grid's border.
+  * Weights come as open-addressing hash tables over the flat cell index (`build_hash`), sized
+    to the number of weighted cells, so a lookup is O(1) and nothing is per-cell.
 """
 
 from __future__ import annotations
@@ -21,9 +29,11 @@ NO_PATH = 1
 PARTIAL = 2
 CANCELLED = 3
 
-NOT_TRAVERSABLE = -3
-CLOSED = -2
-UNSEEN = -1
+CLOSED = -1
+"""Decoded heap slot (low half of `state` minus one) of an expanded cell."""
+
+_HASH_MULT = 2654435769
+"""Knuth's 32-bit multiplicative (Fibonacci) hashing constant, ⌊2^32 / φ⌋."""
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -33,180 +43,282 @@ def _before(fa: float, ga: float, fb: float, gb: float) -> bool:
 
 
 @nb.njit(cache=True, nogil=True)
-def _sift_up(i, heap_node, heap_f, heap_g, pos):
-    node = heap_node[i]
-    f = heap_f[i]
-    gv = heap_g[i]
+def _sift_up(i, heap, state, base):
+    f = heap[3 * i]
+    gv = heap[3 * i + 1]
+    node = heap[3 * i + 2]
     while i > 0:
         p = (i - 1) >> 1
-        if _before(f, gv, heap_f[p], heap_g[p]):
-            heap_node[i] = heap_node[p]
-            heap_f[i] = heap_f[p]
-            heap_g[i] = heap_g[p]
-            pos[heap_node[i]] = i
+        pf = heap[3 * p]
+        pg = heap[3 * p + 1]
+        if _before(f, gv, pf, pg):
+            pn = heap[3 * p + 2]
+            heap[3 * i] = pf
+            heap[3 * i + 1] = pg
+            heap[3 * i + 2] = pn
+            state[int(pn)] = base + i + 1
             i = p
         else:
             break
-    heap_node[i] = node
-    heap_f[i] = f
-    heap_g[i] = gv
-    pos[node] = i
+    heap[3 * i] = f
+    heap[3 * i + 1] = gv
+    heap[3 * i + 2] = node
+    state[int(node)] = base + i + 1
 
 
 @nb.njit(cache=True, nogil=True)
-def _sift_down(i, size, heap_node, heap_f, heap_g, pos):
-    node = heap_node[i]
-    f = heap_f[i]
-    gv = heap_g[i]
+def _sift_down(i, size, heap, state, base):
+    f = heap[3 * i]
+    gv = heap[3 * i + 1]
+    node = heap[3 * i + 2]
     while True:
         c = 2 * i + 1
         if c >= size:
             break
+        cf = heap[3 * c]
+        cg = heap[3 * c + 1]
         r = c + 1
-        if r < size and _before(heap_f[r], heap_g[r], heap_f[c], heap_g[c]):
-            c = r
-        if _before(heap_f[c], heap_g[c], f, gv):
-            heap_node[i] = heap_node[c]
-            heap_f[i] = heap_f[c]
-            heap_g[i] = heap_g[c]
-            pos[heap_node[i]] = i
+        if r < size:
+            rf = heap[3 * r]
+            rg = heap[3 * r + 1]
+            if _before(rf, rg, cf, cg):
+                c = r
+                cf = rf
+                cg = rg
+        if _before(cf, cg, f, gv):
+            cn = heap[3 * c + 2]
+            heap[3 * i] = cf
+            heap[3 * i + 1] = cg
+            heap[3 * i + 2] = cn
+            state[int(cn)] = base + i + 1
             i = c
         else:
             break
-    heap_node[i] = node
-    heap_f[i] = f
-    heap_g[i] = gv
-    pos[node] = i
+    heap[3 * i] = f
+    heap[3 * i + 1] = gv
+    heap[3 * i + 2] = node
+    state[int(node)] = base + i + 1
+
+
+@nb.njit(cache=True, nogil=True)
+def _hash_slot(key, bits):
+    return ((key * _HASH_MULT) & 0xFFFFFFFF) >> (32 - bits)
+
+
+@nb.njit(cache=True, nogil=True)
+def build_hash(keys):
+    """Open-addressing table over distinct non-negative int64 `keys` (< 2^32): returns
+    (table_keys, table_rows), power-of-two sized at least twice len(keys), -1 marking empty
+    slots; `table_rows` holds the key's index in `keys`."""
+    bits = 1
+    while (1 << bits) < 2 * len(keys):
+        bits += 1
+    size = 1 << bits
+    table_keys = np.full(size, -1, dtype=np.int64)
+    table_rows = np.full(size, -1, dtype=np.int32)
+    mask = size - 1
+    for r in range(len(keys)):
+        s = _hash_slot(keys[r], bits)
+        while table_keys[s] != -1:
+            s = (s + 1) & mask
+        table_keys[s] = keys[r]
+        table_rows[s] = r
+    return table_keys, table_rows
+
+
+@nb.njit(cache=True, nogil=True)
+def _hash_find(table_keys, table_rows, bits, key):
+    """Row of `key` in a `build_hash` table, -1 when absent."""
+    mask = len(table_keys) - 1
+    s = _hash_slot(key, bits)
+    while True:
+        k = table_keys[s]
+        if k == key:
+            return table_rows[s]
+        if k == -1:
+            return -1
+        s = (s + 1) & mask
+
+
+@nb.njit(cache=True, nogil=True)
+def _grow(a, size):
+    # An explicit loop: `out[:size] = a[:size]` costs seconds of first-time compilation.
+    out = np.empty(2 * len(a), dtype=a.dtype)
+    for i in range(size):
+        out[i] = a[i]
+    return out
 
 
 @nb.njit(cache=True, nogil=True)
 def astar_search(
-    pos,  # int32 (P,) node states, see module docstring; modified in place
-    g,  # float64 (P,) cost from start (valid where seen)
-    parent,  # int32 (P,) predecessor (valid where seen)
-    heap_capacity,  # int: at least the number of traversable cells
-    offsets,  # int64 (26,) flat index offsets of ACTIONS in the padded grid
+    trav,  # bool (N,) the C-order flattened traversable grid (read only)
+    shape,  # int64 (3,) grid shape
+    g,  # float64 (>= N,) cost from start (valid where seen)
+    parent,  # int32 (>= N,) predecessor (valid where seen)
+    state,  # int64 (>= N,) gen << 32 | heap slot + 1 (0: closed) where seen, see above
+    gen,  # int in 1 .. 2^31 - 1: this search's generation, never used before with `state`
+    heap,  # float64 (3 C,) open heap of (f, g, node) triples, grown when it could overflow
+    offsets,  # int64 (26,) flat index offsets of ACTIONS
     actions,  # int64 (26, 3) ACTIONS
     lengths,  # float64 (26,) ‖a‖
-    dims,  # int64 (3,) padded grid shape
-    start,  # int: padded flat index
-    goal,  # int: padded flat index
-    pos_weight,  # float64 (P,) or dummy (1,)
+    start,  # int: flat index
+    goal,  # int: flat index
+    pos_keys,  # int64 hash table of positionally weighted cells (`build_hash`), or dummy
+    pos_rows,  # int32 matching rows into pos_values
+    pos_bits,  # int: log2(len(pos_keys))
+    pos_values,  # float64 (m,) ĥ per weighted cell (duplicates already summed)
     has_pos_weight,  # bool
-    action_row,  # int32 (P,) row of action_table per cell, -1 none; or dummy (1,)
-    action_table,  # float64 (m, 26) action weights
+    act_keys,  # int64 hash table of cells with action weights, or dummy
+    act_rows,  # int32 matching rows into act_table
+    act_bits,  # int
+    act_table,  # float64 (m, 26) action weights
     has_action_weight,  # bool
     max_expansions,  # int64
     cancel,  # uint8 (1,): polled every `poll` expansions; non-zero stops the search
     poll,  # int
 ):
-    """Run A*; returns (status, end node, expansions); `end` is the goal or the best partial."""
-    heap_node = np.empty(heap_capacity, dtype=np.int32)
-    heap_f = np.empty(heap_capacity, dtype=np.float64)
-    heap_g = np.empty(heap_capacity, dtype=np.float64)
-    plane = dims[1] * dims[2]
-    row_len = dims[2]
+    """Run A*; returns (status, end node, expansions, heap): `end` is the goal or the best
+    partial; `heap` is the (possibly grown) array the caller should keep for the next search.
+
+    The heap interleaves (f, g, node) so a sift step touches one cache line, not three. The
+    search loop (`_search`) stops with `_GROW` before the heap could overflow and is resumed
+    here on a doubled array: reassigning the array inside the hot loop itself would halve its
+    speed (reference counting on every iteration)."""
+    plane = shape[1] * shape[2]
+    nz = shape[2]
     gi = goal // plane
-    gj = (goal - gi * plane) // row_len
-    gk = goal - gi * plane - gj * row_len
+    gj = (goal - gi * plane) // nz
+    gk = goal - gi * plane - gj * nz
+    si = start // plane
+    sj = (start - si * plane) // nz
+    sk = start - si * plane - sj * nz
+    best_d2 = (gi - si) ** 2 + (gj - sj) ** 2 + (gk - sk) ** 2
 
     g[start] = 0.0
     parent[start] = -1
-    si = start // plane
-    sj = (start - si * plane) // row_len
-    sk = start - si * plane - sj * row_len
-    h0 = np.sqrt(float((gi - si) ** 2 + (gj - sj) ** 2 + (gk - sk) ** 2))
+    h0 = np.sqrt(float(best_d2))
     if has_pos_weight:
-        h0 += pos_weight[start]
-    heap_node[0] = start
-    heap_f[0] = h0
-    heap_g[0] = 0.0
-    pos[start] = 0
+        r = _hash_find(pos_keys, pos_rows, pos_bits, start)
+        if r >= 0:
+            h0 += pos_values[r]
+    heap[0] = h0
+    heap[1] = 0.0
+    heap[2] = start
+    state[start] = (gen << 32) + 1
     size = 1
-
     expansions = 0
     best = start
-    best_d2 = (gi - si) ** 2 + (gj - sj) ** 2 + (gk - sk) ** 2
+    while True:
+        status, end, expansions, size, best, best_d2 = _search(
+            trav, shape, g, parent, state, gen, heap, size,
+            expansions, best, best_d2, offsets, actions, lengths, goal, pos_keys, pos_rows,
+            pos_bits, pos_values, has_pos_weight, act_keys, act_rows, act_bits, act_table,
+            has_action_weight, max_expansions, cancel, poll,
+        )  # fmt: skip
+        if status != _GROW:
+            return status, end, expansions, heap
+        heap = _grow(heap, 3 * size)
+
+
+_GROW = -1
+"""Internal status of `_search`: the heap needs more room before the next expansion."""
+
+
+@nb.njit(cache=True, nogil=True)
+def _search(
+    trav, shape, g, parent, state, gen, heap, size, expansions,
+    best, best_d2, offsets, actions, lengths, goal, pos_keys, pos_rows, pos_bits, pos_values,
+    has_pos_weight, act_keys, act_rows, act_bits, act_table, has_action_weight,
+    max_expansions, cancel, poll,
+):  # fmt: skip
+    """The A* loop from a given open heap; see `astar_search` for the arguments. Returns
+    (status, end, expansions, size, best, best_d2)."""
+    nx = shape[0]
+    ny = shape[1]
+    nz = shape[2]
+    plane = ny * nz
+    gi = goal // plane
+    gj = (goal - gi * plane) // nz
+    gk = goal - gi * plane - gj * nz
+    capacity = len(heap) // 3
+    base = gen << 32
     while size > 0:
+        if size + 26 > capacity:  # one expansion pushes at most 26 cells
+            return _GROW, goal, expansions, size, best, best_d2
         if expansions % poll == 0 and cancel[0] != 0:
-            return CANCELLED, start, expansions
+            return CANCELLED, goal, expansions, size, best, best_d2
         if expansions >= max_expansions:
-            return PARTIAL, best, expansions
+            return PARTIAL, best, expansions, size, best, best_d2
         # Pop the best open node.
-        cur = heap_node[0]
+        cur = int(heap[2])
         size -= 1
         if size > 0:
-            heap_node[0] = heap_node[size]
-            heap_f[0] = heap_f[size]
-            heap_g[0] = heap_g[size]
-            _sift_down(0, size, heap_node, heap_f, heap_g, pos)
-        pos[cur] = CLOSED
+            heap[0] = heap[3 * size]
+            heap[1] = heap[3 * size + 1]
+            heap[2] = heap[3 * size + 2]
+            _sift_down(0, size, heap, state, base)
+        state[cur] = base  # closed
         expansions += 1
         if cur == goal:
-            return FOUND, goal, expansions
+            return FOUND, goal, expansions, size, best, best_d2
 
         ci = cur // plane
-        cj = (cur - ci * plane) // row_len
-        ck = cur - ci * plane - cj * row_len
+        cj = (cur - ci * plane) // nz
+        ck = cur - ci * plane - cj * nz
         d2 = (gi - ci) ** 2 + (gj - cj) ** 2 + (gk - ck) ** 2
         if d2 < best_d2:
             best_d2 = d2
             best = cur
+        interior = 0 < ci < nx - 1 and 0 < cj < ny - 1 and 0 < ck < nz - 1
         gcur = g[cur]
         row = -1
         if has_action_weight:
-            row = action_row[cur]
+            row = _hash_find(act_keys, act_rows, act_bits, cur)
         for a in range(26):
+            if not interior:
+                ni = ci + actions[a, 0]
+                nj = cj + actions[a, 1]
+                nk = ck + actions[a, 2]
+                if not (0 <= ni < nx and 0 <= nj < ny and 0 <= nk < nz):
+                    continue
             nbr = cur + offsets[a]
-            p = pos[nbr]
-            if p < UNSEEN:
+            if not trav[nbr]:
+                continue
+            v = state[nbr]
+            seen = (v >> 32) == gen
+            p = (v & 0xFFFFFFFF) - 1 if seen else -2
+            if p == CLOSED:
                 continue
             cost = gcur + lengths[a]
             if row >= 0:
-                cost += action_table[row, a]
+                cost += act_table[row, a]
             if p >= 0 and cost >= g[nbr]:
                 continue
-            di = gi - (ci + actions[a, 0])
-            dj = gj - (cj + actions[a, 1])
-            dk = gk - (ck + actions[a, 2])
+            di = gi - ci - actions[a, 0]
+            dj = gj - cj - actions[a, 1]
+            dk = gk - ck - actions[a, 2]
             f = cost + np.sqrt(float(di * di + dj * dj + dk * dk))
             if has_pos_weight:
-                f += pos_weight[nbr]
+                r = _hash_find(pos_keys, pos_rows, pos_bits, nbr)
+                if r >= 0:
+                    f += pos_values[r]
             g[nbr] = cost
             parent[nbr] = cur
-            if p == UNSEEN:
+            if not seen:
                 i = size
                 size += 1
             else:
                 i = p
-            heap_node[i] = nbr
-            heap_f[i] = f
-            heap_g[i] = cost
-            _sift_up(i, heap_node, heap_f, heap_g, pos)
-    return NO_PATH, start, expansions
-
-
-@nb.njit(cache=True, nogil=True)
-def fill_states(traversable, pos):
-    """Fill the padded (nx+2, ny+2, nz+2) state array from the grid; returns the number of
-    traversable cells (the heap capacity). One pass, no temporaries."""
-    nx, ny, nz = traversable.shape
-    count = 0
-    for i in range(nx + 2):
-        for j in range(ny + 2):
-            for k in range(nz + 2):
-                inside = 0 < i <= nx and 0 < j <= ny and 0 < k <= nz
-                if inside and traversable[i - 1, j - 1, k - 1]:
-                    pos[i, j, k] = UNSEEN
-                    count += 1
-                else:
-                    pos[i, j, k] = NOT_TRAVERSABLE
-    return count
+            heap[3 * i] = f
+            heap[3 * i + 1] = cost
+            heap[3 * i + 2] = nbr
+            _sift_up(i, heap, state, base)
+    return NO_PATH, goal, expansions, size, best, best_d2
 
 
 @nb.njit(cache=True, nogil=True)
 def trace_path(parent, end):
-    """The chain of padded flat indices from the start to `end`, start first."""
+    """The chain of flat indices from the start to `end`, start first."""
     n = 0
     v = end
     while v != -1:

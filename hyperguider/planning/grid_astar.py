@@ -9,12 +9,22 @@ optimality.
 
 The search itself runs in a numba kernel (`_astar_kernel`) that releases the GIL, so a
 planner thread can run it while the UI thread stays responsive, and stop it through `cancel`.
+
+A call costs O(cells visited) + O(weights), not O(grid), because the local planner asks for
+many replans on the same grid: the kernel reads `traversable` in place (bounds-checked on the
+grid's border cells, no padded copy; a non-C-contiguous array is copied once per call) and
+works in buffers each thread keeps between calls (20 bytes a cell of the largest recent grid;
+a generation stamp makes them read as unseen without clearing), and weights travel as small
+hash tables over the weighted cells instead of dense per-cell tables. Two threads may plan at
+once. `traversable` must not be written while a call on it runs.
 """
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Mapping
 from dataclasses import dataclass
+from itertools import chain
 from typing import Any
 
 import numpy as np
@@ -76,38 +86,39 @@ def grid_astar(
     limit = _check_max_expansions(max_expansions)
     flag = _check_cancel(cancel)
 
-    dims = np.array(shape, dtype=np.int64) + 2
-    n_padded = int(np.prod(dims))
-    if n_padded > _MAX_PADDED_CELLS:
+    dims = np.array(shape, dtype=np.int64)
+    if int(np.prod(dims + 2)) > _MAX_PADDED_CELLS:
         raise PlanningError(f"grid of shape {shape} is too large for the planner (2^31 cells)")
-    pos = np.empty(tuple(dims), dtype=np.int32)
-    n_traversable = _k.fill_states(np.ascontiguousarray(grid), pos)
-    pos = pos.reshape(-1)
+    n_cells = int(np.prod(dims))
     strides = np.array([dims[1] * dims[2], dims[2], 1], dtype=np.int64)
     offsets = ACTIONS @ strides
+    # A view for C-contiguous grids (the common case); other layouts are copied once here.
+    trav = np.ascontiguousarray(grid).reshape(-1)
 
-    pos_w, has_pos_w = _position_table(position_weights, shape, dims, strides)
-    a_row, a_table, has_act_w = _action_tables(action_weights, shape, dims, strides)
+    pos_hash, pos_values, has_pos_w = _position_table(position_weights, shape, strides)
+    act_hash, act_table, has_act_w = _action_tables(action_weights, shape, strides)
 
-    g = np.empty(n_padded, dtype=np.float64)
-    parent = np.empty(n_padded, dtype=np.int32)
-    start_flat = int((np.asarray(s) + 1) @ strides)
-    goal_flat = int((np.asarray(t) + 1) @ strides)
-    status, end, expansions = _k.astar_search(
-        pos,
-        g,
-        parent,
-        n_traversable + 1,
+    bufs = _buffers(n_cells)
+    start_flat = int(np.asarray(s) @ strides)
+    goal_flat = int(np.asarray(t) @ strides)
+    status, end, expansions, bufs.heap = _k.astar_search(
+        trav,
+        dims,
+        bufs.g,
+        bufs.parent,
+        bufs.state,
+        bufs.gen,
+        bufs.heap,
         offsets,
         ACTIONS,
         ACTION_LENGTHS,
-        dims,
         start_flat,
         goal_flat,
-        pos_w,
+        *pos_hash,
+        pos_values,
         has_pos_w,
-        a_row,
-        a_table,
+        *act_hash,
+        act_table,
         has_act_w,
         limit,
         flag,
@@ -120,14 +131,51 @@ def grid_astar(
             f"goal {t} is unreachable from start {s} on the traversable cells "
             f"({expansions} cells reachable)"
         )
-    flat = _k.trace_path(parent, end)
-    cells = np.stack(np.unravel_index(flat, tuple(dims)), axis=1).astype(np.int64) - 1
+    flat = _k.trace_path(bufs.parent, end)
+    cells = np.stack(np.unravel_index(flat, shape), axis=1).astype(np.int64)
     return GridPath(
         cells=cells,
-        cost=float(g[end]),
+        cost=float(bufs.g[end]),
         expansions=int(expansions),
         partial=status == _k.PARTIAL,
     )
+
+
+class _Buffers:
+    """One thread's reusable search state (see `_astar_kernel`): per-cell g, parent and a
+    packed visit stamp / heap slot (20 bytes a cell), plus the open heap. A search writes only
+    the cells it reaches; the generation number `gen` makes all earlier writes read as unseen."""
+
+    def __init__(self, n_cells: int) -> None:
+        self.g = np.empty(n_cells, dtype=np.float64)
+        self.parent = np.empty(n_cells, dtype=np.int32)
+        self.state = np.zeros(n_cells, dtype=np.int64)
+        self.gen = 0
+        self.heap = np.empty(3 * _HEAP_START, dtype=np.float64)
+
+
+_HEAP_START = 4096
+"""Initial open-heap capacity; the kernel doubles it when full and the thread keeps it."""
+
+_local = threading.local()
+
+
+def _buffers(n_cells: int) -> _Buffers:
+    """This thread's buffers, reallocated when the grid has more cells than they hold or
+    fewer than a quarter of it (so one huge grid does not pin memory forever); the
+    generation is advanced so the search sees every cell as unseen without a clear."""
+    bufs = getattr(_local, "bufs", None)
+    if bufs is None or not n_cells <= len(bufs.state) <= 4 * n_cells:
+        bufs = _Buffers(n_cells)
+        _local.bufs = bufs
+    bufs.gen += 1
+    if bufs.gen > _MAX_GEN:  # wrapped: clear once every 2^31 - 1 searches
+        bufs.state.fill(0)
+        bufs.gen = 1
+    return bufs
+
+
+_MAX_GEN = 2**31 - 1
 
 
 def _check_grid(traversable: Any) -> np.ndarray:
@@ -228,15 +276,39 @@ _ACTION_OF_CODE[(ACTIONS + 1) @ np.array([9, 3, 1])] = np.arange(len(ACTIONS))
 """Action index of a move by its code 9(di+1) + 3(dj+1) + (dk+1); -1 for (0, 0, 0)."""
 
 
+def _flat_keys(weights: Mapping, want: tuple[int, ...]) -> np.ndarray | None:
+    """The keys as an integer array of shape `want` through one flat list of ints (about twice
+    as fast as numpy's nested-sequence conversion, which dominated a call with a few thousand
+    weights), or None when they are not all well-formed: the caller then takes the slow path
+    that names the culprit. Accepts exactly what that path accepts."""
+    try:
+        if set(map(len, weights)) != {want[1]}:
+            return None
+        items = chain.from_iterable(weights)
+        if len(want) == 3:
+            items = list(items)
+            if set(map(len, items)) != {3}:
+                return None
+            items = chain.from_iterable(items)
+        flat = np.array(list(items))
+    except (TypeError, ValueError):
+        return None
+    if flat.ndim != 1 or flat.dtype.kind not in "iu" or flat.size != np.prod(want):
+        return None
+    return flat.reshape(want)
+
+
 def _mapping_keys(weights: Mapping, key_len: int, what: str) -> np.ndarray:
     """(N, key_len) int64 keys of a weight mapping; action keys end with the action index."""
     if not weights:
         return np.empty((0, key_len), dtype=np.int64)
     want = (len(weights), 3) if key_len == 3 else (len(weights), 2, 3)
-    try:
-        raw = np.array(list(weights.keys()))
-    except ValueError:  # ragged keys
-        raw = None
+    raw = _flat_keys(weights, want)
+    if raw is None:
+        try:
+            raw = np.array(list(weights.keys()))
+        except ValueError:  # ragged keys
+            raw = None
     if raw is None or raw.shape != want or not np.issubdtype(raw.dtype, np.integer):
         for key in weights:  # find the culprit for the message
             k = np.asarray(key, dtype=object)
@@ -269,27 +341,39 @@ def _inside(cells: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
     return np.all((cells >= 0) & (cells < np.asarray(shape)), axis=1)
 
 
+_NO_HASH = (np.full(1, -1, dtype=np.int64), np.full(1, -1, dtype=np.int32), 0)
+
+
+def _hashed(flat: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray, int], np.ndarray]:
+    """(hash table over the distinct flat cell indices, row of each input key in them)."""
+    uniq, rows = np.unique(flat, return_inverse=True)
+    table_keys, table_rows = _k.build_hash(uniq)
+    return (table_keys, table_rows, int(len(table_keys)).bit_length() - 1), rows.reshape(-1)
+
+
 def _position_table(
-    weights: Any, shape: tuple[int, ...], dims: np.ndarray, strides: np.ndarray
-) -> tuple[np.ndarray, bool]:
-    """Dense ĥ over the padded grid (float64), or a 1-element dummy when there is none."""
+    weights: Any, shape: tuple[int, ...], strides: np.ndarray
+) -> tuple[tuple[np.ndarray, np.ndarray, int], np.ndarray, bool]:
+    """ĥ per weighted cell and a hash table from flat cell index to it (or dummies); O(weights),
+    not O(grid)."""
     if weights is None:
-        return np.zeros(1), False
+        return _NO_HASH, np.zeros(1), False
     keys, values = _weight_arrays(weights, 3, "position_weights")
     keep = _inside(keys, shape)
     if not keep.any():
-        return np.zeros(1), False
+        return _NO_HASH, np.zeros(1), False
+    table, rows = _hashed(keys[keep] @ strides)
     # Duplicate keys add up (a prior and a learned weight on the same cell).
-    flat = (keys[keep].astype(np.int64) + 1) @ strides
-    table = np.bincount(flat, weights=values[keep], minlength=int(np.prod(dims)))
-    return table, True
+    summed = np.bincount(rows, weights=values[keep], minlength=int(rows.max()) + 1)
+    return table, summed, True
 
 
 def _action_tables(
-    weights: Any, shape: tuple[int, ...], dims: np.ndarray, strides: np.ndarray
-) -> tuple[np.ndarray, np.ndarray, bool]:
-    """Per-cell row index (int32, -1 none) into an (m, 26) table of f̂, or 1-element dummies."""
-    dummy = (np.full(1, -1, dtype=np.int32), np.zeros((1, 26)), False)
+    weights: Any, shape: tuple[int, ...], strides: np.ndarray
+) -> tuple[tuple[np.ndarray, np.ndarray, int], np.ndarray, bool]:
+    """An (m, 26) table of f̂ over the m cells with action weights and a hash table from flat
+    cell index to its row (or dummies); O(weights), not O(grid)."""
+    dummy = (_NO_HASH, np.zeros((1, 26)), False)
     if weights is None:
         return dummy
     keys, values = _weight_arrays(weights, 4, "action_weights")
@@ -302,10 +386,7 @@ def _action_tables(
     if not keep.any():
         return dummy
     keys, values = keys[keep], values[keep]
-    flat = (keys[:, :3] + 1) @ strides
-    uniq, rows = np.unique(flat, return_inverse=True)
-    table = np.zeros((len(uniq), 26), dtype=np.float64)
+    hashed, rows = _hashed(keys[:, :3] @ strides)
+    table = np.zeros((int(rows.max()) + 1, 26), dtype=np.float64)
     table[rows, keys[:, 3]] = values
-    row_of = np.full(int(np.prod(dims)), -1, dtype=np.int32)
-    row_of[uniq] = np.arange(len(uniq), dtype=np.int32)
-    return row_of, table, True
+    return hashed, table, True

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import threading
+import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -306,9 +307,15 @@ class RobotWorkspace:
                     feet.append(len(info))
                 info.append((robot.geometry_links[i], name))
         gd = pin.GeometryData(gm)
-        for req in gd.collisionRequests:
-            req.num_max_contacts = _MAX_CONTACTS
-            req.enable_contact = True
+        with warnings.catch_warnings():
+            # Deprecated in coal, but the only switch that makes contacts repeatable: a
+            # warm-started GJK makes contact points depend on earlier queries, and plans must
+            # be reproducible (a resumed session replans exactly what it showed).
+            warnings.simplefilter("ignore", DeprecationWarning)
+            for req in gd.collisionRequests:
+                req.num_max_contacts = _MAX_CONTACTS
+                req.enable_contact = True
+                req.enable_cached_gjk_guess = False
         self._gmodel, self._gdata = gm, gd
         self._pair_info, self._foot_pairs = info, feet
         self._feet_active = True

@@ -1,0 +1,167 @@
+"""The operator app in a real headless Chromium (Playwright, software WebGL): the scene loads,
+dragging the goal gizmo replans, the GUI's Add box reaches the session, a second page sees the
+first page's edit, and a screenshot is not blank."""
+
+from __future__ import annotations
+
+import os
+import time
+
+import numpy as np
+import pytest
+from _app_scenes import tiny_scene
+
+from hyperguider.app import OperatorApp, free_port
+from hyperguider.app._export import (
+    CHROMIUM_ARGS,
+    chromium_path,
+    project,
+    render_client,
+    wait_for_client,
+)
+from hyperguider.session import Session
+
+pytestmark = pytest.mark.browser
+
+VIEW = {"width": 1000, "height": 700}
+
+
+@pytest.fixture(scope="module")
+def browser():
+    exe = chromium_path()
+    if exe is None:
+        msg = "no Chromium at /usr/bin/chromium (apt-get install -y chromium)"
+        if os.environ.get("CI"):
+            pytest.fail(msg)
+        pytest.skip(msg)
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
+        yield b
+        b.close()
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory):
+    a = OperatorApp(
+        session=Session(tiny_scene()), port=free_port(), export_dir=tmp_path_factory.mktemp("ex")
+    )
+    assert a.wait_drawn(60)
+    yield a
+    a.close()
+
+
+def _open(browser, app):
+    known = set(app.server.get_clients())
+    page = browser.new_page(viewport=VIEW)
+    page.goto(app.url)
+    client = wait_for_client(app.server, timeout=60, known=known)
+    return page, client
+
+
+def _look(client, target, offset=(-0.6, -1.0, 0.8)) -> None:
+    client.camera.up_direction = (0.0, 0.0, 1.0)
+    client.camera.position = tuple(np.asarray(target, float) + offset)
+    client.camera.look_at = tuple(np.asarray(target, float))
+    # A render is a barrier: the page has applied the camera once it answers.
+    client.get_render(height=60, width=80, timeout=120)
+    time.sleep(0.5)
+
+
+def _wait(pred, timeout=30.0) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def _busy(img: np.ndarray) -> float:
+    """Fraction of pixels that are not the (transparent or white) background."""
+    rgb = img[:, :, :3].astype(int)
+    alpha = img[:, :, 3] if img.shape[2] == 4 else np.full(img.shape[:2], 255)
+    return float(np.mean((alpha > 0) & (np.abs(rgb - 255).sum(axis=2) > 30)))
+
+
+def test_scene_loads_and_a_screenshot_is_not_blank(browser, app):
+    page, client = _open(browser, app)
+    try:
+        img = render_client(client, 400, 300, settle=3)  # again until two frames agree: all loaded
+        assert img.shape[:2] == (300, 400)
+        assert _busy(img) > 0.1, "the render shows almost nothing but background"
+        assert img[:, :, :3].std() > 10
+        assert page.get_by_text("HyperGuider").first.is_visible()
+    finally:
+        page.close()
+
+
+def test_dragging_the_goal_gizmo_changes_the_planned_path(browser, app):
+    page, client = _open(browser, app)
+    try:
+        goal = np.array(app.session.state.goal.position)
+        end_before = app.path_layer.global_points[-1].copy()
+        _look(client, goal)
+        s = app.edit_layer.scale
+        v0 = app.session.state.version
+        moved = lambda: app.session.state.goal.position[0] > goal[0] + 0.1  # noqa: E731
+        # Grab the gizmo's x arrow and pull it 0.25 m along +x (a few spots along the arrow,
+        # in case software rendering hit-tests a pixel off).
+        for frac in (0.55, 0.7, 0.4):
+            a, b = project(
+                client.camera, np.array([goal + [frac * s, 0, 0], goal + [frac * s + 0.25, 0, 0]])
+            )
+            page.mouse.move(*a)
+            page.mouse.down()
+            t0 = time.monotonic()
+            for k in range(1, 7):
+                page.mouse.move(*(a + (b - a) * k / 6))
+                time.sleep(0.03)
+            page.mouse.up()
+            t_up = time.monotonic()
+            if _wait(moved, 5.0):
+                break
+        assert moved(), "dragging the goal gizmo did not move the goal"
+        assert app.wait_drawn(60)
+        latency = time.monotonic() - t_up
+        edits = app.session.state.version - v0
+        assert 1 <= edits <= 2 + (t_up - t0) / app.edit_layer.pump.interval  # ≤ 10 Hz + drag end
+        new_goal = np.array(app.session.state.goal.position)
+        end_after = app.path_layer.global_points[-1]
+        assert np.linalg.norm(end_after[:2] - new_goal[:2]) < 0.1
+        assert np.linalg.norm(end_after - end_before) > 0.1
+        assert app.path_layer.drawn_version == app.session.state.version
+        print(f"drag→drawn path latency {latency:.2f} s over {edits} edits")
+    finally:
+        page.close()
+
+
+def test_add_box_button_reaches_the_session_and_a_second_page_sees_it(browser, app):
+    # The go1 meshes are tens of thousands of triangles: in software WebGL with two pages they
+    # make every frame take seconds. The operator's own "robot" toggle hides them here.
+    app.controls.toggles["robot"].value = False
+    app.set_layer("robot", False)
+    page1, c1 = _open(browser, app)
+    page2, c2 = _open(browser, app)
+    try:
+        target = np.array([0.5, -0.3, 0.0])
+        for c in (c1, c2):
+            _look(c, target, offset=(-0.8, -1.4, 1.2))
+        before = render_client(c2, 320, 240, settle=3)
+        n = len(app.session.state.obstacles)
+        page1.get_by_role("button", name="Add box").click()
+        assert _wait(lambda: len(app.session.state.obstacles) == n + 1)
+        oid, box = app.session.state.obstacles[-1]
+        assert np.linalg.norm(np.asarray(box.center[:2]) - target[:2]) < 0.3  # in front of page 1
+        assert app.wait_drawn(60)
+        # GUI state is shared: the second page lists the new box ...
+        page2.get_by_text(f"box #{oid}:").first.wait_for(timeout=20_000)
+        # ... and draws it.
+        after = c2.get_render(height=240, width=320, transport_format="png", timeout=120)
+        diff = np.abs(after[:, :, :3].astype(int) - before[:, :, :3].astype(int)).sum(axis=2)
+        assert np.mean(diff > 30) > 0.005
+        app.remove_obstacle(oid)
+        assert app.wait_drawn(60)
+    finally:
+        page1.close()
+        page2.close()
