@@ -206,7 +206,8 @@ def test_save_load_and_exports(app):
     _settle(app)
     saved_goal = app.session.state.goal
     folder = app.save("roundtrip")
-    assert (folder / "session.json").exists() and (folder / "weights.npz").exists()
+    assert folder.name == "roundtrip.hgsession" and folder.is_file()
+    assert "roundtrip.hgsession" in app.saved_sessions()
     app.edit_layer.drag("goal", (1.4, 0.2, 0.28), (1, 0, 0, 0), "end")
     _settle(app)
     app.load(folder)

@@ -55,21 +55,34 @@ def serve(
     export_dir: Path = Path("hyperguider-exports"),
     open_browser: bool = False,
 ) -> None:
-    """Run the operator app until Ctrl-C; prints the URL. A session_file (a saved session
-    folder or its session.json) brings its own scene, robot and voxel size."""
+    """Run the operator app until Ctrl-C; prints the URL.
+
+    The session is autosaved after every edit and learning iteration, atomically, to
+    `session_file` (resumed first when it exists: it brings its own scene, robot and voxel
+    size, see docs/sessions.md), else to export_dir/autosave.hgsession."""
     if not _is_loopback(host):
         print(
             f"WARNING: serving on {host}: viser has no authentication, no TLS and no Origin "
             "check; anyone who can reach this port can edit the session and write exports. "
             "See docs/security.md (prefer 127.0.0.1 with an SSH tunnel)."
         )
+    autosave = Path(session_file) if session_file else Path(export_dir) / "autosave.hgsession"
+    autosave.parent.mkdir(parents=True, exist_ok=True)
+    resume = session_file if session_file and Path(session_file).exists() else None
     app = OperatorApp(
-        scene, robot, host=host, port=port, session_file=session_file, export_dir=export_dir
+        scene,
+        robot,
+        host=host,
+        port=port,
+        session_file=resume,
+        export_dir=export_dir,
+        autosave=autosave,
     )
     print(
         f"HyperGuider: {app.session.scene.name} with {app.session.robot.name} at {app.url}",
         flush=True,
     )
+    print(f"autosaving the session to {autosave}", flush=True)
     if open_browser:
         webbrowser.open(app.url)
     try:

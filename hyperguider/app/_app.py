@@ -27,13 +27,17 @@ from ..session import (
     Session,
     StatusChanged,
 )
-from . import _export, _persist
+from ..session.persist import read_session_file, resume_into, save_session
+from . import _export
 from ._controls import Controls
 from ._edit_layer import EditLayer, finite_vector
 from ._map_layer import MapLayer
 from ._path_layer import PathLayer
 from ._robot_layer import RobotLayer
 from ._scene_layer import SceneLayer
+
+SESSION_SUFFIX = ".hgsession"
+"""Saved sessions in the export folder end so (one file each, see docs/sessions.md)."""
 
 log = logging.getLogger(__name__)
 
@@ -54,8 +58,12 @@ class OperatorApp:
         session_file: str | Path | None = None,
         export_dir: str | Path = Path("hyperguider-exports"),
         voxel_size: float | None = None,
+        autosave: str | Path | None = None,
     ) -> None:
         self.export_dir = Path(export_dir)
+        self.autosave_path = None if autosave is None else Path(autosave)
+        """Session file kept up to date after every edit and learning iteration (or None)."""
+        self._autosaver = None
         self._lock = threading.RLock()
         self._cond = threading.Condition(self._lock)
         self._dirty: set[str] = set()
@@ -85,15 +93,16 @@ class OperatorApp:
 
         try:
             if session is None:
-                doc = _persist.read_session_file(session_file) if session_file else None
-                if doc is not None:
-                    scene = doc.get("scene_path") or doc.get("scene") or scene
-                    robot = robot or doc.get("robot")
-                    voxel_size = voxel_size or doc.get("voxel_size")
+                saved = read_session_file(session_file) if session_file else None
+                if saved is not None:
+                    ref = saved.scene
+                    scene = ref.builtin or (str(ref.path) if ref.path else ref.name)
+                    robot = robot or saved.robot
+                    voxel_size = voxel_size or saved.voxel_size
                 session = Session(scene, robot, voxel_size=voxel_size)
             self._install(session)
             if session_file:
-                _persist.load_session(session, session_file)
+                resume_into(session, session_file)
         except BaseException:
             self.server.stop()
             raise
@@ -124,6 +133,8 @@ class OperatorApp:
         self.robot_layer.close()
         if self._unsubscribe:
             self._unsubscribe()
+        if self._autosaver is not None:
+            self._autosaver.close()
         self._thread.join(timeout=5)
         self.session.close()
         self.server.stop()
@@ -189,7 +200,11 @@ class OperatorApp:
         with self._cond:
             if self._unsubscribe:
                 self._unsubscribe()
+            if self._autosaver is not None:
+                self._autosaver.close()
             self._session = session
+            if self.autosave_path is not None:
+                self._autosaver = session.autosave(self.autosave_path)
             self._drawn_result = None
             self._preview = None
             self._progress = None
@@ -542,24 +557,27 @@ class OperatorApp:
     def saved_sessions(self) -> list[str]:
         if not self.export_dir.is_dir():
             return []
-        return sorted(p.parent.name for p in self.export_dir.glob(f"*/{_persist.STATE_FILE}"))
+        return sorted(p.name for p in self.export_dir.glob(f"*{SESSION_SUFFIX}"))
 
     def _stamp(self) -> str:
         return time.strftime("%Y%m%d-%H%M%S") + f"-{int(time.time() * 1000) % 1000:03d}"
 
     def save(self, name: str | None = None) -> Path:
-        """Save the edit state and weights into export_dir/<name>/; returns the folder."""
-        folder = self.export_dir / (name or f"session-{self.session.scene.name}-{self._stamp()}")
-        _persist.save_session(self.session, folder)
+        """Save the session (state, weights, last result) atomically into
+        export_dir/<name>.hgsession (format: docs/sessions.md); returns the file."""
+        stem = name or f"session-{self.session.scene.name}-{self._stamp()}"
+        path = self.export_dir / f"{stem}{SESSION_SUFFIX}"
+        self.export_dir.mkdir(parents=True, exist_ok=True)
+        save_session(self.session, path)
         self._mark("saved")
-        return folder
+        return path
 
     def load(self, path: str | Path) -> None:
         path = Path(path).resolve()
         root = self.export_dir.resolve()
         if root not in path.parents and path != root:
             raise SessionError(f"{path}: sessions load only from the export folder {root}")
-        _persist.load_session(self.session, path)
+        resume_into(self.session, path)
 
     def _offer(self, client, path: Path) -> None:
         """Send a written file to the client that asked for it (a download link)."""
