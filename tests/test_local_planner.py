@@ -166,3 +166,16 @@ def test_start_the_robot_cannot_stand_on_is_reported(stairs):
 
     with pytest.raises(InvalidPoseError):
         lp.initial_state(Pose((-1.0, 0.0, 0.9), 0.0))
+
+
+def test_iteration_budget_returns_the_partial_path_reported_as_partial():
+    from hyperguider import LocalPlannerParams
+
+    with Session("stairs10", autoplan=False, params=LocalPlannerParams(time_budget_s=0.05)) as s:
+        result = s.learn(1)
+        it = result.iterations[0]
+        assert not it.reached_goal
+        assert "time budget" in it.partial_reason
+        # The best path so far is kept and shown, and the session says it is partial.
+        assert 1 < it.path_states == len(s.result.states)
+        assert s.status[0] == "error" and "goal not reached" in s.status[1]
