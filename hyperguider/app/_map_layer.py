@@ -9,6 +9,7 @@ import viser
 
 from ..mapping import ACTIONS, NO_TERRAIN, box_voxels
 from ._colormap import colormap, legend_html
+from ._layer import HandleLayer
 
 MAX_INSTANCES = 400_000
 """More instances than this are thinned out evenly (the browser would crawl otherwise)."""
@@ -60,39 +61,22 @@ def _instances(server, name, positions, colors, scale, visible, opacity=None):
     )
 
 
-class MapLayer:
+class MapLayer(HandleLayer):
     """Voxels (scene + virtual obstacles), standable cells and the learned weights."""
 
     def __init__(self, server: viser.ViserServer) -> None:
-        self.server = server
-        self.show = {"voxels": False, "standable": False, "weights": True, "actions": True}
+        super().__init__(
+            server, {"voxels": False, "standable": False, "weights": True, "actions": True}
+        )
         self.include_prior = False
-        self.handles: dict[str, object] = {}
         self.counts: dict[str, int] = {}
         self.weight_range = (0.0, 0.0)
         self.action_range = (0.0, 0.0)
         self._obstacles_drawn: tuple | None = None
 
     # ------------------------------------------------------------------ helpers
-    def _put(self, key: str, handle) -> None:
-        """Keep `handle` as layer `key`; a node re-added under the same name was already
-        replaced by viser, so only a differently named (or dropped) old node is removed."""
-        old = self.handles.pop(key, None)
-        if old is not None and old is not handle and (handle is None or old.name != handle.name):
-            old.remove()
-        if handle is not None:
-            self.handles[key] = handle
-
-    def set_visible(self, key: str, visible: bool) -> None:
-        self.show[key] = bool(visible)
-        for name, h in self.handles.items():
-            if name.startswith(key):
-                h.visible = bool(visible)
-
     def clear(self) -> None:
-        for h in self.handles.values():
-            h.remove()
-        self.handles.clear()
+        self._remove_handles()
         self.counts.clear()
         self._obstacles_drawn = None
 

@@ -7,6 +7,8 @@ import numpy as np
 import viser
 import viser.transforms as vtf
 
+from ._layer import HandleLayer
+
 GLOBAL_COLOR = (40, 110, 230)
 PREVIEW_COLOR = (150, 180, 235)
 TRUNK_COLOR = (240, 120, 30)
@@ -42,35 +44,17 @@ def footholds(states) -> tuple[np.ndarray, np.ndarray]:
     return feet[first], legs[first]
 
 
-class PathLayer:
+class PathLayer(HandleLayer):
     """Draws one PlanResult at a time (all of its parts in one atomic update)."""
 
     def __init__(self, server: viser.ViserServer) -> None:
-        self.server = server
-        self.show = {"global": True, "local": True, "footholds": True}
-        self.handles: dict[str, object] = {}
+        super().__init__(server, {"global": True, "local": True, "footholds": True})
         self.drawn_version: int | None = None
         self.global_points = np.zeros((0, 3))
         self.trunk_points = np.zeros((0, 3))
 
-    def _put(self, key: str, handle) -> None:
-        """Keep `handle` as layer `key`; a node re-added under the same name was already
-        replaced by viser, so only a differently named (or dropped) old node is removed."""
-        old = self.handles.pop(key, None)
-        if old is not None and old is not handle and (handle is None or old.name != handle.name):
-            old.remove()
-        if handle is not None:
-            self.handles[key] = handle
-
-    def set_visible(self, key: str, visible: bool) -> None:
-        self.show[key] = bool(visible)
-        for name in [n for n in self.handles if n.startswith(key)]:
-            self.handles[name].visible = bool(visible)
-
     def clear(self) -> None:
-        for h in self.handles.values():
-            h.remove()
-        self.handles.clear()
+        self._remove_handles()
         self.drawn_version = None
         self.global_points = np.zeros((0, 3))
         self.trunk_points = np.zeros((0, 3))
