@@ -66,20 +66,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
                 "scene": session.scene.name,
                 "robot": session.robot.name,
                 "voxel_size": session.world.spec.voxel_size,
-                "converged": result.converged,
-                "total_time_s": result.total_time_s,
-                "iterations": [
-                    {
-                        "index": it.index,
-                        "time_s": it.time_s,
-                        "path_states": it.path_states,
-                        "requests": it.requests,
-                        "position_weights": it.position_weights,
-                        "action_weights": it.action_weights,
-                        "reached_goal": it.reached_goal,
-                    }
-                    for it in result.iterations
-                ],
+                **result.to_dict(),
             }
             Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
             print(f"wrote {args.json}")
@@ -87,7 +74,6 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
 
 def _plan_global_only(args: argparse.Namespace) -> int:
-    from .mapping import PositionWeights
     from .planning.world import PlanningWorld
     from .robot import load_robot
     from .scene import load_scene
@@ -97,15 +83,12 @@ def _plan_global_only(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot or scene.robot)
     t0 = time.perf_counter()
     world = PlanningWorld(scene, robot, args.voxel_size)
-    boxes = {k + 1: make_box(c, s, y) for k, (c, s, y) in enumerate(args.obstacle or [])}
-    world.sync_obstacles(boxes)
-    build = time.perf_counter() - t0
-    start = world.snap(scene.start, "start")
-    goal = world.snap(scene.goal, "goal")
-    t1 = time.perf_counter()
-    plan = world.global_planner().plan(
-        start, [goal], position_weights=world.weights_for_search(PositionWeights())
+    world.sync_obstacles(
+        {k + 1: make_box(c, s, y) for k, (c, s, y) in enumerate(args.obstacle or [])}
     )
+    build = time.perf_counter() - t0
+    t1 = time.perf_counter()
+    plan = world.plan_global(world.seat(scene.start), world.seat(scene.goal))
     dt = time.perf_counter() - t1
     spec = world.spec
     print(f"scene {scene.name}  robot {robot.name}  voxel {spec.voxel_size:g} m  grid {spec.shape}")

@@ -49,6 +49,23 @@ class LearningResult:
     final: LocalResult | None = None
     """The last iteration's local result (its states are the path to show)."""
 
+    def to_dict(self) -> dict:
+        """The run as plain data (what `hyperguider plan --json` writes, less the header)."""
+        keys = (
+            "index",
+            "time_s",
+            "path_states",
+            "requests",
+            "position_weights",
+            "action_weights",
+            "reached_goal",
+        )
+        return {
+            "converged": self.converged,
+            "total_time_s": self.total_time_s,
+            "iterations": [{k: getattr(it, k) for k in keys} for it in self.iterations],
+        }
+
     def table(self) -> str:
         """The per-iteration table in the shape of the paper's Table I."""
         head = (

@@ -223,6 +223,18 @@ class PlanningWorld:
     def global_planner(self) -> GlobalPlanner:
         return GlobalPlanner(self._standable, self.spec)
 
+    def plan_global(
+        self, start: Pose, goal: Pose, learned: PositionWeights | None = None, action_weights=None
+    ):
+        """One global plan (paper IV.A) between two poses on the current maps, with the terrain
+        prior and any learned weights."""
+        return self.global_planner().plan(
+            self.snap(start, "start"),
+            [self.snap(goal, "goal")],
+            position_weights=self.weights_for_search(learned or PositionWeights()),
+            action_weights=action_weights,
+        )
+
     def local_planner(self, params: LocalPlannerParams | None = None) -> LocalPlanner:
         """A local planner with its own robot workspace (one per planning thread)."""
         return LocalPlanner(
