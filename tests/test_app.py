@@ -229,3 +229,24 @@ def test_switch_scene_swaps_the_session(app):
     assert app.path_layer.drawn_version == app.session.state.version
     with pytest.raises(SessionError):
         old.plan()  # closed
+
+
+def test_large_voxel_maps_are_drawn_as_a_point_cloud(app, monkeypatch):
+    import viser
+
+    from hyperguider.app import _map_layer
+
+    layer = app.map_layer
+    world, scene = app.session.world, app.session.scene
+    layer.draw_voxels(world, scene)
+    assert isinstance(layer.handles["voxels"], viser.BatchedMeshHandle)
+    # Past MAX_BOXES voxels the layer switches to one sprite per voxel, same count and colours.
+    monkeypatch.setattr(_map_layer, "MAX_BOXES", 10)
+    layer.draw_voxels(world, scene)
+    cloud = layer.handles["voxels"]
+    assert isinstance(cloud, viser.PointCloudHandle)
+    assert len(cloud.points) == layer.counts["voxels"] > 10
+    assert cloud.points.dtype == np.float32
+    monkeypatch.undo()
+    layer.draw_voxels(world, scene)
+    assert isinstance(layer.handles["voxels"], viser.BatchedMeshHandle)

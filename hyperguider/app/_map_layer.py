@@ -29,6 +29,10 @@ def surface_cells(occupied: np.ndarray) -> np.ndarray:
     return np.argwhere(c & ~inner)
 
 
+MAX_BOXES = 50_000
+"""Above this many scene voxels the voxel map is drawn as a point cloud instead of boxes."""
+
+
 def _thin(n: int) -> np.ndarray:
     if n <= MAX_INSTANCES:
         return np.arange(n)
@@ -96,17 +100,28 @@ class MapLayer(HandleLayer):
         colors = palette[ids] if len(cells) else np.zeros((0, 3), np.uint8)
         self.counts["voxels"] = len(cells)
         s = spec.voxel_size * 0.92
-        self._put(
-            "voxels",
-            _instances(
+        if len(cells) > MAX_BOXES:
+            # Past this many, twelve triangles a voxel make frames slow (seconds in software
+            # WebGL): one square sprite per voxel keeps large maps interactive.
+            handle = self.server.scene.add_point_cloud(
+                "/map/voxels",
+                spec.index_to_world(cells).astype(np.float32),
+                colors,
+                point_size=float(spec.voxel_size),
+                point_shape="square",
+                precision="float32",
+                visible=self.show["voxels"],
+            )
+        else:
+            handle = _instances(
                 self.server,
                 "/map/voxels",
                 spec.index_to_world(cells),
                 colors,
                 (s, s, s),
                 self.show["voxels"],
-            ),
-        )
+            )
+        self._put("voxels", handle)
 
     def draw_obstacle_voxels(self, world, obstacles: tuple) -> None:
         """The voxels the virtual boxes occupy, from the boxes themselves (no shared arrays)."""
