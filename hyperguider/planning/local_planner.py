@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InvalidPoseError, NoPathError, PlanningCancelled, PlanningError
+from ..errors import InvalidPoseError, NoPathError, PlanningCancelled
 from ..mapping.actions import action_index
 from ..mapping.grid import GridSpec
 from ..pose import Pose
@@ -500,7 +500,6 @@ __all__ = [
     "LocalPlanner",
     "LocalPlannerParams",
     "LocalResult",
-    "PlanningError",
     "RobotState",
     "path_length",
 ]

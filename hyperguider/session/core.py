@@ -22,7 +22,6 @@ from ..errors import (
     HyperGuiderError,
     InvalidPoseError,
     PlanningCancelled,
-    PlanningError,
     SessionError,
 )
 from ..mapping import ActionWeights, PositionWeights
@@ -650,4 +649,4 @@ class Session:
             self._set_status("error", f"goal not reached: {final.partial_reason}", version)
 
 
-__all__ = ["PlanResult", "Session", "SessionSnapshot", "PlanningError"]
+__all__ = ["PlanResult", "Session", "SessionSnapshot"]
