@@ -65,6 +65,9 @@ class _BaseMaps:
     prior_keys: np.ndarray
     prior_values: np.ndarray
     params: Standability
+    scene: object
+    """The Scene these maps were built from (held, so that its id cannot be reused)."""
+    robot: object
 
 
 _BASE_CACHE: dict[tuple, _BaseMaps] = {}
@@ -72,10 +75,12 @@ _BASE_LOCK = threading.Lock()
 
 
 def _base_maps(scene, robot, voxel_size: float) -> _BaseMaps:
-    key = (id(scene), scene.name, robot.name, round(float(voxel_size), 9))
+    # Keyed by object identity: the entry holds the scene and robot, so their ids stay theirs,
+    # and a second Session on the same loaded scene (tests, the app's switcher) skips the build.
+    key = (id(scene), id(robot), round(float(voxel_size), 9))
     with _BASE_LOCK:
         hit = _BASE_CACHE.get(key)
-        if hit is not None and hit.spec.voxel_size == voxel_size:
+        if hit is not None and hit.scene is scene and hit.robot is robot:
             return hit
     params: Standability = robot.standability(voxel_size)
     lo, hi = scene.bounds()
@@ -104,7 +109,7 @@ def _base_maps(scene, robot, voxel_size: float) -> _BaseMaps:
     pk, pv = terrain_prior(standable, ids, costs).to_arrays()
     for arr in (standable, pk, pv, grid.occupied):
         arr.setflags(write=False)
-    base = _BaseMaps(spec, grid, standable, pk, pv, params)
+    base = _BaseMaps(spec, grid, standable, pk, pv, params, scene, robot)
     with _BASE_LOCK:
         if len(_BASE_CACHE) > 8:
             _BASE_CACHE.clear()
