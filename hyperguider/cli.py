@@ -103,6 +103,9 @@ def _plan_global_only(args: argparse.Namespace) -> int:
 def _cmd_serve(args: argparse.Namespace) -> int:
     from .app import serve
 
+    if (args.tls_cert is None) != (args.tls_key is None):
+        raise HyperGuiderError("--tls-cert and --tls-key go together")
+
     serve(
         args.scene,
         args.robot,
@@ -111,7 +114,19 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         session_file=args.session,
         export_dir=Path(args.export_dir),
         open_browser=args.open,
+        xr_port=args.xr_port,
+        token=args.token,
+        tls=(args.tls_cert, args.tls_key) if args.tls_cert else None,
     )
+    return 0
+
+
+def _cmd_cert(args: argparse.Namespace) -> int:
+    from .xr import make_self_signed
+
+    cert, key, hosts = make_self_signed(Path(args.out_dir), args.host, days=args.days)
+    print(f"wrote {cert} and {key} for {', '.join(hosts)} (self-signed, {args.days} days)")
+    print(f"serve with: hyperguider serve --host 0.0.0.0 --tls-cert {cert} --tls-key {key}")
     return 0
 
 
@@ -172,7 +187,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--session", default=None, metavar="FILE", help="resume a saved session")
     p.add_argument("--export-dir", default="hyperguider-exports", help="screenshots, saves")
     p.add_argument("--open", action="store_true", help="open a browser on the URL")
+    p.add_argument("--xr-port", type=int, default=None, help="XR client port (default port+1)")
+    p.add_argument("--token", default=None, help="XR access token (default: random off-loopback)")
+    p.add_argument("--tls-cert", default=None, metavar="PEM", help="serve XR over HTTPS/WSS")
+    p.add_argument("--tls-key", default=None, metavar="PEM", help="the --tls-cert's key")
     p.set_defaults(func=_cmd_serve)
+
+    p = sub.add_parser("cert", help="make a self-signed TLS pair for the XR client on the LAN")
+    p.add_argument("--out-dir", default="hyperguider-cert")
+    p.add_argument("--host", action="append", default=None, help="extra name or IP (repeatable)")
+    p.add_argument("--days", type=int, default=365)
+    p.set_defaults(func=_cmd_cert)
 
     p = sub.add_parser("render", help="screenshot a scene and its plan headless (needs chromium)")
     p.add_argument("--scene", default="stairs10")

@@ -54,8 +54,11 @@ def serve(
     session_file: str | Path | None = None,
     export_dir: Path = Path("hyperguider-exports"),
     open_browser: bool = False,
+    xr_port: int | None = None,
+    token: str | None = None,
+    tls: tuple[str, str] | None = None,
 ) -> None:
-    """Run the operator app until Ctrl-C; prints the URL.
+    """Run the operator app and the XR bridge until Ctrl-C; prints both URLs.
 
     The session is autosaved after every edit and learning iteration, atomically, to
     `session_file` (resumed first when it exists: it brings its own scene, robot and voxel
@@ -78,10 +81,24 @@ def serve(
         export_dir=export_dir,
         autosave=autosave,
     )
+    try:
+        from ..xr import XRBridge
+
+        xr = XRBridge(
+            lambda: app.session,
+            host=host,
+            port=port + 1 if xr_port is None else xr_port,
+            token=token,
+            tls=tls,
+        )
+    except BaseException:
+        app.close()
+        raise
     print(
         f"HyperGuider: {app.session.scene.name} with {app.session.robot.name} at {app.url}",
         flush=True,
     )
+    print(f"XR: {xr.url}", flush=True)
     print(f"autosaving the session to {autosave}", flush=True)
     if open_browser:
         webbrowser.open(app.url)
@@ -91,6 +108,7 @@ def serve(
     except KeyboardInterrupt:
         pass
     finally:
+        xr.close()
         app.close()
 
 

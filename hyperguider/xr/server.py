@@ -1,0 +1,450 @@
+"""The XR bridge: one websocket + static-file server in the `serve` process, on its own thread.
+
+It serves the WebXR client's bundle under /xr/ and a websocket at /xr/ws. It subscribes to the
+Session's events and forwards session state to every headset, and turns validated client
+messages into Session edit calls. It holds no planning logic.
+
+Threads: session events arrive on the planner (or editing) thread and are handed to the
+bridge's asyncio loop with `call_soon_threadsafe`; the loop coalesces them and reads one
+`snapshot()` per send, so a frame never mixes two edit states. Edits run in a worker thread, in
+order per client. Heavy frames (scene, result poses) are built off the loop.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import hmac
+import ipaddress
+import logging
+import mimetypes
+import secrets
+import ssl
+import threading
+import time
+from collections.abc import Callable
+from importlib import resources
+from pathlib import Path
+from urllib.parse import parse_qs, urlsplit
+
+from websockets.asyncio.server import ServerConnection, broadcast, serve
+from websockets.datastructures import Headers
+from websockets.exceptions import ConnectionClosed
+from websockets.http11 import Request, Response
+
+from ..errors import HyperGuiderError
+from ..session import (
+    EditApplied,
+    GlobalPathReady,
+    IterationFinished,
+    LearningFinished,
+    LocalProgress,
+    PlanningFailed,
+    StatusChanged,
+)
+from . import payloads, protocol
+
+log = logging.getLogger(__name__)
+
+PATH = "/xr/"
+WS_PATH = "/xr/ws"
+SESSION_POLL_S = 0.25
+"""How often the bridge looks whether the app swapped its Session (another scene or robot)."""
+
+
+class XRError(HyperGuiderError):
+    """The XR bridge cannot start (port taken, unreadable TLS files, bad token)."""
+
+
+def is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def static_dir() -> Path:
+    """The built client bundle shipped in the package (hyperguider/xr/static)."""
+    return Path(str(resources.files("hyperguider.xr") / "static"))
+
+
+class XRBridge:
+    """Serves the WebXR client and bridges it to a Session. `close()` stops it (also `with`).
+
+    session_source: returns the Session on show (the viser app swaps sessions on a scene
+    change); the bridge follows it. token: required in the websocket URL when set (always set
+    with a non-loopback host unless `token` is given). tls: (cert file, key file) for HTTPS/WSS.
+    """
+
+    def __init__(
+        self,
+        session_source: Callable[[], object],
+        *,
+        host: str = "127.0.0.1",
+        port: int = 8081,
+        token: str | None = None,
+        tls: tuple[str | Path, str | Path] | None = None,
+        allowed_origins: tuple[str, ...] = (),
+    ) -> None:
+        self._source = session_source
+        self.host = host
+        if token is None and not is_loopback(host):
+            token = secrets.token_urlsafe(16)
+        if token is not None and (len(token) < 8 or not token.isascii() or not token.isprintable()):
+            raise XRError("--token must be at least 8 printable ASCII characters")
+        self.token = token
+        self.allowed_origins = tuple(o.rstrip("/") for o in allowed_origins)
+        self._ssl = None
+        if tls is not None:
+            ctx = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+            try:
+                ctx.load_cert_chain(str(tls[0]), str(tls[1]))
+            except (OSError, ssl.SSLError) as exc:
+                raise XRError(f"cannot load TLS cert {tls[0]} / key {tls[1]}: {exc}") from exc
+            self._ssl = ctx
+        self._files = {p.name: p for p in static_dir().glob("*") if p.is_file()}
+        self.clients: set[ServerConnection] = set()
+        self.errors = 0
+        """Client messages answered with `error` (tests and the soak read it)."""
+        self._session = None
+        self._unsubscribe = None
+        self._epoch = 0
+        self._dirty: set[str] = set()
+        self._preview = None
+        self._progress = None
+        self._scene_cache: tuple[object, bytes] | None = None
+        self._sent_result = None
+        self._ready = threading.Event()
+        self._start_error: BaseException | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+        self._stop: asyncio.Event | None = None
+        self._port_arg = int(port)
+        self.port = self._port_arg
+        self._thread = threading.Thread(target=self._run, name="hyperguider-xr", daemon=True)
+        self._thread.start()
+        self._ready.wait(30)
+        if self._start_error is not None:
+            raise XRError(f"XR bridge cannot listen on {host}:{port}: {self._start_error}")
+
+    # ================================================================== basics
+    @property
+    def url(self) -> str:
+        """The page's URL (with the access token when there is one)."""
+        scheme = "https" if self._ssl else "http"
+        host = "127.0.0.1" if self.host in ("0.0.0.0", "", "::") else self.host
+        if ":" in host:
+            host = f"[{host}]"
+        query = f"?token={self.token}" if self.token else ""
+        return f"{scheme}://{host}:{self.port}{PATH}{query}"
+
+    def close(self) -> None:
+        loop, stop = self._loop, self._stop
+        if loop is not None and stop is not None and not loop.is_closed():
+            try:
+                loop.call_soon_threadsafe(stop.set)
+            except RuntimeError:
+                pass
+        self._thread.join(timeout=5)
+        if self._unsubscribe:
+            self._unsubscribe()
+
+    def __enter__(self) -> XRBridge:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # ================================================================== loop
+    def _run(self) -> None:
+        try:
+            asyncio.run(self._main())
+        except BaseException as exc:  # surfaced by __init__ when the start failed
+            if not self._ready.is_set():
+                self._start_error = exc
+                self._ready.set()
+            else:
+                log.exception("XR bridge loop died")
+
+    async def _main(self) -> None:
+        self._loop = asyncio.get_running_loop()
+        self._stop = asyncio.Event()
+        self._wake = asyncio.Event()
+        async with serve(
+            self._handle,
+            self.host,
+            self._port_arg,
+            process_request=self._process_request,
+            ssl=self._ssl,
+            max_size=protocol.MAX_MESSAGE_BYTES,
+            compression=None,
+            server_header="HyperGuider",
+        ) as server:
+            self.port = int(list(server.sockets)[0].getsockname()[1])
+            self._follow_session()
+            self._ready.set()
+            pump = asyncio.create_task(self._pump())
+            await self._stop.wait()
+            pump.cancel()
+            for ws in list(self.clients):
+                await ws.close(1001, "server shutting down")
+
+    # ================================================================== HTTP, origin, token
+    def _process_request(self, connection: ServerConnection, request: Request):
+        url = urlsplit(request.path)
+        if url.path == WS_PATH:
+            origin = request.headers.get("Origin")
+            if origin is not None and not self._origin_ok(origin, request.headers.get("Host")):
+                log.warning("XR: refused a websocket from origin %s", origin)
+                return connection.respond(403, "origin not allowed\n")
+            if self.token is not None:
+                given = parse_qs(url.query).get("token", [""])[0]
+                if not hmac.compare_digest(given.encode(), self.token.encode()):
+                    log.warning("XR: refused a websocket with a wrong or missing token")
+                    return connection.respond(403, "access token missing or wrong\n")
+            return None
+        if url.path == "/favicon.ico":
+            return Response(204, "No Content", Headers(), b"")
+        if url.path in ("/xr", "/"):
+            return Response(
+                302,
+                "Found",
+                Headers([("Location", PATH + (f"?{url.query}" if url.query else ""))]),
+                b"",
+            )
+        name = url.path[len(PATH) :] if url.path.startswith(PATH) else None
+        if name == "":
+            name = "index.html"
+        path = self._files.get(name) if name else None
+        if path is None:
+            return connection.respond(404, "not found\n")
+        ctype = mimetypes.guess_type(path.name)[0] or "application/octet-stream"
+        if ctype.startswith("text/") or ctype.endswith("javascript"):
+            ctype += "; charset=utf-8"
+        headers = Headers(
+            [
+                ("Content-Type", ctype),
+                ("Cache-Control", "no-cache"),
+                ("X-Content-Type-Options", "nosniff"),
+                ("Content-Security-Policy", "default-src 'self'; connect-src 'self' ws: wss:"),
+            ]
+        )
+        return Response(200, "OK", headers, path.read_bytes())
+
+    def _origin_ok(self, origin: str, host: str | None) -> bool:
+        origin = origin.rstrip("/")
+        if origin in self.allowed_origins:
+            return True
+        netloc = urlsplit(origin).netloc
+        return host is not None and netloc.lower() == host.lower()
+
+    # ================================================================== session following
+    def _follow_session(self) -> bool:
+        """Subscribe to the session on show; True when it changed."""
+        session = self._source()
+        if session is self._session:
+            return False
+        if self._unsubscribe:
+            self._unsubscribe()
+        self._session = session
+        self._epoch += 1
+        self._preview = None
+        self._progress = None
+        self._sent_result = None
+        loop = self._loop
+
+        def on_event(ev, s=session) -> None:
+            try:
+                loop.call_soon_threadsafe(self._note, s, ev)
+            except RuntimeError:  # loop closed during shutdown
+                pass
+
+        self._unsubscribe = session.subscribe(on_event)
+        self._dirty = {"scene", "state", "status", "weights", "result"}
+        self._scene_cache = None
+        asyncio.get_running_loop().create_task(self._scene_frame(session))  # warm the cache
+        return True
+
+    def _note(self, session, ev) -> None:
+        """Loop thread: remember what changed; the pump sends it."""
+        if session is not self._session:
+            return
+        if isinstance(ev, EditApplied):
+            self._dirty |= {"state", "status"}
+            if ev.what in ("reset_weights", "set_weights"):
+                self._dirty.add("weights")
+        elif isinstance(ev, GlobalPathReady):
+            self._preview = (ev.version, ev.points, ev.request)
+            self._dirty.add("preview")
+        elif isinstance(ev, LocalProgress):
+            self._progress = (ev.version, ev.states, ev.requests)
+            self._dirty.add("status")
+        elif isinstance(ev, IterationFinished):
+            self._dirty |= {"result", "weights", "status"}
+        elif isinstance(ev, StatusChanged | LearningFinished | PlanningFailed):
+            self._dirty.add("status")
+            if isinstance(ev, PlanningFailed):
+                self._broadcast(protocol.text("notice", version=ev.version, message=ev.message))
+        self._wake.set()
+
+    def _broadcast(self, message) -> None:
+        if self.clients:
+            broadcast(self.clients, message)
+
+    async def _pump(self) -> None:
+        while True:
+            try:
+                await asyncio.wait_for(self._wake.wait(), SESSION_POLL_S)
+            except TimeoutError:
+                pass
+            self._wake.clear()
+            try:
+                self._follow_session()
+                await self._send_dirty()
+            except Exception:
+                log.exception("XR: sending an update failed")
+
+    async def _send_dirty(self) -> None:
+        if not self.clients:
+            return  # kept for later; a new client gets a full sync anyway
+        dirty, self._dirty = self._dirty, set()
+        if not dirty:
+            return
+        session = self._session
+        snap = session.snapshot()
+        if "scene" in dirty:
+            self._broadcast(await self._scene_frame(session))
+            dirty |= {"state", "status", "weights", "result"}
+        if "state" in dirty:
+            self._broadcast(payloads.state_message(snap.state))
+        if "preview" in dirty and self._preview is not None:
+            version, points, request = self._preview
+            if version == snap.state.version:
+                self._broadcast(payloads.preview_frame(version, points, request))
+        if "status" in dirty:
+            self._broadcast(payloads.status_message(snap, self._progress))
+        if "weights" in dirty:
+            self._broadcast(await asyncio.to_thread(payloads.weights_frame, session, snap))
+        result = snap.result
+        if "result" in dirty and result is not None and result is not self._sent_result:
+            self._sent_result = result
+            asyncio.create_task(self._send_result(session, result))
+
+    async def _send_result(self, session, result) -> None:
+        frame = await asyncio.to_thread(payloads.result_frame, session, result)
+        if session is self._session and result.version == session.state.version:
+            self._broadcast(frame)
+
+    async def _scene_frame(self, session) -> bytes:
+        cached = self._scene_cache
+        if cached is None or cached[0] is not session:
+            frame = await asyncio.to_thread(payloads.scene_frame, session)
+            cached = self._scene_cache = (session, frame)
+        return cached[1]
+
+    async def _initial(self, ws: ServerConnection):
+        """Everything a new client needs, from one snapshot; returns the session it showed."""
+        session = self._session
+        snap = session.snapshot()
+        await ws.send(
+            protocol.text(
+                "hello", protocol=protocol.PROTOCOL, epoch=self._epoch, version=snap.state.version
+            )
+        )
+        await ws.send(await self._scene_frame(session))
+        await ws.send(payloads.state_message(snap.state))
+        await ws.send(payloads.status_message(snap, self._progress))
+        await ws.send(await asyncio.to_thread(payloads.weights_frame, session, snap))
+        if snap.result is not None and snap.result.version == snap.state.version:
+            await ws.send(await asyncio.to_thread(payloads.result_frame, session, snap.result))
+        return session
+
+    # ================================================================== clients
+    async def _handle(self, ws: ServerConnection) -> None:
+        peer = ws.remote_address
+        log.info("XR client connected from %s", peer)
+        try:
+            shown = await self._initial(ws)
+            self.clients.add(ws)
+            if shown is self._session:
+                self._dirty.discard("scene")
+            # What changed while the initial frames were built goes out again (versions let
+            # the client drop what it already has).
+            self._dirty |= {"state", "status", "result"}
+            self._sent_result = None
+            self._wake.set()
+            async for raw in ws:
+                await self._on_message(ws, raw)
+        except ConnectionClosed:
+            pass
+        except Exception:
+            log.exception("XR: client %s handler failed", peer)
+        finally:
+            self.clients.discard(ws)
+            log.info("XR client %s left", peer)
+
+    async def _on_message(self, ws: ServerConnection, raw) -> None:
+        ref = None
+        try:
+            if isinstance(raw, bytes):
+                raise protocol.ProtocolError("client messages are JSON text frames, not binary")
+            msg = protocol.decode(raw)
+            ref = msg.id
+            kind = protocol.message_type(msg)
+            if isinstance(msg, protocol.Ping):
+                await ws.send(protocol.text("pong", ref=ref, t=msg.t, server_ms=time.time() * 1e3))
+                return
+            session = self._session
+            value = await asyncio.to_thread(_apply, session, msg)
+            await ws.send(
+                protocol.text(
+                    "ack", ref=ref, what=kind, result=value, version=session.state.version
+                )
+            )
+        except (protocol.ProtocolError, HyperGuiderError) as exc:
+            self.errors += 1
+            text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            log.warning("XR client %s: %s", ws.remote_address, text[:300])
+            await ws.send(protocol.text("error", ref=ref, message=text[:500]))
+        except ConnectionClosed:
+            raise
+        except Exception as exc:
+            self.errors += 1
+            log.exception("XR: message from %s failed", ws.remote_address)
+            await ws.send(
+                protocol.text("error", ref=ref, message=f"internal error {type(exc).__name__}")
+            )
+
+
+def _apply(session, msg):
+    """Turn one validated message into its Session call; returns a JSON-able result."""
+    P = protocol
+    if isinstance(msg, P.SetStart):
+        session.set_start(msg.position, msg.yaw)
+    elif isinstance(msg, P.SetGoal):
+        session.set_goal(msg.position, msg.yaw)
+    elif isinstance(msg, P.AddObstacle):
+        return session.add_obstacle(msg.center, msg.size, msg.yaw)
+    elif isinstance(msg, P.MoveObstacle):
+        session.move_obstacle(msg.obstacle, msg.center, msg.yaw)
+    elif isinstance(msg, P.ResizeObstacle):
+        session.resize_obstacle(msg.obstacle, msg.size)
+    elif isinstance(msg, P.RemoveObstacle):
+        session.remove_obstacle(msg.obstacle)
+    elif isinstance(msg, P.AddWaypoint):
+        return session.add_waypoint(msg.position, msg.index)
+    elif isinstance(msg, P.MoveWaypoint):
+        session.move_waypoint(msg.waypoint, msg.position)
+    elif isinstance(msg, P.RemoveWaypoint):
+        session.remove_waypoint(msg.waypoint)
+    elif isinstance(msg, P.Learn):
+        session.learn(msg.max_iterations, wait=False)
+    elif isinstance(msg, P.Iterate):
+        session.learn(1, wait=False)
+    elif isinstance(msg, P.Plan):
+        session.plan()
+    elif isinstance(msg, P.Undo):
+        return session.undo()
+    elif isinstance(msg, P.Redo):
+        return session.redo()
+    return None
