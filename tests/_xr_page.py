@@ -44,7 +44,9 @@ def wait_js(page, expr: str, timeout: float = 60.0, poll: float = 0.05):
     """Poll a JS expression until it is truthy; returns its value (AssertionError on timeout)."""
     deadline = time.monotonic() + timeout
     while True:
-        value = page.evaluate(f"() => {{ try {{ return ({expr}); }} catch (e) {{ return null; }} }}")
+        value = page.evaluate(
+            f"() => {{ try {{ return ({expr}); }} catch (e) {{ return null; }} }}"
+        )
         if value:
             return value
         if time.monotonic() > deadline:

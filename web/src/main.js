@@ -121,8 +121,7 @@ class App {
 
   /** Walk-in: put scene point p (scene coords) under the operator's feet. */
   teleport(p) {
-    const head = new THREE.Vector3();
-    this.renderer.xr.getCamera().getWorldPosition(head);
+    const head = this.head || new THREE.Vector3();
     const target = new THREE.Vector3(head.x, 0, head.z);
     this.view.position.add(target.sub(this.world.localToWorld(p.clone())));
     this.applyView();
@@ -215,8 +214,12 @@ class App {
   }
 
   // ---------------------------------------------------------------- frame
-  frame(t) {
+  frame(t, xrFrame) {
     const now = performance.now();
+    if (xrFrame) {
+      const pose = xrFrame.getViewerPose(this.renderer.xr.getReferenceSpace());
+      if (pose) this.head = new THREE.Vector3().copy(pose.transform.position);
+    }
     const dt = Math.min(0.1, (now - this.last) / 1000);
     this.frameTimes.push(now - this.last);
     if (this.frameTimes.length > 240) this.frameTimes.shift();
