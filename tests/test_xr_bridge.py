@@ -303,6 +303,9 @@ def test_fuzzed_messages_get_errors_and_leave_the_session_alone(bridge, session)
             assert answer["message"]
 
         one()
+        ws.send('{"type":"undo","pad":"' + "x" * 20_000 + '"}')  # over 16 KiB: refused, kept
+        assert "exceeds" in _recv_until(ws, "error")[0]["message"]
+        sent.append("big")
         ws.send(json.dumps({"type": "ping", "t": 1.5, "id": 3}))
         pong, _ = _recv_until(ws, "pong")
         assert pong["ref"] == 3 and pong["t"] == 1.5

@@ -361,3 +361,28 @@ def test_grips_move_and_scale_the_table_top(page, app, tmp_path):
     img = np.asarray(Image.open(shot).convert("RGB")).astype(int)
     background = np.array([0x1D, 0x22, 0x30])
     assert np.mean(np.abs(img - background).sum(axis=2) > 40) > 0.1
+
+
+def test_a_hand_tracking_pinch_works_like_the_trigger(page, app):
+    _press(page, "tool-goal")
+    page.evaluate("() => { __iwer.quaternion.set(0, 0, 0, 1); __iwer.primaryInputMode = 'hand'; }")
+    frames(page, 3)
+    target = np.array([1.2, -0.3, 0.0])
+    ground = _xr(page, target)
+    origin = _xr(page, target + [-0.5, 0.0, 0.0]) + [0.0, 0.3, 0.0]
+    page.evaluate(
+        "([p, q]) => { const h = __iwer.hands.right; h.position.set(...p);"
+        " h.quaternion.set(...q); }",
+        [origin.tolist(), aim(origin, ground)],
+    )
+    frames(page, 3)
+    page.evaluate("() => __iwer.hands.right.updatePinchValue(1)")
+    frames(page, 3)
+    page.evaluate("() => __iwer.hands.right.updatePinchValue(0)")
+    frames(page, 3)
+    wait_js(page, f"Math.abs(__hgxr.state.goal.position[1] - ({target[1]})) < 0.03", timeout=30)
+    goal = app.session.state.goal
+    assert np.linalg.norm(np.array(goal.position[:2]) - target[:2]) < 0.03
+    assert goal.yaw == pytest.approx(0.0, abs=0.05)
+    page.evaluate("() => { __iwer.primaryInputMode = 'controller'; }")
+    frames(page, 2)

@@ -176,7 +176,7 @@ class XRBridge:
             self._port_arg,
             process_request=self._process_request,
             ssl=self._ssl,
-            max_size=protocol.MAX_MESSAGE_BYTES,
+            max_size=2**20,  # bigger than MAX_MESSAGE_BYTES: refused with an error answer
             compression=None,
             server_header="HyperGuider",
         ) as server:

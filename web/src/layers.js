@@ -3,7 +3,7 @@
 // calls (instanced voxels and weights, merged robot bodies).
 import * as THREE from 'three';
 
-export const MAX_VOXEL_BOXES = 20000; // 12 triangles each: beyond this, square sprites
+export const MAX_VOXEL_BOXES = 10000; // 12 triangles each (per eye): beyond this, square sprites
 const LEG_COLORS = [0xdc3232, 0x32a03c, 0xe6b414, 0x963cc8];
 
 export const LAYERS = [

@@ -46,6 +46,7 @@ class App {
     this.frameTimes = [];
     this.connection = 'connecting';
     this.panel = new Panel(this.makeButtons());
+    this.panel.onClick = () => this.refreshPanel();
     this.scene.add(this.panel.mesh);
     document.getElementById('panel-slot').appendChild(this.panel.canvas);
     const token = new URLSearchParams(location.search).get('token');
@@ -116,7 +117,7 @@ class App {
     this.applyView();
     this.placePanel();
     if (!this.renderer.xr.isPresenting) this.fitCamera();
-    this.panel.dirty = true;
+    this.refreshPanel();
   }
 
   /** Walk-in: put scene point p (scene coords) under the operator's feet. */
@@ -128,8 +129,8 @@ class App {
   }
 
   placePanel() {
-    this.panel.mesh.position.set(-0.75, 1.25, -0.6);
-    this.panel.mesh.rotation.set(-0.2, 0.6, 0);
+    this.panel.mesh.position.set(-0.6, 1.3, -0.75);
+    this.panel.mesh.rotation.set(-0.15, 0.5, 0);
   }
 
   fitCamera() {

@@ -53,6 +53,7 @@ export class Panel {
     if (b) {
       b.action();
       this.dirty = true;
+      if (this.onClick) this.onClick(b);
     }
     return b;
   }
