@@ -108,8 +108,7 @@ def measure(browser, scene: str, voxel: float, edits: int, shots: Path | None) -
             ms = page.evaluate(EDIT, [oid, c])
             if ms < 0:
                 raise SystemExit("no global path in the page within 20 s")
-            xr_lat.append(ms)
-            session.wait(60)
+            xr_lat.append(ms)  # no wait for the local planner: the next edit cancels it
         out["xr_ms"] = np.array(xr_lat)
 
         seen, target = threading.Event(), {"v": -1}
@@ -130,7 +129,6 @@ def measure(browser, scene: str, voxel: float, edits: int, shots: Path | None) -
             if not seen.wait(20):
                 raise SystemExit("no global path event within 20 s")
             desk.append((time.perf_counter() - t0) * 1000)
-            session.wait(60)
         out["desk_ms"] = np.array(desk)
         page.close()
     finally:
@@ -158,6 +156,10 @@ def main() -> None:
         browser = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
         for scene in args.scenes:
             rows.append(measure(browser, scene, args.voxel_size, args.edits, args.shots))
+            r = rows[-1]
+            print(scene, {k: r[k] for k in ("flat", "table", "walk")}, flush=True)
+            print(scene, "xr ms", np.round(r["xr_ms"], 1).tolist(), flush=True)
+            print(scene, "desk ms", np.round(r["desk_ms"], 1).tolist(), flush=True)
         browser.close()
     print(f"# bench_xr  {datetime.date.today()}  {platform.platform()}  cpus={os.cpu_count()}")
     print("| scene @ voxel | view | draw calls | triangles | points | frame time ms (median) |")
