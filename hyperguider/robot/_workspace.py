@@ -183,6 +183,8 @@ class RobotWorkspace:
         self._gdata: pin.GeometryData | None = None
         self._pair_info: list[tuple[str, str | None]] = []
         self._foot_pairs: list[int] = []
+        self._pair_leg: list[int] = []
+        self._any_forgivable = False
         self._feet_active = True
 
     # -------------------------------------------------------------------------- kinematics
@@ -235,43 +237,59 @@ class RobotWorkspace:
     ) -> list[Contact]:
         """Contacts between the robot at pinocchio configuration q_full and the world.
 
-        Feet are left out by default: stance feet touch the ground by design."""
+        With `ignore_feet` (the default) the feet's contact elements are not checked and a
+        contact of a last-link shape inside its foot's contact ball is the foot standing, not
+        a collision (see `robot.geometry`); every other shape is checked."""
         gmodel, gdata = self._sync(world, ignore_feet)
         if not gmodel.collisionPairs:
             return []
         q = np.asarray(q_full, dtype=float)
         if not pin.computeCollisions(self.robot.model, self.data, gmodel, gdata, q, False):
             return []
+        balls = self._foot_ball_centres() if ignore_feet else None
         out: list[Contact] = []
         for k, res in enumerate(gdata.collisionResults):
             if not res.isCollision():
                 continue
             link, obstacle = self._pair_info[k]
+            leg = self._pair_leg[k]
             for c in res.getContacts():
+                depth = float(abs(c.penetration_depth))
+                point = np.array(c.pos, dtype=float)
+                if balls is not None and leg >= 0:
+                    if np.linalg.norm(point - balls[leg, :3]) <= balls[leg, 3]:
+                        continue
                 n = -np.asarray(c.normal, dtype=float)  # coal: from o1 (robot) to o2 (world)
                 norm = float(np.linalg.norm(n))
                 if norm > 0:
                     n = n / norm
                 out.append(
-                    Contact(
-                        point=np.array(c.pos, dtype=float),
-                        normal=n,
-                        depth=float(abs(c.penetration_depth)),
-                        link=link,
-                        obstacle=obstacle,
-                    )
+                    Contact(point=point, normal=n, depth=depth, link=link, obstacle=obstacle)
                 )
         return out
 
     def collides(
         self, world: CollisionWorld, q_full: np.ndarray, *, ignore_feet: bool = True
     ) -> bool:
-        """Whether the robot touches the world (stops at the first contact)."""
+        """Whether the robot touches the world anywhere `collide` would report."""
         gmodel, gdata = self._sync(world, ignore_feet)
         if not gmodel.collisionPairs:
             return False
+        if ignore_feet and self._any_forgivable:
+            return bool(self.collide(world, q_full, ignore_feet=True))
         q = np.asarray(q_full, dtype=float)
         return bool(pin.computeCollisions(self.robot.model, self.data, gmodel, gdata, q, True))
+
+    def _foot_ball_centres(self) -> np.ndarray:
+        """(4, 4) world centres and radii of the foot contact balls (after an FK)."""
+        robot = self.robot
+        out = np.empty((4, 4))
+        omi = self.data.oMi
+        for i, leg in enumerate(robot.legs):
+            m = omi[leg.joint_ids[2]]
+            out[i, :3] = m.rotation @ robot.foot_balls[i, :3] + m.translation
+            out[i, 3] = robot.foot_balls[i, 3]
+        return out
 
     def _sync(
         self, world: CollisionWorld, ignore_feet: bool
@@ -299,6 +317,7 @@ class RobotWorkspace:
             go = pin.GeometryObject(f"world/{k}/{label}", 0, 0, placement, shape)
             world_ids.append(gm.addGeometryObject(go))
         info: list[tuple[str, str | None]] = []
+        pair_leg: list[int] = []
         feet: list[int] = []
         for i in range(n_robot):
             for w, (name, _, _) in zip(world_ids, objs, strict=True):
@@ -306,6 +325,9 @@ class RobotWorkspace:
                 if robot.geometry_is_foot[i]:
                     feet.append(len(info))
                 info.append((robot.geometry_links[i], name))
+                # Contacts of a last-link shape near the foot may be forgiven (see collide).
+                on_last = bool(robot.geometry_on_last_link[i]) and not robot.geometry_is_foot[i]
+                pair_leg.append(int(robot.geometry_leg[i]) if on_last else -1)
         gd = pin.GeometryData(gm)
         with warnings.catch_warnings():
             # Deprecated in coal, but the only switch that makes contacts repeatable: a
@@ -318,5 +340,7 @@ class RobotWorkspace:
                 req.enable_cached_gjk_guess = False
         self._gmodel, self._gdata = gm, gd
         self._pair_info, self._foot_pairs = info, feet
+        self._pair_leg = pair_leg
+        self._any_forgivable = any(v >= 0 for v in pair_leg)
         self._feet_active = True
         self._world, self._world_version = world, version
