@@ -168,6 +168,7 @@ def astar_search(
     pos_bits,  # int: log2(len(pos_keys))
     pos_values,  # float64 (m,) ĥ per weighted cell (duplicates already summed)
     has_pos_weight,  # bool
+    pos_in_cost,  # bool: positional weights are the cost of entering a cell, not part of h
     act_keys,  # int64 hash table of cells with action weights, or dummy
     act_rows,  # int32 matching rows into act_table
     act_bits,  # int
@@ -197,7 +198,7 @@ def astar_search(
     g[start] = 0.0
     parent[start] = -1
     h0 = np.sqrt(float(best_d2))
-    if has_pos_weight:
+    if has_pos_weight and not pos_in_cost:
         r = _hash_find(pos_keys, pos_rows, pos_bits, start)
         if r >= 0:
             h0 += pos_values[r]
@@ -212,7 +213,7 @@ def astar_search(
         status, end, expansions, size, best, best_d2 = _search(
             trav, shape, g, parent, state, gen, heap, size,
             expansions, best, best_d2, offsets, actions, lengths, goal, pos_keys, pos_rows,
-            pos_bits, pos_values, has_pos_weight, act_keys, act_rows, act_bits, act_table,
+            pos_bits, pos_values, has_pos_weight, pos_in_cost, act_keys, act_rows, act_bits, act_table,
             has_action_weight, max_expansions, cancel, poll,
         )  # fmt: skip
         if status != _GROW:
@@ -228,7 +229,7 @@ _GROW = -1
 def _search(
     trav, shape, g, parent, state, gen, heap, size, expansions,
     best, best_d2, offsets, actions, lengths, goal, pos_keys, pos_rows, pos_bits, pos_values,
-    has_pos_weight, act_keys, act_rows, act_bits, act_table, has_action_weight,
+    has_pos_weight, pos_in_cost, act_keys, act_rows, act_bits, act_table, has_action_weight,
     max_expansions, cancel, poll,
 ):  # fmt: skip
     """The A* loop from a given open heap; see `astar_search` for the arguments. Returns
@@ -287,24 +288,29 @@ def _search(
             v = state[nbr]
             seen = (v >> 32) == gen
             p = (v & 0xFFFFFFFF) - 1 if seen else -2
-            if p == CLOSED:
-                continue
             cost = gcur + lengths[a]
             if row >= 0:
                 cost += act_table[row, a]
-            if p >= 0 and cost >= g[nbr]:
+            extra = 0.0
+            if has_pos_weight:
+                r = _hash_find(pos_keys, pos_rows, pos_bits, nbr)
+                if r >= 0:
+                    extra = pos_values[r]
+            if pos_in_cost:
+                cost += extra
+            # A closed cell is reopened when a cheaper way to it turns up: with positional
+            # weights in the heuristic, h is inconsistent and the first closing may be wrong.
+            if seen and cost >= g[nbr] - (1e-9 if p == CLOSED else 0.0):
                 continue
             di = gi - ci - actions[a, 0]
             dj = gj - cj - actions[a, 1]
             dk = gk - ck - actions[a, 2]
             f = cost + np.sqrt(float(di * di + dj * dj + dk * dk))
-            if has_pos_weight:
-                r = _hash_find(pos_keys, pos_rows, pos_bits, nbr)
-                if r >= 0:
-                    f += pos_values[r]
+            if not pos_in_cost:
+                f += extra
             g[nbr] = cost
             parent[nbr] = cur
-            if not seen:
+            if p < 0:  # new, or closed and reopened
                 i = size
                 size += 1
             else:

@@ -118,17 +118,24 @@ class SurfaceQuery:
         self._starts = starts
         self._ids = ids
 
-    def surface_below(
-        self, points: np.ndarray, max_drop: float
-    ) -> tuple[np.ndarray, np.ndarray]:
+    def surface_below(self, points: np.ndarray, max_drop: float) -> tuple[np.ndarray, np.ndarray]:
         """(z, normal) of the nearest walkable surface at or below each point (N, 3) within
         max_drop: z is NaN and the normal zero where there is none. Normals point up."""
         pts = np.ascontiguousarray(np.atleast_2d(np.asarray(points, dtype=np.float64)))
         z = np.empty(len(pts))
         t = np.empty(len(pts), dtype=np.int64)
         _query(
-            pts, float(max_drop), self._tri, self._normals, self._origin, self._cell,
-            self._shape, self._starts, self._ids, z, t,
+            pts,
+            float(max_drop),
+            self._tri,
+            self._normals,
+            self._origin,
+            self._cell,
+            self._shape,
+            self._starts,
+            self._ids,
+            z,
+            t,
         )
         n = np.zeros((len(pts), 3))
         hit = t >= 0

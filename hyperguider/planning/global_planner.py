@@ -84,6 +84,7 @@ class GlobalPlanner:
         position_weights=None,
         max_expansions: int | None = None,
         cancel: np.ndarray | None = None,
+        position_in_cost: bool = False,
     ) -> GlobalPlan:
         """Plan from `start` through `targets[first_segment:]` (the last target is the goal)."""
         cells = [np.asarray([start], dtype=np.int64)]
@@ -100,6 +101,7 @@ class GlobalPlanner:
                 position_weights=position_weights,
                 max_expansions=max_expansions,
                 cancel=cancel,
+                position_in_cost=position_in_cost,
             )
             cells.append(path.cells[1:])
             # A cell reached on segment s has waypoint s behind it once it is the target itself.

@@ -65,13 +65,15 @@ def grid_astar(
     position_weights: Any = None,
     max_expansions: int | None = None,
     cancel: np.ndarray | None = None,
+    position_in_cost: bool = False,
 ) -> GridPath:
     """Plan on the cells where `traversable` (3D bool) is True, from `start` to `goal` (i, j, k).
 
     `action_weights`: {((i, j, k), (di, dj, dk)): w} or an object with `to_arrays()` returning
     ((N, 4) int keys (i, j, k, action index), (N,) values); extra cost of that move from that
     cell. `position_weights`: {(i, j, k): w} or an object whose `to_arrays()` returns ((N, 3)
-    int keys, (N,) values); added to the heuristic. Weights must be finite and ≥ 0; weights on
+    int keys, (N,) values); added to the heuristic (the paper's eq. 1), or with
+    `position_in_cost` to the cost of every move into the cell. Weights must be finite and ≥ 0; weights on
     cells outside the grid are ignored. `max_expansions`: stop after that many expansions and
     return the best partial path (`partial=True`). `cancel`: a 1-element int8/uint8 array read
     every few thousand expansions; when non-zero the search raises `PlanningCancelled`.
@@ -117,6 +119,7 @@ def grid_astar(
         *pos_hash,
         pos_values,
         has_pos_w,
+        bool(position_in_cost),
         *act_hash,
         act_table,
         has_act_w,

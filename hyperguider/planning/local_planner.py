@@ -2,12 +2,24 @@
 18-variable state, find invalid states, and turn them into learned weights and replan requests.
 
 One call of `LocalPlanner.run` is one planning iteration: it asks the global planner for a path,
-walks it state by state (eqs. 3–5), validates every state (collisions, leg IK, three feet on a
-surface), and on failure accumulates the repulsive vector d (eq. 6). When the cell of g_i + d
-leaves the cell of g_i the global path is declared invalid around g_i: the action weight of
-(g_{i-1} → g_i) and the positional weight of g_i are raised, the local path backs up to
-g_{i-1-j}, and a new global plan is requested. The weights it learns are written into the
-weight maps it was given; the caller decides whether to keep them.
+walks it state by state (eqs. 3–5), validates every state (`validity`), and on failure
+accumulates the repulsive vector d (eq. 6). When d can no longer be absorbed around g_i the
+global path is declared invalid there: the action weight of (g_{i-1} → g_i) and the positional
+weight of g_i are raised, the local path backs up to g_{i-1-j}, and a new global plan is
+requested. The weights it learns are written into the weight maps it was given; the caller
+decides whether to keep them.
+
+Where this goes past the paper (each measured in docs/benchmarks.md, and `paper_rules=True`
+restores the paper's choices for comparison):
+- the trunk's height and tilt follow the ground under the hips, footholds lie under the hips
+  (`terrain`), and the swing leg is checked along its swing (`validity`);
+- d's gains are fractions of the voxel size, and its direction follows the failed rule
+  (reach, knee, hip, collision, support);
+- d keeps going while g_i + d stays in a standable cell, rather than stopping at g_i's border;
+- a collision weights every standable cell whose body envelope holds the contact point, not
+  only g_i, and positional weights are costs of entering a cell (eq. 1 adds them to the
+  heuristic, which lets A* slide one voxel per replan along an obstacle);
+- the back-up j grows when the same cell fails again.
 """
 
 from __future__ import annotations
@@ -20,12 +32,15 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InvalidPoseError, NoPathError, PlanningCancelled
+from ..errors import InvalidPoseError, NoPathError
 from ..mapping.actions import action_index
 from ..mapping.grid import GridSpec
 from ..pose import Pose
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlan, GlobalPlanner
+from .problem import PlanningProblem, TerminationCondition
+from .terrain import TerrainModel, yaw_frame, yaw_of
+from .validity import StateValidityChecker, Verdict
 
 
 @dataclass(frozen=True)
@@ -37,31 +52,38 @@ class LocalPlannerParams:
     rot_max: float = math.radians(6.0)
     """δ_r^max: the largest trunk rotation between two states."""
     lookahead: int = 3
-    """Global cells ahead used to build the heading frame O_g (0 = the paper's g_i alone)."""
+    """Global cells ahead used for the heading (0 = the paper's g_i alone)."""
     max_pitch: float = math.radians(25.0)
-    """Pitch of O_g is clamped to this, so a vertical grid move does not stand the trunk up."""
+    """Trunk pitch and roll never exceed this, whatever the terrain."""
+    terrain_window: float = 0.15
+    """Half-length (m) of the ground window around each hip that sets the trunk's tilt."""
     swing_trigger: float = 0.015
     """Accumulated hip displacement after which a leg is lifted (the gait rule)."""
     step_lead: float = 0.03
     """A new foothold lands this far ahead of the nominal one along the direction of travel."""
-    lift_height: float = 0.04
-    """Height of the swing foot above its next foothold."""
+    swing_clearance: float = 0.04
+    """Apex of a swing above the highest ground between lift-off and touch-down (m)."""
+    swing_samples: int = 5
+    """Points checked along each swing (IK and collisions)."""
     foothold_shifts: tuple[float, ...] = (0.0, -0.04, 0.04, -0.08)
     """Candidate shifts of a foothold along the heading, tried in order until one is flat."""
     edge_margin: float = 0.03
     """A foothold is flat when the surface ± this along the heading is level with it."""
     flat_tolerance: float = 0.01
     """Height difference that still counts as level."""
-    repulsion_gain: float = 0.005
-    """Scale of d per failed state when there are contacts (eq. 6, N > 0)."""
-    drop_gain: float = 0.05
-    """d = -k · h_th · drop_gain per failed state when there are no contacts (eq. 6, N = 0)."""
+    repulsion_gain: float = 0.15
+    """‖d‖ added per failed state, as a fraction of the voxel size."""
     backup: int = 1
     """j: how many more achieved global poses to back up after an invalidation."""
+    max_backup: int = 4
+    """j grows by one each time the same cell fails again in an iteration, up to this."""
     action_penalty: float = 2.0
     """Added (in voxel units) to an action weight on top of ‖d‖ per invalidation."""
     position_penalty: float = 1.0
     """Added (in voxel units) to a positional weight on top of ‖d‖ per invalidation."""
+    spread_penalty: float = 1.0
+    """Positional weight (voxel units) given to the cells whose envelope holds a contact
+    point, falling linearly to a fifth of it at the envelope's edge."""
     max_attempts: int = 12
     """Failed states at one target after which it is declared invalid even if d stays put."""
     max_requests: int = 400
@@ -72,6 +94,10 @@ class LocalPlannerParams:
     """A* budget per request."""
     time_budget_s: float | None = 20.0
     """Wall-clock budget of one iteration; past it the iteration stops as partial."""
+    paper_rules: bool = False
+    """Learn exactly as the paper says (positional weights in the heuristic, one weighted
+    cell per failure, d stops at g_i's cell border, fixed j, the paper's eq. 6 gains: 5 mm
+    per contact failure, 0.05·h_th down otherwise), for comparison."""
 
 
 @dataclass(frozen=True)
@@ -85,11 +111,13 @@ class RobotState:
     joints: np.ndarray
     """Leg joint angles (4, 3), legs in the robot's order (FL, FR, RL, RR)."""
     feet: np.ndarray
-    """Foot positions (4, 3) in world metres."""
+    """Foot positions (4, 3) in world metres; the swing foot at its apex."""
     on_surface: np.ndarray
     """(4,) bool: which feet stand on a surface."""
     swing: int
     """Index of the lifted leg, -1 when all four stand."""
+    touchdown: np.ndarray | None = None
+    """(3,) where the swing foot lands in the next state (None when no leg swings)."""
 
     @property
     def rpy(self) -> np.ndarray:
@@ -111,7 +139,13 @@ class Invalidation:
     d: np.ndarray
     """The accumulated repulsive vector at the time."""
     reason: str
-    """'collision', 'ik' or 'support'."""
+    """The failed rule: 'support', 'reach', 'knee', 'hip', 'collision' or 'swing'."""
+    spread: int = 0
+    """Cells weighted around the contacts besides g_i."""
+    links: tuple[str, ...] = ()
+    """The robot links in contact (collision and swing failures)."""
+    legs: tuple[int, ...] = ()
+    """The legs that failed (IK, swing)."""
 
 
 @dataclass
@@ -133,6 +167,9 @@ class LocalResult:
     time_s: float = 0.0
 
 
+MAX_SPREAD = 200
+"""At most this many cells are weighted around the contacts of one failure."""
+
 ProgressCallback = Callable[[int, int, int], None]
 """Called as (states so far, requests so far, target index) every few dozen states."""
 
@@ -142,25 +179,8 @@ def _clamp(v: np.ndarray, limit: float) -> np.ndarray:
     return v if n <= limit else v * (limit / n)
 
 
-def _heading_frame(direction: np.ndarray, fallback: np.ndarray, max_pitch: float) -> np.ndarray:
-    """O_g: x along `direction` (pitch clamped), y = k × x, z = x × y, so roll stays zero."""
-    horiz = math.hypot(direction[0], direction[1])
-    if horiz < 1e-6:
-        x = fallback[:, 0].copy()
-        x[2] = 0.0
-        n = np.linalg.norm(x)
-        x = np.array([1.0, 0.0, 0.0]) if n < 1e-9 else x / n
-        pitch = 0.0
-    else:
-        x = np.array([direction[0] / horiz, direction[1] / horiz, 0.0])
-        pitch = max(-max_pitch, min(max_pitch, math.atan2(direction[2], horiz)))
-    yaw = math.atan2(x[1], x[0])
-    return pin.rpy.rpyToMatrix(0.0, -pitch, yaw)
-
-
-def _yaw_frame(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+def _cell(v) -> tuple[int, int, int]:
+    return (int(v[0]), int(v[1]), int(v[2]))
 
 
 class LocalPlanner:
@@ -175,6 +195,7 @@ class LocalPlanner:
         surface: SurfaceQuery,
         spec: GridSpec,
         params: LocalPlannerParams | None = None,
+        envelope: tuple[float, float, float] | None = None,
     ) -> None:
         self.robot = robot
         self.ws = workspace
@@ -182,84 +203,74 @@ class LocalPlanner:
         self.surface = surface
         self.spec = spec
         self.params = params or LocalPlannerParams()
+        self.checker = StateValidityChecker(robot, workspace, world)
         self._hips = np.array([leg.hip_in_trunk for leg in robot.legs], dtype=float)
-        self._nominal_feet = np.asarray(robot.nominal_feet_in_trunk, dtype=float)
-        self._nominal_q = np.asarray(robot.nominal_joints, dtype=float).reshape(4, 3)
-        self._sole = float(getattr(robot, "sole_offset", 0.0))
+        self._sole = float(robot.sole_offset)
         h_min, h_max = robot.height_band()
         self.h_th = float(h_max)
-        self._max_drop = float(h_max) + 0.15
+        self.terrain = TerrainModel(
+            surface,
+            self._hips,
+            robot.nominal_feet_in_trunk,
+            robot.standing_height,
+            float(h_max) + 0.15,
+            self.params.terrain_window,
+            self.params.max_pitch,
+        )
+        # (radius, depth below the trunk, height above it) of the body envelope, for spreading
+        # what a contact teaches to every cell whose envelope holds it.
+        self._envelope = envelope or (
+            float(robot.footprint_radius),
+            float(h_max),
+            float(robot.trunk_top),
+        )
 
     # ----------------------------------------------------------------- state construction
-    def _trunk_pose(self, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
-        T = np.eye(4)
-        T[:3, :3] = rotation
-        T[:3, 3] = position
-        return T
+    def _pose_over_ground(
+        self, xy: np.ndarray, z_hint: float, yaw: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        got = self.terrain.trunk_pose(xy, z_hint, yaw)
+        if got is None:
+            return np.array([xy[0], xy[1], z_hint]), yaw_frame(yaw)
+        z, R = got
+        return np.array([xy[0], xy[1], z]), R
 
-    def _footholds(self, position: np.ndarray, rotation: np.ndarray, legs, lead: np.ndarray):
-        """Footholds of `legs`: the nominal ones under the trunk (heading only) moved by `lead`,
-        dropped onto the surface; NaN z where no surface lies within reach.
-
-        Goes past the paper: a foothold on a step edge puts the shank against the nosing, so
-        each foot takes the first of a few candidates along the heading whose patch (± the
-        edge margin) is flat."""
+    def _footholds(self, position, rotation, legs, lead) -> np.ndarray:
         prm = self.params
-        yaw = math.atan2(rotation[1, 0], rotation[0, 0])
-        Ryaw = _yaw_frame(yaw)
-        legs = list(legs)
-        base = position + (Ryaw @ self._nominal_feet[legs].T).T + lead
-        hips_z = position[2] + (rotation @ self._hips[legs].T).T[:, 2]
-        heading = Ryaw[:, 0]
-        shifts = np.asarray(prm.foothold_shifts)  # (C,)
-        probe = np.array([0.0, -prm.edge_margin, prm.edge_margin])  # (3,)
-        # (legs, C, 3 probes, 3): every probe point of every candidate of every leg.
-        pts = (
-            base[:, None, None, :]
-            + (shifts[None, :, None] + probe[None, None, :])[..., None] * heading
-        )
-        pts[..., 2] = hips_z[:, None, None] + 0.02
-        z = self.surface.height_below(pts.reshape(-1, 3), self._max_drop).reshape(pts.shape[:3])
-        with np.errstate(invalid="ignore"):
-            flat = np.all(np.isfinite(z), axis=2) & (np.ptp(z, axis=2) < prm.flat_tolerance)
-        out = base.copy()
-        for k in range(len(legs)):
-            c = int(np.argmax(flat[k])) if flat[k].any() else 0
-            out[k, :2] = pts[k, c, 0, :2]
-            # The foot frame sits `sole` above the ground it touches.
-            out[k, 2] = z[k, c, 0] + self._sole
-        return out
+        return self.terrain.footholds(
+            position, rotation, list(legs), lead, np.asarray(prm.foothold_shifts),
+            prm.edge_margin, prm.flat_tolerance, self._sole,
+        )  # fmt: skip
 
     def initial_state(self, start: Pose) -> RobotState:
-        """The robot standing at the start pose with its nominal footprint on the surface."""
-        p = start.xyz
-        where = f"start {tuple(np.round(p, 3).tolist())}"
-        R = _yaw_frame(start.yaw)
+        """The robot standing at the start pose over the ground, its feet under its hips."""
+        p0 = start.xyz
+        where = f"start {tuple(np.round(p0, 3).tolist())}"
+        p, R = self._pose_over_ground(p0[:2], p0[2], start.yaw)
         feet = self._footholds(p, R, range(4), np.zeros(3))
         on = np.isfinite(feet[:, 2])
         if on.sum() < 3:
             raise InvalidPoseError(f"{where}: fewer than three feet find ground below them")
         hips_z = p[2] + (R @ self._hips.T).T[:, 2]
         feet[~on, 2] = hips_z[~on] - self.robot.standing_height
-        joints, ok = self.ws.full_ik(self._trunk_pose(p, R), feet, self._nominal_q.reshape(-1))
-        if not np.all(ok):
+        v = self.checker.check(p, R, feet, on, np.asarray(self.robot.nominal_joints))
+        if not v.valid:
+            if v.reason == "collision":
+                raise InvalidPoseError(f"{where}: the robot collides there")
             raise InvalidPoseError(
                 f"{where}: the legs cannot reach the ground from there "
                 f"(trunk height band {self.robot.height_band()[0]:.2f}..{self.h_th:.2f} m)"
             )
-        q = self.robot.configuration(self._trunk_pose(p, R), joints)
-        if self.ws.collides(self.world, q):
-            raise InvalidPoseError(f"{where}: the robot collides there")
-        return RobotState(p, R, np.asarray(joints).reshape(4, 3), feet, on, -1)
+        return RobotState(p, R, np.asarray(v.joints).reshape(4, 3), feet, on, -1)
 
     # ----------------------------------------------------------------- one propagation step
     def propagate(
         self, s: RobotState, target: np.ndarray, frame: np.ndarray, acc: np.ndarray
-    ) -> tuple[RobotState, np.ndarray, np.ndarray, float, float]:
+    ) -> tuple[RobotState, np.ndarray, np.ndarray | None, float, float]:
         """s_{i+1} from s_i toward `target` and orientation `frame` (eqs. 3–5), with the gait.
 
-        Returns the candidate, the new accumulators, the trunk step, ‖δp‖ and ‖δr‖ unclamped.
-        """
+        Returns the candidate (joints not yet solved), the new accumulators, the swing path
+        to check (or None), ‖δp‖ and ‖δr‖ unclamped."""
         prm = self.params
         dp = target - s.position
         dr = pin.log3(s.rotation.T @ frame)
@@ -279,62 +290,135 @@ class LocalPlanner:
         swing = int(np.argmax(acc))
         if acc[swing] < prm.swing_trigger:
             swing = -1
-        # The leg that was lifted lands on its foothold unless it keeps swinging.
-        land = [leg for leg in ([s.swing] if s.swing >= 0 else []) if leg != swing]
+        # The leg that was lifted lands where its swing was planned to.
+        if s.swing >= 0 and s.swing != swing and s.touchdown is not None:
+            feet[s.swing] = s.touchdown
+            on[s.swing] = bool(np.isfinite(s.touchdown[2])) and self._stood(s.touchdown)
+            acc[s.swing] = 0.0
         # A foot that found no surface earlier tries again whenever it is not the swing leg.
-        land += [leg for leg in np.flatnonzero(~on) if leg != swing and leg not in land]
-        moving = land + ([swing] if swing >= 0 else [])
-        if moving:
-            hold = self._footholds(p, R, moving, lead)
+        retry = [leg for leg in np.flatnonzero(~on) if leg != swing and leg != s.swing]
+        if retry:
+            hold = self._footholds(p, R, retry, lead)
             found = np.isfinite(hold[:, 2])
-            # No surface in reach: the foot hangs at standing height below its hip.
-            hang = new_hips[moving, 2] - self.robot.standing_height
-            hold[:, 2] = np.where(found, hold[:, 2], hang)
-            feet[moving] = hold
-            on[land] = found[: len(land)]
-            if swing >= 0:
-                # Lifted above its next foothold; it lands there in a later state.
-                if found[-1]:
-                    feet[swing, 2] += prm.lift_height
-                on[swing] = False
-            # Landed legs and the newly lifted one (its foothold lies under the new hip)
-            # accumulate afresh.
-            acc[moving] = 0.0
-        cand = RobotState(p, R, s.joints, feet, on, swing)
-        return cand, acc, dp_hat, float(np.linalg.norm(dp)), float(np.linalg.norm(dr))
+            hold[:, 2] = np.where(
+                found, hold[:, 2], new_hips[retry, 2] - self.robot.standing_height
+            )
+            feet[retry] = hold
+            on[retry] = found
+            acc[retry] = 0.0
+        path = None
+        touchdown = None
+        if swing >= 0:
+            if s.swing == swing and s.touchdown is not None:
+                touchdown = s.touchdown  # still swinging toward the same foothold
+                lift = feet[swing]
+            else:
+                touchdown = self._touchdown(p, R, swing, lead, s.joints)
+                if not np.isfinite(touchdown[2]):
+                    touchdown[2] = new_hips[swing, 2] - self.robot.standing_height
+                lift = s.feet[swing]
+            path, apex = self.terrain.swing_arc(
+                lift, touchdown, prm.swing_clearance, self._sole, prm.swing_samples
+            )
+            if s.swing != swing:
+                feet[swing] = apex
+            on[swing] = False
+            acc[swing] = 0.0
+        cand = RobotState(p, R, s.joints, feet, on, swing, touchdown)
+        return cand, acc, path, float(np.linalg.norm(dp)), float(np.linalg.norm(dr))
+
+    def _touchdown(
+        self, p: np.ndarray, R: np.ndarray, leg: int, lead: np.ndarray, joints: np.ndarray
+    ) -> np.ndarray:
+        """The swing leg's foothold: the first level candidate where the leg, standing there
+        with the trunk at (p, R), reaches and touches nothing (a shank against a riser or
+        nosing); else the first level one; else the unshifted one."""
+        prm = self.params
+        cand, flat = self.terrain.foothold_candidates(
+            p, R, [leg], lead, np.asarray(prm.foothold_shifts), prm.edge_margin,
+            prm.flat_tolerance, self._sole,
+        )  # fmt: skip
+        cand, flat = cand[0], flat[0]
+        order = [k for k in range(len(cand)) if flat[k]]
+        if not order:
+            return cand[0].copy()
+        T = self.checker.trunk_pose(p, R)
+        seed = np.asarray(joints, dtype=float).reshape(-1).copy()
+        local = (cand - p) @ R
+        for k in order:
+            q3, ok = self.ws.leg_ik(leg, local[k], seed[3 * leg : 3 * leg + 3])
+            if not ok:
+                continue
+            seed[3 * leg : 3 * leg + 3] = q3
+            q = self.robot.configuration(T, seed)
+            if not self.ws.collide_leg(self.world, q, leg, standing=True):
+                return cand[k].copy()
+        return cand[order[0]].copy()
+
+    def _stood(self, foot: np.ndarray) -> bool:
+        """Whether a planned touch-down point lies on a surface (it was found on one)."""
+        z = self.surface.height_below(foot[None] + [0.0, 0.0, 0.01], 0.02 + self._sole)[0]
+        return bool(np.isfinite(z))
+
+    def check(self, cand: RobotState, swing_path: np.ndarray | None = None) -> Verdict:
+        """The validity checker's verdict on a candidate (see `validity`)."""
+        return self.checker.check(
+            cand.position, cand.rotation, cand.feet, cand.on_surface, cand.joints,
+            cand.swing, swing_path,
+        )  # fmt: skip
 
     def validate(self, cand: RobotState) -> tuple[RobotState | None, np.ndarray, str]:
-        """Check a candidate (paper IV.B): at least three feet on a surface, every leg's IK
-        solvable, no collision. Returns (the state with its joint angles, 0, "") when valid,
-        else (None, the repulsive step d of eq. 6, "support" | "ik" | "collision")."""
+        """(the state with solved joints, 0, '') when valid, else (None, the repulsive step d
+        of eq. 6 for this failure, the failed rule)."""
+        v = self.check(cand)
+        if v.valid:
+            state = RobotState(
+                cand.position, cand.rotation, np.asarray(v.joints).reshape(4, 3), cand.feet,
+                cand.on_surface, cand.swing, cand.touchdown,
+            )  # fmt: skip
+            return state, np.zeros(3), ""
+        return None, self._repulsion(v), v.reason
+
+    def _repulsion(self, v: Verdict) -> np.ndarray:
+        """One failed state's contribution to d (eq. 6)."""
         prm = self.params
-        T = self._trunk_pose(cand.position, cand.rotation)
-        down = np.array([0.0, 0.0, -self.h_th * prm.drop_gain])
-        if cand.on_surface.sum() < 3:
-            return None, down, "support"
-        joints, ok = self.ws.full_ik(T, cand.feet, cand.joints.reshape(-1))
-        if not np.all(ok):
-            return None, down, "ik"
-        q = self.robot.configuration(T, joints)
-        contacts = self.ws.collide(self.world, q)
-        if contacts:
-            terms = []
-            for c in contacts:
-                away = cand.position - np.asarray(c.point, dtype=float)
-                n = np.linalg.norm(away)
-                away = away / n if n > 1e-9 else np.zeros(3)
-                terms.append(away + np.asarray(c.normal, dtype=float))
-            d = prm.repulsion_gain * np.mean(terms, axis=0)
-            return None, d, "collision"
-        state = RobotState(
-            cand.position,
-            cand.rotation,
-            np.asarray(joints).reshape(4, 3),
-            cand.feet,
-            cand.on_surface,
-            cand.swing,
-        )
-        return state, np.zeros(3), ""
+        if prm.paper_rules:
+            if v.reason in ("collision", "swing") and v.contacts:
+                return 0.005 * v.push
+            return np.array([0.0, 0.0, -0.05 * self.h_th])
+        return prm.repulsion_gain * self.spec.voxel_size * v.push
+
+    # ----------------------------------------------------------------- learning
+    def _spread(self, contacts, standable: np.ndarray, position_weights) -> int:
+        """Weight every standable cell whose body envelope holds a contact point."""
+        prm = self.params
+        spec = self.spec
+        radius, depth, height = self._envelope
+        seen: dict[tuple[int, int, int], float] = {}
+        for c in contacts:
+            p = np.asarray(c.point, dtype=float)
+            lo = spec.world_to_index(p - [radius, radius, height])
+            hi = spec.world_to_index(p + [radius, radius, depth]) + 1
+            lo = np.maximum(lo, 0)
+            hi = np.minimum(hi, standable.shape)
+            if np.any(hi <= lo):
+                continue
+            block = standable[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
+            idx = np.argwhere(block) + lo
+            if not len(idx):
+                continue
+            centres = spec.index_to_world(idx)
+            dist = np.hypot(centres[:, 0] - p[0], centres[:, 1] - p[1])
+            keep = dist <= radius
+            w = prm.spread_penalty * (1.0 - 0.8 * dist[keep] / radius)
+            for cell, wi in zip(map(_cell, idx[keep]), w, strict=True):
+                if wi > seen.get(cell, 0.0):
+                    seen[cell] = float(wi)
+        # The heaviest first, at most MAX_SPREAD cells per failure.
+        best = sorted(seen.items(), key=lambda kv: -kv[1])[:MAX_SPREAD]
+        for cell, wi in best:
+            position_weights.add(cell, wi)
+        return len(best)
 
     # ----------------------------------------------------------------- one iteration
     def run(
@@ -352,118 +436,174 @@ class LocalPlanner:
         on_global_plan: Callable[[GlobalPlan], None] | None = None,
     ) -> LocalResult:
         """One iteration: global plan, then walk it; learns into the given weight maps."""
+        prm = self.params
+        problem = PlanningProblem(
+            start, goal, tuple(start_cell), tuple(targets), planner, position_weights,
+            action_weights,
+        )  # fmt: skip
+        term = TerminationCondition(cancel, prm.time_budget_s, prm.max_states, prm.max_requests)
+        return self.solve(problem, term, progress=progress, on_global_plan=on_global_plan)
+
+    def solve(
+        self,
+        problem: PlanningProblem,
+        term: TerminationCondition,
+        *,
+        progress: ProgressCallback | None = None,
+        on_global_plan: Callable[[GlobalPlan], None] | None = None,
+    ) -> LocalResult:
+        """One iteration on a problem until it is solved or `term` says stop."""
         t0 = time.perf_counter()
         prm = self.params
         spec = self.spec
+        vox = spec.voxel_size
+        planner = problem.planner
+        position_weights = problem.position_weights
+        action_weights = problem.action_weights
+        goal = problem.goal
+        standable = planner.standable
 
         def request(cell, segment) -> GlobalPlan:
             plan = planner.plan(
                 cell,
-                targets,
+                problem.targets,
                 first_segment=segment,
                 action_weights=action_weights,
                 position_weights=position_weights,
                 max_expansions=prm.max_expansions,
-                cancel=cancel,
+                cancel=term.cancel,
+                position_in_cost=not prm.paper_rules,
             )
             if on_global_plan is not None:
                 on_global_plan(plan)
             return plan
 
-        s0 = self.initial_state(start)
-        plan = request(start_cell, 0)
+        s0 = self.initial_state(problem.start)
+        plan = request(problem.start_cell, 0)
         requests = 1
         states: list[RobotState] = [s0]
         # achieved[m] = (cell, waypoint segment, index into states) of the m-th reached g_i.
-        achieved: list[tuple[tuple[int, int, int], int, int]] = [
-            (tuple(int(v) for v in start_cell), 0, 0)
-        ]
+        achieved: list[tuple[tuple[int, int, int], int, int]] = [(_cell(problem.start_cell), 0, 0)]
         centres = spec.index_to_world(plan.cells)
-        i = 1 if len(plan.cells) > 1 else 0
+        n_cells = len(plan.cells)
+        i = 1 if n_cells > 1 else 0
         d = np.zeros(3)
         acc = np.zeros(4)
         fails = 0
+        failures_at: dict[tuple[int, int, int], int] = {}
         invalidations: list[Invalidation] = []
         attempts = 0
         reason = ""
         last_reason = ""
         final_reached = False
-        goal_R = _yaw_frame(goal.yaw)
-        n_cells = len(plan.cells)
 
         while True:
-            if cancel is not None and cancel[0]:
-                raise PlanningCancelled("cancelled")
-            if attempts >= prm.max_states or len(states) >= prm.max_states:
-                reason = f"stopped after {attempts} propagated states (max_states)"
-                break
-            if prm.time_budget_s is not None and time.perf_counter() - t0 > prm.time_budget_s:
-                reason = f"stopped after the iteration's {prm.time_budget_s:g} s time budget"
+            reason = term.check(attempts, len(states), requests)
+            if reason:
                 break
             last = i >= n_cells - 1
-            g = goal.xyz if last and not plan.partial else centres[i]
-            target = g + d
+            g = centres[i].copy()
+            if last and not plan.partial:
+                g[:2] = goal.xyz[:2]
+            target_xy = g[:2] + d[:2]
             s = states[-1]
-            if last and np.linalg.norm(target - s.position) < 2 * prm.step_max:
-                frame = goal_R if not plan.partial else s.rotation
+            near_goal = last and np.linalg.norm(target_xy - s.position[:2]) < 2 * prm.step_max
+            if near_goal:
+                yaw = goal.yaw if not plan.partial else yaw_of(s.rotation)
             else:
-                ahead = centres[min(i + prm.lookahead, n_cells - 1)]
+                ahead = centres[min(i + prm.lookahead, n_cells - 1)][:2]
                 if last and not plan.partial:
-                    ahead = goal.xyz
-                frame = _heading_frame(ahead + d - s.position, s.rotation, prm.max_pitch)
-            cand, new_acc, _, dp_norm, dr_norm = self.propagate(s, target, frame, acc)
+                    ahead = goal.xyz[:2]
+                heading = ahead + d[:2] - s.position[:2]
+                yaw = (
+                    math.atan2(heading[1], heading[0])
+                    if np.hypot(*heading) > 1e-6
+                    else yaw_of(s.rotation)
+                )
+            target, frame = self._pose_over_ground(target_xy, g[2], yaw)
+            target[2] += d[2]
+            cand, new_acc, swing_path, dp_norm, dr_norm = self.propagate(s, target, frame, acc)
             attempts += 1
-            valid, d_step, why = self.validate(cand)
-            if valid is not None:
-                states.append(valid)
+            verdict = self.check(cand, swing_path)
+            if verdict.valid:
+                states.append(
+                    RobotState(
+                        cand.position,
+                        cand.rotation,
+                        np.asarray(verdict.joints).reshape(4, 3),
+                        cand.feet,
+                        cand.on_surface,
+                        cand.swing,
+                        cand.touchdown,
+                    )  # fmt: skip
+                )
                 acc = new_acc
                 fails = 0
                 if progress is not None and len(states) % 32 == 0:
                     progress(len(states), requests, i)
                 reached = dp_norm < prm.step_max
                 if last:
-                    if reached and dr_norm < prm.rot_max:
+                    if reached and dr_norm < prm.rot_max and cand.swing < 0:
                         final_reached = not plan.partial
                         if plan.partial:
                             reason = "the global search budget ran out before the goal"
                         break
                 elif reached:
-                    cell = tuple(int(v) for v in plan.cells[i])
-                    achieved.append((cell, int(plan.segment[i]), len(states) - 1))
+                    achieved.append((_cell(plan.cells[i]), int(plan.segment[i]), len(states) - 1))
                     i += 1
                     d = np.zeros(3)
                 continue
 
             # Invalid state: accumulate the repulsive vector (eq. 6).
             fails += 1
-            last_reason = why
-            d = d + d_step
-            gi = tuple(int(v) for v in plan.cells[i])
-            moved = tuple(int(v) for v in spec.world_to_index(centres[i] + d)) != gi
-            if not moved and fails < prm.max_attempts:
+            last_reason = verdict.reason
+            d = d + self._repulsion(verdict)
+            gi = _cell(plan.cells[i])
+            there = spec.world_to_index(centres[i] + d)
+            if prm.paper_rules:
+                absorbed = _cell(there) == gi
+            else:
+                # d may carry the trunk into a neighbouring cell as long as that is standable.
+                inside = bool(np.all(there >= 0) and np.all(there < standable.shape))
+                absorbed = (
+                    inside
+                    and (_cell(there) == gi or bool(standable[tuple(there)]))
+                    and float(np.linalg.norm(d)) <= 2.0 * vox
+                )
+            if absorbed and fails < prm.max_attempts:
                 continue
 
             # The global path is invalid around g_i: learn, back up, request a new plan.
-            prev = tuple(int(v) for v in plan.cells[i - 1]) if i > 0 else gi
-            vox = spec.voxel_size
+            prev = _cell(plan.cells[i - 1]) if i > 0 else gi
             dn = float(np.linalg.norm(d)) / vox
             if prev != gi:
                 action_weights.add(
                     (prev, action_index(np.subtract(gi, prev))), prm.action_penalty + dn
                 )
             position_weights.add(gi, prm.position_penalty + dn)
-            invalidations.append(Invalidation(gi, prev, d.copy(), why))
-            if requests >= prm.max_requests:
-                reason = f"gave up after {requests} global plan requests (max_requests)"
+            spread = 0
+            if not prm.paper_rules and verdict.contacts:
+                spread = self._spread(verdict.contacts, standable, position_weights)
+            links = tuple(sorted({c.link for c in verdict.contacts}))
+            invalidations.append(
+                Invalidation(gi, prev, d.copy(), verdict.reason, spread, links, verdict.legs)
+            )
+            reason = term.may_request(requests)
+            if reason:
                 break
-            back = max(0, len(achieved) - 1 - prm.backup)
+            failures_at[gi] = failures_at.get(gi, 0) + 1
+            j = prm.backup
+            if not prm.paper_rules:
+                j = min(prm.backup + failures_at[gi] - 1, prm.max_backup)
+            back = max(0, len(achieved) - 1 - j)
             from_cell, segment, state_index = achieved[back]
             del achieved[back + 1 :]
             del states[state_index + 1 :]
             try:
                 plan = request(from_cell, segment)
             except NoPathError as exc:
-                reason = f"no global path after learning around {gi}: {exc}"
+                where = tuple(np.round(spec.index_to_world(np.array(gi)), 2).tolist())
+                reason = f"no global path after learning around {where}: {exc}"
                 break
             requests += 1
             centres = spec.index_to_world(plan.cells)

@@ -40,6 +40,8 @@ class Contact:
     """The robot link whose shape is in contact."""
     obstacle: str | None = None
     """Id of the virtual obstacle box hit, None for the scene mesh."""
+    leg: int = -1
+    """Index of the leg whose shape is in contact (robot.legs order), -1 for the trunk."""
 
 
 class CollisionWorld:
@@ -181,7 +183,7 @@ class RobotWorkspace:
         self._world_version = -1
         self._gmodel: pin.GeometryModel | None = None
         self._gdata: pin.GeometryData | None = None
-        self._pair_info: list[tuple[str, str | None]] = []
+        self._pair_info: list[tuple[str, str | None, int]] = []
         self._foot_pairs: list[int] = []
         self._pair_leg: list[int] = []
         self._any_forgivable = False
@@ -247,26 +249,7 @@ class RobotWorkspace:
         if not pin.computeCollisions(self.robot.model, self.data, gmodel, gdata, q, False):
             return []
         balls = self._foot_ball_centres() if ignore_feet else None
-        out: list[Contact] = []
-        for k, res in enumerate(gdata.collisionResults):
-            if not res.isCollision():
-                continue
-            link, obstacle = self._pair_info[k]
-            leg = self._pair_leg[k]
-            for c in res.getContacts():
-                depth = float(abs(c.penetration_depth))
-                point = np.array(c.pos, dtype=float)
-                if balls is not None and leg >= 0:
-                    if np.linalg.norm(point - balls[leg, :3]) <= balls[leg, 3]:
-                        continue
-                n = -np.asarray(c.normal, dtype=float)  # coal: from o1 (robot) to o2 (world)
-                norm = float(np.linalg.norm(n))
-                if norm > 0:
-                    n = n / norm
-                out.append(
-                    Contact(point=point, normal=n, depth=depth, link=link, obstacle=obstacle)
-                )
-        return out
+        return self._every.contacts(balls)
 
     def collides(
         self, world: CollisionWorld, q_full: np.ndarray, *, ignore_feet: bool = True
@@ -309,25 +292,71 @@ class RobotWorkspace:
     def _rebuild(self, world: CollisionWorld) -> None:
         robot = self.robot
         version, objs = world._snapshot()
-        gm = robot.geometry.copy()
-        n_robot = gm.ngeoms
+        every = _PairModel(robot, range(robot.geometry.ngeoms), objs, forgive=True)
+        self._every = every
+        self._gmodel, self._gdata = every.model, every.data
+        self._pair_info, self._foot_pairs = every.info, every.feet
+        self._pair_leg = every.pair_leg
+        self._any_forgivable = any(v >= 0 for v in every.pair_leg)
+        # Per leg: its shapes with the contact element, for swings (a foot in the air may
+        # touch nothing), and without it, forgiving the foot ball, for a leg standing.
+        self._leg_models = [
+            _PairModel(robot, np.flatnonzero(robot.geometry_leg == i), objs, forgive=False)
+            for i in range(4)
+        ]
+        self._stance_models = [
+            _PairModel(
+                robot,
+                np.flatnonzero((robot.geometry_leg == i) & ~robot.geometry_is_foot),
+                objs,
+                forgive=True,
+            )
+            for i in range(4)
+        ]
+        self._feet_active = True
+        self._world, self._world_version = world, version
+
+    def collide_leg(
+        self, world: CollisionWorld, q_full: np.ndarray, leg: int, *, standing: bool = False
+    ) -> list[Contact]:
+        """Contacts of one leg's shapes with the world. A swing leg (`standing=False`) is
+        checked with its foot's contact element, since a foot in the air may touch nothing;
+        a standing leg as `collide` checks it."""
+        self._sync(world, True)
+        pm = (self._stance_models if standing else self._leg_models)[leg]
+        if not pm.model.collisionPairs:
+            return []
+        q = np.asarray(q_full, dtype=float)
+        if not pin.computeCollisions(self.robot.model, self.data, pm.model, pm.data, q, False):
+            return []
+        return pm.contacts(self._foot_ball_centres() if standing else None)
+
+
+class _PairModel:
+    """A coal geometry model of some robot shapes against every world object."""
+
+    def __init__(self, robot: Quadruped, shapes, objs, *, forgive: bool) -> None:
+        gm = pin.GeometryModel()
+        ids = [int(g) for g in shapes]
+        for g in ids:
+            gm.addGeometryObject(robot.geometry.geometryObjects[g])
         world_ids = []
         for k, (name, shape, placement) in enumerate(objs):
             label = "scene" if name is None else f"box:{name}"
             go = pin.GeometryObject(f"world/{k}/{label}", 0, 0, placement, shape)
             world_ids.append(gm.addGeometryObject(go))
-        info: list[tuple[str, str | None]] = []
-        pair_leg: list[int] = []
-        feet: list[int] = []
-        for i in range(n_robot):
+        self.info: list[tuple[str, str | None, int]] = []
+        self.pair_leg: list[int] = []
+        self.feet: list[int] = []
+        for local, g in enumerate(ids):
             for w, (name, _, _) in zip(world_ids, objs, strict=True):
-                gm.addCollisionPair(pin.CollisionPair(i, w))
-                if robot.geometry_is_foot[i]:
-                    feet.append(len(info))
-                info.append((robot.geometry_links[i], name))
+                gm.addCollisionPair(pin.CollisionPair(local, w))
+                if forgive and robot.geometry_is_foot[g]:
+                    self.feet.append(len(self.info))
+                self.info.append((robot.geometry_links[g], name, int(robot.geometry_leg[g])))
                 # Contacts of a last-link shape near the foot may be forgiven (see collide).
-                on_last = bool(robot.geometry_on_last_link[i]) and not robot.geometry_is_foot[i]
-                pair_leg.append(int(robot.geometry_leg[i]) if on_last else -1)
+                on_last = bool(robot.geometry_on_last_link[g]) and not robot.geometry_is_foot[g]
+                self.pair_leg.append(int(robot.geometry_leg[g]) if forgive and on_last else -1)
         gd = pin.GeometryData(gm)
         with warnings.catch_warnings():
             # Deprecated in coal, but the only switch that makes contacts repeatable: a
@@ -338,9 +367,34 @@ class RobotWorkspace:
                 req.num_max_contacts = _MAX_CONTACTS
                 req.enable_contact = True
                 req.enable_cached_gjk_guess = False
-        self._gmodel, self._gdata = gm, gd
-        self._pair_info, self._foot_pairs = info, feet
-        self._pair_leg = pair_leg
-        self._any_forgivable = any(v >= 0 for v in pair_leg)
-        self._feet_active = True
-        self._world, self._world_version = world, version
+        self.model, self.data = gm, gd
+
+    def contacts(self, balls: np.ndarray | None) -> list[Contact]:
+        """The contacts of the last computeCollisions on this model, less those inside the
+        foot contact balls `balls` ((4, 4) world centres and radii) where forgiven."""
+        out: list[Contact] = []
+        for k, res in enumerate(self.data.collisionResults):
+            if not res.isCollision():
+                continue
+            link, obstacle, shape_leg = self.info[k]
+            leg = self.pair_leg[k]
+            for c in res.getContacts():
+                point = np.array(c.pos, dtype=float)
+                if balls is not None and leg >= 0:
+                    if np.linalg.norm(point - balls[leg, :3]) <= balls[leg, 3]:
+                        continue
+                n = -np.asarray(c.normal, dtype=float)  # coal: from o1 (robot) to o2 (world)
+                norm = float(np.linalg.norm(n))
+                if norm > 0:
+                    n = n / norm
+                out.append(
+                    Contact(
+                        point=point,
+                        normal=n,
+                        depth=float(abs(c.penetration_depth)),
+                        link=link,
+                        obstacle=obstacle,
+                        leg=shape_leg,
+                    )
+                )
+        return out
