@@ -32,10 +32,16 @@ class Standability:
     clearance: float
     """Free space needed straight above the trunk centre."""
     body_radius: float
-    """Horizontal half-size of the trunk: the disk of this radius at the cell's height is free."""
+    """Horizontal half-size of the body envelope (trunk and stance)."""
+    rise: float | None = None
+    """With a rise, the body disk must be free over the whole height from `rise` above the
+    supporting surface (what the feet step over or onto) to `clearance` above the trunk, so
+    a low box beside the path is seen; without one, only at the trunk's own height."""
 
     def __post_init__(self) -> None:
         values = (self.h_min, self.h_max, self.clearance, self.body_radius)
+        if self.rise is not None and not (math.isfinite(self.rise) and self.rise >= 0):
+            raise PlanningError(f"rise must be a finite number >= 0, got {self.rise}")
         if not all(isinstance(v, int | float) and math.isfinite(v) for v in values):
             raise PlanningError(f"standability values must be finite numbers, got {values}")
         if self.h_min < 0 or self.h_max < self.h_min:
@@ -88,7 +94,21 @@ def _block(occ: np.ndarray, spec: GridSpec, params: Standability) -> np.ndarray:
         nxt = np.minimum.accumulate(np.where(occ, k, big)[:, :, ::-1], axis=2)[:, :, ::-1]
         ok &= nxt > k + above_n
     if params.body_radius > 0:
-        ok &= ~ndimage.binary_dilation(occ, structure=_footprint(spec, params))
+        near = ndimage.binary_dilation(occ, structure=_footprint(spec, params))
+        if params.rise is None:
+            ok &= ~near
+        else:
+            # Layers from the first one wholly above `rise` over the support up to the
+            # trunk's clearance must hold nothing within the body radius.
+            rise_n = max(int(math.ceil((params.rise - h / 2) / h - _EPS)), 0)
+            count = np.cumsum(near, axis=2, dtype=np.int32)
+            lo = np.minimum(below + 1 + rise_n, k[None, None, :])  # never above the trunk
+            hi = np.minimum(k + above_n, nz - 1)[None, None, :] + np.zeros_like(lo)
+            lo_c = np.clip(lo, 0, nz - 1)
+            c_hi = np.take_along_axis(count, hi, axis=2)
+            c_lo = np.take_along_axis(count, np.maximum(lo_c - 1, 0), axis=2)
+            c_lo = np.where(lo_c > 0, c_lo, 0)
+            ok &= (c_hi - c_lo) == 0
     return ok
 
 

@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
@@ -84,6 +84,9 @@ class LocalPlannerParams:
     spread_penalty: float = 1.0
     """Positional weight (voxel units) given to the cells whose envelope holds a contact
     point, falling linearly to a fifth of it at the envelope's edge."""
+    goal_failures: int = 3
+    """Invalidations at the goal cell after which the iteration stops: the goal pose itself
+    fails (a box against the robot standing there), and no replan can move it."""
     max_attempts: int = 12
     """Failed states at one target after which it is declared invalid even if d stays put."""
     max_requests: int = 400
@@ -118,6 +121,8 @@ class RobotState:
     """Index of the lifted leg, -1 when all four stand."""
     touchdown: np.ndarray | None = None
     """(3,) where the swing foot lands in the next state (None when no leg swings)."""
+    touchdown_on: bool = False
+    """Whether that touch-down point lies on a surface."""
 
     @property
     def rpy(self) -> np.ndarray:
@@ -293,7 +298,7 @@ class LocalPlanner:
         # The leg that was lifted lands where its swing was planned to.
         if s.swing >= 0 and s.swing != swing and s.touchdown is not None:
             feet[s.swing] = s.touchdown
-            on[s.swing] = bool(np.isfinite(s.touchdown[2])) and self._stood(s.touchdown)
+            on[s.swing] = s.touchdown_on
             acc[s.swing] = 0.0
         # A foot that found no surface earlier tries again whenever it is not the swing leg.
         retry = [leg for leg in np.flatnonzero(~on) if leg != swing and leg != s.swing]
@@ -308,13 +313,16 @@ class LocalPlanner:
             acc[retry] = 0.0
         path = None
         touchdown = None
+        touchdown_on = False
         if swing >= 0:
             if s.swing == swing and s.touchdown is not None:
                 touchdown = s.touchdown  # still swinging toward the same foothold
+                touchdown_on = s.touchdown_on
                 lift = feet[swing]
             else:
                 touchdown = self._touchdown(p, R, swing, lead, s.joints)
-                if not np.isfinite(touchdown[2]):
+                touchdown_on = bool(np.isfinite(touchdown[2]))
+                if not touchdown_on:
                     touchdown[2] = new_hips[swing, 2] - self.robot.standing_height
                 lift = s.feet[swing]
             path, apex = self.terrain.swing_arc(
@@ -324,7 +332,7 @@ class LocalPlanner:
                 feet[swing] = apex
             on[swing] = False
             acc[swing] = 0.0
-        cand = RobotState(p, R, s.joints, feet, on, swing, touchdown)
+        cand = RobotState(p, R, s.joints, feet, on, swing, touchdown, touchdown_on)
         return cand, acc, path, float(np.linalg.norm(dp)), float(np.linalg.norm(dr))
 
     def _touchdown(
@@ -355,11 +363,6 @@ class LocalPlanner:
                 return cand[k].copy()
         return cand[order[0]].copy()
 
-    def _stood(self, foot: np.ndarray) -> bool:
-        """Whether a planned touch-down point lies on a surface (it was found on one)."""
-        z = self.surface.height_below(foot[None] + [0.0, 0.0, 0.01], 0.02 + self._sole)[0]
-        return bool(np.isfinite(z))
-
     def check(self, cand: RobotState, swing_path: np.ndarray | None = None) -> Verdict:
         """The validity checker's verdict on a candidate (see `validity`)."""
         return self.checker.check(
@@ -372,10 +375,7 @@ class LocalPlanner:
         of eq. 6 for this failure, the failed rule)."""
         v = self.check(cand)
         if v.valid:
-            state = RobotState(
-                cand.position, cand.rotation, np.asarray(v.joints).reshape(4, 3), cand.feet,
-                cand.on_surface, cand.swing, cand.touchdown,
-            )  # fmt: skip
+            state = replace(cand, joints=np.asarray(v.joints).reshape(4, 3))
             return state, np.zeros(3), ""
         return None, self._repulsion(v), v.reason
 
@@ -526,17 +526,7 @@ class LocalPlanner:
             attempts += 1
             verdict = self.check(cand, swing_path)
             if verdict.valid:
-                states.append(
-                    RobotState(
-                        cand.position,
-                        cand.rotation,
-                        np.asarray(verdict.joints).reshape(4, 3),
-                        cand.feet,
-                        cand.on_surface,
-                        cand.swing,
-                        cand.touchdown,
-                    )  # fmt: skip
-                )
+                states.append(replace(cand, joints=np.asarray(verdict.joints).reshape(4, 3)))
                 acc = new_acc
                 fails = 0
                 if progress is not None and len(states) % 32 == 0:
@@ -592,6 +582,13 @@ class LocalPlanner:
             if reason:
                 break
             failures_at[gi] = failures_at.get(gi, 0) + 1
+            if last and not plan.partial and failures_at[gi] >= prm.goal_failures:
+                what = ", ".join(links) if links else verdict.reason
+                reason = (
+                    f"the robot cannot stand at the goal {tuple(np.round(goal.xyz, 2).tolist())}"
+                    f" ({what}); move the goal or the obstacles near it"
+                )
+                break
             j = prm.backup
             if not prm.paper_rules:
                 j = min(prm.backup + failures_at[gi] - 1, prm.max_backup)

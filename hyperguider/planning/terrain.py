@@ -62,9 +62,10 @@ class TerrainModel:
         pts[..., 2] = top
         z = self.surface.height_below(pts.reshape(-1, 3), self.max_drop).reshape(4, -1)
         pts[..., 2] = z
-        with np.errstate(invalid="ignore"), np.testing.suppress_warnings() as sup:
-            sup.filter(RuntimeWarning)
-            mean = np.nanmean(z, axis=1)
+        ok = np.isfinite(z)
+        n = ok.sum(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = np.where(n > 0, np.where(ok, z, 0.0).sum(axis=1) / n, np.nan)
         return pts, mean
 
     def trunk_pose(
@@ -82,8 +83,14 @@ class TerrainModel:
             return None
         R = yaw_frame(yaw)
         local = (flat[ok] - p) @ R  # heading frame: x forward, y left
-        A = np.c_[np.ones(ok.sum()), local[:, 0], local[:, 1]]
-        coef, *_ = np.linalg.lstsq(A, flat[ok, 2], rcond=None)
+        # Least-squares plane z = c0 + c1 x + c2 y through the samples (normal equations).
+        A = np.empty((len(local), 3))
+        A[:, 0] = 1.0
+        A[:, 1:] = local[:, :2]
+        try:
+            coef = np.linalg.solve(A.T @ A, A.T @ flat[ok, 2])
+        except np.linalg.LinAlgError:
+            return None
         pitch = -math.atan(coef[1])  # nose up on a rising slope (pinocchio: +pitch = nose down)
         roll = math.atan(coef[2])
         pitch = max(-self.max_tilt, min(self.max_tilt, pitch))

@@ -137,9 +137,11 @@ class Quadruped:
             h_min=max(0.0, h_min - vs / 2),
             h_max=max(0.0, h_max - vs / 2),
             clearance=float(self.trunk_top),
-            # The legs reach out to the feet: keep the whole footprint clear at trunk height,
-            # not only the trunk (else every box next to the path costs replan requests).
-            body_radius=self.footprint_radius,
+            # The body envelope: as wide as the stance and the trunk really are (a footprint
+            # radius closes 0.5 m doorways to go1), over the whole height from what the feet
+            # step onto up to the trunk's top (so a low box beside the path is seen).
+            body_radius=self.body_half_width,
+            rise=self.step_rise,
         )
 
     def workspace(self) -> RobotWorkspace:
@@ -262,6 +264,19 @@ class Quadruped:
         """z of the trunk's bottom in the trunk frame (negative: below the origin)."""
         self.max_step_height = max_step(self, h_nom)
         """Estimated highest step (m) a swing foot can be put on from the standing pose."""
+        self.step_rise = float(min(0.6 * self.max_step_height, 0.5 * h_nom))
+        """Terrain up to this height (m) above the ground under the trunk is something the
+        feet step onto (stairs); anything higher within the body envelope is an obstacle."""
+        pin.forwardKinematics(model, data, q_id)
+        pin.updateGeometryPlacements(model, data, self.geometry, gdata)
+        pts, owner, rad = self._support
+        omg = gdata.oMg
+        side = [
+            abs(omg[int(g)].rotation[1] @ p + omg[int(g)].translation[1]) + r
+            for p, g, r in zip(pts, owner, rad, strict=True)
+        ]
+        self.body_half_width = float(max(max(side), self.trunk_half_extents[1]))
+        """Half the robot's width standing (m): trunk, legs and feet, in the trunk frame."""
 
     def _stance_joints(
         self, xy: np.ndarray, h: float, seeds: np.ndarray

@@ -351,7 +351,8 @@ class _PairModel:
         for local, g in enumerate(ids):
             for w, (name, _, _) in zip(world_ids, objs, strict=True):
                 gm.addCollisionPair(pin.CollisionPair(local, w))
-                if forgive and robot.geometry_is_foot[g]:
+                # A stance foot touches the scene by design, but never a virtual obstacle.
+                if forgive and robot.geometry_is_foot[g] and name is None:
                     self.feet.append(len(self.info))
                 self.info.append((robot.geometry_links[g], name, int(robot.geometry_leg[g])))
                 # Contacts of a last-link shape near the foot may be forgiven (see collide).
