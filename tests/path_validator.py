@@ -74,7 +74,9 @@ def _points(shape) -> np.ndarray:
         return np.asarray(shape.points(), dtype=float).reshape(-1, 3)
     shape.computeLocalAABB()
     lo, hi = np.asarray(shape.aabb_local.min_), np.asarray(shape.aabb_local.max_)
-    return np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+    return np.array(
+        [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
+    )
 
 
 class PathValidator:
@@ -112,7 +114,9 @@ class PathValidator:
         for center, size, yaw in boxes:
             c, s = np.cos(yaw), np.sin(yaw)
             R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-            self.world.append((coal.Box(*np.asarray(size, float)), coal.Transform3s(R, np.asarray(center, float))))
+            self.world.append(
+                (coal.Box(*np.asarray(size, float)), coal.Transform3s(R, np.asarray(center, float)))
+            )
         self.max_penetration = max_penetration
         self.element_radius = element_radius
         self.support_gap = support_gap

@@ -563,3 +563,64 @@ def test_duplicate_positional_keys_add_up():
     b = grid_astar(traversable, start, goal, position_weights=once)
     assert np.array_equal(a.cells, b.cells) and a.expansions == b.expansions
     assert (2, 1, 0) not in map(tuple, a.cells)
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_positional_weights_as_costs_are_exact(seed):
+    """With `position_in_cost` a positional weight is the cost of entering its cell: A* then
+    equals Dijkstra on the graph whose every edge into a cell carries that cell's weight."""
+    rng = np.random.default_rng(100 + seed)
+    shape = (9, 8, 4)
+    traversable = rng.random(shape) < 0.75
+    traversable.flat[[0, -1]] = True
+    cells = np.argwhere(traversable)
+    weights = random_action_weights(rng, traversable, count=len(cells) // 3)
+    positions = {tuple(int(v) for v in c): float(rng.uniform(0, 4)) for c in cells[::2]}
+    folded = dict(weights)
+    for c, w in positions.items():
+        for d in ACTIONS:
+            n = tuple(int(v) for v in np.subtract(c, d))
+            if all(0 <= n[k] < shape[k] for k in range(3)) and traversable[n]:
+                key = (n, tuple(int(v) for v in d))
+                folded[key] = folded.get(key, 0.0) + w
+    start, goal = (tuple(int(v) for v in cells[rng.integers(len(cells))]) for _ in range(2))
+    ref = dijkstra(reference_graph(traversable, folded), indices=np.ravel_multi_index(start, shape))
+    expected = ref[np.ravel_multi_index(goal, shape)]
+    if np.isinf(expected):
+        return
+    path = grid_astar(
+        traversable, start, goal, action_weights=weights, position_weights=positions,
+        position_in_cost=True,
+    )  # fmt: skip
+    assert path.cost == pytest.approx(expected, rel=1e-9)
+
+
+# Seeds 151, 191, 248, 253 and 275 are cases where A* without reopening returns a costlier path.
+@pytest.mark.parametrize("seed", [*range(8), 151, 191, 248, 253, 275])
+def test_an_admissible_but_inconsistent_heuristic_still_finds_the_optimum(seed):
+    """Positional weights in the heuristic (eq. 1) make it inconsistent: a cell can be closed
+    before its cheapest way is seen. Reopening it keeps A* optimal while h stays admissible
+    (here each cell's weight is a random fraction of its true cost-to-go above the straight
+    line)."""
+    rng = np.random.default_rng(200 + seed)
+    shape = (10, 8, 3)
+    traversable = rng.random(shape) < 0.7
+    traversable.flat[[0, -1]] = True
+    cells = np.argwhere(traversable)
+    weights = random_action_weights(rng, traversable, count=len(cells))
+    start, goal = (tuple(int(v) for v in cells[rng.integers(len(cells))]) for _ in range(2))
+    graph = reference_graph(traversable, weights)
+    expected = dijkstra(graph, indices=np.ravel_multi_index(start, shape))[
+        np.ravel_multi_index(goal, shape)
+    ]
+    if np.isinf(expected):
+        return
+    to_goal = dijkstra(graph.T, indices=np.ravel_multi_index(goal, shape))
+    positions = {}
+    for c in cells:
+        h_star = to_goal[np.ravel_multi_index(c, shape)]
+        slack = h_star - float(np.linalg.norm(np.subtract(goal, c)))
+        if np.isfinite(h_star) and slack > 0:
+            positions[tuple(int(v) for v in c)] = float(rng.uniform(0, 1) * slack)
+    path = grid_astar(traversable, start, goal, action_weights=weights, position_weights=positions)
+    assert path.cost == pytest.approx(expected, rel=1e-9)

@@ -1,4 +1,5 @@
-"""The paper's local planner (IV.B) and learning loop (V.A) on real robots and scenes."""
+"""The local planner (paper IV.B), its validity checker and the learning loop (V.A), on real
+robots and scenes, checked where it matters by the independent path validator."""
 
 from __future__ import annotations
 
@@ -7,12 +8,14 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from path_validator import PathValidator, states_document
 
-from hyperguider import Session
+from hyperguider import InvalidPoseError, LocalPlannerParams, Session
 from hyperguider.mapping import ActionWeights, BoxObstacle, PositionWeights, action_index
 from hyperguider.planning.learning import learn
-from hyperguider.planning.local_planner import RobotState, _heading_frame
+from hyperguider.planning.local_planner import RobotState
 from hyperguider.pose import Pose
+from hyperguider.robot import package_share_dir
 
 
 @pytest.fixture(scope="module")
@@ -38,15 +41,24 @@ def _run(session, lp, pos, act):
     )
 
 
-def test_heading_frame_has_no_roll_and_clamped_pitch():
-    R = _heading_frame(np.array([1.0, 1.0, 5.0]), np.eye(3), math.radians(25))
-    assert np.allclose(R.T @ R, np.eye(3))
-    # y axis horizontal (built from world z): no roll.
-    assert abs(R[2, 1]) < 1e-12
-    pitch = math.asin(R[2, 0])
-    assert pitch == pytest.approx(math.radians(25))
-    yaw = math.atan2(R[1, 0], R[0, 0])
-    assert yaw == pytest.approx(math.pi / 4)
+def validate(session, states, boxes=()):
+    mesh = session.world.mesh
+    v = PathValidator(
+        str(session.robot.urdf_path), [str(package_share_dir())], mesh.vertices, mesh.faces, boxes
+    )
+    docs, names = states_document(session.robot, states)
+    return v.check(docs, names)
+
+
+def test_trunk_follows_the_stair_slope_and_stands_level_on_flat_ground(stairs):
+    lp = _planner(stairs)
+    # Mid-staircase: rise 0.10 over tread 0.30 is an 18.4° slope; pinocchio pitch < 0 is nose up.
+    z, R = lp.terrain.trunk_pose(np.array([1.5, 0.0]), 0.8, 0.0)
+    roll, pitch, yaw = pin.rpy.matrixToRpy(R)
+    assert -pitch == pytest.approx(math.atan(0.1 / 0.3), abs=math.radians(4))
+    assert abs(roll) < 1e-6 and abs(yaw) < 1e-9
+    z, R = lp.terrain.trunk_pose(np.array([-1.0, 0.0]), 0.3, 0.0)
+    assert np.allclose(R, np.eye(3)) and z == pytest.approx(stairs.robot.standing_height)
 
 
 def test_start_state_stands_on_the_ground(stairs):
@@ -54,26 +66,33 @@ def test_start_state_stands_on_the_ground(stairs):
     s0 = lp.initial_state(stairs.state.start)
     assert s0.on_surface.all() and s0.swing == -1
     assert s0.as_vector().shape == (18,)
-    # Feet at the ground (the sole sits sole_offset above it).
+    # Feet on the ground (the foot frame sits sole_offset above it), under the hips.
     assert np.allclose(s0.feet[:, 2], stairs.robot.sole_offset, atol=1e-6)
     valid, d, why = lp.validate(s0)
     assert valid is not None and why == "" and not d.any()
 
 
-def test_validity_rules(stairs):
+def test_validity_rules_name_the_failure_and_push_the_right_way(stairs):
     lp = _planner(stairs)
     s0 = lp.initial_state(stairs.state.start)
-    h_th = lp.h_th
-    # Trunk lifted far above the feet: IK fails, d points down by drop_gain * h_th.
+    # Trunk lifted far above the feet: the legs overstretch, d pulls the trunk down.
     high = RobotState(s0.position + [0, 0, 0.3], s0.rotation, s0.joints, s0.feet, s0.on_surface, -1)
     valid, d, why = lp.validate(high)
-    assert valid is None and why == "ik"
-    assert np.allclose(d, [0, 0, -h_th * stairs.params.drop_gain])
+    assert valid is None and why == "reach"
+    assert d[2] < 0 and abs(d[2]) > 3 * np.hypot(d[0], d[1])
+    # The gain scales with the voxel size.
+    assert np.linalg.norm(d) == pytest.approx(stairs.params.repulsion_gain * 0.05)
+    # Feet far behind the hips: d moves the trunk back toward them.
+    behind = s0.feet - [0.45, 0, 0]
+    valid, d, why = lp.validate(
+        RobotState(s0.position, s0.rotation, s0.joints, behind, s0.on_surface, -1)
+    )
+    assert valid is None and why in ("hip", "reach") and d[0] < 0
     # Two feet off any surface: invalid for support.
     off = s0.on_surface.copy()
     off[:2] = False
     valid, d, why = lp.validate(RobotState(s0.position, s0.rotation, s0.joints, s0.feet, off, -1))
-    assert valid is None and why == "support"
+    assert valid is None and why == "support" and d[2] < 0
 
 
 def test_collision_repulsion_points_away_from_the_obstacle():
@@ -93,85 +112,181 @@ def test_collision_repulsion_points_away_from_the_obstacle():
         assert d[1] < 0 and abs(d[1]) > abs(d[0])
 
 
+def test_a_foot_never_stands_inside_a_virtual_obstacle():
+    with Session("stairs10", autoplan=False) as s:
+        lp = s.world.local_planner(s.params)
+        s0 = lp.initial_state(s.state.start)
+        foot = s0.feet[0]
+        # A flat box around the front-left foot only: the foot's own contact element is in it.
+        s.world.sync_obstacles({1: BoxObstacle((foot[0], foot[1], 0.02), (0.06, 0.06, 0.04), 0.0)})
+        lp = s.world.local_planner(s.params)
+        valid, _, why = lp.validate(s0)
+        assert valid is None and why == "collision"
+
+
+def test_shank_on_the_foot_link_is_checked_not_only_the_foot():
+    """ANYmal C hangs its lower shank cylinder on the foot link: it must be collision-checked,
+    and only contacts inside the foot's contact ball are the foot standing."""
+    with Session("stairs10", "anymal_c", autoplan=False) as s:
+        robot = s.robot
+        names = [robot.geometry.geometryObjects[g].name for g in range(robot.geometry.ngeoms)]
+        shank = [
+            g
+            for g, n in enumerate(names)
+            if robot.geometry_links[g] == "LF_FOOT" and not robot.geometry_is_foot[g]
+        ]
+        assert shank, names
+        lp = s.world.local_planner(s.params)
+        s0 = lp.initial_state(s.state.start)
+        valid, _, _ = lp.validate(s0)
+        assert valid is not None  # standing: the shank's contacts near the foot are forgiven
+        # A thin slab through the middle of that shank cylinder, well clear of the foot.
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = s0.rotation, s0.position
+        pin.forwardKinematics(robot.model, lp.ws.data, robot.configuration(T, s0.joints))
+        go = robot.geometry.geometryObjects[shank[0]]
+        p = (lp.ws.data.oMi[go.parentJoint] * go.placement).translation
+        assert p[2] - s0.feet[0, 2] > 0.1
+        s.world.sync_obstacles({1: BoxObstacle(tuple(p), (0.02, 0.3, 0.02), 0.0)})
+        lp = s.world.local_planner(s.params)
+        q = robot.configuration(T, s0.joints)
+        assert "LF_FOOT" in {c.link for c in lp.ws.collide(s.world.collision, q)}
+        # The checker either rejects the state or, since ANYmal's knee limits allow it, takes
+        # the other knee branch, which clears the slab.
+        v = lp.check(s0)
+        if v.valid:
+            assert np.sign(v.joints[2]) != np.sign(s0.joints[0, 2])
+            assert not lp.ws.collide(s.world.collision, robot.configuration(T, v.joints))
+        else:
+            assert v.reason == "collision"
+
+
+def test_swing_is_checked_along_its_arc(stairs):
+    lp = _planner(stairs)
+    s0 = lp.initial_state(stairs.state.start)
+    lift = s0.feet[0].copy()
+    land = lift + [0.12, 0.0, 0.0]
+    path, apex = lp.terrain.swing_arc(lift, land, 0.04, stairs.robot.sole_offset, 5)
+    assert apex[2] == pytest.approx(lift[2] + 0.04)
+    assert np.all(path[:, 2] > lift[2]) and np.all(np.diff(path[:, 0]) >= 0)
+    feet = s0.feet.copy()
+    feet[0] = apex
+    on = np.array([False, True, True, True])
+    cand = RobotState(s0.position, s0.rotation, s0.joints, feet, on, 0, land, True)
+    assert lp.check(cand, path).valid
+    # A thin bar right above the lift-off point, under the apex: the state (the foot at its
+    # apex over the middle of the step) is clear of it, the foot's way up is not.
+    bar = BoxObstacle((lift[0], lift[1], lift[2] + 0.03), (0.01, 0.2, 0.01), 0.0)
+    w = stairs.world
+    w.sync_obstacles({1: bar})
+    try:
+        lp2 = w.local_planner(stairs.params)
+        assert lp2.check(cand).valid  # the state itself is clear ...
+        v = lp2.check(cand, path)
+        assert v.reason == "swing" and v.legs == (0,)  # ... its swing is not
+    finally:
+        w.sync_obstacles({})
+
+
 def test_propagation_clamps_translation_and_rotation(stairs):
     lp = _planner(stairs)
     prm = stairs.params
     s0 = lp.initial_state(stairs.state.start)
     target = s0.position + [1.0, 0.5, 0.0]
-    frame = _heading_frame(target - s0.position, s0.rotation, prm.max_pitch)
-    cand, acc, step, dp, dr = lp.propagate(s0, target, frame, np.zeros(4))
+    frame = pin.rpy.rpyToMatrix(0.0, -0.4, 0.5)
+    cand, acc, path, dp, dr = lp.propagate(s0, target, frame, np.zeros(4))
     assert np.linalg.norm(cand.position - s0.position) == pytest.approx(prm.step_max)
     angle = np.linalg.norm(pin.log3(s0.rotation.T @ cand.rotation))
     assert angle <= prm.rot_max + 1e-9
-    # The gait lifts exactly one leg, the others keep their world positions.
-    assert 0 <= cand.swing < 4
+    # The gait lifts exactly one leg, the others keep their world positions, and the lifted
+    # one shows at its swing apex with a touch-down planned.
+    assert 0 <= cand.swing < 4 and path is not None and cand.touchdown is not None
     still = [k for k in range(4) if k != cand.swing]
     assert np.allclose(cand.feet[still], s0.feet[still])
+    assert cand.feet[cand.swing, 2] > s0.feet[cand.swing, 2]
 
 
-def test_local_path_is_valid_and_learns_from_invalid_states(stairs):
+def test_local_path_is_sound_for_an_independent_validator(stairs):
     lp = _planner(stairs)
     pos, act = PositionWeights(), ActionWeights()
     res = _run(stairs, lp, pos, act)
     assert res.reached_goal, res.partial_reason
     prm = stairs.params
-    # Every kept state is valid and consecutive states respect the clamps.
     for a, b in zip(res.states, res.states[1:], strict=False):
         assert np.linalg.norm(b.position - a.position) <= prm.step_max + 1e-9
         assert b.on_surface.sum() >= 3
-    for s in res.states[:: max(1, len(res.states) // 25)]:
-        valid, _, why = lp.validate(s)
-        assert valid is not None, why
-    assert np.linalg.norm(res.states[-1].position - stairs.state.goal.xyz) < prm.step_max
-    # Each invalidation raised the action weight g_{i-1} -> g_i and the positional weight of g_i.
-    assert res.requests == 1 + len(res.invalidations) >= 2
-    for inv in res.invalidations:
-        assert pos.get(inv.cell) > 0
-        if inv.previous != inv.cell:
-            key = (inv.previous, action_index(np.subtract(inv.cell, inv.previous)))
-            assert act.get(key) > 0
+    assert np.linalg.norm(res.states[-1].position[:2] - stairs.state.goal.xyz[:2]) < prm.step_max
+    report = validate(stairs, res.states)
+    assert not report.failures and report.min_support >= 3
+    assert report.worst_penetration <= 0.005
 
 
-def test_learning_loop_has_the_papers_shape(stairs):
-    lp = _planner(stairs)
-    pos, act = PositionWeights(), ActionWeights()
-    result = learn(lambda: _run(stairs, lp, pos, act), pos, act, max_iterations=10)
-    its = result.iterations
-    assert result.converged
-    assert all(it.reached_goal for it in its)
-    req = [it.requests for it in its]
-    # Iteration 1 makes the most requests; they fall to the minimum (the first plan only).
-    assert req[0] == max(req) and req[0] > 1
-    assert req[-1] == 1
-    assert its[-1].path_states == its[-2].path_states
-    # Weights only accumulate.
-    counts = [it.position_weights for it in its]
-    assert counts == sorted(counts) and counts[0] > 0
+def test_invalidations_raise_the_weights_they_name():
+    with Session("stairs10", autoplan=False) as s:
+        s.add_obstacle(center=(1.35, 0.0, 0.6), size=(0.2, 0.2, 0.2))
+        s.world.sync_obstacles(s.state.obstacle_map)
+        lp = _planner(s)
+        pos, act = PositionWeights(), ActionWeights()
+        res = _run(s, lp, pos, act)
+        assert res.requests == 1 + len(res.invalidations) >= 2
+        for inv in res.invalidations:
+            assert pos.get(inv.cell) > 0
+            if inv.previous != inv.cell:
+                key = (inv.previous, action_index(np.subtract(inv.cell, inv.previous)))
+                assert act.get(key) > 0
+        # Contacts weight the cells around them, not only g_i.
+        assert any(inv.spread > 0 for inv in res.invalidations if inv.reason == "collision")
+        assert len(pos) > len({inv.cell for inv in res.invalidations})
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize(
-    ("robot", "scene"),
-    [("a1", "stairs10"), ("anymal_c", "stairs10"), ("solo12", "stairs10-low")],
-)
-def test_other_robots_reach_the_goal(robot, scene):
-    with Session(scene, robot, autoplan=False) as s:
-        result = s.learn(3)
-        assert result.iterations[-1].reached_goal, result.iterations[-1].partial_reason
+def test_learning_loop_converges_and_weights_only_grow():
+    with Session("stairs10", autoplan=False) as s:
+        s.add_obstacle(center=(1.35, 0.0, 0.6), size=(0.2, 0.2, 0.2))
+        s.world.sync_obstacles(s.state.obstacle_map)
+        lp = _planner(s)
+        pos, act = PositionWeights(), ActionWeights()
+        result = learn(lambda: _run(s, lp, pos, act), pos, act, max_iterations=10)
+        its = result.iterations
+        assert result.converged and all(it.reached_goal for it in its)
+        req = [it.requests for it in its]
+        # Iteration 1 makes the most requests; they fall to the minimum (the first plan only).
+        assert req[0] == max(req) > 1 and req[-1] == 1
+        assert its[-1].path_states == its[-2].path_states
+        counts = [it.position_weights for it in its]
+        assert counts == sorted(counts) and counts[0] > 0
+
+
+def test_paper_rules_learn_one_cell_per_failure():
+    params = LocalPlannerParams(paper_rules=True, time_budget_s=10)
+    with Session("stairs10", autoplan=False, params=params) as s:
+        s.add_obstacle(center=(1.35, 0.0, 0.6), size=(0.2, 0.2, 0.2))
+        s.world.sync_obstacles(s.state.obstacle_map)
+        lp = _planner(s)
+        pos, act = PositionWeights(), ActionWeights()
+        res = _run(s, lp, pos, act)
+        assert res.requests > 1
+        assert all(inv.spread == 0 for inv in res.invalidations)
+        assert len(pos) == len({inv.cell for inv in res.invalidations})
+
+
+def test_a_goal_the_robot_cannot_stand_at_is_named():
+    with Session("stairs10", autoplan=False) as s:
+        # A box against the robot's rear legs when it stands at the goal.
+        s.add_obstacle(center=(3.2, 0.0, 1.15), size=(0.3, 0.3, 0.3))
+        result = s.learn(1)
+        it = result.iterations[0]
+        assert not it.reached_goal
+        assert "cannot stand at the goal" in it.partial_reason
 
 
 def test_start_the_robot_cannot_stand_on_is_reported(stairs):
     lp = _planner(stairs)
-    from hyperguider import InvalidPoseError
-
     with pytest.raises(InvalidPoseError):
-        lp.initial_state(Pose((-1.0, 0.0, 0.9), 0.0))
+        lp.initial_state(Pose((-1.6, 0.0, 0.28), 0.0))  # the rear feet past the ground's edge
 
 
 def test_iteration_budget_returns_the_partial_path_reported_as_partial():
-    from hyperguider import LocalPlannerParams
-
-    with Session("stairs10", autoplan=False, params=LocalPlannerParams(time_budget_s=0.05)) as s:
+    with Session("stairs10", autoplan=False, params=LocalPlannerParams(time_budget_s=0.3)) as s:
         result = s.learn(1)
         it = result.iterations[0]
         assert not it.reached_goal

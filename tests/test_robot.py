@@ -152,8 +152,11 @@ def test_go1_height_band_and_standability(go1):
     assert st.h_min == pytest.approx(lo - 0.025)
     assert st.h_max == pytest.approx(hi - 0.025)
     assert st.clearance == pytest.approx(go1.trunk_top)
-    assert st.body_radius == pytest.approx(go1.footprint_radius)
-    assert go1.footprint_radius > go1.trunk_half_extents[1]
+    # The envelope is as wide as the robot stands (go1's stance ~0.29 m), not the footprint
+    # radius, and starts above what the feet step onto.
+    assert st.body_radius == pytest.approx(go1.body_half_width)
+    assert go1.trunk_half_extents[1] < go1.body_half_width < 0.17 < go1.footprint_radius
+    assert 0.10 < st.rise == pytest.approx(go1.step_rise) < go1.max_step_height
     with pytest.raises(RobotError, match="voxel_size"):
         go1.standability(0.0)
 

@@ -27,7 +27,7 @@ from hyperguider.scene import (
 from hyperguider.scene._load import builtin_dir
 
 TRUNK = 0.28
-BUILTINS = ["cluttered", "multiterrain", "stairs10", "stairs10-low", "two-level"]
+BUILTINS = ["cluttered", "doorway", "multiterrain", "stairs10", "stairs10-low", "two-level"]
 
 
 def surface_below(mesh: trimesh.Trimesh, x: float, y: float, z: float) -> float | None:
