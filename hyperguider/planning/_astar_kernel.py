@@ -213,8 +213,8 @@ def astar_search(
         status, end, expansions, size, best, best_d2 = _search(
             trav, shape, g, parent, state, gen, heap, size,
             expansions, best, best_d2, offsets, actions, lengths, goal, pos_keys, pos_rows,
-            pos_bits, pos_values, has_pos_weight, pos_in_cost, act_keys, act_rows, act_bits, act_table,
-            has_action_weight, max_expansions, cancel, poll,
+            pos_bits, pos_values, has_pos_weight, pos_in_cost, act_keys, act_rows, act_bits,
+            act_table, has_action_weight, max_expansions, cancel, poll,
         )  # fmt: skip
         if status != _GROW:
             return status, end, expansions, heap
