@@ -75,8 +75,9 @@ def grid_astar(
     int keys, (N,) values); added to the heuristic (the paper's eq. 1), or with
     `position_in_cost` to the cost of every move into the cell. Weights must be finite and
     ≥ 0; weights on cells outside the grid are ignored. `max_expansions`: stop after that many
-    expansions and return the best partial path (`partial=True`). `cancel`: a 1-element int8/uint8 array read
-    every few thousand expansions; when non-zero the search raises `PlanningCancelled`.
+    expansions and return the best partial path (`partial=True`). `cancel`: a 1-element
+    int8/uint8 array read every few thousand expansions; when non-zero the search raises
+    `PlanningCancelled`.
 
     Raises `InvalidPoseError` for a start/goal outside the grid or on a blocked cell,
     `NoPathError` when the goal is unreachable and `PlanningError` for malformed inputs.
