@@ -251,7 +251,9 @@ def test_learning_loop_converges_and_weights_only_grow():
         req = [it.requests for it in its]
         # Iteration 1 makes the most requests; they fall to the minimum (the first plan only).
         assert req[0] == max(req) > 1 and req[-1] == 1
-        assert its[-1].path_states == its[-2].path_states
+        # The last iteration learned nothing, so a further one repeats it exactly.
+        again = _run(s, lp, pos, act)
+        assert again.requests == 1 and len(again.states) == its[-1].path_states
         counts = [it.position_weights for it in its]
         assert counts == sorted(counts) and counts[0] > 0
 

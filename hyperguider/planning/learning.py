@@ -83,13 +83,14 @@ class LearningResult:
 
 
 def is_converged(iterations: list[IterationStats]) -> bool:
-    """The paper's stopping rule, made exact: the path length (states) equals the previous
-    iteration's and the last iteration learned nothing (one request: its first plan), so
-    every further iteration would repeat it."""
-    if len(iterations) < 2:
+    """The paper's stopping rule, made exact: the last iteration reached the goal and learned
+    nothing (one request: its first plan). An iteration is a pure function of the edit state
+    and the weights, so every further iteration would repeat it exactly: the path length has
+    stopped changing without running one more to see it."""
+    if not iterations:
         return False
-    a, b = iterations[-2], iterations[-1]
-    return a.reached_goal and b.reached_goal and a.path_states == b.path_states and b.requests == 1
+    b = iterations[-1]
+    return b.reached_goal and b.requests == 1
 
 
 def learn(
