@@ -14,7 +14,7 @@ import time
 
 import numpy as np
 
-from hyperguider import Session
+from hyperguider import LocalPlannerParams, Session
 
 PAPER = {"first_s": 27.1, "total_s": 39.7, "iterations": 5}
 
@@ -25,10 +25,12 @@ def main() -> None:
     ap.add_argument("--robot", default=None)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--max-iterations", type=int, default=10)
+    ap.add_argument("--paper-rules", action="store_true", help="learn with the paper's rules")
     args = ap.parse_args()
+    params = LocalPlannerParams(paper_rules=args.paper_rules)
 
     t0 = time.perf_counter()
-    session = Session(args.scene, args.robot, autoplan=False)
+    session = Session(args.scene, args.robot, autoplan=False, params=params)
     setup = time.perf_counter() - t0
     firsts, totals, last = [], [], None
     for _ in range(args.repeat):
@@ -43,7 +45,11 @@ def main() -> None:
     print(
         f"# bench_learning  {datetime.date.today()}  {platform.platform()}  cpus={os.cpu_count()}"
     )
-    print(f"scene {args.scene}, robot {session.robot.name}, setup (load + maps) {setup:.2f} s")
+    rules = "the paper's" if args.paper_rules else "HyperGuider's"
+    print(
+        f"scene {args.scene}, robot {session.robot.name}, {rules} learning rules, "
+        f"setup (load + maps) {setup:.2f} s"
+    )
     print(last.table())
     f, t = float(np.median(firsts)), float(np.median(totals))
     print()
