@@ -42,6 +42,7 @@ from ..session import (
     StatusChanged,
 )
 from . import payloads, protocol
+from .cert import lan_address
 
 log = logging.getLogger(__name__)
 
@@ -132,7 +133,8 @@ class XRBridge:
     def url(self) -> str:
         """The page's URL (with the access token when there is one)."""
         scheme = "https" if self._ssl else "http"
-        host = "127.0.0.1" if self.host in ("0.0.0.0", "", "::") else self.host
+        # Bound to every interface: print the address a headset on the LAN reaches.
+        host = lan_address() if self.host in ("0.0.0.0", "", "::") else self.host
         if ":" in host:
             host = f"[{host}]"
         query = f"?token={self.token}" if self.token else ""
