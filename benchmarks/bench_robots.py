@@ -26,7 +26,7 @@ from hyperguider.robot import list_robots, package_share_dir  # noqa: E402
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__)
     ap.add_argument("--scene", default="stairs10")
-    ap.add_argument("--robots", default=",".join(list_robots()))
+    ap.add_argument("--robots", default=",".join(name for name, _ in list_robots()))
     args = ap.parse_args()
     print(
         f"# bench_robots  {datetime.date.today()}  {platform.platform()}  cpus={os.cpu_count()}"

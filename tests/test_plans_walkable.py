@@ -34,7 +34,7 @@ def _assert_walkable(session, result):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("robot", [r for r in list_robots()])
+@pytest.mark.parametrize("robot", [name for name, _ in list_robots()])
 def test_every_builtin_robot_climbs_stairs10_soundly(robot):
     with Session("stairs10", robot, autoplan=False) as s:
         _assert_walkable(s, s.learn(10))
