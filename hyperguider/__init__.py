@@ -11,7 +11,9 @@ from .errors import PlanningCancelled as PlanningCancelled
 from .errors import PlanningError as PlanningError
 from .errors import RobotError as RobotError
 from .errors import SceneError as SceneError
+from .errors import MapError as MapError
 from .errors import SessionError as SessionError
+from .errors import StorageError as StorageError
 from .planning import GridPath as GridPath
 from .planning import LocalPlannerParams as LocalPlannerParams
 from .planning import grid_astar as grid_astar

@@ -32,5 +32,28 @@ class NoPathError(PlanningError):
     """The goal cannot be reached from the start on the traversable cells."""
 
 
+class MapError(HyperGuiderError, ValueError):
+    """An obstacle box, weight or weights file handed to the mapping layer is invalid."""
+
+
+class StorageError(HyperGuiderError):
+    """A project file could not be written (missing folder, disk full, permissions)."""
+
+
 class SessionError(HyperGuiderError, ValueError):
     """A session edit or session file is invalid (unknown obstacle id, corrupt file, ...)."""
+
+
+def type_name(value: object, *, mapping: str = "an object") -> str:
+    """What a parsed value is, for error messages: 'an integer', 'an array', ... (`mapping`
+    names a dict: 'an object' in JSON, 'a table' in TOML)."""
+    names = {
+        bool: "a boolean",
+        int: "an integer",
+        float: "a number",
+        str: "a string",
+        list: "an array",
+        dict: mapping,
+        type(None): "null",
+    }
+    return names.get(type(value), type(value).__name__)

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import trimesh
 
-from hyperguider.errors import PlanningError, SceneError, SessionError
+from hyperguider.errors import MapError, PlanningError, SceneError
 from hyperguider.mapping import (
     NO_TERRAIN,
     BoxObstacle,
@@ -259,18 +259,18 @@ def test_obstacle_outside_grid_is_kept_but_changes_nothing() -> None:
 
 
 def test_bad_obstacles_raise_session_error() -> None:
-    with pytest.raises(SessionError, match="positive"):
+    with pytest.raises(MapError, match="positive"):
         BoxObstacle((0, 0, 0), (1, 0, 1))
-    with pytest.raises(SessionError, match="non-finite"):
+    with pytest.raises(MapError, match="non-finite"):
         BoxObstacle((0, math.inf, 0), (1, 1, 1))
-    with pytest.raises(SessionError, match="3 values"):
+    with pytest.raises(MapError, match="3 values"):
         BoxObstacle((0, 0), (1, 1, 1))  # type: ignore[arg-type]
-    with pytest.raises(SessionError, match="numbers"):
+    with pytest.raises(MapError, match="numbers"):
         BoxObstacle(("a", 0, 0), (1, 1, 1))  # type: ignore[arg-type]
     vmap = _scene_map()
-    with pytest.raises(SessionError, match="no obstacle with id 9"):
+    with pytest.raises(MapError, match="no obstacle with id 9"):
         vmap.remove_obstacle(9)
-    with pytest.raises(SessionError, match="BoxObstacle"):
+    with pytest.raises(MapError, match="BoxObstacle"):
         vmap.add_obstacle((0, 0, 0))  # type: ignore[arg-type]
     assert not vmap.occupied.flags.writeable
 

@@ -20,21 +20,23 @@ import pytest
 
 import hyperguider
 from hyperguider import Session, SessionError
+from hyperguider.atomic import atomic_write, temp_files
 from hyperguider.mapping import ActionWeights, PositionWeights
 from hyperguider.scene import load_scene
-from hyperguider.session import EditState, persist
-from hyperguider.session import autosave as autosave_module
-from hyperguider.session.autosave import Autosaver
-from hyperguider.session.persist import (
-    SESSION_VERSION,
+from hyperguider.session import (
+    EditState,
     SceneRef,
+    fileformat,
     load_session,
     read_session_file,
     resume_into,
     save_session,
-    temp_files,
     write_session_file,
 )
+from hyperguider.session import autosave as autosave_module
+from hyperguider.session import state as session_state
+from hyperguider.session.autosave import Autosaver
+from hyperguider.session.fileformat import SESSION_VERSION
 
 TINY_TOML = """
 [scene]
@@ -122,7 +124,7 @@ def test_round_trip_restores_state_weights_and_the_same_plan(fresh, tmp_path):
     assert file.state == fresh.state
     assert file.position_weights == fresh.position_weights and len(file.position_weights) > 30
     assert file.action_weights == fresh.action_weights
-    assert file.result == persist.ResultSummary.of(fresh.result)
+    assert file.result == fileformat.ResultSummary.of(fresh.result)
     assert file.result.stats.path_states == len(fresh.result.states)
     assert file.history == fresh.snapshot().history
 
@@ -265,10 +267,10 @@ def _mutations(doc: dict) -> dict[str, bytes]:
         "too many obstacles": lambda d: d["state"].update(
             obstacles=[
                 {"id": i + 1, "center": [0, 0, 0], "size": [1, 1, 1], "yaw": 0}
-                for i in range(persist.MAX_OBSTACLES + 1)
+                for i in range(session_state.MAX_OBSTACLES + 1)
             ],
             waypoints=[],
-            next_id=persist.MAX_OBSTACLES + 2,
+            next_id=session_state.MAX_OBSTACLES + 2,
         ),
     }
     out.update({name: variant(fn) for name, fn in edits.items()})
@@ -347,7 +349,7 @@ def test_write_failure_leaves_old_file_and_no_temp(fresh, tmp_path, monkeypatch)
     def full(fd):
         raise OSError(errno.ENOSPC, "No space left on device")
 
-    monkeypatch.setattr(persist.os, "fsync", full)
+    monkeypatch.setattr(os, "fsync", full)
     with pytest.raises(SessionError, match="No space left"):
         save_session(fresh, path)
     monkeypatch.undo()
@@ -364,7 +366,7 @@ def test_stale_temp_cleanup_touches_only_dead_writers_of_its_own_path(tmp_path):
     for p in (dead, live, foreign):
         p.write_bytes(b"partial")
     assert temp_files(target) == sorted([dead, live])
-    persist.atomic_write(target, b"{}")
+    atomic_write(target, b"{}")
     assert not dead.exists() and live.exists() and foreign.exists()
     assert target.read_bytes() == b"{}"
 
@@ -377,7 +379,7 @@ _WRITER = textwrap.dedent(
     from hyperguider.mapping.obstacles import BoxObstacle
     from hyperguider.pose import Pose
     from hyperguider.session import EditState
-    from hyperguider.session.persist import SceneRef, read_session_file, write_session_file
+    from hyperguider.session import SceneRef, read_session_file, write_session_file
 
     path = sys.argv[1]
     base = read_session_file(path)  # load the session once, before any fork

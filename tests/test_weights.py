@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hyperguider.errors import SceneError, SessionError
+from hyperguider.errors import MapError, SceneError
 from hyperguider.mapping import (
     NO_TERRAIN,
     WEIGHTS_VERSION,
@@ -75,17 +75,17 @@ def test_arrays_round_trip_sorted_and_typed() -> None:
 
 def test_bad_keys_and_weights_raise() -> None:
     pos, act = PositionWeights(), ActionWeights()
-    with pytest.raises(SessionError, match="0..25"):
+    with pytest.raises(MapError, match="0..25"):
         act.add((0, 0, 0, 26), 1.0)
-    with pytest.raises(SessionError, match="action key"):
+    with pytest.raises(MapError, match="action key"):
         act.add((0, 0), 1.0)
-    with pytest.raises(SessionError, match="position key"):
+    with pytest.raises(MapError, match="position key"):
         pos.add((0, 0), 1.0)
-    with pytest.raises(SessionError, match="finite"):
+    with pytest.raises(MapError, match="finite"):
         pos.add((0, 0, 0), float("nan"))
-    with pytest.raises(SessionError, match="negative"):
+    with pytest.raises(MapError, match="negative"):
         pos.add((0, 0, 0), -1.0)
-    with pytest.raises(SessionError, match=r"\(N, 3\)"):
+    with pytest.raises(MapError, match=r"\(N, 3\)"):
         PositionWeights.from_arrays(np.zeros((2, 4), int), np.zeros(2))
     assert len(pos) == 0
 
@@ -103,7 +103,7 @@ def test_save_load_round_trip(tmp_path: Path) -> None:
     save_weights(path, PositionWeights(), ActionWeights(), meta={})  # overwrite, empty maps
     pos3, act3, meta3 = load_weights(path)
     assert len(pos3) == 0 and len(act3) == 0 and meta3 == {}
-    with pytest.raises(SessionError, match="JSON"):
+    with pytest.raises(MapError, match="JSON"):
         save_weights(path, pos, act, meta={"bad": object()})
     assert load_weights(path)[2] == {}  # a failed save leaves the old file
 
@@ -151,13 +151,13 @@ def test_damaged_files_raise_session_error_naming_the_file(
         _rewrite(path, action_keys=np.array([[1, 2, 3, 30], [1, 2, 3, 0]], np.int32))
     elif damage == "pickle":
         _rewrite(path, meta=np.array([{"a": 1}], dtype=object))
-    with pytest.raises(SessionError, match=message) as info:
+    with pytest.raises(MapError, match=message) as info:
         load_weights(path)
     assert str(path) in str(info.value)
 
 
 def test_missing_file_names_it(tmp_path: Path) -> None:
-    with pytest.raises(SessionError, match="nope.npz"):
+    with pytest.raises(MapError, match="nope.npz"):
         load_weights(tmp_path / "nope.npz")
 
 

@@ -27,7 +27,7 @@ from ..session import (
     Session,
     StatusChanged,
 )
-from ..session.persist import read_session_file, resume_into, save_session
+from ..session import read_session_file, resume_into, save_session
 from . import _export
 from ._controls import Controls
 from ._edit_layer import EditLayer, finite_vector

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from hyperguider.errors import SessionError
+from hyperguider.errors import MapError
 from hyperguider.mapping.grid import GridSpec
 from hyperguider.mapping.voxels import Region, VoxelGrid
 
@@ -39,15 +39,15 @@ class BoxObstacle:
             size = tuple(float(v) for v in self.size)
             yaw = float(self.yaw)
         except (TypeError, ValueError) as exc:
-            raise SessionError(f"obstacle center, size and yaw must be numbers: {exc}") from None
+            raise MapError(f"obstacle center, size and yaw must be numbers: {exc}") from None
         if len(center) != 3 or len(size) != 3:
-            raise SessionError(
+            raise MapError(
                 f"obstacle center and size need 3 values each, got {len(center)} and {len(size)}"
             )
         if not all(math.isfinite(v) for v in (*center, *size, yaw)):
-            raise SessionError(f"obstacle has non-finite values: center={center} size={size}")
+            raise MapError(f"obstacle has non-finite values: center={center} size={size}")
         if min(size) <= 0:
-            raise SessionError(f"obstacle size must be positive along every axis, got {size}")
+            raise MapError(f"obstacle size must be positive along every axis, got {size}")
         object.__setattr__(self, "center", center)
         object.__setattr__(self, "size", size)
         object.__setattr__(self, "yaw", yaw)
@@ -152,12 +152,12 @@ class VoxelMap:
 
     def _check(self, box: BoxObstacle) -> BoxObstacle:
         if not isinstance(box, BoxObstacle):
-            raise SessionError(f"expected a BoxObstacle, got {type(box).__name__}")
+            raise MapError(f"expected a BoxObstacle, got {type(box).__name__}")
         return box
 
     def _known(self, obstacle_id: int) -> None:
         if obstacle_id not in self._obstacles:
-            raise SessionError(f"no obstacle with id {obstacle_id}")
+            raise MapError(f"no obstacle with id {obstacle_id}")
 
     def add_obstacle(self, box: BoxObstacle) -> int:
         """Add a box and return its id; `last_region` tells which voxels changed."""

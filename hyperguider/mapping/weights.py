@@ -6,10 +6,10 @@ save/load to a small versioned .npz file (format in docs/formats.md).
 
 from __future__ import annotations
 
+import io
 import json
 import math
 import os
-import tempfile
 import zipfile
 from collections.abc import Iterable, Iterator
 from pathlib import Path
@@ -17,7 +17,8 @@ from typing import Any, Self
 
 import numpy as np
 
-from hyperguider.errors import SceneError, SessionError
+from hyperguider.atomic import atomic_write
+from hyperguider.errors import MapError, SceneError
 from hyperguider.mapping.voxels import NO_TERRAIN
 
 WEIGHTS_FORMAT = "hyperguider-weights"
@@ -34,9 +35,9 @@ def _weight(w: float) -> float:
     try:
         w = float(w)
     except (TypeError, ValueError):
-        raise SessionError(f"a weight must be a number, got {w!r}") from None
+        raise MapError(f"a weight must be a number, got {w!r}") from None
     if not math.isfinite(w):
-        raise SessionError(f"a weight must be finite, got {w}")
+        raise MapError(f"a weight must be finite, got {w}")
     return w
 
 
@@ -53,7 +54,7 @@ class _SparseWeights:
 
     def _store(self, key: tuple[int, ...], w: float) -> None:
         if w < 0:
-            raise SessionError(f"weight of {key} would become negative ({w}); weights are costs")
+            raise MapError(f"weight of {key} would become negative ({w}); weights are costs")
         if w == 0.0:
             self._data.pop(key, None)
         else:
@@ -129,9 +130,9 @@ class _SparseWeights:
             or keys.shape[1] != self._width
             or not np.issubdtype(keys.dtype, np.integer)
         ):
-            raise SessionError(f"keys must be an (N, {self._width}) int array, got {keys.shape}")
+            raise MapError(f"keys must be an (N, {self._width}) int array, got {keys.shape}")
         if values.shape != (len(keys),) or not np.all(np.isfinite(values)):
-            raise SessionError(f"values must be {len(keys)} finite numbers, got {values.shape}")
+            raise MapError(f"values must be {len(keys)} finite numbers, got {values.shape}")
         return keys.astype(np.int64), values.astype(np.float64)
 
     @classmethod
@@ -151,7 +152,7 @@ class PositionWeights(_SparseWeights):
         try:
             i, j, k = (int(v) for v in key)
         except (TypeError, ValueError):
-            raise SessionError(f"a position key is a cell (i, j, k), got {key!r}") from None
+            raise MapError(f"a position key is a cell (i, j, k), got {key!r}") from None
         return (i, j, k)
 
     def to_dense(self, shape: tuple[int, int, int]) -> np.ndarray:
@@ -180,11 +181,11 @@ class ActionWeights(_SparseWeights):
                 i, j, k, a = key
             i, j, k, a = int(i), int(j), int(k), int(a)
         except (TypeError, ValueError):
-            raise SessionError(
+            raise MapError(
                 f"an action key is (i, j, k, action) or ((i, j, k), action), got {key!r}"
             ) from None
         if not 0 <= a < N_ACTIONS:
-            raise SessionError(f"action index must be in 0..{N_ACTIONS - 1}, got {a}")
+            raise MapError(f"action index must be in 0..{N_ACTIONS - 1}, got {a}")
         return (i, j, k, a)
 
 
@@ -197,49 +198,44 @@ def save_weights(
 ) -> None:
     """Write both weight maps and a JSON-able `meta` dict (scene, voxel size, ...) to `path`.
 
-    Written to a temporary file first and moved into place, so a crash never leaves half a file.
+    Written with the project's one atomic writer (fsynced, renamed), so a crash never leaves half
+    a file.
     """
     path = Path(path)
     try:
         meta_json = json.dumps(meta, sort_keys=True)
     except (TypeError, ValueError) as exc:
-        raise SessionError(f"weights meta must be JSON-serialisable: {exc}") from None
+        raise MapError(f"weights meta must be JSON-serialisable: {exc}") from None
     pk, pv = position.to_arrays()
     ak, av = action.to_arrays()
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            np.savez(
-                f,
-                format=np.array(WEIGHTS_FORMAT),
-                version=np.array(WEIGHTS_VERSION, dtype=np.int64),
-                position_keys=pk,
-                position_values=pv,
-                action_keys=ak,
-                action_values=av,
-                meta=np.array(meta_json),
-            )
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    buffer = io.BytesIO()
+    np.savez(
+        buffer,
+        format=np.array(WEIGHTS_FORMAT),
+        version=np.array(WEIGHTS_VERSION, dtype=np.int64),
+        position_keys=pk,
+        position_values=pv,
+        action_keys=ak,
+        action_values=av,
+        meta=np.array(meta_json),
+    )
+    atomic_write(path, buffer.getvalue())
 
 
 def load_weights(
     path: str | os.PathLike[str],
 ) -> tuple[PositionWeights, ActionWeights, dict[str, Any]]:
-    """Read a file written by save_weights; any damage raises SessionError naming the file."""
+    """Read a file written by save_weights; any damage raises MapError naming the file."""
     path = Path(path)
 
-    def bad(why: str) -> SessionError:
-        return SessionError(f"{path}: not a usable weights file ({why})")
+    def bad(why: str) -> MapError:
+        return MapError(f"{path}: not a usable weights file ({why})")
 
     try:
         with np.load(path, allow_pickle=False) as z:
             arrays = {name: z[name] for name in z.files}
     except FileNotFoundError:
-        raise SessionError(f"{path}: weights file not found") from None
+        raise MapError(f"{path}: weights file not found") from None
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as exc:
         raise bad(f"{type(exc).__name__}: {exc}") from None
     need = ["format", "version", "position_keys", "position_values", "action_keys"]
@@ -260,7 +256,7 @@ def load_weights(
             raise ValueError("meta is not an object")
         position = PositionWeights.from_arrays(arrays["position_keys"], arrays["position_values"])
         action = ActionWeights.from_arrays(arrays["action_keys"], arrays["action_values"])
-    except (ValueError, SessionError) as exc:
+    except (ValueError, MapError) as exc:
         raise bad(str(exc)) from None
     return position, action, meta
 

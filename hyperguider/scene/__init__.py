@@ -8,6 +8,8 @@ from hyperguider.scene._model import DEFAULT_TERRAINS as DEFAULT_TERRAINS
 from hyperguider.scene._model import Scene as Scene
 from hyperguider.scene._model import SceneMesh as SceneMesh
 from hyperguider.scene._model import Terrain as Terrain
+from hyperguider.scene._query import first_hit as first_hit
+from hyperguider.scene._query import top_below as top_below
 
 __all__ = [
     "DEFAULT_TERRAINS",
@@ -16,5 +18,7 @@ __all__ = [
     "Terrain",
     "list_scenes",
     "load_scene",
+    "first_hit",
     "scene_from_dict",
+    "top_below",
 ]

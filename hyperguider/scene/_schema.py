@@ -14,7 +14,7 @@ import re
 from dataclasses import dataclass
 from typing import Any
 
-from hyperguider.errors import SceneError
+from hyperguider.errors import SceneError, type_name
 
 REQUIRED = object()
 """Marker default: the key must be given."""
@@ -68,14 +68,7 @@ def _describe(value: Any) -> str:
 
 
 def _type_name(value: Any) -> str:
-    return {
-        bool: "a boolean",
-        int: "an integer",
-        float: "a number",
-        str: "a string",
-        list: "an array",
-        dict: "a table",
-    }.get(type(value), type(value).__name__)
+    return type_name(value, mapping="a table")
 
 
 def _number(

@@ -4,6 +4,7 @@ from .autosave import Autosaver as Autosaver
 from .core import PlanResult as PlanResult
 from .core import Session as Session
 from .core import SessionSnapshot as SessionSnapshot
+from .core import load_session as load_session
 from .events import EditApplied as EditApplied
 from .events import Event as Event
 from .events import GlobalPathReady as GlobalPathReady
@@ -12,11 +13,14 @@ from .events import LearningFinished as LearningFinished
 from .events import LocalProgress as LocalProgress
 from .events import PlanningFailed as PlanningFailed
 from .events import StatusChanged as StatusChanged
-from .persist import SceneRef as SceneRef
-from .persist import SessionFile as SessionFile
-from .persist import load_session as load_session
-from .persist import read_session_file as read_session_file
+from .fileformat import SceneRef as SceneRef
+from .fileformat import SessionFile as SessionFile
+from .fileformat import write_session_file as write_session_file
+from .jobs import JobKind as JobKind
+from .jobs import Progress as Progress
+from .jobs import Status as Status
 from .persist import resume_into as resume_into
 from .persist import save_session as save_session
-from .persist import write_session_file as write_session_file
+from .reader import read_session_file as read_session_file
+from .scheduler import StandableMap as StandableMap
 from .state import EditState as EditState

@@ -20,14 +20,17 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
 from ..errors import SessionError
-from .events import EditApplied, Event, IterationFinished, LearningFinished
-from .persist import save_session
+from .events import EditApplied, Event, IterationFinished, LearningFinished, Subscriber
+from .persist import SessionLike, save_session
 
-if TYPE_CHECKING:
-    from .core import Session
+
+class SavableSession(SessionLike, Protocol):
+    """What the autosaver needs of a session: save it, and hear about its changes."""
+
+    def subscribe(self, callback: Subscriber) -> Callable[[], None]: ...
 
 log = logging.getLogger(__name__)
 
@@ -46,7 +49,7 @@ class Autosaver:
 
     def __init__(
         self,
-        session: Session,
+        session: SavableSession,
         path: str | os.PathLike[str],
         *,
         delay: float = 0.1,

@@ -7,6 +7,9 @@ not call blocking Session methods such as `wait()` or `learn()` from inside the 
 
 from __future__ import annotations
 
+import logging
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -117,3 +120,39 @@ Event = (
     | LearningFinished
     | PlanningFailed
 )
+
+
+Subscriber = Callable[[Event], None]
+"""What `Session.subscribe` takes."""
+
+log = logging.getLogger(__name__)
+
+
+class EventHub:
+    """The session's subscribers, and the one way events reach them."""
+
+    def __init__(self) -> None:
+        self._lock = threading.Lock()
+        self._subscribers: list[Subscriber] = []
+
+    def subscribe(self, callback: Subscriber) -> Callable[[], None]:
+        """Call `callback(event)` for every event from now on; returns the unsubscribe function."""
+        with self._lock:
+            self._subscribers.append(callback)
+
+        def unsubscribe() -> None:
+            with self._lock:
+                if callback in self._subscribers:
+                    self._subscribers.remove(callback)
+
+        return unsubscribe
+
+    def emit(self, event: Event) -> None:
+        """Call every subscriber, outside any lock; one that raises is logged and skipped."""
+        with self._lock:
+            subs = list(self._subscribers)
+        for cb in subs:
+            try:
+                cb(event)
+            except Exception:  # a broken subscriber must not stop planning
+                log.exception("session subscriber %r failed on %s", cb, type(event).__name__)

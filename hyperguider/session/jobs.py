@@ -1,0 +1,88 @@
+"""What the planner thread is asked to do: typed jobs, the tickets callers wait on, and the
+typed progress of the job that runs."""
+
+from __future__ import annotations
+
+import enum
+import threading
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..planning.learning import LearningResult
+
+
+class Status(enum.StrEnum):
+    """The planner's status line (a str, so `snapshot().status == "idle"` keeps working)."""
+
+    IDLE = "idle"
+    PLANNING = "planning"
+    LEARNING = "learning"
+    ERROR = "error"
+
+
+class JobKind(enum.Enum):
+    """The two kinds of planning work, which differ in what they may change."""
+
+    PLAN = "plan"
+    """One iteration on the current state and weights; shows its path, never commits weights
+    (so whether an edit's background plan finished before the next command never matters)."""
+    LEARN = "learn"
+    """Up to `max_iterations` iterations; each one commits its weights when it completes, and
+    one that is cancelled leaves none behind."""
+
+
+@dataclass
+class Ticket:
+    """What a caller waits on; shared by a job and the job that continues it after an edit."""
+
+    done: threading.Event = field(default_factory=threading.Event)
+    result: LearningResult | None = None
+    error: BaseException | None = None
+
+
+@dataclass
+class Job:
+    """One request to the planner thread."""
+
+    kind: JobKind
+    max_iterations: int = 1
+    ticket: Ticket = field(default_factory=Ticket)
+    continues: bool = False
+    """A learning run restarted on a new edit state: it keeps the run's history."""
+    cancel: np.ndarray = field(default_factory=lambda: np.zeros(1, dtype=np.uint8))
+    """Set to 1 to stop the job at the next check (shared with the planners' inner loops)."""
+    inputs: tuple[int, int] | None = None
+    """(edit-state version, weight generation) the job started from; None until it starts."""
+
+
+@dataclass(frozen=True)
+class Progress:
+    """How far the running job is, for progress bars (no string parsing needed)."""
+
+    version: int
+    """Edit-state version the job plans for."""
+    kind: JobKind
+    """Planning one iteration or learning."""
+    iteration: int
+    """1-based iteration within the job."""
+    iterations: int
+    """Iterations the job may run (1 for a plan)."""
+    states: int = 0
+    """Local states of the running iteration so far."""
+    requests: int = 0
+    """Global plan requests of the running iteration so far."""
+    target: int = 0
+    """Index of the global-path cell the local planner is heading for."""
+    cells: int = 0
+    """Cells of the global path it follows."""
+
+    @property
+    def fraction(self) -> float:
+        """Rough share of the job done, in [0, 1): iterations done plus the share of the
+        running one's global path walked."""
+        walked = min(1.0, self.target / self.cells) if self.cells else 0.0
+        return min(0.99, (self.iteration - 1 + walked) / max(1, self.iterations))
+
+
+__all__ = ["Job", "JobKind", "Progress", "Status", "Ticket"]

@@ -1,0 +1,187 @@
+"""The planning pipeline of one job, run on the planner thread: bring the world up to date
+with the edit state, snap start, waypoints and goal to standable cells, and run the learning
+loop (paper V.A) with the local planner (IV.B) requesting global plans (IV.A).
+
+It holds no session state: the weights it learns into are copies handed in by the scheduler,
+which decides after each iteration whether they are committed."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..errors import InvalidPoseError
+from ..mapping import ActionWeights, PositionWeights
+from ..planning.global_planner import GlobalPlan
+from ..planning.learning import IterationStats, LearningResult, learn
+from ..planning.local_planner import LocalPlanner, LocalPlannerParams, LocalResult
+from ..planning.world import PlanningWorld
+from .events import Event, GlobalPathReady, LocalProgress
+from .jobs import Job, JobKind, Progress
+from .state import EditState
+
+
+@dataclass(frozen=True)
+class Speculation:
+    """A completed PLAN job's iteration, kept aside with the weights it would have learned.
+
+    Planning is a function of (edit state, weights), so a learning run asked for on the same
+    state and committed weights takes it as its first iteration instead of computing it again:
+    the outcome is the same whether the plan finished before `learn()` or not."""
+
+    version: int
+    """Edit-state version it was planned on."""
+    generation: int
+    """Generation of the committed weights it started from."""
+    position: PositionWeights
+    """Positional weights after the iteration."""
+    action: ActionWeights
+    """Action weights after the iteration."""
+    stats: IterationStats
+    local: LocalResult
+
+
+IterationHook = Callable[[IterationStats, LocalResult, PositionWeights, ActionWeights], None]
+"""Called after each completed iteration with the weights as learned so far; it may raise
+PlanningCancelled to stop the run (the scheduler does when the job became stale)."""
+
+
+def _overwrite(target: PositionWeights | ActionWeights, source) -> None:
+    """Make `target` hold exactly `source`'s weights (in place: the loop holds `target`)."""
+    target.reset()
+    keys, values = source.to_arrays()
+    if len(keys):
+        target.add_many(keys, values)
+
+
+class Pipeline:
+    """Runs jobs on one PlanningWorld; owned by the planner thread, like the world itself."""
+
+    def __init__(
+        self,
+        world: PlanningWorld,
+        params: LocalPlannerParams,
+        emit: Callable[[Event], None],
+        progress: Callable[[Progress], None],
+    ) -> None:
+        self.world = world
+        self.params = params
+        self._emit = emit
+        self._progress = progress
+        self._local: LocalPlanner | None = None
+
+    def sync(self, state: EditState) -> None:
+        """Make the world's maps hold the state's obstacles; refuse poses inside a box."""
+        world = self.world
+        world.sync_obstacles(state.obstacle_map)
+        for what, pose in (("start", state.start), ("goal", state.goal)):
+            oid = world.obstacle_containing(pose.xyz)
+            if oid is not None:
+                raise InvalidPoseError(
+                    f"{what} {tuple(np.round(pose.xyz, 3).tolist())} is inside obstacle {oid}"
+                )
+
+    def run(
+        self,
+        job: Job,
+        state: EditState,
+        pos: PositionWeights,
+        act: ActionWeights,
+        *,
+        first_index: int,
+        adopt: Speculation | None,
+        on_iteration: IterationHook,
+    ) -> LearningResult:
+        """Run `job`'s iterations on `state`, learning into `pos` and `act` (copies)."""
+        world = self.world
+        if self._local is None:
+            self._local = world.local_planner(self.params)
+        local = self._local
+        version = state.version
+        start_cell = world.snap(state.start, "start")
+        targets = [world.snap(p, f"waypoint {wid}") for wid, p in state.waypoints]
+        targets.append(world.snap(state.goal, "goal"))
+        planner = world.global_planner()
+        request_no = [0]
+        plan_cells = [0]
+        iteration = [first_index]
+
+        def on_plan(plan: GlobalPlan) -> None:
+            request_no[0] += 1
+            plan_cells[0] = len(plan.cells)
+            self._emit(
+                GlobalPathReady(
+                    version,
+                    plan.cells,
+                    world.spec.index_to_world(plan.cells),
+                    float(plan.cost),
+                    int(plan.expansions),
+                    request_no[0],
+                    bool(plan.partial),
+                )
+            )
+
+        def on_progress(states: int, requests: int, target: int) -> None:
+            self._emit(LocalProgress(version, states, requests, target, plan_cells[0]))
+            self._progress(
+                Progress(
+                    version,
+                    job.kind,
+                    iteration[0] - first_index + 1,
+                    job.max_iterations,
+                    states,
+                    requests,
+                    target,
+                    plan_cells[0],
+                )
+            )
+
+        search_pos = world.weights_for_search(pos)
+        adopted = [adopt]
+
+        def run_iteration() -> LocalResult:
+            request_no[0] = 0
+            if adopted[0] is not None:
+                _overwrite(pos, adopted[0].position)
+                _overwrite(act, adopted[0].action)
+                return adopted[0].local
+            return local.run(
+                state.start,
+                state.goal,
+                planner,
+                targets,
+                start_cell,
+                search_pos,
+                act,
+                cancel=job.cancel,
+                progress=on_progress,
+                on_global_plan=on_plan,
+            )
+
+        def each(stats: IterationStats, res: LocalResult) -> None:
+            if adopted[0] is not None:
+                # The adopted iteration's time is the time it took when it was computed.
+                stats = replace(stats, time_s=adopted[0].stats.time_s)
+                adopted[0] = None
+            on_iteration(stats, res, pos, act)
+            iteration[0] = stats.index + 1
+
+        result = learn(
+            run_iteration,
+            pos,
+            act,
+            max_iterations=job.max_iterations if job.kind is JobKind.LEARN else 1,
+            on_iteration=each,
+            cancel=job.cancel,
+            first_index=first_index,
+        )
+        if adopt is not None and result.iterations:
+            first = result.iterations[0]
+            result.iterations[0] = replace(first, time_s=adopt.stats.time_s)
+            result.total_time_s += adopt.stats.time_s - first.time_s
+        return result
+
+
+__all__ = ["IterationHook", "Pipeline", "Speculation"]
