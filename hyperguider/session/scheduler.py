@@ -84,8 +84,6 @@ class Scheduler:
     ) -> None:
         self.world = world
         self.autoplan = autoplan
-        self.delay_s = 0.0
-        """Seconds the planner thread sleeps before each job (tests: a slow machine)."""
         self._hub = hub
         self._lock = lock
         self._wake = threading.Condition(lock)
@@ -230,8 +228,6 @@ class Scheduler:
                 state = self._state()
                 job.inputs = (state.version, self.generation)
             try:
-                if self.delay_s:
-                    time.sleep(self.delay_s)
                 self._run_job(job, state)
             except PlanningCancelled:
                 pass
