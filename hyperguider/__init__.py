@@ -6,12 +6,12 @@ The public names are defined once here; the implementation lives in the subpacka
 
 from .errors import HyperGuiderError as HyperGuiderError
 from .errors import InvalidPoseError as InvalidPoseError
+from .errors import MapError as MapError
 from .errors import NoPathError as NoPathError
 from .errors import PlanningCancelled as PlanningCancelled
 from .errors import PlanningError as PlanningError
 from .errors import RobotError as RobotError
 from .errors import SceneError as SceneError
-from .errors import MapError as MapError
 from .errors import SessionError as SessionError
 from .errors import StorageError as StorageError
 from .planning import GridPath as GridPath

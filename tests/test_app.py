@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import threading
 import time
 from types import SimpleNamespace
 
@@ -162,8 +163,8 @@ def test_undo_redo_and_stale_results_are_never_drawn(app):
     stale = SimpleNamespace(
         state=SimpleNamespace(version=snap.state.version + 1), result=snap.result
     )
-    app._drawn_result = None
-    app._draw_result(stale)
+    app.painter.drawn_result = None
+    app.painter.draw_result(stale)
     assert app.path_layer.drawn_version == drawn
     assert app.redo()
     _settle(app)
@@ -250,3 +251,68 @@ def test_large_voxel_maps_are_drawn_as_a_point_cloud(app, monkeypatch):
     monkeypatch.undo()
     layer.draw_voxels(world, scene)
     assert isinstance(layer.handles["voxels"], viser.BatchedMeshHandle)
+
+
+def test_edits_and_draws_concurrently_read_only_the_published_map(app):
+    """The planner thread changes the world's standable cells in place; the draw thread only
+    ever reads the copy a snapshot publishes."""
+    from hyperguider.app._redraw import Redraw
+    from hyperguider.app._status import status_text
+
+    app.set_layer("standable", True)
+    _settle(app)
+    session = app.session
+    before = session.snapshot().standable
+    kept = before.cells.copy()
+    assert not before.cells.flags.writeable
+    assert not np.shares_memory(before.cells, session.world.standable)
+    errors: list[BaseException] = []
+    stop = time.monotonic() + 3.0
+
+    def draw_loop():
+        try:
+            while time.monotonic() < stop:
+                app.painter.draw(Redraw.STANDABLE | Redraw.STATUS)
+                status_text(session.snapshot())
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    drawer = threading.Thread(target=draw_loop)
+    drawer.start()
+    oid = session.add_obstacle((0.0, 0.0, 0.15), (0.3, 0.3, 0.3))
+    for k in range(20):
+        session.move_obstacle(oid, (-0.3 + 0.03 * k, 0.0, 0.15))
+    drawer.join()
+    _settle(app)
+    assert errors == []
+    after = session.snapshot().standable
+    assert after.world_version > before.world_version
+    assert np.array_equal(before.cells, kept)  # a published map never changes
+    assert np.array_equal(after.cells, session.world.standable)
+    assert not np.array_equal(after.cells, kept)  # the box did change the map
+    session.remove_obstacle(oid)
+    app.set_layer("standable", False)
+    _settle(app)
+
+
+def test_status_text_is_a_pure_function_of_the_snapshot(app):
+    from dataclasses import replace
+
+    from hyperguider.app._status import status_text
+    from hyperguider.session import JobKind, Progress
+
+    snap = app.session.snapshot()
+    idle = status_text(snap)
+    assert idle.text == "**idle**" and not idle.busy and idle.summary.startswith("iteration")
+    busy = replace(
+        snap,
+        status="learning",
+        detail="iteration 2",
+        progress=Progress(snap.state.version, JobKind.LEARN, 2, 4, target=5, cells=10),
+    )
+    view = status_text(busy, edit_error="goal: bad")
+    assert view.busy and view.progress == pytest.approx(100 * 1.5 / 4)
+    assert "learning" in view.text and "goal: bad" in view.text
+    stale = replace(busy, progress=replace(busy.progress, version=snap.state.version - 1))
+    assert status_text(stale).progress == 0.0
+    assert "loading" in status_text(snap, switching=True).text

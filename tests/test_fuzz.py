@@ -24,8 +24,7 @@ from hyperguider.errors import HyperGuiderError, SceneError, SessionError
 from hyperguider.planning import LocalPlannerParams
 from hyperguider.scene import scene_from_dict
 from hyperguider.scene._schema import TOP, Field
-from hyperguider.session import EditState, PlanningFailed, Session
-from hyperguider.session import read_session_file, save_session
+from hyperguider.session import EditState, PlanningFailed, Session, read_session_file, save_session
 from hyperguider.session.state import MAX_OBSTACLES
 
 FUZZ = settings(

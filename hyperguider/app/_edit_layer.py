@@ -15,6 +15,7 @@ import viser
 import viser.transforms as vtf
 
 from ..errors import HyperGuiderError, SessionError
+from ._redraw import Redraw
 
 log = logging.getLogger(__name__)
 
@@ -188,7 +189,7 @@ class EditLayer:
         self.app.report_error(f"{key}: {exc}", notify=final)
         if final:
             self.drawn.pop(key, None)  # put the gizmo back where the session has it
-            self.app.request_redraw("state")
+            self.app.request_redraw(Redraw.STATE)
 
     def _gizmo(
         self, key: str, name: str, pose_pos, yaw: float, **kw
@@ -246,7 +247,7 @@ class EditLayer:
             self._remove(key)
             if key.startswith("obstacle:"):
                 self.boxes.pop(int(key.split(":")[1]), None)
-            self.app.request_redraw("state")
+            self.app.request_redraw(Redraw.STATE)
             return False
         return True
 

@@ -12,9 +12,9 @@ class HandleLayer:
         self.server = server
         self.show = dict(show)
         """Visibility per key (the GUI's layer toggles)."""
-        self.handles: dict[str, object] = {}
+        self.handles: dict[str, viser.SceneNodeHandle] = {}
 
-    def _put(self, key: str, handle) -> None:
+    def _put(self, key: str, handle: viser.SceneNodeHandle | None) -> None:
         """Keep `handle` as layer `key`; a node re-added under the same name was already
         replaced by viser, so only a differently named (or dropped) old node is removed."""
         old = self.handles.pop(key, None)

@@ -7,7 +7,7 @@ import numpy as np
 import trimesh
 import viser
 
-from ..mapping import ACTIONS, NO_TERRAIN, box_voxels
+from ..mapping import ACTIONS, NO_TERRAIN, GridSpec, box_voxels
 from ._colormap import colormap, legend_html
 from ._layer import HandleLayer
 
@@ -153,9 +153,10 @@ class MapLayer(HandleLayer):
             ),
         )
 
-    def draw_standable(self, world) -> None:
-        spec = world.spec
-        cells = np.argwhere(np.array(world.standable, copy=True))
+    def draw_standable(self, spec: GridSpec, standable: np.ndarray) -> None:
+        """The standable cells as published in a session snapshot (never the world's own
+        array, which the planner thread updates in place)."""
+        cells = np.argwhere(standable)
         cells = cells[_thin(len(cells))]
         self.counts["standable"] = len(cells)
         self._put(

@@ -31,7 +31,7 @@ class PlotsPanel:
     """Four small charts in the GUI (shared by every client)."""
 
     def __init__(self, gui: viser.GuiApi) -> None:
-        self.handles = []
+        self.handles: list[viser.GuiUplotHandle] = []
         empty = np.zeros(0)
         for title, series in _CHARTS:
             self.handles.append(

@@ -20,7 +20,7 @@ class SceneLayer:
 
     def __init__(self, server: viser.ViserServer) -> None:
         self.server = server
-        self.handles: list = []
+        self.handles: list[viser.MeshHandle] = []
 
     def draw(self, scene) -> None:
         self.clear()

@@ -1,0 +1,139 @@
+"""What the operator can do from the panel, and where new things are placed: each action
+checks its input and turns into one Session edit (the Session checks the rest)."""
+
+from __future__ import annotations
+
+import numpy as np
+import viser
+
+from ..errors import SessionError
+from ..session import Session
+from ._edit_layer import EditLayer, finite_vector
+from ._map_layer import MapLayer
+from ._path_layer import PathLayer
+from ._redraw import Redraw
+from ._robot_layer import RobotLayer
+
+
+class OperatorActions:
+    """The operator's actions; mixed into OperatorApp, which provides the attributes below."""
+
+    session: Session
+    map_layer: MapLayer
+    path_layer: PathLayer
+    robot_layer: RobotLayer
+    edit_layer: EditLayer
+
+    def request_redraw(self, flags: Redraw) -> None:  # provided by OperatorApp
+        raise NotImplementedError
+
+    def notify(self, title: str, body: str, *, client=None, color: str = "blue") -> None:
+        raise NotImplementedError
+
+    # ------------------------------------------------------------------ layers and playback
+    def set_layer(self, key: str, visible: bool) -> None:
+        """Show or hide one drawn layer (the panel's toggles)."""
+        if key in ("voxels", "standable", "weights", "actions"):
+            self.map_layer.set_visible(key, visible)
+            if key == "voxels":
+                self.map_layer.set_visible("voxels_obstacles", visible)
+            self.request_redraw(Redraw.LAYERS)
+        elif key == "prior":
+            self.map_layer.include_prior = bool(visible)
+            self.request_redraw(Redraw.WEIGHTS)
+        elif key in ("global", "local", "footholds"):
+            self.path_layer.set_visible(key, visible)
+            if key == "local":
+                self.path_layer.set_visible("local_poses", visible)
+        elif key == "robot":
+            self.robot_layer.set_visible(visible)
+        else:
+            raise SessionError(f"unknown layer {key!r}")
+
+    def toggle_play(self) -> bool:
+        self.robot_layer.playing = not self.robot_layer.playing
+        return self.robot_layer.playing
+
+    # ------------------------------------------------------------------ planning
+    def learn(self, max_iterations: int = 10) -> None:
+        self.session.learn(int(max_iterations), wait=False)
+
+    def iterate(self) -> None:
+        self.session.learn(1, wait=False)
+
+    def reset_weights(self) -> None:
+        self.session.reset_weights()
+
+    def undo(self) -> bool:
+        return self.session.undo()
+
+    def redo(self) -> bool:
+        return self.session.redo()
+
+    # ------------------------------------------------------------------ placement
+    def _in_front_of_camera(self, client: viser.ClientHandle | None) -> np.ndarray:
+        """Where the client's view centre ray meets the scene, else the ground below its
+        look-at point (or below the middle of start and goal without a client)."""
+        session = self.session
+        if client is not None:
+            try:
+                cam = client.camera
+                origin = finite_vector(cam.position, 3, "camera position")
+                look = finite_vector(cam.look_at, 3, "camera look-at")
+            except (AssertionError, SessionError):
+                client = None
+        if client is not None:
+            hit = session.scene_hit(origin, look - origin)
+            if hit is not None:
+                return hit
+            xy = look[:2]
+        else:
+            st = session.state
+            xy = (np.asarray(st.start.position[:2]) + np.asarray(st.goal.position[:2])) / 2
+        return np.array([xy[0], xy[1], session.ground_below(xy)])
+
+    def add_box(
+        self, center=None, size=(0.3, 0.3, 0.3), yaw: float = 0.0, *, client=None
+    ) -> int:
+        """A virtual obstacle box; without a centre it is put on the ground in front of the
+        client's camera (or between start and goal); returns its id."""
+        size = finite_vector(size, 3, "box size")
+        if center is None:
+            ground = self._in_front_of_camera(client)
+            center = ground + np.array([0.0, 0.0, size[2] / 2 + 1e-3])
+        oid = self.session.add_obstacle(finite_vector(center, 3, "box centre"), size, float(yaw))
+        self.edit_layer.selected = oid
+        self.notify(
+            "Box added", f"box #{oid}: drag its gizmo, resize it in the panel", client=client
+        )
+        return oid
+
+    def resize_obstacle(self, oid: int, size) -> None:
+        self.session.resize_obstacle(int(oid), finite_vector(size, 3, "box size"))
+
+    def turn_obstacle(self, oid: int, yaw: float) -> None:
+        box = self.session.state.obstacle(int(oid))
+        self.session.move_obstacle(int(oid), box.center, float(finite_vector([yaw], 1, "yaw")[0]))
+
+    def remove_obstacle(self, oid: int) -> None:
+        self.session.remove_obstacle(int(oid))
+
+    def clear_obstacles(self) -> None:
+        self.session.clear_obstacles()
+
+    def add_waypoint(self, position=None, *, client=None) -> int:
+        """A point the path must pass; by default the middle of the global path on show."""
+        if position is None:
+            pts = self.path_layer.global_points
+            if len(pts):
+                position = pts[len(pts) // 2]
+            else:
+                st = self.session.state
+                position = (np.asarray(st.start.position) + np.asarray(st.goal.position)) / 2
+        return self.session.add_waypoint(finite_vector(position, 3, "waypoint"))
+
+    def remove_waypoint(self, wid: int) -> None:
+        self.session.remove_waypoint(int(wid))
+
+
+__all__ = ["OperatorActions"]

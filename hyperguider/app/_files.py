@@ -1,0 +1,96 @@
+"""Saving, loading and exporting from the app: session files, screenshots, the offline HTML
+snapshot and the path document, all into the export folder."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import viser
+
+from ..errors import SessionError
+from ..session import Session, resume_into, save_session
+from . import _export
+from ._redraw import Redraw
+
+SESSION_SUFFIX = ".hgsession"
+"""Saved sessions in the export folder end so (one file each, see docs/sessions.md)."""
+
+
+def _stamp() -> str:
+    return time.strftime("%Y%m%d-%H%M%S") + f"-{int(time.time() * 1000) % 1000:03d}"
+
+
+class SaveAndExport:
+    """Files the operator writes; mixed into OperatorApp, which provides the attributes."""
+
+    session: Session
+    server: viser.ViserServer
+    export_dir: Path
+
+    def request_redraw(self, flags: Redraw) -> None:  # provided by OperatorApp
+        raise NotImplementedError
+
+    def saved_sessions(self) -> list[str]:
+        """Names of the session files in the export folder."""
+        if not self.export_dir.is_dir():
+            return []
+        return sorted(p.name for p in self.export_dir.glob(f"*{SESSION_SUFFIX}"))
+
+    def save(self, name: str | None = None) -> Path:
+        """Save the session (state, weights, last result) atomically into
+        export_dir/<name>.hgsession (format: docs/sessions.md); returns the file."""
+        stem = name or f"session-{self.session.scene.name}-{_stamp()}"
+        path = self.export_dir / f"{stem}{SESSION_SUFFIX}"
+        self.export_dir.mkdir(parents=True, exist_ok=True)
+        save_session(self.session, path)
+        self.request_redraw(Redraw.SAVED)
+        return path
+
+    def load(self, path: str | Path) -> None:
+        """Resume a session file of the export folder into the open session."""
+        path = Path(path).resolve()
+        root = self.export_dir.resolve()
+        if root not in path.parents and path != root:
+            raise SessionError(f"{path}: sessions load only from the export folder {root}")
+        resume_into(self.session, path)
+
+    def _offer(self, client: viser.ClientHandle | None, path: Path) -> None:
+        """Send a written file to the client that asked for it (a download link)."""
+        if client is not None:
+            client.send_file_download(path.name, path.read_bytes())
+
+    def screenshot(
+        self, client: viser.ClientHandle | None, width: int | None = None, height: int | None = None
+    ) -> Path:
+        """PNG of `client`'s own view into export_dir, offered as a download (blocks)."""
+        if client is None:
+            raise SessionError("a screenshot needs a connected browser")
+        cam = client.camera
+        w = int(width or cam.image_width or 1280)
+        h = int(height or cam.image_height or 720)
+        img = client.get_render(height=h, width=w, transport_format="png", timeout=60.0)
+        path = _export.write_png(img, self.export_dir / f"screenshot-{_stamp()}.png")
+        self._offer(client, path)
+        return path
+
+    def export_html(self, client: viser.ClientHandle | None = None) -> Path:
+        """The scene as drawn now, as one self-contained offline HTML file."""
+        path = self.export_dir / f"scene-{self.session.scene.name}-{_stamp()}.html"
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(self.server.scene.as_html())
+        self._offer(client, path)
+        return path
+
+    def export_path(self, client: viser.ClientHandle | None = None) -> Path:
+        """The local path on show as a `hyperguider-path` JSON document."""
+        session = self.session
+        doc = _export.path_document(session, session.snapshot())
+        path = _export.write_json(
+            doc, self.export_dir / f"path-{session.scene.name}-{_stamp()}.json"
+        )
+        self._offer(client, path)
+        return path
+
+
+__all__ = ["SESSION_SUFFIX", "SaveAndExport"]

@@ -1,0 +1,111 @@
+"""One redraw pass: turn a session snapshot into the layers' drawings. Runs only on the draw
+thread; every map it draws comes from the snapshot (published by the planner thread), never
+from the PlanningWorld the planner thread is changing."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from ..session import SessionSnapshot, Status
+from ._redraw import Redraw
+from ._status import status_text
+
+if TYPE_CHECKING:  # annotations only: the app owns the painter, not the other way round
+    from ._app import OperatorApp
+
+
+class Painter:
+    """Draws what a pass's flags ask for from one snapshot, so a view never mixes two."""
+
+    def __init__(self, app: OperatorApp) -> None:
+        self.app = app
+        self.drawn_result = None
+        """The PlanResult on show (None until one is drawn)."""
+
+    def reset(self) -> None:
+        """A new session: nothing of it is on show yet."""
+        self.drawn_result = None
+
+    def draw(self, dirty: Redraw) -> None:
+        app = self.app
+        session = app.session
+        world = session.world
+        snap = session.snapshot()
+        if Redraw.SCENE in dirty:
+            app.path_layer.clear()
+            app.map_layer.clear()
+            app.edit_layer.clear()
+            app.scene_layer.draw(session.scene)
+            app.robot_layer.load(session.robot, snap.state.start)
+            app.controls.terrain_legend.content = app.scene_layer.legend(session.scene)
+            app.controls.show_session(session)
+            self._draw_lazy_maps(snap)
+            dirty |= Redraw.ALL & ~Redraw.SCENE
+        if Redraw.STATE in dirty:
+            app.edit_layer.sync(snap.state, world.voxel_size)
+            app.controls.show_state(snap.state)
+            if app.map_layer.show["voxels"]:
+                app.map_layer.draw_obstacle_voxels(world, snap.state.obstacles)
+        if Redraw.LAYERS in dirty:
+            self._draw_lazy_maps(snap)
+        if Redraw.RESULT in dirty:
+            self.draw_result(snap)
+        if Redraw.PREVIEW in dirty:
+            preview = app.preview()
+            busy = snap.status in (Status.PLANNING, Status.LEARNING)
+            if preview is not None and preview[0] == snap.state.version and busy:
+                app.path_layer.draw_preview(preview[1], world.voxel_size)
+        if Redraw.WEIGHTS in dirty:
+            app.controls.weight_legend.content = app.map_layer.draw_weights(
+                world, snap.position_weights
+            )
+            app.controls.action_legend.content = app.map_layer.draw_actions(
+                world, snap.action_weights
+            )
+        if Redraw.STANDABLE in dirty and app.map_layer.show["standable"]:
+            app.map_layer.draw_standable(world.spec, snap.standable.cells)
+        if Redraw.PLOTS in dirty:
+            app.controls.plots.update(snap.history)
+        if dirty & (Redraw.STATUS | Redraw.PROGRESS | Redraw.RESULT):
+            self._draw_status(snap)
+        if Redraw.SAVED in dirty:
+            app.controls.show_saved(app.saved_sessions())
+        app.flush_notices()
+
+    def _draw_lazy_maps(self, snap: SessionSnapshot) -> None:
+        """Voxels and standable cells are drawn only once the operator turns them on."""
+        app = self.app
+        world = app.session.world
+        if app.map_layer.show["voxels"]:
+            if "voxels" not in app.map_layer.handles:
+                app.map_layer.draw_voxels(world, world.scene)
+            app.map_layer.draw_obstacle_voxels(world, snap.state.obstacles)
+        if app.map_layer.show["standable"] and "standable" not in app.map_layer.handles:
+            app.map_layer.draw_standable(world.spec, snap.standable.cells)
+
+    def draw_result(self, snap: SessionSnapshot) -> None:
+        """The snapshot's result, when it belongs to the edit state on show and is new."""
+        app = self.app
+        result = snap.result
+        # Only a result of the edit state on show is drawn; until then the last one stays.
+        if result is None or result.version != snap.state.version or result is self.drawn_result:
+            return
+        with app.server.atomic():
+            app.path_layer.draw_result(result, app.session.world.spec)
+            app.robot_layer.set_states(result.states)
+            app.controls.set_frames(len(result.states))
+        self.drawn_result = result
+
+    def _draw_status(self, snap: SessionSnapshot) -> None:
+        controls = self.app.controls
+        edit_error, switching = self.app.notes()
+        view = status_text(snap, edit_error=edit_error, switching=switching)
+        controls.status.content = view.text
+        controls.progress.visible = view.busy
+        if view.busy:
+            controls.progress.value = view.progress
+        if view.summary is not None:
+            controls.summary.content = view.summary
+
+
+__all__ = ["Painter"]
