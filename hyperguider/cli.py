@@ -8,6 +8,7 @@ import math
 import sys
 import time
 from pathlib import Path
+from typing import NoReturn
 
 from .errors import HyperGuiderError
 
@@ -23,6 +24,30 @@ def _obstacle(text: str) -> tuple[tuple[float, float, float], tuple[float, float
         )
     yaw = math.radians(values[6]) if len(values) == 7 else 0.0
     return tuple(values[:3]), tuple(values[3:6]), yaw
+
+
+def _int_range(lo: int, hi: int | None, what: str):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{what} must be an integer, got {text!r}") from None
+        if value < lo or (hi is not None and value > hi):
+            bound = f"{lo}..{hi}" if hi is not None else f">= {lo}"
+            raise argparse.ArgumentTypeError(f"{what} must be {bound}, got {value}")
+        return value
+
+    return parse
+
+
+def _voxel_size(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"voxel size must be a number, got {text!r}") from None
+    if not (math.isfinite(value) and 0.005 <= value <= 1.0):
+        raise argparse.ArgumentTypeError(f"voxel size must be 0.005..1 m, got {text}")
+    return value
 
 
 def _cmd_scenes(args: argparse.Namespace) -> int:
@@ -42,8 +67,9 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def _cmd_plan(args: argparse.Namespace) -> int:
-    if args.global_only:
-        return _plan_global_only(args)
+    from .preflight import check_output_file
+
+    json_out = check_output_file(args.json, (".json",)) if args.json else None
     from .session import Session
 
     t0 = time.perf_counter()
@@ -51,56 +77,51 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         for center, size, yaw in args.obstacle or []:
             session.add_obstacle(center, size, yaw)
         setup = time.perf_counter() - t0
-        result = session.learn(args.max_iterations)
-        print(
+        spec = session.world.spec
+        header = (
             f"scene {session.scene.name}  robot {session.robot.name}  "
-            f"voxel {session.world.spec.voxel_size:g} m  (setup {setup:.2f} s)"
+            f"voxel {spec.voxel_size:g} m"
         )
+        if args.global_only:
+            t1 = time.perf_counter()
+            plan = session.plan_global()
+            dt = time.perf_counter() - t1
+            standable = int(session.snapshot().standable.cells.sum())
+            print(f"{header}  grid {spec.shape}")
+            print(f"standable cells {standable}  (maps built in {setup:.2f} s)")
+            print(
+                f"global path: cost {plan.cost:.3f} voxels ({plan.cost * spec.voxel_size:.3f} m)"
+                f"  cells {len(plan.cells)}  expansions {plan.expansions}  time {dt * 1000:.1f} ms"
+            )
+            return 0
+        result = session.learn(args.max_iterations)
+        print(f"{header}  (setup {setup:.2f} s)")
         print(result.table())
         print(
             f"{'converged' if result.converged else 'not converged'} after "
             f"{len(result.iterations)} iterations, {result.total_time_s:.2f} s in all"
         )
-        if args.json:
+        if json_out is not None:
             doc = {
                 "scene": session.scene.name,
                 "robot": session.robot.name,
-                "voxel_size": session.world.spec.voxel_size,
+                "voxel_size": spec.voxel_size,
                 **result.to_dict(),
             }
-            Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
-            print(f"wrote {args.json}")
+            json_out.parent.mkdir(parents=True, exist_ok=True)
+            json_out.write_text(json.dumps(doc, indent=2) + "\n")
+            print(f"wrote {json_out}")
         return 0 if result.iterations and result.iterations[-1].reached_goal else 1
 
 
-def _plan_global_only(args: argparse.Namespace) -> int:
-    from .planning.world import PlanningWorld
-    from .robot import load_robot
-    from .scene import load_scene
-    from .session.state import make_box
-
-    scene = load_scene(args.scene)
-    robot = load_robot(args.robot or scene.robot)
-    t0 = time.perf_counter()
-    world = PlanningWorld(scene, robot, args.voxel_size)
-    world.sync_obstacles(
-        {k + 1: make_box(c, s, y) for k, (c, s, y) in enumerate(args.obstacle or [])}
-    )
-    build = time.perf_counter() - t0
-    t1 = time.perf_counter()
-    plan = world.plan_global(world.seat(scene.start), world.seat(scene.goal))
-    dt = time.perf_counter() - t1
-    spec = world.spec
-    print(f"scene {scene.name}  robot {robot.name}  voxel {spec.voxel_size:g} m  grid {spec.shape}")
-    print(f"standable cells {int(world.standable.sum())}  (maps built in {build:.2f} s)")
-    print(
-        f"global path: cost {plan.cost:.3f} voxels ({plan.cost * spec.voxel_size:.3f} m)  "
-        f"cells {len(plan.cells)}  expansions {plan.expansions}  time {dt * 1000:.1f} ms"
-    )
-    return 0
-
-
 def _cmd_serve(args: argparse.Namespace) -> int:
+    from .preflight import check_port, check_session_target
+
+    # The checks that need no loading come first, so a typo fails within a second.
+    if args.port is not None:
+        check_port(args.host, args.port)
+    if args.session is not None:
+        check_session_target(args.session)
     from .app import serve
 
     serve(
@@ -116,27 +137,41 @@ def _cmd_serve(args: argparse.Namespace) -> int:
 
 
 def _cmd_render(args: argparse.Namespace) -> int:
+    from .browser import render_ready
+    from .preflight import InputError, check_output_file
+
+    out = check_output_file(args.out, (".png",))
+    if args.session is not None and not Path(args.session).is_file():
+        raise InputError(f"{args.session}: session file not found")
+    render_ready()
     from .app import render_png
 
-    out = render_png(
+    written = render_png(
         args.scene,
-        Path(args.out),
+        out,
         session_file=args.session,
         width=args.width,
         height=args.height,
         robot=args.robot,
         learn=args.learn,
     )
-    print(f"wrote {out}")
+    print(f"wrote {written}")
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, with a usage error as one line (no usage block) and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="hyperguider",
         description="Human-in-the-loop path planning for quadruped robots.",
     )
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("scenes", help="list the built-in scenes")
     p.set_defaults(func=_cmd_scenes)
@@ -146,8 +181,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plan", help="plan headless and print the per-iteration table")
     p.add_argument("--scene", default="stairs10", help="built-in scene name or a .toml path")
     p.add_argument("--robot", default=None, help="robot name or URDF path (default: the scene's)")
-    p.add_argument("--voxel-size", type=float, default=None, help="metres (default: the scene's)")
-    p.add_argument("--max-iterations", type=int, default=10)
+    p.add_argument(
+        "--voxel-size", type=_voxel_size, default=None, help="0.005..1 m (default: the scene's)"
+    )
+    p.add_argument("--max-iterations", type=_int_range(1, 1000, "max iterations"), default=10)
     p.add_argument(
         "--obstacle",
         type=_obstacle,
@@ -168,20 +205,40 @@ def build_parser() -> argparse.ArgumentParser:
         help="address to bind (default 127.0.0.1; anything else exposes an unauthenticated "
         "server, see docs/security.md)",
     )
-    p.add_argument("--port", type=int, default=8080)
-    p.add_argument("--session", default=None, metavar="FILE", help="resume a saved session")
+    p.add_argument(
+        "--port",
+        type=_int_range(1, 65535, "port"),
+        default=None,
+        help="TCP port (default: 8080, or the next free one, which is then said; an explicit "
+        "port that is busy is an error)",
+    )
+    p.add_argument(
+        "--session",
+        default=None,
+        metavar="FILE",
+        help="resume this session file, or start a new one saved there; autosaved to it "
+        "(default: the user data folder, printed at start)",
+    )
     p.add_argument("--export-dir", default="hyperguider-exports", help="screenshots, saves")
     p.add_argument("--open", action="store_true", help="open a browser on the URL")
     p.set_defaults(func=_cmd_serve)
 
-    p = sub.add_parser("render", help="screenshot a scene and its plan headless (needs chromium)")
+    p = sub.add_parser(
+        "render",
+        help="screenshot a scene and its plan headless (needs the render extra and a Chromium)",
+    )
     p.add_argument("--scene", default="stairs10")
     p.add_argument("--robot", default=None)
     p.add_argument("--session", default=None, metavar="FILE")
     p.add_argument("--out", required=True, metavar="FILE.png")
-    p.add_argument("--width", type=int, default=1280)
-    p.add_argument("--height", type=int, default=720)
-    p.add_argument("--learn", type=int, default=0, help="learning iterations before the shot")
+    p.add_argument("--width", type=_int_range(16, 4096, "width"), default=1280)
+    p.add_argument("--height", type=_int_range(16, 4096, "height"), default=720)
+    p.add_argument(
+        "--learn",
+        type=_int_range(0, 1000, "learning iterations"),
+        default=0,
+        help="learning iterations before the shot",
+    )
     p.set_defaults(func=_cmd_render)
     return parser
 

@@ -13,6 +13,16 @@ import time
 import webbrowser
 from pathlib import Path
 
+from ..browser import BrowserNotFound, render_ready
+from ..preflight import (
+    DEFAULT_PORT,
+    InputError,
+    check_output_file,
+    check_port,
+    check_session_target,
+    pick_port,
+)
+from ..session import Session, load_session
 from ._app import OperatorApp as OperatorApp
 from ._export import (
     CAMERA_FOV,
@@ -26,7 +36,14 @@ from ._export import RenderError as RenderError
 
 log = logging.getLogger(__name__)
 
-__all__ = ["OperatorApp", "RenderError", "free_port", "render_png", "serve"]
+__all__ = [
+    "OperatorApp",
+    "RenderError",
+    "default_autosave_path",
+    "free_port",
+    "render_png",
+    "serve",
+]
 
 
 def free_port(host: str = "127.0.0.1") -> int:
@@ -45,47 +62,80 @@ def _is_loopback(host: str) -> bool:
         return False
 
 
+def default_autosave_path(scene: str) -> Path:
+    """Where `serve` autosaves when no --session file is named: the user's data folder
+    (platformdirs), never the current folder (which may be someone's git checkout)."""
+    import platformdirs
+
+    stem = Path(str(scene)).stem or "session"
+    return platformdirs.user_data_path("hyperguider") / "autosave" / f"{stem}.hgsession"
+
+
 def serve(
     scene: str = "stairs10",
     robot: str | None = None,
     *,
     host: str = "127.0.0.1",
-    port: int = 8080,
+    port: int | None = None,
     session_file: str | Path | None = None,
     export_dir: Path = Path("hyperguider-exports"),
     open_browser: bool = False,
+    autosave: Path | None = None,
 ) -> None:
     """Run the operator app until Ctrl-C; prints the URL.
 
-    The session is autosaved after every edit and learning iteration, atomically, to
-    `session_file` (resumed first when it exists: it brings its own scene, robot and voxel
-    size, see docs/sessions.md), else to export_dir/autosave.hgsession."""
+    The session is built (or resumed from `session_file`, which brings its own scene, robot
+    and voxel size, see docs/sessions.md) before the server starts, so a bad scene or robot
+    fails before any URL is printed. `port`: None tries 8080 and the next free ones (and says
+    so); an explicit port that is busy is an error. The session is autosaved after every edit
+    and learning iteration, atomically, to `session_file` when one is named, else to
+    `autosave` (default: `default_autosave_path(scene)`); the path is printed."""
     if not _is_loopback(host):
         print(
             f"WARNING: serving on {host}: viser has no authentication, no TLS and no Origin "
             "check; anyone who can reach this port can edit the session and write exports. "
             "See docs/security.md (prefer 127.0.0.1 with an SSH tunnel)."
         )
-    autosave = Path(session_file) if session_file else Path(export_dir) / "autosave.hgsession"
-    autosave.parent.mkdir(parents=True, exist_ok=True)
-    resume = session_file if session_file and Path(session_file).exists() else None
-    app = OperatorApp(
-        scene,
-        robot,
-        host=host,
-        port=port,
-        session_file=resume,
-        export_dir=export_dir,
-        autosave=autosave,
-    )
-    print(
-        f"HyperGuider: {app.session.scene.name} with {app.session.robot.name} at {app.url}",
-        flush=True,
-    )
-    print(f"autosaving the session to {autosave}", flush=True)
-    if open_browser:
-        webbrowser.open(app.url)
+    resume = None
+    if session_file is not None:
+        target, exists = check_session_target(session_file)
+        resume = target if exists else None
+        autosave = target
+    if autosave is None:
+        autosave = default_autosave_path(scene)
+    if port is None:
+        port = pick_port(host, DEFAULT_PORT)
+        if port != DEFAULT_PORT:
+            print(f"port {DEFAULT_PORT} is busy; using {port}", flush=True)
+    else:
+        check_port(host, port)
+    if resume is not None:
+        session = load_session(resume, autoplan=True)
+    else:
+        session = Session(scene, robot)
     try:
+        autosave.parent.mkdir(parents=True, exist_ok=True)
+        app = OperatorApp(
+            session=session, host=host, port=port, export_dir=export_dir, autosave=autosave
+        )
+    except BaseException:
+        session.close()
+        raise
+    try:
+        if port and app.server.get_port() != port:
+            raise InputError(f"port {port} on {host} was taken while the session loaded")
+        print(
+            f"HyperGuider: {app.session.scene.name} with {app.session.robot.name} at {app.url}",
+            flush=True,
+        )
+        if resume is not None:
+            print(f"resumed {resume}; autosaving to it", flush=True)
+        elif session_file is not None:
+            print(f"new session, will save to {autosave}", flush=True)
+        else:
+            print(f"autosaving the session to {autosave} (resume with --session)", flush=True)
+        if open_browser:
+            webbrowser.open(app.url)
         while True:
             time.sleep(1.0)
     except KeyboardInterrupt:
@@ -114,6 +164,12 @@ def render_png(
     width, height = int(width), int(height)
     if not (16 <= width <= 4096 and 16 <= height <= 4096):
         raise RenderError(f"width and height must be 16..4096 pixels, got {width}x{height}")
+    # Everything that needs no work is checked before the seconds of loading and planning.
+    out = check_output_file(out, (".png",))
+    try:
+        render_ready()
+    except BrowserNotFound as exc:
+        raise RenderError(str(exc)) from None
     with tempfile.TemporaryDirectory(prefix="hyperguider-render-") as tmp:
         app = OperatorApp(
             scene,

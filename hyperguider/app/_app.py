@@ -35,7 +35,7 @@ from ..session import (
     read_session_file,
     resume_into,
 )
-from . import _export
+from . import _export, _wslog
 from ._actions import OperatorActions
 from ._controls import Controls
 from ._edit_layer import EditLayer
@@ -70,7 +70,6 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
         export_dir: str | Path = Path("hyperguider-exports"),
         voxel_size: float | None = None,
         autosave: str | Path | None = None,
-        server: viser.ViserServer | None = None,
     ) -> None:
         self.export_dir = Path(export_dir)
         self.autosave_path = None if autosave is None else Path(autosave)
@@ -87,9 +86,8 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
         self.painter = Painter(self)
         self.redraws = DrawScheduler(self.painter.draw)
 
-        if server is None:
-            server = viser.ViserServer(host=host, port=port, label="HyperGuider", verbose=False)
-        self.server = server
+        _wslog.install()
+        self.server = viser.ViserServer(host=host, port=port, label="HyperGuider", verbose=False)
         self.server.scene.set_up_direction("+z")
         self.scene_layer = SceneLayer(self.server)
         self.map_layer = MapLayer(self.server)

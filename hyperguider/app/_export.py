@@ -9,18 +9,17 @@ import dataclasses
 import json
 import logging
 import math
-import shutil
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
+from ..browser import BrowserNotFound, find_chromium, render_ready
 from ..errors import HyperGuiderError
 
 log = logging.getLogger(__name__)
 
-CHROMIUM = "/usr/bin/chromium"
 CAMERA_FOV = math.radians(50.0)
 """Vertical field of view the app gives its cameras."""
 CHROMIUM_ARGS = [
@@ -40,22 +39,21 @@ class RenderError(HyperGuiderError):
 
 
 def chromium_path() -> str | None:
-    """Debian's Chromium, or one on PATH; None when there is none."""
-    if Path(CHROMIUM).exists():
-        return CHROMIUM
-    return shutil.which("chromium") or shutil.which("chromium-browser")
+    """The Chromium `hyperguider.browser.find_chromium` finds; None when there is none."""
+    try:
+        return find_chromium()
+    except BrowserNotFound:
+        return None
 
 
 @contextlib.contextmanager
 def browser_page(url: str, width: int, height: int) -> Iterator[object]:
     """A headless Chromium page (Playwright) open at `url` with a width x height viewport."""
-    exe = chromium_path()
-    if exe is None:
-        raise RenderError(f"no Chromium at {CHROMIUM} (apt-get install chromium)")
     try:
-        from playwright.sync_api import sync_playwright
-    except ImportError as exc:
-        raise RenderError("playwright is not installed (pip install playwright)") from exc
+        exe = render_ready()
+    except BrowserNotFound as exc:
+        raise RenderError(str(exc)) from None
+    from playwright.sync_api import sync_playwright
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
         try:

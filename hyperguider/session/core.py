@@ -24,10 +24,12 @@ import numpy as np
 
 from ..errors import HyperGuiderError, InvalidPoseError, SessionError
 from ..mapping import ActionWeights, PositionWeights
+from ..planning.global_planner import GlobalPlan
 from ..planning.learning import IterationStats, LearningResult
 from ..planning.local_planner import LocalPlannerParams
 from ..planning.world import PlanningWorld, box_contains
 from ..pose import Pose
+from ..preflight import check_urdf, looks_like_path
 from ..robot import load_robot
 from ..scene import Scene, first_hit, load_scene, top_below
 from .autosave import Autosaver
@@ -83,7 +85,10 @@ class Session:
         if voxel_size is not None and not (np.isfinite(voxel_size) and 0.005 <= voxel_size <= 1):
             raise SessionError(f"voxel_size must be between 0.005 and 1 m, got {voxel_size}")
         self.scene = scene if isinstance(scene, Scene) else load_scene(scene)
-        self.robot = load_robot(robot or self.scene.robot)
+        robot_ref = robot or self.scene.robot
+        if isinstance(robot_ref, str) and looks_like_path(robot_ref):
+            check_urdf(robot_ref)  # our one-line error, not urdfdom's C++ noise
+        self.robot = load_robot(robot_ref)
         self.world = PlanningWorld(self.scene, self.robot, voxel_size)
         self.params = params or LocalPlannerParams()
         self.max_iterations = int(max_iterations)
@@ -347,6 +352,17 @@ class Session:
         """Ask for one planning iteration (global + local) on the current state. It shows its
         path but commits no weights: only `learn` and `iterate` learn."""
         self._scheduler.plan()
+
+    def plan_global(self) -> GlobalPlan:
+        """The global A* path alone (paper IV.A) on the current state and learned weights,
+        computed on the planner thread that owns the maps; waits for it."""
+        ticket = self._scheduler.plan_global()
+        ticket.done.wait()
+        if ticket.error is not None:
+            raise ticket.error
+        if not isinstance(ticket.result, GlobalPlan):
+            raise SessionError("the global plan was replaced by a newer request")
+        return ticket.result
 
     def learn(
         self, max_iterations: int | None = None, *, wait: bool = True

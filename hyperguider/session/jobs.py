@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..planning.global_planner import GlobalPlan
 from ..planning.learning import LearningResult
 
 
@@ -30,6 +31,9 @@ class JobKind(enum.Enum):
     LEARN = "learn"
     """Up to `max_iterations` iterations; each one commits its weights when it completes, and
     one that is cancelled leaves none behind."""
+    GLOBAL = "global"
+    """Only the global A* path (paper IV.A) on the current state and weights; learns nothing
+    and publishes no result (`hyperguider plan --global-only`)."""
 
 
 @dataclass
@@ -37,7 +41,7 @@ class Ticket:
     """What a caller waits on; shared by a job and the job that continues it after an edit."""
 
     done: threading.Event = field(default_factory=threading.Event)
-    result: LearningResult | None = None
+    result: LearningResult | GlobalPlan | None = None
     error: BaseException | None = None
 
 

@@ -83,6 +83,20 @@ class Pipeline:
                     f"{what} {tuple(np.round(pose.xyz, 3).tolist())} is inside obstacle {oid}"
                 )
 
+    def plan_global(
+        self, state: EditState, pos: PositionWeights, act: ActionWeights, job: Job
+    ) -> GlobalPlan:
+        """The global path alone, through every waypoint, with the terrain prior and weights."""
+        world = self.world
+        return world.global_planner().plan(
+            world.snap(state.start, "start"),
+            [world.snap(p, f"waypoint {wid}") for wid, p in state.waypoints]
+            + [world.snap(state.goal, "goal")],
+            position_weights=world.weights_for_search(pos),
+            action_weights=act,
+            cancel=job.cancel,
+        )
+
     def run(
         self,
         job: Job,

@@ -130,6 +130,16 @@ class Scheduler:
                 self._running.cancel[0] = 1
             self._submit(Job(JobKind.PLAN, 1))
 
+    def plan_global(self) -> Ticket:
+        """Queue a global-only plan on the current state; the ticket's result is the plan."""
+        with self._lock:
+            self.ensure_open()
+            if self._running is not None:
+                self._running.cancel[0] = 1
+            job = Job(JobKind.GLOBAL)
+            self._submit(job)
+            return job.ticket
+
     def learn(self, n: int) -> Ticket:
         """Queue a learning run of up to `n` iterations; the ticket tells when it is done."""
         with self._lock:
@@ -277,6 +287,11 @@ class Scheduler:
             standable = self._publish_standable()
             with self._lock:
                 self.standable = standable
+        if job.kind is JobKind.GLOBAL:
+            with self._lock:
+                pos, act = self.learned_pos.copy(), self.learned_act.copy()
+            job.ticket.result = self._pipeline.plan_global(state, pos, act, job)
+            return
         with self._lock:
             if learning and not job.continues:
                 self.history.clear()
