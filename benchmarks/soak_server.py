@@ -6,7 +6,9 @@ compared with a fresh headless plan of the final state (see tests/test_load.py).
 
 Prints one summary line per round (RSS, to see that memory stays bounded), the run's summary,
 and a markdown table row for docs/benchmarks.md. Exit status 1 when anything was logged as an
-error, a message was lost, or the final plan differs.
+error, a message was lost, the final plan differs, or a speed goal was missed: at least 200
+edits/s held (or two thirds of the offered rate), messages drained within 2 s of the burst,
+median edit → replan latency under 1 s.
 
     python benchmarks/soak_server.py                      # 3 clients x 1000 edits in 10 s, tiny
     python benchmarks/soak_server.py --scene stairs10 --minutes 5
@@ -107,6 +109,14 @@ def main(argv: list[str] | None = None) -> int:
     problems = compare(final, spec)
     if report.handled != report.expected:
         problems.append(f"server handled {report.handled} of {report.expected} messages")
+    # The speed goals (moved here from tests/test_load.py, which checks only behaviour).
+    offered = args.clients * args.edits / args.seconds
+    if report.edits_per_s < min(200.0, 0.66 * offered):
+        problems.append(f"held {report.edits_per_s:.0f} edits/s of {offered:.0f} offered")
+    if report.drain_s >= 2.0:
+        problems.append(f"messages took {report.drain_s:.1f} s to drain after the burst (>= 2)")
+    if len(report.latencies_s) and report.latency_ms(50) >= 1000:
+        problems.append(f"median replan latency {report.latency_ms(50):.0f} ms (>= 1000)")
     print(report.summary())
     for e in report.errors[:20]:
         print("  error:", e)

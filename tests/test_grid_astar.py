@@ -4,7 +4,6 @@ valid paths, positional weights steering, weight-map objects, errors, partial an
 from __future__ import annotations
 
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -307,9 +306,10 @@ def test_cancel_flag_set_from_another_thread_stops_a_running_search():
         except NoPathError:
             outcome.append("no path")
 
+    # No sleep: the flag is set while the flood runs (or, on a slow start, before it begins);
+    # either way the search must stop with PlanningCancelled, so the test has no race.
     thread = threading.Thread(target=work)
     thread.start()
-    time.sleep(0.05)
     flag[0] = 1
     thread.join(timeout=30)
     assert len(outcome) == 1 and isinstance(outcome[0], PlanningCancelled), outcome

@@ -492,39 +492,38 @@ def test_kill_9_mid_save_never_leaves_a_broken_file(session, tmp_path):
 # ================================================================== autosave
 def test_autosave_coalesces_a_burst_into_one_write_of_the_latest_state(fresh, tmp_path):
     path = tmp_path / "auto.json"
-    saver = Autosaver(fresh, path, delay=0.3, min_interval=0.5)
+    # A debounce window far longer than the burst: nothing is written during it, and the one
+    # write (here on close) holds the latest state.
+    saver = Autosaver(fresh, path, delay=60.0, min_interval=0.0)
     try:
-        t0 = time.monotonic()
         oid = fresh.add_obstacle([0.3, -0.5, 0.15], [0.2, 0.2, 0.3])
         for i in range(100):
             fresh.move_obstacle(oid, [0.3, -0.5 + 0.001 * i, 0.15])
-        assert time.monotonic() - t0 < 0.3  # the burst fits in one debounce window
-        deadline = time.monotonic() + 5
-        while saver.writes == 0 and time.monotonic() < deadline:
-            time.sleep(0.02)
-        time.sleep(0.3)
-        assert saver.writes == 1
-        assert read_session_file(path).state == fresh.state
-        assert not saver.dirty
+        assert saver.writes == 0 and saver.dirty and not path.exists()
     finally:
         assert saver.close()
-    assert saver.writes == 1  # nothing new to write on close
+    assert saver.writes == 1
+    assert read_session_file(path).state == fresh.state
 
 
 def test_autosave_rate_is_limited_during_continuous_edits(fresh, tmp_path):
+    """At most one write per min_interval: with a long interval, continuous edits after the
+    first write wait (the measured rate is benchmarks/bench_autosave.py's business)."""
     path = tmp_path / "rate.json"
-    saver = Autosaver(fresh, path, delay=0.05, min_interval=0.5)
-    oid = fresh.add_obstacle([0.3, -0.5, 0.15], [0.2, 0.2, 0.3])
-    t0 = time.monotonic()
-    i = 0
-    while time.monotonic() - t0 < 1.6:
-        i += 1
-        fresh.move_obstacle(oid, [0.3, -0.5 + 0.0001 * i, 0.15])
-        time.sleep(0.005)
-    during = saver.writes
-    saver.close()
-    assert i > 100
-    assert 2 <= during <= 4  # 1.6 s at <= 2 writes/s, and it does not starve
+    saver = Autosaver(fresh, path, delay=0.0, min_interval=60.0)
+    try:
+        oid = fresh.add_obstacle([0.3, -0.5, 0.15], [0.2, 0.2, 0.3])
+        deadline = time.monotonic() + 30
+        while saver.writes == 0 and time.monotonic() < deadline:
+            time.sleep(0.02)
+        assert saver.writes == 1
+        for i in range(50):
+            fresh.move_obstacle(oid, [0.3, -0.5 + 0.0001 * i, 0.15])
+            time.sleep(0.005)
+        assert saver.writes == 1 and saver.dirty
+    finally:
+        saver.close()
+    assert saver.writes == 2  # the last state, on close
     assert read_session_file(path).state == fresh.state
 
 
@@ -546,20 +545,23 @@ def test_autosave_after_planning_iteration(fresh, tmp_path):
 def test_autosave_never_blocks_the_session_during_a_slow_write(fresh, tmp_path, monkeypatch):
     real = autosave_module.save_session
     writing = threading.Event()
+    release = threading.Event()
 
-    def slow(*args, **kwargs):
+    def stuck(*args, **kwargs):
         writing.set()
-        time.sleep(0.4)
+        release.wait(60)  # the disk hangs until the edits below are done
         real(*args, **kwargs)
 
-    monkeypatch.setattr(autosave_module, "save_session", slow)
+    monkeypatch.setattr(autosave_module, "save_session", stuck)
     with Autosaver(fresh, tmp_path / "slow.json", delay=0.0, min_interval=0.0):
         oid = fresh.add_obstacle([0.3, -0.5, 0.15], [0.2, 0.2, 0.3])
-        assert writing.wait(5)
-        t0 = time.monotonic()
-        for i in range(20):
+        assert writing.wait(30)
+        v0 = fresh.state.version
+        for i in range(1, 21):
             fresh.move_obstacle(oid, [0.3, -0.5 + 0.001 * i, 0.15])
-        assert time.monotonic() - t0 < 0.2  # edits do not wait for the disk
+        # Every edit returned while the write was still stuck: edits never wait for the disk.
+        assert fresh.state.version == v0 + 20 and not release.is_set()
+        release.set()
     assert read_session_file(tmp_path / "slow.json").state == fresh.state
 
 
