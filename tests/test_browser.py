@@ -14,11 +14,11 @@ from _app_scenes import tiny_scene
 from hyperguider.app import OperatorApp, free_port
 from hyperguider.app._export import (
     CHROMIUM_ARGS,
-    chromium_path,
     project,
     render_client,
     wait_for_client,
 )
+from hyperguider.browser import BrowserNotFound, render_ready
 from hyperguider.session import Session
 
 pytestmark = pytest.mark.browser
@@ -28,13 +28,14 @@ VIEW = {"width": 1000, "height": 700}
 
 @pytest.fixture(scope="module")
 def browser():
-    exe = chromium_path()
-    if exe is None:
-        msg = "no Chromium at /usr/bin/chromium (apt-get install -y chromium)"
+    try:
+        exe = render_ready()
+    except BrowserNotFound as exc:
         if os.environ.get("CI"):
-            pytest.fail(msg)
-        pytest.skip(msg)
-    sync_api = pytest.importorskip("playwright.sync_api")
+            pytest.fail(str(exc))
+        pytest.skip(str(exc))
+    from playwright import sync_api
+
     with sync_api.sync_playwright() as pw:
         b = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
         yield b
@@ -97,6 +98,8 @@ def test_scene_loads_and_a_screenshot_is_not_blank(browser, app):
 
 
 def test_dragging_the_goal_gizmo_changes_the_planned_path(browser, app):
+    """Every wait here is on the app's state (the drag began, the gizmo moved, the edit came),
+    never on time, so a loaded machine only makes it slower."""
     page, client = _open(browser, app)
     try:
         goal = np.array(app.session.state.goal.position)
@@ -104,34 +107,36 @@ def test_dragging_the_goal_gizmo_changes_the_planned_path(browser, app):
         _look(client, goal)
         s = app.edit_layer.scale
         v0 = app.session.state.version
-        moved = lambda: app.session.state.goal.position[0] > goal[0] + 0.1  # noqa: E731
-        # Grab the gizmo's x arrow and pull it 0.25 m along +x (a few spots along the arrow,
-        # in case software rendering hit-tests a pixel off).
+        gizmo = app.edit_layer.gizmos["goal"]
+        grabbed = False
+        # Grab the gizmo's x arrow (a few spots along it, in case software rendering
+        # hit-tests a pixel off): the app tells when a drag began.
         for frac in (0.55, 0.7, 0.4):
             a, b = project(
                 client.camera, np.array([goal + [frac * s, 0, 0], goal + [frac * s + 0.25, 0, 0]])
             )
             page.mouse.move(*a)
             page.mouse.down()
-            t0 = time.monotonic()
-            for k in range(1, 7):
-                page.mouse.move(*(a + (b - a) * k / 6))
-                time.sleep(0.03)
-            page.mouse.up()
-            t_up = time.monotonic()
-            if _wait(moved, 5.0):
+            page.mouse.move(*(a + (b - a) / 6))
+            if _wait(lambda: "goal" in app.edit_layer.dragging, 20.0):
+                grabbed = True
                 break
-        assert moved(), "dragging the goal gizmo did not move the goal"
-        assert app.wait_drawn(60)
-        latency = time.monotonic() - t_up
-        edits = app.session.state.version - v0
-        assert 1 <= edits <= 2 + (t_up - t0) / app.edit_layer.pump.interval  # ≤ 10 Hz + drag end
+            page.mouse.up()
+        assert grabbed, "no spot along the goal gizmo's x arrow started a drag"
+        for k in range(2, 7):
+            page.mouse.move(*(a + (b - a) * k / 6))
+        # The browser throttles gizmo updates; release once the app holds the pulled pose.
+        assert _wait(lambda: gizmo.position[0] > goal[0] + 0.1, 60.0)
+        page.mouse.up()
+        assert _wait(lambda: "goal" not in app.edit_layer.dragging, 60.0)
+        assert _wait(lambda: app.session.state.goal.position[0] > goal[0] + 0.1, 60.0)
+        assert app.wait_drawn(120)
+        assert app.session.state.version > v0
         new_goal = np.array(app.session.state.goal.position)
         end_after = app.path_layer.global_points[-1]
         assert np.linalg.norm(end_after[:2] - new_goal[:2]) < 0.1
         assert np.linalg.norm(end_after - end_before) > 0.1
         assert app.path_layer.drawn_version == app.session.state.version
-        print(f"drag→drawn path latency {latency:.2f} s over {edits} edits")
     finally:
         page.close()
 

@@ -3,7 +3,6 @@
 from .autosave import Autosaver as Autosaver
 from .core import PlanResult as PlanResult
 from .core import Session as Session
-from .core import SessionSnapshot as SessionSnapshot
 from .core import load_session as load_session
 from .events import EditApplied as EditApplied
 from .events import Event as Event
@@ -23,4 +22,5 @@ from .persist import resume_into as resume_into
 from .persist import save_session as save_session
 from .reader import read_session_file as read_session_file
 from .scheduler import StandableMap as StandableMap
+from .snapshot import SessionSnapshot as SessionSnapshot
 from .state import EditState as EditState

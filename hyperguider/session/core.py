@@ -16,19 +16,18 @@ from __future__ import annotations
 import os
 import threading
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..errors import HyperGuiderError, InvalidPoseError, SessionError
+from ..errors import HyperGuiderError, SessionError
 from ..mapping import ActionWeights, PositionWeights
 from ..planning.global_planner import GlobalPlan
-from ..planning.learning import IterationStats, LearningResult
+from ..planning.learning import LearningResult
 from ..planning.local_planner import LocalPlannerParams
-from ..planning.world import PlanningWorld, box_contains
-from ..pose import Pose
+from ..planning.world import PlanningWorld
 from ..preflight import check_urdf, looks_like_path
 from ..robot import load_robot
 from ..scene import Scene, first_hit, load_scene, top_below
@@ -36,32 +35,12 @@ from .autosave import Autosaver
 from .events import EditApplied, EventHub, Subscriber
 from .fileformat import SessionFile
 from .history import EditHistory
-from .jobs import Progress, Status
+from .jobs import Status
 from .persist import open_saved_scene, read_session_file, resume_into, save_session
-from .scheduler import PlanResult, Scheduler, StandableMap
+from .scheduler import PlanResult, Scheduler
+from .snapshot import SessionSnapshot
 from .state import EditState, make_box, make_pose
-
-
-@dataclass(frozen=True)
-class SessionSnapshot:
-    """A consistent, immutable view of the session for rendering or saving."""
-
-    state: EditState
-    status: str
-    """A `Status` ('idle', 'planning', 'learning' or 'error')."""
-    detail: str
-    result: PlanResult | None
-    """Latest completed result for `state` (None while none is ready or after an error)."""
-    history: tuple[IterationStats, ...]
-    """Iterations of the current learning run (and single iterations since the last reset)."""
-    position_weights: tuple[np.ndarray, np.ndarray] = field(repr=False)
-    """Learned positional weights as (keys (N, 3), values (N,))."""
-    action_weights: tuple[np.ndarray, np.ndarray] = field(repr=False)
-    """Learned action weights as (keys (N, 4), values (N,))."""
-    standable: StandableMap | None = field(default=None, repr=False)
-    """The standable cells as last published by the planner thread (read-only)."""
-    progress: Progress | None = None
-    """How far the running job is (None when idle)."""
+from .validate import check_free
 
 
 class Session:
@@ -194,24 +173,6 @@ class Session:
         return Autosaver(self, path, **kwargs)
 
     # ================================================================== edits
-    def _check_free(self, pose: Pose, what: str, state: EditState) -> None:
-        """Refuse a start/goal/waypoint outside the map, in scene geometry or in a box."""
-        spec = self.world.spec
-        idx = spec.world_to_index(pose.xyz)
-        where = tuple(np.round(pose.xyz, 3).tolist())
-        if not spec.contains(idx):
-            lo, hi = spec.origin_array, spec.upper
-            raise InvalidPoseError(
-                f"{what} {where} is outside the map "
-                f"(x {lo[0]:.2f}..{hi[0]:.2f}, y {lo[1]:.2f}..{hi[1]:.2f}, "
-                f"z {lo[2]:.2f}..{hi[2]:.2f})"
-            )
-        if self.world.voxels.base[tuple(idx)]:
-            raise InvalidPoseError(f"{what} {where} is inside the scene geometry")
-        for oid, box in state.obstacles:
-            if box_contains(box, pose.xyz):
-                raise InvalidPoseError(f"{what} {where} is inside obstacle {oid}")
-
     def _apply(self, what: str, make: Callable[[EditState], EditState]) -> EditState:
         """Build the next edit state from the current one, publish it and replan."""
         with self._lock:
@@ -226,13 +187,13 @@ class Session:
     def set_start(self, position, yaw: float | None = None) -> None:
         """Move the start pose (yaw in radians; None keeps the current one)."""
         pose = make_pose(position, yaw, what="start", default_yaw=self.state.start.yaw)
-        self._check_free(pose, "start", self.state)
+        check_free(self.world, pose, "start", self.state)
         self._apply("set_start", lambda s: replace(s, start=pose))
 
     def set_goal(self, position, yaw: float | None = None) -> None:
         """Move the goal pose (yaw in radians; None keeps the current one)."""
         pose = make_pose(position, yaw, what="goal", default_yaw=self.state.goal.yaw)
-        self._check_free(pose, "goal", self.state)
+        check_free(self.world, pose, "goal", self.state)
         self._apply("set_goal", lambda s: replace(s, goal=pose))
 
     def add_obstacle(self, center, size, yaw: float = 0.0) -> int:
@@ -273,7 +234,7 @@ class Session:
     def add_waypoint(self, position, index: int | None = None) -> int:
         """Add a point the global path must pass (inserted at `index`, default last); its id."""
         pose = make_pose(position, 0.0, what="waypoint")
-        self._check_free(pose, "waypoint", self.state)
+        check_free(self.world, pose, "waypoint", self.state)
         holder: list[int] = []
 
         def make(s: EditState) -> EditState:
@@ -287,7 +248,7 @@ class Session:
     def move_waypoint(self, waypoint_id: int, position) -> None:
         self.state.waypoint(waypoint_id)
         pose = make_pose(position, 0.0, what="waypoint")
-        self._check_free(pose, "waypoint", self.state)
+        check_free(self.world, pose, "waypoint", self.state)
         self._apply(
             f"move_waypoint {waypoint_id}", lambda s: s.with_waypoint_moved(waypoint_id, pose)
         )

@@ -1,0 +1,37 @@
+"""What `Session.snapshot()` returns: one consistent, immutable view of the session."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..planning.learning import IterationStats
+from .jobs import Progress
+from .scheduler import PlanResult, StandableMap
+from .state import EditState
+
+
+@dataclass(frozen=True)
+class SessionSnapshot:
+    """A consistent, immutable view of the session for rendering or saving."""
+
+    state: EditState
+    status: str
+    """A `Status` ('idle', 'planning', 'learning' or 'error')."""
+    detail: str
+    result: PlanResult | None
+    """Latest completed result for `state` (None while none is ready or after an error)."""
+    history: tuple[IterationStats, ...]
+    """Iterations of the current learning run (and single iterations since the last reset)."""
+    position_weights: tuple[np.ndarray, np.ndarray] = field(repr=False)
+    """Learned positional weights as (keys (N, 3), values (N,))."""
+    action_weights: tuple[np.ndarray, np.ndarray] = field(repr=False)
+    """Learned action weights as (keys (N, 4), values (N,))."""
+    standable: StandableMap | None = field(default=None, repr=False)
+    """The standable cells as last published by the planner thread (read-only)."""
+    progress: Progress | None = None
+    """How far the running job is (None when idle)."""
+
+
+__all__ = ["SessionSnapshot"]
