@@ -121,7 +121,7 @@ class OperatorActions:
     def clear_obstacles(self) -> None:
         self.session.clear_obstacles()
 
-    def add_waypoint(self, position=None, *, client=None) -> int:
+    def add_waypoint(self, position=None) -> int:
         """A point the path must pass; by default the middle of the global path on show."""
         if position is None:
             pts = self.path_layer.global_points

@@ -61,7 +61,7 @@ class Controls:
         self.box_size.on_update(g("resize box", lambda e: self._resize_box(e)))
         self.box_yaw.on_update(g("turn box", lambda e: self._turn_box(e)))
         self.box_delete.on_click(g("delete box", lambda e: self._delete_box()))
-        self.add_wp.on_click(g("add waypoint", lambda e: app.add_waypoint(client=e.client)))
+        self.add_wp.on_click(g("add waypoint", lambda e: app.add_waypoint()))
         self.wp_delete.on_click(g("delete waypoint", lambda e: self._delete_waypoint()))
 
         with gui.add_folder("Layers"):
