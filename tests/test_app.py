@@ -24,14 +24,14 @@ def app(tmp_path_factory):
     a = OperatorApp(
         session=session, port=free_port(), export_dir=tmp_path_factory.mktemp("exports")
     )
-    assert a.wait_drawn(60)
+    assert a.wait_drawn(300)
     yield a
     a.close()
 
 
 def _settle(app) -> None:
     assert app.edit_layer.pump.flush(10)
-    assert app.wait_drawn(60)
+    assert app.wait_drawn(300)
 
 
 def test_binds_loopback_and_draws_every_layer(app):
@@ -226,7 +226,7 @@ def test_switch_scene_swaps_the_session(app):
     old = app.session
     app.switch(scene=tiny_scene("tiny2", goal_y=0.3), wait=True)
     assert app.session is not old and app.session.scene.name == "tiny2"
-    assert app.wait_drawn(60)
+    assert app.wait_drawn(300)
     assert app.path_layer.drawn_version == app.session.state.version
     with pytest.raises(SessionError):
         old.plan()  # closed

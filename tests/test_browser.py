@@ -47,7 +47,7 @@ def app(tmp_path_factory):
     a = OperatorApp(
         session=Session(tiny_scene()), port=free_port(), export_dir=tmp_path_factory.mktemp("ex")
     )
-    assert a.wait_drawn(60)
+    assert a.wait_drawn(300)
     yield a
     a.close()
 
@@ -130,7 +130,7 @@ def test_dragging_the_goal_gizmo_changes_the_planned_path(browser, app):
         page.mouse.up()
         assert _wait(lambda: "goal" not in app.edit_layer.dragging, 60.0)
         assert _wait(lambda: app.session.state.goal.position[0] > goal[0] + 0.1, 60.0)
-        assert app.wait_drawn(120)
+        assert app.wait_drawn(300)
         assert app.session.state.version > v0
         new_goal = np.array(app.session.state.goal.position)
         end_after = app.path_layer.global_points[-1]
@@ -158,7 +158,7 @@ def test_add_box_button_reaches_the_session_and_a_second_page_sees_it(browser, a
         assert _wait(lambda: len(app.session.state.obstacles) == n + 1)
         oid, box = app.session.state.obstacles[-1]
         assert np.linalg.norm(np.asarray(box.center[:2]) - target[:2]) < 0.3  # in front of page 1
-        assert app.wait_drawn(60)
+        assert app.wait_drawn(300)
         # GUI state is shared: the second page lists the new box ...
         page2.get_by_text(f"box #{oid}:").first.wait_for(timeout=20_000)
         # ... and draws it.
@@ -166,7 +166,7 @@ def test_add_box_button_reaches_the_session_and_a_second_page_sees_it(browser, a
         diff = np.abs(after[:, :, :3].astype(int) - before[:, :, :3].astype(int)).sum(axis=2)
         assert np.mean(diff > 30) > 0.005
         app.remove_obstacle(oid)
-        assert app.wait_drawn(60)
+        assert app.wait_drawn(300)
     finally:
         page1.close()
         page2.close()

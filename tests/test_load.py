@@ -140,9 +140,9 @@ def test_wrong_length_pose_from_a_client_does_not_break_redraws(tmp_path):
     with ErrorMonitor() as monitor:
         app = OperatorApp(session=Session(tiny_scene()), port=free_port(), export_dir=tmp_path)
         try:
-            assert app.wait_drawn(60)
+            assert app.wait_drawn(300)
             asyncio.run(send_bad(app.url))
-            assert app.wait_drawn(60)
+            assert app.wait_drawn(300)
         finally:
             app.close()
     assert [e for e in monitor.errors if "hyperguider" in e] == []

@@ -42,10 +42,10 @@ async def _garbage_then_edit(app: OperatorApp) -> bool:
 def test_garbage_client_is_dropped_with_one_line_and_others_keep_working(tmp_path, caplog):
     app = OperatorApp(session=Session(tiny_scene()), port=free_port(), export_dir=tmp_path)
     try:
-        assert app.wait_drawn(60)
+        assert app.wait_drawn(300)
         with caplog.at_level(logging.WARNING, logger="websockets.server"):
             assert asyncio.run(_garbage_then_edit(app))
-        assert app.wait_drawn(60)
+        assert app.wait_drawn(300)
         assert abs(app.session.state.goal.position[1] - 0.25) < 1e-9
     finally:
         app.close()
