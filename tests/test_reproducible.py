@@ -20,7 +20,7 @@ def _script(session: Session) -> dict:
     """Edits that each start a background plan, then learning, as an operator would."""
     out = {}
     session.learn(10)
-    session.add_obstacle((1.0, 0.25, 0.45), (0.3, 0.3, 0.3))
+    session.add_obstacle((1.35, 0.0, 0.6), (0.2, 0.2, 0.2))
     out["box"] = session.learn(10).iterations
     goal = session.state.goal
     session.set_goal((goal.position[0], goal.position[1] + 0.2, goal.position[2]))
@@ -83,7 +83,7 @@ def test_same_weights_and_path_with_a_delayed_planner_thread(monkeypatch):
 def test_background_plans_never_commit_weights():
     with Session(SCENE) as s:
         assert s.wait(60) and s.result is not None
-        s.add_obstacle((1.0, 0.25, 0.45), (0.3, 0.3, 0.3))
+        s.add_obstacle((1.35, 0.0, 0.6), (0.2, 0.2, 0.2))
         assert s.wait(60) and s.result is not None
         assert s.result.stats.requests > 1  # it did learn inside the iteration ...
         assert len(s.position_weights) == 0  # ... but committed nothing
@@ -104,7 +104,7 @@ def test_a_cancelled_iteration_leaves_no_weights(monkeypatch):
         return run(self, job, *args, **kwargs)
 
     with Session(SCENE, autoplan=False) as s:
-        s.add_obstacle((1.0, 0.25, 0.45), (0.3, 0.3, 0.3))
+        s.add_obstacle((1.35, 0.0, 0.6), (0.2, 0.2, 0.2))
         monkeypatch.setattr(pipeline.Pipeline, "run", held)
         s.learn(5, wait=False)
         assert started.wait(30)
