@@ -156,7 +156,8 @@ def test_go1_height_band_and_standability(go1):
     # radius, and starts above what the feet step onto.
     assert st.body_radius == pytest.approx(go1.body_half_width)
     assert go1.trunk_half_extents[1] < go1.body_half_width < 0.17 < go1.footprint_radius
-    assert 0.10 < st.rise == pytest.approx(go1.step_rise) < go1.max_step_height
+    assert st.rise == pytest.approx(go1.step_rise)
+    assert 0.10 < go1.step_rise < go1.max_step_height
     with pytest.raises(RobotError, match="voxel_size"):
         go1.standability(0.0)
 
