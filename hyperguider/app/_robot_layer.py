@@ -5,86 +5,17 @@ from __future__ import annotations
 
 import logging
 import threading
-from pathlib import Path
 
 import numpy as np
 import viser
 import viser.transforms as vtf
 
-from ..errors import RobotError
+# The URDF's meshes are loaded (once) and lightened in the core, shared with the MCAP export.
+from ..robot.visuals import DISPLAY_CELL as DISPLAY_CELL
+from ..robot.visuals import load_urdf as load_urdf
+from ..robot.visuals import simplify_for_display as simplify_for_display
 
 log = logging.getLogger(__name__)
-
-_URDF_CACHE: dict[str, object] = {}
-_URDF_LOCKS: dict[str, threading.Lock] = {}
-_CACHE_LOCK = threading.Lock()
-
-
-def load_urdf(name: str):
-    """The yourdfpy URDF of a built-in robot with its meshes, loaded once per process (≈2.4 s for
-    go1's Collada meshes). Returns (urdf, lock): ViserUrdf mutates the URDF on update_cfg, so
-    every pose update holds the lock."""
-    import yourdfpy
-
-    from ..robot import package_share_dir, urdf_path
-
-    with _CACHE_LOCK:
-        lock = _URDF_LOCKS.setdefault(name, threading.Lock())
-    with lock:
-        if name not in _URDF_CACHE:
-            path = Path(urdf_path(name))
-            share = Path(package_share_dir())
-
-            def handler(fname: str) -> str:
-                if fname.startswith("package://"):
-                    return str(share / fname[len("package://") :])
-                return yourdfpy.filename_handler_magic(fname, dir=path.parent)
-
-            try:
-                urdf = yourdfpy.URDF.load(
-                    str(path), filename_handler=handler, load_meshes=True, build_scene_graph=True
-                )
-                if urdf.scene is not None:
-                    for key, geom in list(urdf.scene.geometry.items()):
-                        urdf.scene.geometry[key] = simplify_for_display(geom)
-                _URDF_CACHE[name] = urdf
-            except Exception as exc:  # yourdfpy raises many kinds on a broken file
-                raise RobotError(
-                    f"cannot load the meshes of robot {name!r} from {path}: {exc}"
-                ) from exc
-    return _URDF_CACHE[name], lock
-
-
-DISPLAY_CELL = 0.004
-"""Vertex-clustering cell (m) for the robot's display meshes: go1's Collada meshes hold 685k
-triangles, which software WebGL renders at ~10 s a frame; clustered they keep their shape."""
-
-
-def simplify_for_display(mesh, cell: float = DISPLAY_CELL, min_faces: int = 4000):
-    """A lighter copy of a trimesh for drawing (vertex clustering, one colour per mesh)."""
-    import trimesh
-
-    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) < min_faces:
-        return mesh
-    v = np.asarray(mesh.vertices, dtype=float)
-    f = np.asarray(mesh.faces, dtype=np.int64)
-    keys = np.floor(v / cell).astype(np.int64)
-    _, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
-    inverse = inverse.reshape(-1)
-    centres = np.zeros((len(counts), 3))
-    np.add.at(centres, inverse, v)
-    centres /= counts[:, None]
-    nf = inverse[f]
-    ok = (nf[:, 0] != nf[:, 1]) & (nf[:, 1] != nf[:, 2]) & (nf[:, 0] != nf[:, 2])
-    nf = np.unique(np.sort(nf[ok], axis=1), axis=0, return_index=True)[1]
-    faces = inverse[f][ok][np.sort(nf)]
-    try:
-        color = np.asarray(mesh.visual.main_color, dtype=np.uint8)
-    except (AttributeError, ValueError):
-        color = np.array([160, 160, 170, 255], np.uint8)
-    out = trimesh.Trimesh(centres, faces, process=False)
-    out.visual.face_colors = np.tile(color, (len(faces), 1))
-    return out
 
 
 def joint_permutation(robot, urdf_joint_names) -> np.ndarray:
@@ -126,7 +57,7 @@ class RobotLayer:
         """Show `robot` (a Quadruped); replaces any robot on show."""
         from viser.extras import ViserUrdf
 
-        urdf, lock = load_urdf(robot.name)
+        urdf, lock = load_urdf(robot.urdf_path)
         with self._lock:
             self.remove()
             self.robot = robot
