@@ -46,6 +46,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         return _plan_global_only(args)
     from .session import Session
 
+    if args.export:  # a bad target fails now, not after the plan
+        from .export import check_export
+
+        check_export(args.export, format=args.format, speed=args.speed)
     t0 = time.perf_counter()
     with Session(args.scene, args.robot, voxel_size=args.voxel_size, autoplan=False) as session:
         for center, size, yaw in args.obstacle or []:
@@ -70,6 +74,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             }
             Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
             print(f"wrote {args.json}")
+        for target, fmt in ((args.path, "json"), (args.export, args.format)):
+            if target:
+                out = session.export(target, format=fmt, speed=args.speed, storage=args.storage)
+                print(f"wrote {out}")
         return 0 if result.iterations and result.iterations[-1].reached_goal else 1
 
 
@@ -157,6 +165,34 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--global-only", action="store_true", help="only the global A* path")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the table as JSON")
+    p.add_argument(
+        "--path", default=None, metavar="FILE", help="write the final path (hyperguider-path JSON)"
+    )
+    p.add_argument(
+        "--export",
+        default=None,
+        metavar="PATH",
+        help="write the plan: .json, .mcap (Foxglove) or no extension (a ROS 2 bag folder)",
+    )
+    p.add_argument(
+        "--format",
+        choices=("json", "mcap", "rosbag2"),
+        default=None,
+        help="export format (default: from the --export extension)",
+    )
+    p.add_argument(
+        "--speed",
+        type=float,
+        default=0.3,
+        metavar="M_S",
+        help="nominal gait speed that times the exported walk (default 0.3 m/s)",
+    )
+    p.add_argument(
+        "--storage",
+        choices=("sqlite3", "mcap"),
+        default="sqlite3",
+        help="storage of an exported ROS 2 bag (default sqlite3, .db3)",
+    )
     p.set_defaults(func=_cmd_plan)
 
     p = sub.add_parser("serve", help="run the operator app (prints the URL)")

@@ -34,3 +34,7 @@ class NoPathError(PlanningError):
 
 class SessionError(HyperGuiderError, ValueError):
     """A session edit or session file is invalid (unknown obstacle id, corrupt file, ...)."""
+
+
+class ExportError(HyperGuiderError, ValueError):
+    """A plan cannot be exported (no plan yet, unknown format, a missing optional package)."""

@@ -603,11 +603,10 @@ class OperatorApp:
         self._offer(client, path)
         return path
 
-    def export_path(self, client=None) -> Path:
+    def export_path(self, client=None, suffix: str = ".json") -> Path:
+        """The latest plan into export_dir: .json (hyperguider-path) or .mcap (Foxglove)."""
         session = self.session
-        doc = _export.path_document(session, session.snapshot())
-        path = _export.write_json(
-            doc, self.export_dir / f"path-{session.scene.name}-{self._stamp()}.json"
-        )
+        name = f"path-{session.scene.name}-{self._stamp()}{suffix}"
+        path = session.export(self.export_dir / name)
         self._offer(client, path)
         return path

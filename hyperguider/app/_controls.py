@@ -110,12 +110,14 @@ class Controls:
             self.shot = gui.add_button("Screenshot (PNG)", icon=viser.Icon.CAMERA)
             self.html = gui.add_button("Export HTML", icon=viser.Icon.FILE_CODE)
             self.path = gui.add_button("Export path (JSON)", icon=viser.Icon.ROUTE)
+            self.mcap = gui.add_button("Export for Foxglove (MCAP)", icon=viser.Icon.MOVIE)
         self.rebuild.on_click(g("switch scene", lambda e: self._rebuild()))
         self.save.on_click(g("save session", lambda e: self._save(e)))
         self.load.on_click(g("load session", lambda e: self._load()))
         self.shot.on_click(g("screenshot", lambda e: app.screenshot(e.client)))
         self.html.on_click(g("export HTML", lambda e: app.export_html(e.client)))
         self.path.on_click(g("export path", lambda e: app.export_path(e.client)))
+        self.mcap.on_click(g("export MCAP", lambda e: app.export_path(e.client, ".mcap")))
 
     # ------------------------------------------------------------------ callbacks
     def _picked(self, handle) -> int | None:

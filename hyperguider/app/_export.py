@@ -1,12 +1,10 @@
 """Render and export: PNG screenshots through a browser's renderer, the offline HTML snapshot,
-the local path as JSON, a good default camera, and headless Chromium (Playwright) for
+a good default camera, and headless Chromium (Playwright) for
 `render_png` and the browser tests."""
 
 from __future__ import annotations
 
 import contextlib
-import dataclasses
-import json
 import logging
 import math
 import shutil
@@ -147,47 +145,3 @@ def wait_for_client(server, timeout: float = 30.0, known=()) -> object:
             return client
         time.sleep(0.05)
     raise RenderError(f"no browser connected within {timeout:.0f} s")
-
-
-def path_document(session, snapshot) -> dict:
-    """The latest local path as plain JSON: trunk poses and joint angles per state."""
-    import viser.transforms as vtf
-
-    result = snapshot.result
-    if result is None:
-        raise RenderError("no completed plan to export yet")
-    robot = session.robot
-    states = []
-    for s in result.states:
-        states.append(
-            {
-                "position": [float(v) for v in s.position],
-                "wxyz": [float(v) for v in vtf.SO3.from_matrix(np.asarray(s.rotation)).wxyz],
-                "joints": np.asarray(s.joints, dtype=float).reshape(4, 3).tolist(),
-                "feet": np.asarray(s.feet, dtype=float).reshape(4, 3).tolist(),
-            }
-        )
-    plan = result.global_plan
-    return {
-        "format": "hyperguider-path",
-        "version": 1,
-        "scene": session.scene.name,
-        "robot": robot.name,
-        "edit_version": result.version,
-        "legs": [leg.name for leg in robot.legs],
-        "joint_names": [list(leg.joint_names) for leg in robot.legs],
-        "states": states,
-        "global_path": (
-            session.world.spec.index_to_world(np.asarray(plan.cells)).tolist()
-            if plan is not None
-            else []
-        ),
-        "stats": dataclasses.asdict(result.stats),
-    }
-
-
-def write_json(doc: dict, out: Path) -> Path:
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(doc, indent=1))
-    return out

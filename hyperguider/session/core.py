@@ -15,6 +15,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from pathlib import Path
 
 import numpy as np
 
@@ -207,6 +208,13 @@ class Session:
         from .autosave import Autosaver
 
         return Autosaver(self, path, **kwargs)
+
+    def export(self, path, **kwargs) -> Path:
+        """Write the latest completed plan: .json (hyperguider-path), .mcap (Foxglove) or a
+        ROS 2 bag folder; options as `hyperguider.export.export_plan` (format, speed, storage)."""
+        from ..export import export_session
+
+        return export_session(self, path, **kwargs)
 
     def subscribe(self, callback: Subscriber) -> Callable[[], None]:
         """Call `callback(event)` for every event from now on; returns the unsubscribe function."""

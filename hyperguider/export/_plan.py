@@ -1,0 +1,180 @@
+"""What every export writes, as plain data: one consistent snapshot of a session's latest plan
+(states, global path, obstacles, weights, learning metrics), plus the time axis that turns the
+states into a walk at a nominal gait speed. The writers take a `PlanExport`, never a Session."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..errors import ExportError
+from ..mapping.obstacles import BoxObstacle
+from ..planning.learning import IterationStats
+from ..planning.local_planner import RobotState
+from ..pose import Pose
+
+DEFAULT_SPEED = 0.3
+"""Nominal trunk speed (m/s) of the exported walk when none is given: a slow walking gait."""
+
+MIN_STEP_S = 1e-3
+"""Every state lasts at least this long, so timestamps increase strictly even where the trunk
+stands still (a state that only lifts a foot)."""
+
+FRAME = "map"
+"""The world frame every export uses."""
+
+
+@dataclass(frozen=True)
+class PlanExport:
+    """A plan and its context, taken from one session snapshot."""
+
+    scene: object
+    """The `Scene` (its meshes are drawn as the environment)."""
+    robot: object
+    """The `Quadruped` (legs, joint names, URDF, pinocchio model)."""
+    states: tuple[RobotState, ...]
+    """The final local path, start to goal."""
+    global_path: np.ndarray
+    """(N, 3) world centres of the global plan's cells."""
+    start: Pose
+    goal: Pose
+    waypoints: tuple[Pose, ...] = ()
+    obstacles: tuple[tuple[int, BoxObstacle], ...] = ()
+    """The virtual boxes as (id, box)."""
+    weight_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    """(N, 3) world centres of the cells with a learned positional weight."""
+    weight_values: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """(N,) their weights (voxel units)."""
+    iterations: tuple[IterationStats, ...] = ()
+    """The learning run's rows of Table I."""
+    stats: IterationStats | None = None
+    """The row of the iteration that produced `states`."""
+    voxel_size: float = 0.0
+    edit_version: int = 0
+
+    @property
+    def trunk_frame(self) -> str:
+        """Name of the robot's root link (the frame the trunk pose places)."""
+        return self.robot.model.frames[self.robot.trunk_frame].name
+
+    @property
+    def joint_names(self) -> list[str]:
+        """The 12 leg joints, legs in the robot's order, hip to knee."""
+        return [name for leg in self.robot.legs for name in leg.joint_names]
+
+
+def plan_export(session) -> PlanExport:
+    """The session's latest completed plan as a PlanExport (ExportError when there is none)."""
+    snap = session.snapshot()
+    result = snap.result
+    if result is None or not result.states:
+        raise ExportError("no completed plan to export yet (plan or learn first)")
+    spec = session.world.spec
+    keys, values = snap.position_weights
+    cells = np.asarray(result.global_plan.cells) if result.global_plan is not None else None
+    return PlanExport(
+        scene=session.scene,
+        robot=session.robot,
+        states=tuple(result.states),
+        global_path=(
+            spec.index_to_world(cells) if cells is not None and len(cells) else np.zeros((0, 3))
+        ),
+        start=snap.state.start,
+        goal=snap.state.goal,
+        waypoints=tuple(p for _, p in snap.state.waypoints),
+        obstacles=tuple(snap.state.obstacles),
+        weight_points=spec.index_to_world(keys) if len(keys) else np.zeros((0, 3)),
+        weight_values=np.asarray(values, dtype=float),
+        iterations=tuple(snap.history),
+        stats=result.stats,
+        voxel_size=float(spec.voxel_size),
+        edit_version=int(result.version),
+    )
+
+
+def check_speed(speed: float) -> float:
+    try:
+        v = float(speed)
+    except (TypeError, ValueError):
+        raise ExportError(f"speed must be a number of m/s, got {speed!r}") from None
+    if not (math.isfinite(v) and 0 < v <= 10):
+        raise ExportError(f"speed must be between 0 and 10 m/s, got {speed}")
+    return v
+
+
+def time_axis(states, speed: float = DEFAULT_SPEED) -> np.ndarray:
+    """Seconds from the first state to each state: trunk distance walked / speed, each state
+    lasting at least MIN_STEP_S."""
+    v = check_speed(speed)
+    if len(states) == 0:
+        return np.zeros(0)
+    p = np.array([s.position for s in states], dtype=float)
+    dt = np.maximum(np.linalg.norm(np.diff(p, axis=0), axis=1) / v, MIN_STEP_S)
+    return np.concatenate([[0.0], np.cumsum(dt)])
+
+
+def start_time_ns(start_ns: int | None = None) -> int:
+    """The export's first timestamp: `start_ns`, else now rounded to the second (a recording
+    would start at the wall clock; rounding keeps the numbers readable)."""
+    if start_ns is not None:
+        return int(start_ns)
+    return (time.time_ns() // 1_000_000_000) * 1_000_000_000
+
+
+def quat_xyzw(rotation: np.ndarray) -> np.ndarray:
+    """(x, y, z, w) of a 3x3 rotation matrix (ROS and Foxglove order)."""
+    return Rotation.from_matrix(np.asarray(rotation, dtype=float)).as_quat()
+
+
+def yaw_quat_xyzw(yaw: float) -> np.ndarray:
+    return np.array([0.0, 0.0, math.sin(yaw / 2), math.cos(yaw / 2)])
+
+
+def path_yaws(points: np.ndarray, first: float = 0.0) -> np.ndarray:
+    """Heading of each point of a polyline along its next segment (the last keeps the previous
+    heading; a vertical segment keeps the heading before it)."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 3)
+    yaws = np.full(len(pts), float(first))
+    prev = float(first)
+    for i in range(len(pts) - 1):
+        d = pts[i + 1, :2] - pts[i, :2]
+        if float(np.hypot(*d)) > 1e-9:
+            prev = math.atan2(d[1], d[0])
+        yaws[i] = prev
+    if len(pts):
+        yaws[-1] = prev
+    return yaws
+
+
+def require(module: str, what: str):
+    """Import an optional package of the `export` extra, or raise a one-line ExportError."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError:
+        raise ExportError(
+            f"{what} export needs the optional package {module.split('.')[0]!r}: "
+            "pip install 'hyperguider[export]'"
+        ) from None
+
+
+def footholds(states) -> list[tuple[int, int, np.ndarray]]:
+    """(leg, state index, world point) of every foothold: where a standing foot is first seen
+    at a new place (the start stance included), in path order."""
+    out: list[tuple[int, int, np.ndarray]] = []
+    last: list[np.ndarray | None] = [None] * 4
+    for k, s in enumerate(states):
+        feet = np.asarray(s.feet, dtype=float).reshape(4, 3)
+        support = np.asarray(s.on_surface, dtype=bool).reshape(4)
+        for leg in range(4):
+            if leg == s.swing or not support[leg]:
+                continue
+            if last[leg] is None or float(np.linalg.norm(feet[leg] - last[leg])) > 1e-3:
+                last[leg] = feet[leg].copy()
+                out.append((leg, k, feet[leg].copy()))
+    return out

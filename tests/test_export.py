@@ -1,0 +1,328 @@
+"""Plans out of the tool: the hyperguider-path JSON, ROS 2 bags and Foxglove MCAP, written
+for a learned stairs10 plan and read back with the libraries a user would read them with
+(our JSON reader, rosbags' reader, mcap's reader with the protobuf decoder)."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from hyperguider import Session
+from hyperguider.cli import main
+from hyperguider.errors import ExportError
+from hyperguider.export import (
+    FRAME,
+    export_plan,
+    guess_format,
+    plan_export,
+    read_path_document,
+    time_axis,
+)
+from hyperguider.export._plan import MIN_STEP_S, footholds, require
+
+SPEED = 0.5
+"""Not the default, so a writer that ignores `speed` fails the timing checks."""
+START_NS = 1_700_000_000_000_000_000
+BOX = ((-0.4, 0.7, 0.3), (0.2, 0.2, 0.2), 0.3)
+"""A box beside the start, off the path: the exports must carry it."""
+
+
+@pytest.fixture(scope="module")
+def session():
+    with Session("stairs10", autoplan=False) as s:
+        s.add_obstacle(*BOX)
+        result = s.learn(10)
+        assert result.iterations[-1].reached_goal
+        yield s
+
+
+@pytest.fixture(scope="module")
+def plan(session):
+    return plan_export(session)
+
+
+def _matrix(t, q) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
+    T[:3, 3] = [t.x, t.y, t.z]
+    return T
+
+
+# ---------------------------------------------------------------------- hyperguider-path JSON
+def test_path_json_round_trips_the_plans_states(session, plan, tmp_path):
+    out = session.export(tmp_path / "plan.json", speed=SPEED)
+    doc = read_path_document(out)
+    states = session.snapshot().result.states
+    assert len(doc.states) == len(states) > 10
+    for a, b in zip(doc.states, states, strict=True):
+        np.testing.assert_allclose(a.position, b.position, atol=1e-12)
+        np.testing.assert_allclose(a.rotation, b.rotation, atol=1e-9)
+        np.testing.assert_allclose(a.joints, np.asarray(b.joints).reshape(4, 3), atol=1e-12)
+        np.testing.assert_allclose(a.feet, np.asarray(b.feet).reshape(4, 3), atol=1e-12)
+        assert list(a.on_surface) == list(b.on_surface) and a.swing == b.swing
+    robot = session.robot
+    assert doc.header["format"] == "hyperguider-path" and doc.header["version"] == 1
+    assert doc.header["legs"] == [leg.name for leg in robot.legs]
+    assert doc.header["joint_names"] == [list(leg.joint_names) for leg in robot.legs]
+    np.testing.assert_allclose(doc.times, time_axis(states, SPEED))
+    np.testing.assert_allclose(doc.states[0].position, session.state.start.position)
+    np.testing.assert_allclose(doc.states[-1].position, session.state.goal.position)
+    assert [o["center"] for o in doc.header["obstacles"]] == [list(BOX[0])]
+    raw = json.loads(out.read_text())
+    assert len(raw["global_path"]) == len(session.snapshot().result.global_plan.cells)
+
+
+def test_path_json_reader_refuses_other_documents(tmp_path):
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"format": "something-else"}))
+    with pytest.raises(ExportError, match="not a hyperguider-path"):
+        read_path_document(bad)
+    bad.write_text(json.dumps({"format": "hyperguider-path", "version": 99, "states": []}))
+    with pytest.raises(ExportError, match="version 99"):
+        read_path_document(bad)
+
+
+# ---------------------------------------------------------------------------------- ROS 2 bag
+def _read_bag(path):
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    msgs: dict[str, list] = {}
+    with Reader(path) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        types = {c.topic: c.msgtype for c in reader.connections}
+        for conn, t, raw in reader.messages():
+            msgs.setdefault(conn.topic, []).append((t, ts.deserialize_cdr(raw, conn.msgtype)))
+    return counts, types, msgs
+
+
+@pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
+def test_rosbag_holds_the_plan(plan, tmp_path, storage):
+    out = export_plan(plan, tmp_path / "plan", speed=SPEED, storage=storage, start_ns=START_NS)
+    assert (out / "metadata.yaml").is_file()
+    assert any(p.suffix == (".db3" if storage == "sqlite3" else ".mcap") for p in out.iterdir())
+    counts, types, msgs = _read_bag(out)
+    S = len(plan.states)
+    assert counts["/tf"] == counts["/joint_states"] == S
+    for topic in (
+        "/robot_description",
+        "/global_path",
+        "/local_path",
+        "/joint_trajectory",
+        "/footholds",
+        "/obstacles",
+    ):
+        assert counts[topic] == 1, topic
+    assert types["/global_path"] == types["/local_path"] == "nav_msgs/msg/Path"
+    assert types["/joint_trajectory"] == "trajectory_msgs/msg/JointTrajectory"
+
+    names = [n for leg in plan.robot.legs for n in leg.joint_names]
+    ((_, traj),) = msgs["/joint_trajectory"]
+    assert list(traj.joint_names) == names and len(traj.points) == S
+    np.testing.assert_allclose(traj.points[7].positions, np.ravel(plan.states[7].joints))
+    assert all(m.name == names for _, m in msgs["/joint_states"])
+
+    ((_, local),) = msgs["/local_path"]
+    ((_, glob),) = msgs["/global_path"]
+    assert local.header.frame_id == glob.header.frame_id == FRAME
+    assert len(local.poses) == S and len(glob.poses) == len(plan.global_path)
+    first, last = local.poses[0].pose.position, local.poses[-1].pose.position
+    np.testing.assert_allclose([first.x, first.y, first.z], plan.start.position, atol=1e-9)
+    np.testing.assert_allclose([last.x, last.y, last.z], plan.goal.position, atol=1e-9)
+    g0, g1 = glob.poses[0].pose.position, glob.poses[-1].pose.position
+    half = plan.voxel_size * np.sqrt(3) / 2 + 1e-9
+    assert np.linalg.norm(np.subtract([g0.x, g0.y, g0.z], plan.start.position)) <= half
+    assert np.linalg.norm(np.subtract([g1.x, g1.y, g1.z], plan.goal.position)) <= half
+
+    tf = [m.transforms[0] for _, m in msgs["/tf"]]
+    assert {(t.header.frame_id, t.child_frame_id) for t in tf} == {(FRAME, plan.trunk_frame)}
+    for t, s in ((tf[0], plan.states[0]), (tf[-1], plan.states[-1])):
+        np.testing.assert_allclose(
+            _matrix(t.transform.translation, t.transform.rotation)[:3, :3], s.rotation, atol=1e-9
+        )
+        tr = t.transform.translation
+        np.testing.assert_allclose([tr.x, tr.y, tr.z], s.position, atol=1e-9)
+
+    ((_, obstacles),) = msgs["/obstacles"]
+    boxes = [m for m in obstacles.markers if m.ns == "virtual_boxes"]
+    assert len(boxes) == 1 and boxes[0].type == 1
+    np.testing.assert_allclose([boxes[0].scale.x, boxes[0].scale.y, boxes[0].scale.z], BOX[1])
+    ((_, feet),) = msgs["/footholds"]
+    assert len(feet.poses) == len(footholds(plan.states)) >= 4
+    ((_, urdf),) = msgs["/robot_description"]
+    assert urdf.data == plan.robot.urdf_path.read_text()
+
+
+def test_rosbag_time_axis_follows_the_speed(plan, tmp_path):
+    out = export_plan(plan, tmp_path / "timed.bag", speed=SPEED, start_ns=START_NS)
+    _, _, msgs = _read_bag(out)
+    log_times = np.array([t for t, _ in msgs["/tf"]])
+    stamps = np.array(
+        [
+            m.transforms[0].header.stamp.sec * 10**9 + m.transforms[0].header.stamp.nanosec
+            for _, m in msgs["/tf"]
+        ]
+    )
+    assert np.array_equal(log_times, stamps) and stamps[0] == START_NS
+    assert np.all(np.diff(stamps) > 0)
+    p = np.array([s.position for s in plan.states])
+    step = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    moving = step / SPEED > MIN_STEP_S
+    assert moving.mean() > 0.9
+    np.testing.assert_allclose(np.diff(stamps)[moving] * 1e-9 * SPEED, step[moving], atol=2e-9)
+    ((_, traj),) = msgs["/joint_trajectory"]
+    last = traj.points[-1].time_from_start
+    total = last.sec + last.nanosec * 1e-9
+    assert total == pytest.approx((stamps[-1] - stamps[0]) * 1e-9, abs=1e-8)
+    assert total >= step.sum() / SPEED - 1e-9
+
+
+def test_rosbag_refuses_to_overwrite(plan, tmp_path):
+    (tmp_path / "taken").mkdir()
+    with pytest.raises(ExportError, match="already exists"):
+        export_plan(plan, tmp_path / "taken")
+
+
+# ------------------------------------------------------------------------------ Foxglove MCAP
+def _read_mcap(path):
+    from mcap.reader import make_reader
+    from mcap_protobuf.decoder import DecoderFactory
+
+    msgs: dict[str, list] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        protobuf = DecoderFactory()
+        summary = reader.get_summary()
+        schemas = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
+        counts = {
+            c.topic: summary.statistics.channel_message_counts[c.id]
+            for c in summary.channels.values()
+        }
+        for schema, channel, message in reader.iter_messages():
+            if channel.message_encoding == "json":
+                decoded = json.loads(message.data)
+            else:
+                decoded = protobuf.decoder_for(channel.message_encoding, schema)(message.data)
+            msgs.setdefault(channel.topic, []).append((message.log_time, decoded))
+    return schemas, counts, msgs
+
+
+def test_mcap_plays_the_robot_walking_in_foxglove(session, plan, tmp_path):
+    from hyperguider.export._links import link_tree
+
+    out = session.export(tmp_path / "plan.mcap", speed=SPEED, start_ns=START_NS)
+    schemas, counts, msgs = _read_mcap(out)
+    S = len(plan.states)
+    assert schemas["/scene"] == schemas["/obstacles"] == schemas["/robot"] == "foxglove.SceneUpdate"
+    assert schemas["/weights"] == "foxglove.PointCloud"
+    assert schemas["/global_path"] == schemas["/local_path"] == "foxglove.PosesInFrame"
+    assert schemas["/tf"] == "foxglove.FrameTransforms"
+    assert counts["/tf"] == counts["/joint_states"] == S
+    history = session.snapshot().history
+    assert counts["/hyperguider/iterations"] == len(history) >= 2
+
+    # Every link is in the tree every state, and the tree puts each foot where the plan does.
+    tree = link_tree(plan.robot)
+    tf_times = [t for t, _ in msgs["/tf"]]
+    assert tf_times[0] == START_NS and np.all(np.diff(tf_times) > 0)
+    for k in (0, S // 2, S - 1):
+        tfs = msgs["/tf"][k][1].transforms
+        parent = {t.child_frame_id: t.parent_frame_id for t in tfs}
+        assert parent[tree.root] == FRAME and set(parent) == {tree.root, *tree.links}
+        local = {t.child_frame_id: _matrix(t.translation, t.rotation) for t in tfs}
+
+        def world(frame, local=local, parent=parent):
+            return local[frame] if parent[frame] == FRAME else world(parent[frame]) @ local[frame]
+
+        for i, leg in enumerate(plan.robot.legs):
+            foot = plan.robot.model.frames[leg.foot_frame].name
+            np.testing.assert_allclose(world(foot)[:3, 3], plan.states[k].feet[i], atol=5e-3)
+
+    ((_, local_path),) = msgs["/local_path"]
+    assert local_path.frame_id == FRAME and len(local_path.poses) == S
+    p0, p1 = local_path.poses[0].position, local_path.poses[-1].position
+    np.testing.assert_allclose([p0.x, p0.y, p0.z], plan.start.position, atol=1e-9)
+    np.testing.assert_allclose([p1.x, p1.y, p1.z], plan.goal.position, atol=1e-9)
+    ((_, global_path),) = msgs["/global_path"]
+    assert len(global_path.poses) == len(plan.global_path)
+
+    ((_, cloud),) = msgs["/weights"]
+    assert len(cloud.data) // cloud.point_stride == len(plan.weight_values) > 0
+    assert {f.name for f in cloud.fields} >= {"x", "y", "z", "weight", "red", "alpha"}
+    ((_, robot),) = msgs["/robot"]
+    assert len(robot.entities) >= 5
+    assert all(e.frame_locked and e.frame_id in parent for e in robot.entities)
+    assert all(e.models[0].data[:4] == b"glTF" for e in robot.entities)
+    ((_, obstacles),) = msgs["/obstacles"]
+    assert len(obstacles.entities[0].cubes) == 1
+
+    rows = [m for _, m in msgs["/hyperguider/iterations"]]
+    assert [r["requests"] for r in rows] == [it.requests for it in history]
+    assert [r["index"] for r in rows] == [it.index for it in history]
+
+
+# -------------------------------------------------------------------------- choosing formats
+def test_format_follows_the_extension():
+    assert guess_format("a/run.json") == "json"
+    assert guess_format("run.MCAP") == "mcap"
+    assert guess_format("runs/plan") == guess_format("plan.bag") == "rosbag2"
+    with pytest.raises(ExportError, match="cannot tell"):
+        guess_format("plan.txt")
+
+
+def test_bad_speed_and_missing_extra_are_one_line_errors(plan, tmp_path, monkeypatch):
+    with pytest.raises(ExportError, match="speed"):
+        export_plan(plan, tmp_path / "x.json", speed=0.0)
+    monkeypatch.setitem(sys.modules, "rosbags.rosbag2", None)  # as if rosbags were absent
+    with pytest.raises(ExportError) as err:
+        require("rosbags.rosbag2", "ROS 2 bag")
+    assert "hyperguider[export]" in str(err.value) and "\n" not in str(err.value)
+    with pytest.raises(ExportError, match="hyperguider\\[export\\]"):
+        export_plan(plan, tmp_path / "bag")
+
+
+def test_cli_writes_path_json_and_mcap(tmp_path, capsys):
+    path_file, mcap_file = tmp_path / "path.json", tmp_path / "plan.mcap"
+    code = main(
+        [
+            "plan",
+            "--scene",
+            "stairs10",
+            "--max-iterations",
+            "2",
+            "--path",
+            str(path_file),
+            "--export",
+            str(mcap_file),
+            "--speed",
+            "0.4",
+        ]
+    )
+    assert code in (0, 1)
+    out = capsys.readouterr().out
+    assert f"wrote {path_file}" in out and f"wrote {mcap_file}" in out
+    doc = read_path_document(path_file)
+    assert doc.header["speed"] == 0.4 and len(doc.states) > 10
+    assert doc.header["joint_names"][0][0] == "FL_hip_joint"
+    _, counts, _ = _read_mcap(mcap_file)
+    assert counts["/tf"] == len(doc.states)
+
+
+def test_cli_refuses_a_bad_export_target_before_planning(tmp_path, capsys):
+    (tmp_path / "taken").mkdir()
+    for argv in (
+        ["--export", str(tmp_path / "plan.txt")],
+        ["--export", str(tmp_path / "taken")],
+        ["--export", str(tmp_path / "p.mcap"), "--speed", "-1"],
+    ):
+        t0 = time.perf_counter()
+        assert main(["plan", "--scene", "stairs10", *argv]) == 2
+        assert time.perf_counter() - t0 < 1.0  # no maps were built, nothing was planned
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("hyperguider: error:") and "\n" not in err
