@@ -326,3 +326,18 @@ def test_cli_refuses_a_bad_export_target_before_planning(tmp_path, capsys):
         assert time.perf_counter() - t0 < 1.0  # no maps were built, nothing was planned
         err = capsys.readouterr().err.strip()
         assert err.startswith("hyperguider: error:") and "\n" not in err
+
+
+def test_the_documented_foxglove_layout_is_the_generated_one():
+    from pathlib import Path
+
+    from hyperguider.export.foxglove_layout import foxglove_layout
+
+    doc = Path(__file__).resolve().parents[1] / "docs" / "foxglove-layout.json"
+    layout = foxglove_layout()
+    assert json.loads(doc.read_text()) == layout, "regenerate docs/foxglove-layout.json"
+    text = json.dumps(layout)
+    from hyperguider.export.foxglove_mcap import CHANNELS
+
+    for topic in ("/scene", "/robot", "/weights", "/local_path", "/hyperguider/iterations"):
+        assert topic in CHANNELS and f'"{topic}' in text

@@ -141,6 +141,8 @@ def _footholds_update(fm, plan: PlanExport, t0: int):
 
 def _robot_update(fm, plan: PlanExport, links, t0: int):
     """One entity per link that has visual meshes, frame-locked to the link's frame."""
+    import trimesh
+
     from ..robot.visuals import link_meshes
 
     entities = []
@@ -148,8 +150,9 @@ def _robot_update(fm, plan: PlanExport, links, t0: int):
         if link not in links:
             continue
         mesh = mesh.copy()
-        if getattr(mesh.visual, "kind", None) == "texture":
-            mesh.visual = mesh.visual.to_color()
+        # glTF carries vertex colours: textures and face colours become per-vertex colours.
+        visual = mesh.visual.to_color() if mesh.visual.kind == "texture" else mesh.visual
+        mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=visual.vertex_colors)
         entities.append(
             fm.SceneEntity(
                 timestamp=_ts(fm, t0),
