@@ -218,6 +218,7 @@ def test_save_load_and_exports(app):
     doc = json.loads(app.export_path().read_text())
     assert len(doc["states"]) == len(app.session.snapshot().result.states)
     assert np.asarray(doc["states"][0]["joints"]).shape == (4, 3)
+    assert app.export_path(suffix=".mcap").read_bytes()[:8] == b"\x89MCAP0\r\n"
     assert "<html" in app.export_html().read_text().lower()
 
 
