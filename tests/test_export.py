@@ -4,6 +4,7 @@ for a learned stairs10 plan and read back with the libraries a user would read t
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import sys
 import time
@@ -65,6 +66,12 @@ def test_path_json_round_trips_the_plans_states(session, plan, tmp_path):
         np.testing.assert_allclose(a.joints, np.asarray(b.joints).reshape(4, 3), atol=1e-12)
         np.testing.assert_allclose(a.feet, np.asarray(b.feet).reshape(4, 3), atol=1e-12)
         assert list(a.on_surface) == list(b.on_surface) and a.swing == b.swing
+        if b.touchdown is None:
+            assert a.touchdown is None
+        else:
+            np.testing.assert_allclose(a.touchdown, b.touchdown, atol=1e-12)
+            assert a.touchdown_on == b.touchdown_on
+    assert any(s.touchdown is not None for s in states)
     robot = session.robot
     assert doc.header["format"] == "hyperguider-path" and doc.header["version"] == 1
     assert doc.header["legs"] == [leg.name for leg in robot.legs]
@@ -253,8 +260,8 @@ def test_mcap_plays_the_robot_walking_in_foxglove(session, plan, tmp_path):
     assert len(global_path.poses) == len(plan.global_path)
 
     ((_, cloud),) = msgs["/weights"]
-    assert len(cloud.data) // cloud.point_stride == len(plan.weight_values) > 0
-    assert {f.name for f in cloud.fields} >= {"x", "y", "z", "weight", "red", "alpha"}
+    assert len(cloud.data) // cloud.point_stride == len(plan.weight_values)
+    assert cloud.frame_id == FRAME
     ((_, robot),) = msgs["/robot"]
     assert len(robot.entities) >= 5
     assert all(e.frame_locked and e.frame_id in parent for e in robot.entities)
@@ -265,6 +272,28 @@ def test_mcap_plays_the_robot_walking_in_foxglove(session, plan, tmp_path):
     rows = [m for _, m in msgs["/hyperguider/iterations"]]
     assert [r["requests"] for r in rows] == [it.requests for it in history]
     assert [r["index"] for r in rows] == [it.index for it in history]
+
+
+def test_mcap_weights_are_a_coloured_point_cloud(plan, tmp_path):
+    # stairs10 may converge without learning a weight: give the plan some to draw.
+    pts = np.array([[0.1, 0.2, 0.3], [1.0, 0.0, 0.5], [2.0, -0.1, 0.9]])
+    vals = np.array([0.5, 2.0, 4.0])
+    weighted = dataclasses.replace(plan, weight_points=pts, weight_values=vals)
+    _, _, msgs = _read_mcap(export_plan(weighted, tmp_path / "w.mcap", start_ns=START_NS))
+    ((_, cloud),) = msgs["/weights"]
+    offsets = {f.name: f.offset for f in cloud.fields}
+    assert set(offsets) == {"x", "y", "z", "weight", "red", "green", "blue", "alpha"}
+    raw = np.frombuffer(cloud.data, np.uint8).reshape(-1, cloud.point_stride)
+
+    def field(name, dtype):
+        o = offsets[name]
+        return raw[:, o : o + np.dtype(dtype).itemsize].copy().view(dtype).ravel()
+
+    xyz = np.column_stack([field(n, "<f4") for n in "xyz"])
+    np.testing.assert_allclose(xyz, pts, atol=1e-6)
+    np.testing.assert_allclose(field("weight", "<f4"), vals, rtol=1e-6)
+    red, blue = field("red", "u1"), field("blue", "u1")
+    assert red[2] > red[0] and blue[2] < blue[0]  # the largest weight is the reddest
 
 
 # -------------------------------------------------------------------------- choosing formats

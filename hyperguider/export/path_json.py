@@ -43,6 +43,8 @@ def path_document(plan: PlanExport, speed: float = DEFAULT_SPEED) -> dict:
             "feet": _floats(np.asarray(s.feet).reshape(4, 3)),
             "on_surface": [bool(v) for v in np.asarray(s.on_surface).reshape(4)],
             "swing": int(s.swing),
+            "touchdown": (None if getattr(s, "touchdown", None) is None else _floats(s.touchdown)),
+            "touchdown_on": bool(getattr(s, "touchdown_on", False)),
             "time_s": float(t),
         }
         for s, t in zip(plan.states, times, strict=True)
@@ -94,6 +96,17 @@ class PathDocument:
     """(N, 3) world points."""
 
 
+def _touchdown(state: dict) -> dict:
+    """The swing foot's landing point, when the document has one (fields since issue 8)."""
+    t = state.get("touchdown")
+    if t is None:
+        return {}
+    return {
+        "touchdown": np.asarray(t, dtype=float).reshape(3),
+        "touchdown_on": bool(state.get("touchdown_on", False)),
+    }
+
+
 def read_path_document(path: str | os.PathLike[str]) -> PathDocument:
     """Read and check a `hyperguider-path` file; ExportError names the file and the problem."""
     p = Path(path)
@@ -122,6 +135,7 @@ def read_path_document(path: str | os.PathLike[str]) -> PathDocument:
                     feet=feet,
                     on_surface=np.asarray(s.get("on_surface", [True] * 4), dtype=bool),
                     swing=int(s.get("swing", -1)),
+                    **_touchdown(s),
                 )
             )
             times.append(float(s.get("time_s", np.nan)))
