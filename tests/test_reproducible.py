@@ -1,5 +1,7 @@
 """Reproducible learning (issue 8): the same script of edits and commands ends with the same
-weights and path whatever the load, here simulated by delaying the planner thread."""
+weights and path whatever the load. The script runs twice, at the two extremes of timing:
+once every background plan has finished before the next `learn()`, once no background plan
+computes anything before the `learn()` that follows it."""
 
 from __future__ import annotations
 
@@ -11,27 +13,28 @@ import pytest
 
 from hyperguider import Session
 from hyperguider.scene import load_scene
-from hyperguider.session import JobKind, pipeline
+from hyperguider.session import JobKind, pipeline, scheduler
 
 SCENE = load_scene("stairs10")
+BOX_ON_PATH = ((1.35, 0.0, 0.6), (0.2, 0.2, 0.2))
+"""A 0.2 m box on the 5th tread: the local planner learns around it (several requests)."""
 
 
 def _script(session: Session) -> dict:
     """Edits that each start a background plan, then learning, as an operator would."""
     out = {}
-    session.learn(10)
-    session.add_obstacle((1.0, 0.25, 0.45), (0.3, 0.3, 0.3))
+    out["first"] = session.learn(10).iterations
+    session.add_obstacle(*BOX_ON_PATH)
     out["box"] = session.learn(10).iterations
     goal = session.state.goal
-    session.set_goal((goal.position[0], goal.position[1] + 0.2, goal.position[2]))
-    time.sleep(1.0)  # undelayed, the background plan finishes here; delayed, it does not
+    session.set_goal((goal.position[0], goal.position[1] + 0.3, goal.position[2]))
     out["goal"] = session.learn(10).iterations
     session.add_obstacle((0.2, -0.5, 0.15), (0.2, 0.2, 0.2))
     session.set_start(session.state.start.position)  # a no-op edit
     session.undo()
     session.redo()
     out["redo"] = session.learn(3).iterations
-    assert session.wait(120)
+    assert session.wait(300)
     snap = session.snapshot()
     out["weights"] = (snap.position_weights, snap.action_weights)
     out["path"] = np.array([s.position for s in snap.result.states])
@@ -39,16 +42,44 @@ def _script(session: Session) -> dict:
     return out
 
 
-def _delayed(monkeypatch, seconds: float) -> None:
-    """Background plans start `seconds` late, as on a machine under heavy load."""
+def _plans_finish_first(monkeypatch) -> None:
+    """`learn()` is asked only once the planner is idle: every background plan finished."""
+    learn = Session.learn
+
+    def after_plans(self, *args, **kwargs):
+        assert self.wait(300)
+        return learn(self, *args, **kwargs)
+
+    monkeypatch.setattr(Session, "learn", after_plans)
+
+
+def _learn_comes_first(monkeypatch) -> None:
+    """A background plan computes nothing until the next `learn()` was asked for (or it was
+    cancelled): the planner thread of a machine under heavy load."""
+    calls = [0]
+    cond = threading.Condition()
+    learn = scheduler.Scheduler.learn
+
+    def counted(self, n):
+        ticket = learn(self, n)
+        with cond:
+            calls[0] += 1
+            cond.notify_all()
+        return ticket
+
     run = pipeline.Pipeline.run
 
-    def slow(self, job, *args, **kwargs):
+    def held(self, job, *args, **kwargs):
         if job.kind is JobKind.PLAN:
-            time.sleep(seconds)
+            with cond:
+                seen = calls[0]
+                deadline = time.monotonic() + 30
+                while calls[0] == seen and not job.cancel[0] and time.monotonic() < deadline:
+                    cond.wait(0.05)
         return run(self, job, *args, **kwargs)
 
-    monkeypatch.setattr(pipeline.Pipeline, "run", slow)
+    monkeypatch.setattr(scheduler.Scheduler, "learn", counted)
+    monkeypatch.setattr(pipeline.Pipeline, "run", held)
 
 
 def _same_rows(a, b) -> None:
@@ -65,26 +96,29 @@ def _same_rows(a, b) -> None:
 
 
 @pytest.mark.slow
-def test_same_weights_and_path_with_a_delayed_planner_thread(monkeypatch):
-    with Session(SCENE) as s:
-        fast = _script(s)
-    _delayed(monkeypatch, 2.0)
-    with Session(SCENE) as s:
-        slow = _script(s)
-    for key in ("box", "goal", "redo"):
-        _same_rows(fast[key], slow[key])
-    for mine, theirs in zip(fast["weights"], slow["weights"], strict=True):
+def test_same_weights_and_path_whether_background_plans_finish_first_or_not():
+    runs = []
+    for arrange in (_plans_finish_first, _learn_comes_first):
+        with pytest.MonkeyPatch.context() as mp:
+            arrange(mp)
+            with Session(SCENE) as s:
+                runs.append(_script(s))
+    early, late = runs
+    for key in ("first", "box", "goal", "redo"):
+        _same_rows(early[key], late[key])
+    assert early["box"][0].requests > 1  # the box made the script learn
+    for mine, theirs in zip(early["weights"], late["weights"], strict=True):
         assert np.array_equal(mine[0], theirs[0]) and np.array_equal(mine[1], theirs[1])
-    assert len(fast["weights"][0][0]) > 0  # the script did learn something
-    assert np.array_equal(fast["path"], slow["path"])
-    assert np.array_equal(fast["joints"], slow["joints"])
+    assert len(early["weights"][0][0]) > 0
+    assert np.array_equal(early["path"], late["path"])
+    assert np.array_equal(early["joints"], late["joints"])
 
 
 def test_background_plans_never_commit_weights():
     with Session(SCENE) as s:
-        assert s.wait(60) and s.result is not None
-        s.add_obstacle((1.0, 0.25, 0.45), (0.3, 0.3, 0.3))
-        assert s.wait(60) and s.result is not None
+        assert s.wait(300) and s.result is not None
+        s.add_obstacle(*BOX_ON_PATH)
+        assert s.wait(300) and s.result is not None
         assert s.result.stats.requests > 1  # it did learn inside the iteration ...
         assert len(s.position_weights) == 0  # ... but committed nothing
         first = s.learn(1).iterations[0]
@@ -100,16 +134,16 @@ def test_a_cancelled_iteration_leaves_no_weights(monkeypatch):
 
     def held(self, job, *args, **kwargs):
         started.set()
-        release.wait(30)
+        release.wait(60)
         return run(self, job, *args, **kwargs)
 
     with Session(SCENE, autoplan=False) as s:
-        s.add_obstacle((1.0, 0.25, 0.45), (0.3, 0.3, 0.3))
+        s.add_obstacle(*BOX_ON_PATH)
         monkeypatch.setattr(pipeline.Pipeline, "run", held)
         s.learn(5, wait=False)
-        assert started.wait(30)
+        assert started.wait(60)
         s.plan()  # replaces the learning run while its first iteration is under way
         release.set()
-        assert s.wait(60)
+        assert s.wait(300)
         assert len(s.position_weights) == 0 and len(s.action_weights) == 0
         assert s.result is not None and s.snapshot().history[-1].requests > 1
