@@ -97,3 +97,30 @@ fill = false
         _assert_walkable(s, result)
         # The feet stood on the platform's downward-facing triangles at the end.
         assert np.allclose(s.result.states[-1].feet[:, 2], 0.1 + s.robot.sole_offset, atol=1e-6)
+
+
+def test_exported_path_document_passes_the_validator(tmp_path):
+    """`hyperguider plan --path` writes the states; the validator replays the file itself
+    (legs in the document's order, joints by the document's joint names), with the operator's
+    box as a solid box in its own copy of the scene."""
+    import json
+
+    from hyperguider.cli import main
+    from hyperguider.robot import urdf_path
+    from hyperguider.scene import load_scene
+
+    out = tmp_path / "path.json"
+    rc = main(["plan", "--scene", "stairs10", "--obstacle=-0.5,0.3,0.15,0.3,0.3,0.3",
+               "--path", str(out)])  # fmt: skip
+    assert rc in (0, None)
+    doc = json.loads(out.read_text())
+    assert doc["format"] == "hyperguider-path" and doc["legs"] == ["FL", "FR", "RL", "RR"]
+    mesh = load_scene("stairs10").combined_mesh()
+    boxes = [(b["center"], b["size"], b.get("yaw", 0.0)) for b in doc["obstacles"]]
+    assert len(boxes) == 1
+    v = PathValidator(
+        str(urdf_path(doc["robot"])), [str(package_share_dir())], mesh.vertices, mesh.faces, boxes
+    )
+    report = v.check(doc["states"], doc["joint_names"])
+    assert len(report.states) == len(doc["states"]) > 100
+    assert not report.failures and report.min_support >= 3
