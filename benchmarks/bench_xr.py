@@ -7,7 +7,7 @@ event) measured on the same session in the same run.
     python benchmarks/bench_xr.py [--scenes stairs10 cluttered] [--voxel-size 0.05] [--edits 50]
         [--shots DIR]   # also write table-top and walk-in screenshots (docs/img)
 
-Needs /usr/bin/chromium and web/node_modules (`cd web && npm ci`; done for you when missing).
+Needs a Chromium (as hyperguider.browser finds one) and web/node_modules (`cd web && npm ci`; done for you when missing).
 """
 
 from __future__ import annotations
@@ -27,7 +27,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from _xr_page import frames, open_xr, wait_js  # noqa: E402
 
 from hyperguider.app import free_port  # noqa: E402
-from hyperguider.app._export import CHROMIUM_ARGS, chromium_path  # noqa: E402
+from hyperguider.app._export import CHROMIUM_ARGS  # noqa: E402
+from hyperguider.browser import render_ready  # noqa: E402
 from hyperguider.session import GlobalPathReady, Session  # noqa: E402
 from hyperguider.xr import XRBridge  # noqa: E402
 
@@ -148,9 +149,7 @@ def main() -> None:
         args.shots.mkdir(parents=True, exist_ok=True)
     from playwright.sync_api import sync_playwright
 
-    exe = chromium_path()
-    if exe is None:
-        raise SystemExit("needs Chromium at /usr/bin/chromium")
+    exe = render_ready()
     rows = []
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)

@@ -16,7 +16,8 @@ from _app_scenes import tiny_scene
 from _xr_page import aim, button, frames, open_xr, point_and_click, set_controller, wait_js
 
 from hyperguider.app import OperatorApp, free_port
-from hyperguider.app._export import CHROMIUM_ARGS, chromium_path
+from hyperguider.app._export import CHROMIUM_ARGS
+from hyperguider.browser import BrowserNotFound, render_ready
 from hyperguider.session import LearningFinished, Session
 from hyperguider.xr import XRBridge
 
@@ -27,13 +28,14 @@ HEAD = np.array([0.0, 1.6, 0.0])
 
 @pytest.fixture(scope="module")
 def browser():
-    exe = chromium_path()
-    if exe is None:
-        msg = "no Chromium at /usr/bin/chromium (apt-get install -y chromium)"
+    try:
+        exe = render_ready()
+    except BrowserNotFound as exc:
         if os.environ.get("CI"):
-            pytest.fail(msg)
-        pytest.skip(msg)
-    sync_api = pytest.importorskip("playwright.sync_api")
+            pytest.fail(str(exc))
+        pytest.skip(str(exc))
+    from playwright import sync_api
+
     with sync_api.sync_playwright() as pw:
         b = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
         yield b

@@ -1,26 +1,23 @@
 """Render and export: PNG screenshots through a browser's renderer, the offline HTML snapshot,
-the local path as JSON, a good default camera, and headless Chromium (Playwright) for
+a good default camera, and headless Chromium (Playwright) for
 `render_png` and the browser tests."""
 
 from __future__ import annotations
 
 import contextlib
-import dataclasses
-import json
 import logging
 import math
-import shutil
 import time
 from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
+from ..browser import BrowserNotFound, find_chromium, render_ready
 from ..errors import HyperGuiderError
 
 log = logging.getLogger(__name__)
 
-CHROMIUM = "/usr/bin/chromium"
 CAMERA_FOV = math.radians(50.0)
 """Vertical field of view the app gives its cameras."""
 CHROMIUM_ARGS = [
@@ -40,22 +37,21 @@ class RenderError(HyperGuiderError):
 
 
 def chromium_path() -> str | None:
-    """Debian's Chromium, or one on PATH; None when there is none."""
-    if Path(CHROMIUM).exists():
-        return CHROMIUM
-    return shutil.which("chromium") or shutil.which("chromium-browser")
+    """The Chromium `hyperguider.browser.find_chromium` finds; None when there is none."""
+    try:
+        return find_chromium()
+    except BrowserNotFound:
+        return None
 
 
 @contextlib.contextmanager
 def browser_page(url: str, width: int, height: int) -> Iterator[object]:
     """A headless Chromium page (Playwright) open at `url` with a width x height viewport."""
-    exe = chromium_path()
-    if exe is None:
-        raise RenderError(f"no Chromium at {CHROMIUM} (apt-get install chromium)")
     try:
-        from playwright.sync_api import sync_playwright
-    except ImportError as exc:
-        raise RenderError("playwright is not installed (pip install playwright)") from exc
+        exe = render_ready()
+    except BrowserNotFound as exc:
+        raise RenderError(str(exc)) from None
+    from playwright.sync_api import sync_playwright
     with sync_playwright() as pw:
         browser = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
         try:
@@ -147,47 +143,3 @@ def wait_for_client(server, timeout: float = 30.0, known=()) -> object:
             return client
         time.sleep(0.05)
     raise RenderError(f"no browser connected within {timeout:.0f} s")
-
-
-def path_document(session, snapshot) -> dict:
-    """The latest local path as plain JSON: trunk poses and joint angles per state."""
-    import viser.transforms as vtf
-
-    result = snapshot.result
-    if result is None:
-        raise RenderError("no completed plan to export yet")
-    robot = session.robot
-    states = []
-    for s in result.states:
-        states.append(
-            {
-                "position": [float(v) for v in s.position],
-                "wxyz": [float(v) for v in vtf.SO3.from_matrix(np.asarray(s.rotation)).wxyz],
-                "joints": np.asarray(s.joints, dtype=float).reshape(4, 3).tolist(),
-                "feet": np.asarray(s.feet, dtype=float).reshape(4, 3).tolist(),
-            }
-        )
-    plan = result.global_plan
-    return {
-        "format": "hyperguider-path",
-        "version": 1,
-        "scene": session.scene.name,
-        "robot": robot.name,
-        "edit_version": result.version,
-        "legs": [leg.name for leg in robot.legs],
-        "joint_names": [list(leg.joint_names) for leg in robot.legs],
-        "states": states,
-        "global_path": (
-            session.world.spec.index_to_world(np.asarray(plan.cells)).tolist()
-            if plan is not None
-            else []
-        ),
-        "stats": dataclasses.asdict(result.stats),
-    }
-
-
-def write_json(doc: dict, out: Path) -> Path:
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps(doc, indent=1))
-    return out
