@@ -7,7 +7,8 @@ event) measured on the same session in the same run.
     python benchmarks/bench_xr.py [--scenes stairs10 cluttered] [--voxel-size 0.05] [--edits 50]
         [--shots DIR]   # also write table-top and walk-in screenshots (docs/img)
 
-Needs a Chromium (as hyperguider.browser finds one) and web/node_modules (`cd web && npm ci`; done for you when missing).
+Needs a Chromium (as hyperguider.browser finds one) and web/node_modules (`cd web && npm ci`;
+done for you when missing).
 """
 
 from __future__ import annotations
