@@ -13,7 +13,8 @@ import threading
 import numpy as np
 import trimesh
 
-from ..app._robot_layer import joint_permutation, load_urdf, simplify_for_display
+from ..app._robot_layer import joint_permutation
+from ..robot.visuals import load_urdf, simplify_for_display
 
 XR_CELL = 0.008
 """Vertex-clustering cell (m) for the headset's robot meshes."""
@@ -34,7 +35,7 @@ class RobotMeshes:
 
     def __init__(self, robot) -> None:
         self.robot = robot
-        self.urdf, self._lock = load_urdf(robot.name)
+        self.urdf, self._lock = load_urdf(robot.urdf_path)
         urdf = self.urdf
         parent_joint = {j.child: j for j in urdf.robot.joints}
 
@@ -109,10 +110,10 @@ class RobotMeshes:
 def robot_meshes(robot) -> RobotMeshes:
     """The cached RobotMeshes of `robot` (built in ≈0.5 s after the URDF's first load)."""
     with _CACHE_LOCK:
-        cached = _CACHE.get(robot.name)
+        cached = _CACHE.get(str(robot.urdf_path))
         if cached is not None and cached.robot is robot:
             return cached
     meshes = RobotMeshes(robot)
     with _CACHE_LOCK:
-        _CACHE[robot.name] = meshes
+        _CACHE[str(robot.urdf_path)] = meshes
     return meshes
