@@ -81,8 +81,12 @@ def serve(
     export_dir: Path = Path("hyperguider-exports"),
     open_browser: bool = False,
     autosave: Path | None = None,
+    xr_port: int | None = None,
+    token: str | None = None,
+    tls: tuple[str, str] | None = None,
 ) -> None:
-    """Run the operator app until Ctrl-C; prints the URL.
+    """Run the operator app and the XR bridge (docs/xr.md: on `xr_port`, default the desktop
+    port + 1; `token`, `tls` = (cert, key)) until Ctrl-C; prints both URLs.
 
     The session is built (or resumed from `session_file`, which brings its own scene, robot
     and voxel size, see docs/sessions.md) before the server starts, so a bad scene or robot
@@ -121,13 +125,19 @@ def serve(
     except BaseException:
         session.close()
         raise
+    xr = None
     try:
         if port and app.server.get_port() != port:
             raise InputError(f"port {port} on {host} was taken while the session loaded")
+        from ..xr import XRBridge
+
+        xr_port = app.server.get_port() + 1 if xr_port is None else xr_port
+        xr = XRBridge(lambda: app.session, host=host, port=xr_port, token=token, tls=tls)
         print(
             f"HyperGuider: {app.session.scene.name} with {app.session.robot.name} at {app.url}",
             flush=True,
         )
+        print(f"XR: {xr.url}", flush=True)
         if resume is not None:
             print(f"resumed {resume}; autosaving to it", flush=True)
         elif session_file is not None:
@@ -141,6 +151,8 @@ def serve(
     except KeyboardInterrupt:
         pass
     finally:
+        if xr is not None:
+            xr.close()
         app.close()
 
 
