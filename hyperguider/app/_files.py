@@ -82,13 +82,10 @@ class SaveAndExport:
         self._offer(client, path)
         return path
 
-    def export_path(self, client: viser.ClientHandle | None = None) -> Path:
-        """The local path on show as a `hyperguider-path` JSON document."""
+    def export_path(self, client: viser.ClientHandle | None = None, suffix: str = ".json") -> Path:
+        """The latest plan into export_dir: .json (`hyperguider-path`) or .mcap (Foxglove)."""
         session = self.session
-        doc = _export.path_document(session, session.snapshot())
-        path = _export.write_json(
-            doc, self.export_dir / f"path-{session.scene.name}-{_stamp()}.json"
-        )
+        path = session.export(self.export_dir / f"path-{session.scene.name}-{_stamp()}{suffix}")
         self._offer(client, path)
         return path
 
