@@ -316,7 +316,7 @@ def test_cancel_flag_set_from_another_thread_stops_a_running_search():
 
 
 def test_the_project_weight_maps_are_accepted():
-    weights = pytest.importorskip("hyperguider.mapping.weights")
+    from hyperguider.mapping import weights
     rng = np.random.default_rng(11)
     traversable = rng.random((12, 9, 5)) < 0.75
     cells = np.argwhere(traversable)

@@ -282,6 +282,4 @@ def terrain_prior(
         raise SceneError(f"terrain id {ids.max()} has no cost (costs has {len(costs)} entries)")
     w = costs[ids]
     keep = w > 0
-    prior = PositionWeights()
-    prior._data = dict(zip(map(tuple, cells[keep].tolist()), w[keep].tolist(), strict=True))
-    return prior
+    return PositionWeights.from_arrays(cells[keep], w[keep])
