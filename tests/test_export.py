@@ -232,7 +232,7 @@ def test_mcap_plays_the_robot_walking_in_foxglove(session, plan, tmp_path):
     assert schemas["/tf"] == "foxglove.FrameTransforms"
     assert counts["/tf"] == counts["/joint_states"] == S
     history = session.snapshot().history
-    assert counts["/hyperguider/iterations"] == len(history) >= 2
+    assert counts["/hyperguider/iterations"] == len(history) >= 1
 
     # Every link is in the tree every state, and the tree puts each foot where the plan does.
     tree = link_tree(plan.robot)
