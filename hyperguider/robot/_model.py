@@ -264,7 +264,9 @@ class Quadruped:
         """z of the trunk's bottom in the trunk frame (negative: below the origin)."""
         self.max_step_height = max_step(self, h_nom)
         """Estimated highest step (m) a swing foot can be put on from the standing pose."""
-        self.step_rise = float(min(0.6 * self.max_step_height, 0.5 * h_nom))
+        # 60 % of the highest lift, or 0.3 standing heights for long-legged robots whose body
+        # spans two stair treads (hyq), never above half the standing height.
+        self.step_rise = float(min(max(0.6 * self.max_step_height, 0.3 * h_nom), 0.5 * h_nom))
         """Terrain up to this height (m) above the ground under the trunk is something the
         feet step onto (stairs); anything higher within the body envelope is an obstacle."""
         pin.forwardKinematics(model, data, q_id)
