@@ -63,8 +63,10 @@ class LocalPlannerParams:
     """A new foothold lands this far ahead of the nominal one along the direction of travel."""
     swing_clearance: float = 0.04
     """Apex of a swing above the highest ground between lift-off and touch-down (m)."""
-    swing_samples: int = 5
-    """Points checked along each swing (IK and collisions)."""
+    swing_samples: int = 3
+    """Points checked along each swing (IK and collisions), besides the apex the state shows;
+    at 3 the first is past the straight lift over the old foothold (free: the foot stood
+    there)."""
     foothold_shifts: tuple[float, ...] = (0.0, -0.04, 0.04, -0.08)
     """Candidate shifts of a foothold along the heading, tried in order until one is flat."""
     edge_margin: float = 0.03
