@@ -5,12 +5,14 @@ from hyperguider.scene._load import list_scenes as list_scenes
 from hyperguider.scene._load import load_scene as load_scene
 from hyperguider.scene._load import scene_from_dict as scene_from_dict
 from hyperguider.scene._model import DEFAULT_TERRAINS as DEFAULT_TERRAINS
+from hyperguider.scene._model import OperatorBox as OperatorBox
 from hyperguider.scene._model import Scene as Scene
 from hyperguider.scene._model import SceneMesh as SceneMesh
 from hyperguider.scene._model import Terrain as Terrain
 
 __all__ = [
     "DEFAULT_TERRAINS",
+    "OperatorBox",
     "Scene",
     "SceneMesh",
     "Terrain",

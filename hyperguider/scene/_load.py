@@ -16,7 +16,7 @@ import trimesh
 from hyperguider.errors import SceneError
 from hyperguider.pose import Pose
 from hyperguider.scene import _primitives as prim
-from hyperguider.scene._model import DEFAULT_TERRAINS, Scene, SceneMesh, Terrain
+from hyperguider.scene._model import DEFAULT_TERRAINS, OperatorBox, Scene, SceneMesh, Terrain
 from hyperguider.scene._schema import Context, validate
 
 _NEW_TERRAIN_COLOR = (128, 128, 128)
@@ -179,6 +179,15 @@ def scene_from_dict(data: dict, *, source: str, base_dir: Path | None) -> Scene:
         goal=_pose(meta["goal"]),
         meshes=meshes,
         terrains=terrains,
+        operator_boxes=[
+            OperatorBox(
+                e["name"] or f"operator_box[{i}]",
+                e["center"],
+                e["size"],
+                math.radians(e["yaw_deg"]),
+            )
+            for i, e in enumerate(v["operator_box"])
+        ],
     )
     bounds = scene.bounds()
     for key in ("start", "goal"):

@@ -67,6 +67,17 @@ class SceneMesh:
     surfaces or open meshes (voxelize the surface only)."""
 
 
+@dataclass(frozen=True)
+class OperatorBox:
+    """A virtual obstacle box a scene file scripts for the guided experiment."""
+
+    name: str
+    center: tuple[float, float, float]
+    size: tuple[float, float, float]
+    yaw: float
+    """Radians about world z."""
+
+
 @dataclass
 class Scene:
     """A loaded scene: geometry, terrain classes and the defaults a session starts with."""
@@ -89,6 +100,8 @@ class Scene:
     """All geometry, world frame."""
     terrains: dict[str, Terrain] = field(default_factory=lambda: dict(DEFAULT_TERRAINS))
     """Terrain classes by name; insertion order defines terrain ids (see terrain_names)."""
+    operator_boxes: list[OperatorBox] = field(default_factory=list)
+    """The scripted operator's virtual obstacles for guided experiments (`[[operator_box]]`)."""
 
     def bounds(self) -> np.ndarray:
         """Axis-aligned bounds of all geometry, [[xmin, ymin, zmin], [xmax, ymax, zmax]]."""

@@ -301,6 +301,15 @@ GAP = {
     "terrain": Field("str", None, doc="terrain of the floor; default: the ground's"),
 }
 
+OPERATOR_BOX = {
+    "name": Field("str", None, doc="label in reports"),
+    "center": Field("vec3", doc="box centre [x, y, z], metres"),
+    "size": Field("scale", REQUIRED, "length", doc="[sx, sy, sz] or a scalar, metres"),
+    "yaw_deg": Field("float", 0.0, doc="rotation about z, degrees"),
+}
+"""A virtual obstacle the scripted operator of `hyperguider experiment guided` places; not
+scene geometry (the planner sees it only when an experiment or the operator adds it)."""
+
 TOP = {
     "scene": Field("table", fields=SCENE),
     "terrains": Field("map", {}, fields=TERRAIN),
@@ -310,6 +319,7 @@ TOP = {
     "ramp": Field("tables", [], fields=RAMP),
     "rubble": Field("tables", [], fields=RUBBLE),
     "gap": Field("tables", [], fields=GAP),
+    "operator_box": Field("tables", [], fields=OPERATOR_BOX),
 }
 """Every top-level key of a scene file."""
 

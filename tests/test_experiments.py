@@ -1,0 +1,232 @@
+"""Experiments: a small study on the local pool and on a local Ray gives the same non-timing
+figures, --resume skips finished trials, crashed / dead / hung trials are recorded and the
+batch goes on, and the CLI writes report folders (guided from the scene's scripted boxes)."""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hyperguider.cli import main
+from hyperguider.experiments import (
+    LocalExecutor,
+    RayExecutor,
+    RunOptions,
+    TrialSpec,
+    non_timing,
+    study,
+    sweep,
+)
+from hyperguider.experiments.operators import bootstrap_ci, draw_boxes, weight_clusters
+from hyperguider.scene import load_scene
+
+# A low block in the straight way: the global planner thinks go1 can walk over it, the local
+# planner learns otherwise (weights around the block), and a box over it sends the path round.
+TINY = """
+[scene]
+name = "block"
+voxel_size = 0.05
+robot = "go1"
+
+[scene.ground]
+min = [-1.0, -1.2]
+max = [2.6, 1.2]
+
+[scene.start]
+position = [-0.6, 0.0, 0.28]
+
+[scene.goal]
+position = [2.2, 0.0, 0.28]
+
+[[box]]
+name = "block"
+center = [0.8, 0.0, 0.1]
+size = [0.3, 0.5, 0.2]
+
+[[operator_box]]
+name = "over-the-block"
+center = [0.8, 0.0, 0.3]
+size = [0.7, 0.9, 0.6]
+yaw_deg = 10
+"""
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory) -> str:
+    path = tmp_path_factory.mktemp("scenes") / "tiny.toml"
+    path.write_text(TINY)
+    return str(path)
+
+
+def _opts(out: Path, **kw) -> RunOptions:
+    # Requests per iteration capped so that every trial stays a few seconds long.
+    base = dict(
+        out=out,
+        workers=2,
+        quiet=True,
+        shots=False,
+        max_iterations=2,
+        timeout_s=300,
+        params={"max_requests": 30},
+    )
+    return RunOptions(**{**base, **kw})
+
+
+def _results(folder: Path) -> dict:
+    return json.loads((folder / "results.json").read_text())
+
+
+def _by_name(doc: dict) -> dict[str, dict]:
+    return {t["name"]: t for t in doc["trials"]}
+
+
+def test_study_local_resume_and_ray_agree(tiny, tmp_path):
+    local = study(tiny, None, None, 4, 3, _opts(tmp_path / "local"))
+    doc = _results(local)
+    trials = _by_name(doc)
+    assert set(trials) == {"autonomous", "operator-01", "operator-02", "operator-03", "operator-04"}
+    assert all(t["status"] == "ok" for t in trials.values()), doc["notes"]
+    auto = trials["autonomous"]["result"]
+    assert auto["position_weights"] > 0
+    for k in range(1, 5):
+        boxes = trials[f"operator-0{k}"]["result"]["spec"]["boxes"]
+        assert 1 <= len(boxes) <= 3
+    assert doc["summary"]["figures"]["requests"]["guided"]["n"] == doc["summary"]["reached"]
+    assert (local / "study.png").stat().st_size > 0
+    assert "Fig. 9" in (local / "report.md").read_text()
+
+    # --resume: every trial is in the log, so none runs again and the figures stay.
+    log = local / "trials.jsonl"
+    lines = log.read_text().count("\n")
+    study(tiny, None, None, 4, 3, _opts(tmp_path / "local", resume=True))
+    assert log.read_text().count("\n") == lines
+    assert _results(local)["summary"] == doc["summary"]
+
+    import ray
+
+    t0 = time.perf_counter()
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = study(tiny, None, None, 4, 3, _opts(tmp_path / "ray", executor="ray"))
+        crashed = list(RayExecutor().run([TrialSpec("bad", "no-such-scene").to_dict()]))
+    finally:
+        ray.shutdown()
+    print(f"ray part took {time.perf_counter() - t0:.1f} s")
+    on_ray = _by_name(_results(remote))
+    assert {t["executor"] for t in on_ray.values()} == {"ray"}
+    assert {t["executor"] for t in trials.values()} == {"local"}
+    for name, t in trials.items():
+        assert on_ray[name]["status"] == "ok"
+        assert non_timing(on_ray[name]["result"]) == non_timing(t["result"]), name
+    assert crashed[0]["status"] == "failed" and "SceneError" in crashed[0]["error"]
+
+
+def test_a_crashing_trial_is_recorded_and_the_sweep_goes_on(tiny, tmp_path):
+    folder = sweep(["no-such-scene", tiny], [None], [None], _opts(tmp_path, workers=1))
+    cells = _results(folder)["summary"]["cells"]
+    assert [c["status"] for c in cells] == ["failed", "ok"]
+    assert "no built-in scene" in cells[0]["error"]
+    assert cells[1]["status"] == "ok" and cells[1]["iterations"] == 2
+    report = (folder / "report.md").read_text()
+    assert "trial no-such-scene/default/default failed" in report
+
+
+def misbehave(spec: dict) -> dict:
+    """A trial function for the pool test: dies, hangs or returns, by name."""
+    if spec["name"] == "dies":
+        os._exit(3)
+    if spec["name"] == "hangs":
+        time.sleep(60)
+    return {"seed": spec["seed"]}
+
+
+def test_pool_records_dead_and_hung_workers_and_carries_on():
+    specs = [TrialSpec(n, "x", seed=k).to_dict() for k, n in enumerate(["dies", "hangs", "ok"])]
+    t0 = time.perf_counter()
+    recs = {r["name"]: r for r in LocalExecutor(2, timeout_s=4).run(specs, fn=misbehave)}
+    assert time.perf_counter() - t0 < 40
+    assert recs["dies"]["status"] == "failed" and recs["dies"]["error"]
+    assert recs["hangs"]["status"] == "timeout"
+    assert recs["ok"]["status"] == "ok" and recs["ok"]["result"] == {"seed": 2}
+
+
+def test_cli_guided_uses_the_scene_files_boxes(tiny, tmp_path, capsys):
+    assert load_scene(tiny).operator_boxes[0].name == "over-the-block"
+    out = tmp_path / "guided"
+    rc = main(
+        [
+            "experiment",
+            "guided",
+            "--scene",
+            tiny,
+            "--out",
+            str(out),
+            "--quiet",
+            "--no-shots",
+            "--max-iterations",
+            "2",
+            "--param",
+            "max_requests=30",
+        ]
+    )
+    assert rc == 0
+    doc = _results(out)
+    guided = _by_name(doc)["guided"]["result"]
+    assert len(guided["spec"]["boxes"]) == 1
+    assert np.allclose(guided["spec"]["boxes"][0][:3], [0.8, 0.0, 0.3])
+    assert set(doc["summary"]) >= {"iteration1_time_s", "total_time_s", "final_states"}
+    text = (out / "report.md").read_text()
+    assert "Table II" in text and "(weights.png)" in text
+    assert (out / "weights.png").exists() and (out / "requests.png").exists()
+
+
+def test_cli_refuses_bad_boxes_and_options(tiny, tmp_path, capsys):
+    with pytest.raises(SystemExit):
+        main(["experiment", "guided", "--scene", tiny, "--boxes", "1,2,3"])
+    assert "expected cx,cy,cz" in capsys.readouterr().err
+    rc = main(
+        ["experiment", "study", "--scene", tiny, "--trials", "0", "--out", str(tmp_path / "s")]
+    )
+    assert rc == 2 and "--trials must be at least 1" in capsys.readouterr().err
+
+
+def test_operators_draw_near_clusters_reproducibly_and_off_start_and_goal():
+    rng = np.random.default_rng(5)
+    a = rng.normal([1.0, 0.0, 0.3], 0.05, (30, 3))
+    b = rng.normal([3.0, 1.0, 0.3], 0.05, (5, 3))
+    xyz = np.vstack([a, b])
+    w = np.r_[np.full(30, 2.0), np.full(5, 1.0)]
+    clusters = weight_clusters(xyz, w)
+    assert len(clusters) == 2 and clusters[0]["cells"] == 30
+    assert np.allclose(clusters[0]["centre"][:2], [1.0, 0.0], atol=0.05)
+    keep = [np.array([0.0, 0.0, 0.3]), np.array([4.0, 0.0, 0.3])]
+    draws = [
+        draw_boxes(clusters, np.random.default_rng([7, k]), standing_height=0.28, keep_clear=keep)
+        for k in range(20)
+    ]
+    again = [
+        draw_boxes(clusters, np.random.default_rng([7, k]), standing_height=0.28, keep_clear=keep)
+        for k in range(20)
+    ]
+    assert draws == again
+    assert {len(d) for d in draws} <= {1, 2, 3} and len({len(d) for d in draws}) > 1
+    for boxes in draws:
+        for cx, cy, cz, sx, sy, sz, _ in boxes:
+            near = min(np.hypot(cx - c["centre"][0], cy - c["centre"][1]) for c in clusters)
+            assert near < 0.5
+            assert cz - sz / 2 < 0.3 - 0.28 < cz + sz / 2  # reaches down to the floor
+            for q in keep:
+                assert abs(q[0] - cx) > sx / 2 or abs(q[1] - cy) > sy / 2
+
+
+def test_bootstrap_interval_brackets_the_mean():
+    x = np.random.default_rng(1).normal(10.0, 2.0, 40)
+    ci = bootstrap_ci(x, seed=0)
+    assert ci["lo"] < ci["mean"] < ci["hi"] and ci["hi"] - ci["lo"] < 3
+    assert bootstrap_ci([4.0, 4.0, 4.0]) == {"n": 3, "mean": 4.0, "lo": 4.0, "hi": 4.0}
+    assert bootstrap_ci([])["mean"] is None
