@@ -27,7 +27,16 @@ from hyperguider.scene import (
 from hyperguider.scene._load import builtin_dir
 
 TRUNK = 0.28
-BUILTINS = ["cluttered", "multiterrain", "stairs10", "stairs10-low", "two-level"]
+BUILTINS = [
+    "cluttered",
+    "corridor",
+    "detour",
+    "multiterrain",
+    "stairs10",
+    "stairs10-low",
+    "trap",
+    "two-level",
+]
 
 
 def surface_below(mesh: trimesh.Trimesh, x: float, y: float, z: float) -> float | None:
@@ -105,6 +114,26 @@ def test_builtin_loads_with_finite_geometry_and_supported_poses(name):
         assert floor is not None and floor == pytest.approx(xyz[2] - TRUNK, abs=1e-6), name
         ceiling = surface_above(combined, xyz[0], xyz[1], floor + 0.01)
         assert ceiling is None or ceiling - floor >= 0.6, name  # room to stand
+
+
+def test_operator_boxes_are_read_and_checked_with_their_key_path():
+    for name in ("trap", "corridor", "detour"):
+        scene = load_scene(name)
+        assert scene.operator_boxes, name
+        for box in scene.operator_boxes:  # the scripted operator never boxes in start or goal
+            for pose in (scene.start, scene.goal):
+                assert np.any(np.abs(pose.xyz - box.center) > np.asarray(box.size) / 2), name
+    data = {
+        "scene": {"start": {"position": [0, 0, 0.3]}, "goal": {"position": [1, 0, 0.3]}},
+        "box": [{"center": [0, 0, -0.1], "size": [3, 3, 0.2]}],
+        "operator_box": [{"center": [0.5, 0, 0.3], "size": [0.2, 0.3, 0.4], "yaw_deg": 90}],
+    }
+    (box,) = build(data).operator_boxes
+    assert box.name == "operator_box[0]" and box.yaw == pytest.approx(np.pi / 2)
+    assert box.size == (0.2, 0.3, 0.4)
+    data["operator_box"][0]["size"] = [0.2, 0.0, 0.4]
+    with pytest.raises(SceneError, match=r"operator_box\[0\]\.size\[1\]"):
+        build(data)
 
 
 def test_stairs10_is_the_papers_case():
