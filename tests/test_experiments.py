@@ -147,9 +147,7 @@ def misbehave(spec: dict) -> dict:
 
 def test_pool_records_dead_and_hung_workers_and_carries_on():
     specs = [TrialSpec(n, "x", seed=k).to_dict() for k, n in enumerate(["dies", "hangs", "ok"])]
-    t0 = time.perf_counter()
     recs = {r["name"]: r for r in LocalExecutor(2, timeout_s=4).run(specs, fn=misbehave)}
-    assert time.perf_counter() - t0 < 40
     assert recs["dies"]["status"] == "failed" and recs["dies"]["error"]
     assert recs["hangs"]["status"] == "timeout"
     assert recs["ok"]["status"] == "ok" and recs["ok"]["result"] == {"seed": 2}

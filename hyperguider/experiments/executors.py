@@ -65,41 +65,49 @@ class LocalExecutor:
         if not specs:
             return
         ctx = multiprocessing.get_context("spawn")
-        with pebble.ProcessPool(max_workers=min(self.workers, len(specs)), context=ctx) as pool:
-            started = time.perf_counter()
-            futures = {
-                pool.schedule(fn, args=(spec,), timeout=self.timeout_s): spec for spec in specs
-            }
-            pending = set(futures)
-            while pending:
-                done = {f for f in pending if f.done()}
-                if not done:
-                    time.sleep(0.05)
-                    continue
-                for fut in done:
-                    pending.discard(fut)
-                    spec = futures[fut]
-                    wall = time.perf_counter() - started
-                    try:
-                        res = fut.result()
-                    except FutureTimeout:
-                        yield _record(
-                            spec,
-                            "timeout",
-                            error=f"trial ran past its timeout of {self.timeout_s:g} s",
-                            wall_s=wall,
-                            executor=self.name,
-                        )
-                    except Exception as exc:  # the trial crashed: record it, go on
-                        yield _record(
-                            spec,
-                            "failed",
-                            error=_error_text(exc),
-                            wall_s=wall,
-                            executor=self.name,
-                        )
-                    else:
-                        yield _record(spec, "ok", wall_s=wall, executor=self.name, result=res)
+        pool = pebble.ProcessPool(max_workers=min(self.workers, len(specs)), context=ctx)
+        try:
+            yield from self._collect(pool, specs, fn)
+        except BaseException:
+            pool.stop()  # Ctrl-C or a consumer that stopped: end the workers, don't wait
+            raise
+        finally:
+            pool.close()
+            pool.join()
+
+    def _collect(self, pool, specs: list[dict], fn: TrialFn) -> Iterator[dict]:
+        started = time.perf_counter()
+        futures = {pool.schedule(fn, args=(spec,), timeout=self.timeout_s): spec for spec in specs}
+        pending = set(futures)
+        while pending:
+            done = {f for f in pending if f.done()}
+            if not done:
+                time.sleep(0.05)
+                continue
+            for fut in done:
+                pending.discard(fut)
+                spec = futures[fut]
+                wall = time.perf_counter() - started
+                try:
+                    res = fut.result()
+                except FutureTimeout:
+                    yield _record(
+                        spec,
+                        "timeout",
+                        error=f"trial ran past its timeout of {self.timeout_s:g} s",
+                        wall_s=wall,
+                        executor=self.name,
+                    )
+                except Exception as exc:  # the trial crashed: record it, go on
+                    yield _record(
+                        spec,
+                        "failed",
+                        error=_error_text(exc),
+                        wall_s=wall,
+                        executor=self.name,
+                    )
+                else:
+                    yield _record(spec, "ok", wall_s=wall, executor=self.name, result=res)
 
 
 class RayExecutor:
