@@ -96,6 +96,11 @@ def study(
         raise ExperimentError(f"the autonomous run {auto_rec['status']}: {auto_rec['error']}")
     auto = auto_rec["result"]
     specs = operator_specs(auto, trials, seed, opts)
+    if not auto["position_weights"]:
+        report.notes.append(
+            "the autonomous run learned no positional weights, so the simulated operators had "
+            "no clusters to aim at and placed no boxes: guided = autonomous here"
+        )
     records = run_trials(report, specs, f"{trials} simulated operators")
     done = [r["result"] for r in records if r["status"] == "ok"]
     reached = [r for r in done if r["reached"]]
