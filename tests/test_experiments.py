@@ -20,7 +20,6 @@ from hyperguider.experiments import (
     TrialSpec,
     non_timing,
     study,
-    sweep,
 )
 from hyperguider.experiments.operators import bootstrap_ci, draw_boxes, weight_clusters
 from hyperguider.scene import load_scene
@@ -126,13 +125,31 @@ def test_study_local_resume_and_ray_agree(tiny, tmp_path):
 
 
 def test_a_crashing_trial_is_recorded_and_the_sweep_goes_on(tiny, tmp_path):
-    folder = sweep(["no-such-scene", tiny], [None], [None], _opts(tmp_path, workers=1))
+    folder = tmp_path / "sweep"
+    argv = [
+        "experiment",
+        "sweep",
+        "--scenes",
+        f"no-such-scene,{tiny}",
+        "--voxel-sizes",
+        "0.05",
+        "--out",
+        str(folder),
+        "--workers",
+        "1",
+        "--quiet",
+        "--max-iterations",
+        "2",
+        "--param",
+        "max_requests=30",
+    ]
+    assert main(argv) == 0
     cells = _results(folder)["summary"]["cells"]
     assert [c["status"] for c in cells] == ["failed", "ok"]
     assert "no built-in scene" in cells[0]["error"]
-    assert cells[1]["status"] == "ok" and cells[1]["iterations"] == 2
+    assert cells[1]["iterations"] == 2 and cells[1]["voxel_size"] == 0.05
     report = (folder / "report.md").read_text()
-    assert "trial no-such-scene/default/default failed" in report
+    assert "trial no-such-scene/default/0.05 failed" in report
 
 
 def misbehave(spec: dict) -> dict:

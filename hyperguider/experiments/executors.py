@@ -1,7 +1,8 @@
 """Where trials run: a local process pool (default) or a Ray cluster (the `cluster` extra).
 
 Both take trial specs as plain dicts and yield one record per trial as it finishes, in
-completion order: {"id", "name", "status": "ok" | "failed" | "timeout", "error", "wall_s",
+completion order: {"id", "name", "status": "ok" | "failed" | "timeout", "error", "wall_s"
+(the trial's own wall time when it finished, else the time since it was submitted),
 "executor", "result"}. A trial that raises, kills its worker or runs past the timeout is a
 record with its error, never an exception here: the batch goes on.
 """
@@ -10,7 +11,6 @@ from __future__ import annotations
 
 import multiprocessing
 import time
-import traceback
 from collections.abc import Callable, Iterator
 from concurrent.futures import TimeoutError as FutureTimeout
 
@@ -47,6 +47,13 @@ def _error_text(exc: BaseException) -> str:
     return head
 
 
+def _timed_call(fn: TrialFn, spec: dict) -> tuple[dict, float]:
+    """Run the trial where the executor put it; its result and its own wall time."""
+    t0 = time.perf_counter()
+    res = fn(spec)
+    return res, time.perf_counter() - t0
+
+
 class LocalExecutor:
     """A pool of `workers` processes (spawned, so no planner thread or lock is inherited);
     a trial past `timeout_s` has its worker killed and replaced."""
@@ -77,7 +84,10 @@ class LocalExecutor:
 
     def _collect(self, pool, specs: list[dict], fn: TrialFn) -> Iterator[dict]:
         started = time.perf_counter()
-        futures = {pool.schedule(fn, args=(spec,), timeout=self.timeout_s): spec for spec in specs}
+        futures = {
+            pool.schedule(_timed_call, args=(fn, spec), timeout=self.timeout_s): spec
+            for spec in specs
+        }
         pending = set(futures)
         while pending:
             done = {f for f in pending if f.done()}
@@ -89,7 +99,7 @@ class LocalExecutor:
                 spec = futures[fut]
                 wall = time.perf_counter() - started
                 try:
-                    res = fut.result()
+                    res, wall = fut.result()
                 except FutureTimeout:
                     yield _record(
                         spec,
@@ -137,20 +147,20 @@ class RayExecutor:
             return
         if not ray.is_initialized():
             ray.init(address=self.address, log_to_driver=False, include_dashboard=False)
-        remote = ray.remote(num_cpus=1, max_retries=0)(fn)
+        remote = ray.remote(num_cpus=1, max_retries=0)(_timed_call)
         slots = self.workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         queue = list(specs)
         running: dict = {}  # ObjectRef -> (spec, start time)
         while queue or running:
             while queue and len(running) < slots:
                 spec = queue.pop(0)
-                running[remote.remote(spec)] = (spec, time.perf_counter())
+                running[remote.remote(fn, spec)] = (spec, time.perf_counter())
             ready, _ = ray.wait(list(running), num_returns=1, timeout=0.2)
             now = time.perf_counter()
             for ref in ready:
                 spec, t0 = running.pop(ref)
                 try:
-                    res = ray.get(ref)
+                    res, wall = ray.get(ref)
                 except Exception as exc:
                     cause = getattr(exc, "cause", None) or exc
                     yield _record(
@@ -161,7 +171,7 @@ class RayExecutor:
                         executor=self.name,
                     )
                 else:
-                    yield _record(spec, "ok", wall_s=now - t0, executor=self.name, result=res)
+                    yield _record(spec, "ok", wall_s=wall, executor=self.name, result=res)
             if self.timeout_s is None:
                 continue
             for ref, (spec, t0) in list(running.items()):
@@ -188,8 +198,3 @@ def make_executor(
     if kind == "ray":
         return RayExecutor(address, timeout_s)
     raise ExperimentError(f"unknown executor {kind!r} (local or ray)")
-
-
-def format_exception(exc: BaseException) -> str:
-    """A crash as text (for trials run in this process)."""
-    return "".join(traceback.format_exception(exc)).rstrip()
