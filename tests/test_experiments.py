@@ -238,6 +238,27 @@ def test_operators_draw_near_clusters_reproducibly_and_off_start_and_goal():
                 assert abs(q[0] - cx) > sx / 2 or abs(q[1] - cy) > sy / 2
 
 
+def test_operators_move_a_box_that_would_cut_the_way():
+    xyz = np.array([[1.0, 0.0, 0.3], [1.1, 0.0, 0.3], [3.0, 1.0, 0.3]])
+    clusters = weight_clusters(xyz, np.array([5.0, 5.0, 1.0]))
+    seen = []
+
+    def feasible(boxes):  # stands in for the global planner: boxes near x = 1 cut the way
+        seen.append(len(boxes))
+        return all(b[0] > 2.0 for b in boxes)
+
+    for k in range(10):
+        boxes = draw_boxes(
+            clusters,
+            np.random.default_rng([1, k]),
+            standing_height=0.28,
+            keep_clear=[],
+            feasible=feasible,
+        )
+        assert boxes and all(b[0] > 2.0 for b in boxes)
+    assert seen
+
+
 def test_bootstrap_interval_brackets_the_mean():
     x = np.random.default_rng(1).normal(10.0, 2.0, 40)
     ci = bootstrap_ci(x, seed=0)

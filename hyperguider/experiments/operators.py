@@ -4,9 +4,14 @@ paper's users put theirs — and the statistics that compare them with the auton
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from .trial import Box
+
+Feasible = Callable[[list[Box]], bool]
+"""Whether a set of boxes still leaves the global planner a way from start to goal."""
 
 CLUSTER_LINK_M = 0.25
 """Learned cells closer than this (single linkage) belong to one cluster."""
@@ -57,10 +62,13 @@ def draw_boxes(
     standing_height: float,
     keep_clear: list[np.ndarray],
     max_boxes: int = 3,
+    feasible: Feasible | None = None,
 ) -> list[Box]:
     """One operator's boxes: 1..max_boxes, each near a heavy cluster (chosen by mass), sized
     roughly to the cluster, reaching from below the floor to above the trunk, and not on the
-    start or goal. Deterministic for a given generator state."""
+    start or goal. With `feasible`, a box that would cut every way to the goal is drawn again,
+    as an operator who watches the global path replan after each edit would move it.
+    Deterministic for a given generator state."""
     top = clusters[:MAX_CLUSTERS]
     if not top:
         return []
@@ -87,10 +95,38 @@ def draw_boxes(
                 top_z - bottom,
                 float(rng.uniform(-0.3, 0.3)),
             )
-            if all(_clear(box, q) for q in keep_clear):
-                boxes.append(tuple(round(v, 4) for v in box))
-                break
+            box = tuple(round(v, 4) for v in box)
+            if not all(_clear(box, q) for q in keep_clear):
+                continue
+            if feasible is not None and not feasible([*boxes, box]):
+                continue
+            boxes.append(box)
+            break
     return boxes
+
+
+def path_checker(scene: str, robot: str | None, voxel_size: float | None) -> Feasible:
+    """A Feasible for one scene: a global plan on the scene's maps with the boxes added (no
+    learned weights), as the app shows the operator after each edit."""
+    from ..errors import HyperGuiderError
+    from ..planning.world import PlanningWorld
+    from ..robot import load_robot
+    from ..scene import load_scene
+    from ..session.state import make_box
+
+    sc = load_scene(scene)
+    world = PlanningWorld(sc, load_robot(robot or sc.robot), voxel_size)
+    start, goal = world.seat(sc.start), world.seat(sc.goal)
+
+    def feasible(boxes: list[Box]) -> bool:
+        world.sync_obstacles({k + 1: make_box(b[:3], b[3:6], b[6]) for k, b in enumerate(boxes)})
+        try:
+            world.plan_global(start, goal)
+        except HyperGuiderError:
+            return False
+        return True
+
+    return feasible
 
 
 def _clear(box: Box, point: np.ndarray) -> bool:

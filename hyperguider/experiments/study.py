@@ -10,7 +10,7 @@ import numpy as np
 
 from . import paper, plots
 from .executors import ExperimentError
-from .operators import bootstrap_ci, draw_boxes, weight_clusters
+from .operators import bootstrap_ci, draw_boxes, path_checker, weight_clusters
 from .runner import (
     RunOptions,
     figure,
@@ -39,10 +39,17 @@ def operator_specs(auto: dict, trials: int, seed: int, opts: RunOptions) -> list
         np.asarray(pos.get("xyz", []), float).reshape(-1, 3), np.asarray(pos["values"], float)
     )
     keep = [np.asarray(auto["start"]), np.asarray(auto["goal"])]
+    feasible = path_checker(spec["scene"], spec["robot"], spec["voxel_size"]) if clusters else None
     out = []
     for k in range(trials):
         rng = np.random.default_rng([seed, k])
-        boxes = draw_boxes(clusters, rng, standing_height=auto["standing_height"], keep_clear=keep)
+        boxes = draw_boxes(
+            clusters,
+            rng,
+            standing_height=auto["standing_height"],
+            keep_clear=keep,
+            feasible=feasible,
+        )
         out.append(
             TrialSpec(
                 name=f"operator-{k + 1:02d}",
@@ -145,7 +152,7 @@ def study(
         f"simulated operators (seed {seed}); {len(done)} finished, {len(reached)} reached the "
         f"goal (statistics over those). Outcomes: {summary['outcomes']}. The autonomous run "
         f"{'converged' if auto['converged'] else 'did not converge'} in {auto['n_iterations']} "
-        f"iterations and {'reached' if auto['reached'] else 'did not reach'} the goal.",
+        f"iterations; it {'reached' if auto['reached'] else 'did not reach'} the goal.",
         "",
         "## Guided against autonomous (Fig. 9)",
         "",
