@@ -67,7 +67,8 @@ def draw_boxes(
     """One operator's boxes: 1..max_boxes, each near a heavy cluster (chosen by mass), sized
     roughly to the cluster, reaching from below the floor to above the trunk, and not on the
     start or goal. With `feasible`, a box that would cut every way to the goal is drawn again,
-    as an operator who watches the global path replan after each edit would move it.
+    smaller, as an operator who watches the global path replan after each edit would move and
+    shrink it.
     Deterministic for a given generator state."""
     top = clusters[:MAX_CLUSTERS]
     if not top:
@@ -76,13 +77,15 @@ def draw_boxes(
     p = mass / mass.sum() if mass.sum() > 0 else np.full(len(top), 1 / len(top))
     boxes: list[Box] = []
     for _ in range(int(rng.integers(1, max_boxes + 1))):
-        for _attempt in range(50):
+        for attempt in range(50):
             c = top[int(rng.choice(len(top), p=p))]
             centre = np.asarray(c["centre"])
             extent = np.asarray(c["hi"][:2]) - np.asarray(c["lo"][:2])
             jitter = rng.normal(0.0, 0.5, 2) * np.maximum(np.asarray(c["spread"]), 0.05)
             xy = centre[:2] + jitter
-            size_xy = np.clip(extent * rng.uniform(0.5, 1.2, 2) + 0.2, 0.2, 2.0)
+            # Each redraw is a little smaller: an operator whose box cut the way shrinks it.
+            shrink = max(0.25, 1.0 - 0.03 * attempt)
+            size_xy = np.clip((extent * rng.uniform(0.5, 1.2, 2) + 0.2) * shrink, 0.1, 2.0)
             z_trunk = float(c["lo"][2])
             bottom = z_trunk - standing_height - 0.1
             top_z = float(c["hi"][2]) + 0.2
