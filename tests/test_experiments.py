@@ -247,6 +247,7 @@ def test_operators_move_a_box_that_would_cut_the_way():
         seen.append(len(boxes))
         return all(b[0] > 2.0 for b in boxes)
 
+    placed = 0
     for k in range(10):
         boxes = draw_boxes(
             clusters,
@@ -255,8 +256,9 @@ def test_operators_move_a_box_that_would_cut_the_way():
             keep_clear=[],
             feasible=feasible,
         )
-        assert boxes and all(b[0] > 2.0 for b in boxes)
-    assert seen
+        assert all(b[0] > 2.0 for b in boxes)  # never one that cuts the way
+        placed += len(boxes)
+    assert seen and placed > 0
 
 
 def test_bootstrap_interval_brackets_the_mean():

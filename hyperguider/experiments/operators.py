@@ -77,35 +77,47 @@ def draw_boxes(
     p = mass / mass.sum() if mass.sum() > 0 else np.full(len(top), 1 / len(top))
     boxes: list[Box] = []
     for _ in range(int(rng.integers(1, max_boxes + 1))):
-        for attempt in range(50):
-            c = top[int(rng.choice(len(top), p=p))]
-            centre = np.asarray(c["centre"])
-            extent = np.asarray(c["hi"][:2]) - np.asarray(c["lo"][:2])
-            jitter = rng.normal(0.0, 0.5, 2) * np.maximum(np.asarray(c["spread"]), 0.05)
-            xy = centre[:2] + jitter
-            # Each redraw is a little smaller: an operator whose box cut the way shrinks it.
-            shrink = max(0.25, 1.0 - 0.03 * attempt)
-            size_xy = np.clip((extent * rng.uniform(0.5, 1.2, 2) + 0.2) * shrink, 0.1, 2.0)
-            z_trunk = float(c["lo"][2])
-            bottom = z_trunk - standing_height - 0.1
-            top_z = float(c["hi"][2]) + 0.2
-            box = (
-                float(xy[0]),
-                float(xy[1]),
-                (bottom + top_z) / 2,
-                float(size_xy[0]),
-                float(size_xy[1]),
-                top_z - bottom,
-                float(rng.uniform(-0.3, 0.3)),
-            )
-            box = tuple(round(v, 4) for v in box)
-            if not all(_clear(box, q) for q in keep_clear):
-                continue
-            if feasible is not None and not feasible([*boxes, box]):
-                continue
-            boxes.append(box)
-            break
+        box = _place(top, p, rng, standing_height, keep_clear, boxes, feasible)
+        if box is None:
+            break  # the operator gives up on more boxes
+        boxes.append(box)
     return boxes
+
+
+def _place(top, p, rng, standing_height, keep_clear, boxes, feasible) -> Box | None:
+    """One box near a cluster; redrawn (up to 12 times, each 15 % smaller) while it would
+    cut the way, as an operator who sees the path vanish moves and shrinks the box."""
+    rejected = 0
+    for _attempt in range(50):
+        c = top[int(rng.choice(len(top), p=p))]
+        centre = np.asarray(c["centre"])
+        extent = np.asarray(c["hi"][:2]) - np.asarray(c["lo"][:2])
+        jitter = rng.normal(0.0, 0.5, 2) * np.maximum(np.asarray(c["spread"]), 0.05)
+        xy = centre[:2] + jitter
+        shrink = 0.85**rejected
+        size_xy = np.clip((extent * rng.uniform(0.5, 1.2, 2) + 0.2) * shrink, 0.1, 2.0)
+        z_trunk = float(c["lo"][2])
+        bottom = z_trunk - standing_height - 0.1
+        top_z = float(c["hi"][2]) + 0.2
+        box = (
+            float(xy[0]),
+            float(xy[1]),
+            (bottom + top_z) / 2,
+            float(size_xy[0]),
+            float(size_xy[1]),
+            top_z - bottom,
+            float(rng.uniform(-0.3, 0.3)),
+        )
+        box = tuple(round(v, 4) for v in box)
+        if not all(_clear(box, q) for q in keep_clear):
+            continue
+        if feasible is not None and not feasible([*boxes, box]):
+            rejected += 1
+            if rejected >= 12:
+                return None
+            continue
+        return box
+    return None
 
 
 def path_checker(scene: str, robot: str | None, voxel_size: float | None) -> Feasible:
