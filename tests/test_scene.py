@@ -31,6 +31,7 @@ BUILTINS = [
     "cluttered",
     "corridor",
     "detour",
+    "doorway",
     "multiterrain",
     "stairs10",
     "stairs10-low",
