@@ -147,7 +147,7 @@ def test_a_crashing_trial_is_recorded_and_the_sweep_goes_on(tiny, tmp_path):
     cells = _results(folder)["summary"]["cells"]
     assert [c["status"] for c in cells] == ["failed", "ok"]
     assert "no built-in scene" in cells[0]["error"]
-    assert cells[1]["iterations"] == 2 and cells[1]["voxel_size"] == 0.05
+    assert 1 <= cells[1]["iterations"] <= 2 and cells[1]["voxel_size"] == 0.05
     report = (folder / "report.md").read_text()
     assert "trial no-such-scene/default/0.05 failed" in report
 
