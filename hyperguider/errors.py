@@ -57,3 +57,7 @@ def type_name(value: object, *, mapping: str = "an object") -> str:
         type(None): "null",
     }
     return names.get(type(value), type(value).__name__)
+
+
+class ExportError(HyperGuiderError, ValueError):
+    """A plan cannot be exported (no plan yet, unknown format, a missing optional package)."""

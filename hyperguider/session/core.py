@@ -172,6 +172,13 @@ class Session:
         """Keep `path` up to date after edits and iterations; returns the Autosaver (close it)."""
         return Autosaver(self, path, **kwargs)
 
+    def export(self, path: str | os.PathLike[str], **kwargs: Any) -> Path:
+        """Write the latest completed plan: .json (hyperguider-path), .mcap (Foxglove) or a
+        ROS 2 bag folder; options as `hyperguider.export.export_plan` (format, speed, storage)."""
+        from ..export import export_session
+
+        return export_session(self, path, **kwargs)
+
     # ================================================================== edits
     def _apply(self, what: str, make: Callable[[EditState], EditState]) -> EditState:
         """Build the next edit state from the current one, publish it and replan."""
