@@ -146,4 +146,11 @@ class SurfaceQuery:
         """z of the nearest walkable surface at or below each point (N, 3), NaN when none lies
         within max_drop. Both faces of a triangle count: coincident floor pairs with opposite
         normals and single downward-facing floor triangles are as walkable as clean ones."""
-        return self.surface_below(points, max_drop)[0]
+        pts = np.ascontiguousarray(np.atleast_2d(np.asarray(points, dtype=np.float64)))
+        z = np.empty(len(pts))
+        t = np.empty(len(pts), dtype=np.int64)
+        _query(
+            pts, float(max_drop), self._tri, self._normals, self._origin, self._cell,
+            self._shape, self._starts, self._ids, z, t,
+        )  # fmt: skip
+        return z
