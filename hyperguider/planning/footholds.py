@@ -44,7 +44,7 @@ def _fill_buckets(lo, hi, origin, cell, shape, counts_only, starts, out):
 
 
 @nb.njit(cache=True, nogil=True)
-def _query(pts, max_drop, tri, normals, origin, cell, shape, starts, ids, out_z, out_t):
+def _query(pts, max_drop, tri, origin, cell, shape, starts, ids, out_z, out_t):
     eps = 1e-9
     for k in range(pts.shape[0]):
         px, py, pz = pts[k, 0], pts[k, 1], pts[k, 2]
@@ -73,8 +73,6 @@ def _query(pts, max_drop, tri, normals, origin, cell, shape, starts, ids, out_z,
             z = l1 * tri[t, 0, 2] + l2 * tri[t, 1, 2] + l3 * tri[t, 2, 2]
             if z > pz + eps or z < pz - max_drop - eps:
                 continue
-            if abs(normals[t, 2]) <= 0.5:
-                continue
             if z > best:
                 best = z
                 out_t[k] = t
@@ -91,8 +89,6 @@ class SurfaceQuery:
         # Walls and other steep faces never carry a foot: leave them out of the buckets.
         keep = np.abs(normals[:, 2]) > WALKABLE_NZ
         self._tri = np.ascontiguousarray(tri[keep])
-        self._normals = np.ascontiguousarray(normals[keep])
-        self._index = np.flatnonzero(keep)
         lo = self._tri.min(axis=1) if len(self._tri) else np.zeros((0, 3))
         hi = self._tri.max(axis=1) if len(self._tri) else np.zeros((0, 3))
         if len(self._tri):
@@ -118,30 +114,6 @@ class SurfaceQuery:
         self._starts = starts
         self._ids = ids
 
-    def surface_below(self, points: np.ndarray, max_drop: float) -> tuple[np.ndarray, np.ndarray]:
-        """(z, normal) of the nearest walkable surface at or below each point (N, 3) within
-        max_drop: z is NaN and the normal zero where there is none. Normals point up."""
-        pts = np.ascontiguousarray(np.atleast_2d(np.asarray(points, dtype=np.float64)))
-        z = np.empty(len(pts))
-        t = np.empty(len(pts), dtype=np.int64)
-        _query(
-            pts,
-            float(max_drop),
-            self._tri,
-            self._normals,
-            self._origin,
-            self._cell,
-            self._shape,
-            self._starts,
-            self._ids,
-            z,
-            t,
-        )
-        n = np.zeros((len(pts), 3))
-        hit = t >= 0
-        n[hit] = self._normals[t[hit]] * np.sign(self._normals[t[hit], 2])[:, None]
-        return z, n
-
     def height_below(self, points: np.ndarray, max_drop: float) -> np.ndarray:
         """z of the nearest walkable surface at or below each point (N, 3), NaN when none lies
         within max_drop. Both faces of a triangle count: coincident floor pairs with opposite
@@ -150,7 +122,7 @@ class SurfaceQuery:
         z = np.empty(len(pts))
         t = np.empty(len(pts), dtype=np.int64)
         _query(
-            pts, float(max_drop), self._tri, self._normals, self._origin, self._cell,
+            pts, float(max_drop), self._tri, self._origin, self._cell,
             self._shape, self._starts, self._ids, z, t,
         )  # fmt: skip
         return z

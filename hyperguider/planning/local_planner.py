@@ -27,7 +27,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 
 import numpy as np
 import pinocchio as pin
@@ -38,141 +38,16 @@ from ..mapping.grid import GridSpec
 from ..pose import Pose
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlan, GlobalPlanner
+from .local_types import (
+    Invalidation,
+    LocalPlannerParams,
+    LocalResult,
+    RobotState,
+    path_length,
+)
 from .problem import PlanningProblem, TerminationCondition
 from .terrain import TerrainModel, yaw_frame, yaw_of
 from .validity import StateValidityChecker, Verdict
-
-
-@dataclass(frozen=True)
-class LocalPlannerParams:
-    """Tuning of the local planner; lengths in metres, angles in radians."""
-
-    step_max: float = 0.02
-    """δ_p^max: the largest trunk translation between two states."""
-    rot_max: float = math.radians(6.0)
-    """δ_r^max: the largest trunk rotation between two states."""
-    lookahead: int = 3
-    """Global cells ahead used for the heading (0 = the paper's g_i alone)."""
-    max_pitch: float = math.radians(25.0)
-    """Trunk pitch and roll never exceed this, whatever the terrain."""
-    terrain_window: float = 0.15
-    """Half-length (m) of the ground window around each hip that sets the trunk's tilt."""
-    swing_trigger: float = 0.015
-    """Accumulated hip displacement after which a leg is lifted (the gait rule)."""
-    step_lead: float = 0.03
-    """A new foothold lands this far ahead of the nominal one along the direction of travel."""
-    swing_clearance: float = 0.04
-    """Apex of a swing above the highest ground between lift-off and touch-down (m)."""
-    swing_samples: int = 3
-    """Points checked along each swing (IK and collisions), besides the apex the state shows;
-    at 3 the first is past the straight lift over the old foothold (free: the foot stood
-    there)."""
-    foothold_shifts: tuple[float, ...] = (0.0, -0.04, 0.04, -0.08)
-    """Candidate shifts of a foothold along the heading, tried in order until one is flat."""
-    edge_margin: float = 0.03
-    """A foothold is flat when the surface ± this along the heading is level with it."""
-    flat_tolerance: float = 0.01
-    """Height difference that still counts as level."""
-    repulsion_gain: float = 0.15
-    """‖d‖ added per failed state, as a fraction of the voxel size."""
-    backup: int = 1
-    """j: how many more achieved global poses to back up after an invalidation."""
-    max_backup: int = 4
-    """j grows by one each time the same cell fails again in an iteration, up to this."""
-    action_penalty: float = 2.0
-    """Added (in voxel units) to an action weight on top of ‖d‖ per invalidation."""
-    position_penalty: float = 1.0
-    """Added (in voxel units) to a positional weight on top of ‖d‖ per invalidation."""
-    spread_penalty: float = 1.0
-    """Positional weight (voxel units) given to the cells whose envelope holds a contact
-    point, falling linearly to a fifth of it at the envelope's edge."""
-    goal_failures: int = 3
-    """Invalidations at the goal cell after which the iteration stops: the goal pose itself
-    fails (a box against the robot standing there), and no replan can move it."""
-    max_attempts: int = 12
-    """Failed states at one target after which it is declared invalid even if d stays put."""
-    max_requests: int = 400
-    """Global plan requests per iteration before the iteration stops as partial."""
-    max_states: int = 20000
-    """States per iteration before the iteration stops as partial."""
-    max_expansions: int | None = 5_000_000
-    """A* budget per request."""
-    time_budget_s: float | None = 20.0
-    """Wall-clock budget of one iteration; past it the iteration stops as partial."""
-    paper_rules: bool = False
-    """Learn exactly as the paper says (positional weights in the heuristic, one weighted
-    cell per failure, d stops at g_i's cell border, fixed j, the paper's eq. 6 gains: 5 mm
-    per contact failure, 0.05·h_th down otherwise), for comparison."""
-
-
-@dataclass(frozen=True)
-class RobotState:
-    """One local-path state: the paper's 18 variables plus the feet it implies."""
-
-    position: np.ndarray
-    """Trunk position (3,) in world metres."""
-    rotation: np.ndarray
-    """Trunk orientation as a 3x3 rotation matrix (roll-pitch-yaw via `rpy`)."""
-    joints: np.ndarray
-    """Leg joint angles (4, 3), legs in the robot's order (FL, FR, RL, RR)."""
-    feet: np.ndarray
-    """Foot positions (4, 3) in world metres; the swing foot at its apex."""
-    on_surface: np.ndarray
-    """(4,) bool: which feet stand on a surface."""
-    swing: int
-    """Index of the lifted leg, -1 when all four stand."""
-    touchdown: np.ndarray | None = None
-    """(3,) where the swing foot lands in the next state (None when no leg swings)."""
-    touchdown_on: bool = False
-    """Whether that touch-down point lies on a surface."""
-
-    @property
-    def rpy(self) -> np.ndarray:
-        return np.asarray(pin.rpy.matrixToRpy(self.rotation))
-
-    def as_vector(self) -> np.ndarray:
-        """The 18 variables: position, roll-pitch-yaw, 12 joint angles."""
-        return np.concatenate([self.position, self.rpy, self.joints.reshape(-1)])
-
-
-@dataclass(frozen=True)
-class Invalidation:
-    """One declared-invalid stretch of global path (what made the planner learn a weight)."""
-
-    cell: tuple[int, int, int]
-    """g_i's cell."""
-    previous: tuple[int, int, int]
-    """g_{i-1}'s cell (the action from it to g_i got the weight)."""
-    d: np.ndarray
-    """The accumulated repulsive vector at the time."""
-    reason: str
-    """The failed rule: 'support', 'reach', 'knee', 'hip', 'collision' or 'swing'."""
-    spread: int = 0
-    """Cells weighted around the contacts besides g_i."""
-    links: tuple[str, ...] = ()
-    """The robot links in contact (collision and swing failures)."""
-    legs: tuple[int, ...] = ()
-    """The legs that failed (IK, swing)."""
-
-
-@dataclass
-class LocalResult:
-    """What one planning iteration produced."""
-
-    states: list[RobotState]
-    """The valid local path, start to goal (or as far as it got)."""
-    requests: int
-    """Global plans requested (the first one included), the paper's request count."""
-    reached_goal: bool
-    global_plan: GlobalPlan | None
-    """The last global plan, the one the final local path follows."""
-    invalidations: list[Invalidation] = field(default_factory=list)
-    attempts: int = 0
-    """States propagated, valid or not."""
-    partial_reason: str = ""
-    """Why the iteration stopped short of the goal ('' when it reached it)."""
-    time_s: float = 0.0
-
 
 MAX_SPREAD = 200
 """At most this many cells are weighted around the contacts of one failure."""
@@ -202,7 +77,6 @@ class LocalPlanner:
         surface: SurfaceQuery,
         spec: GridSpec,
         params: LocalPlannerParams | None = None,
-        envelope: tuple[float, float, float] | None = None,
     ) -> None:
         self.robot = robot
         self.ws = workspace
@@ -226,11 +100,7 @@ class LocalPlanner:
         )
         # (radius, depth below the trunk, height above it) of the body envelope, for spreading
         # what a contact teaches to every cell whose envelope holds it.
-        self._envelope = envelope or (
-            float(robot.footprint_radius),
-            float(h_max),
-            float(robot.trunk_top),
-        )
+        self._envelope = (float(robot.body_half_width), float(h_max), float(robot.trunk_top))
 
     # ----------------------------------------------------------------- state construction
     def _pose_over_ground(
@@ -624,14 +494,6 @@ class LocalPlanner:
             partial_reason="" if final_reached else reason,
             time_s=time.perf_counter() - t0,
         )
-
-
-def path_length(states: Sequence[RobotState]) -> float:
-    """Trunk path length in metres (the paper counts states; this is the metric distance)."""
-    if len(states) < 2:
-        return 0.0
-    p = np.array([s.position for s in states])
-    return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
 
 
 __all__ = [
