@@ -171,6 +171,8 @@ def _cmd_render(args: argparse.Namespace) -> int:
     out = check_output_file(args.out, (".png",))
     if args.session is not None and not Path(args.session).is_file():
         raise InputError(f"{args.session}: session file not found")
+    if (args.camera is None) != (args.look_at is None):
+        raise InputError("--camera and --look-at go together")
     render_ready()
     from .app import render_png
 
@@ -182,9 +184,56 @@ def _cmd_render(args: argparse.Namespace) -> int:
         height=args.height,
         robot=args.robot,
         learn=args.learn,
+        view=args.view,
+        camera=None if args.camera is None else (args.camera, args.look_at),
+        cut_above=args.cut_above,
+        ghost=args.ghost,
+        frame=args.frame,
+        look=args.look,
     )
     print(f"wrote {written}")
     return 0
+
+
+def _point(text: str) -> tuple[float, float, float]:
+    from .app._views import ViewError, parse_point
+
+    try:
+        return parse_point(text, "a point")
+    except ViewError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _cut(text: str) -> float | None:
+    if text.strip().lower() in ("off", "none"):
+        return None
+    try:
+        z = float(text)
+    except ValueError:
+        msg = f"cut height must be metres or 'off', got {text!r}"
+        raise argparse.ArgumentTypeError(msg) from None
+    if z != z or abs(z) > 1e6:
+        raise argparse.ArgumentTypeError(f"cut height must be a finite number, got {text!r}")
+    return z
+
+
+def _add_render_view(p: argparse.ArgumentParser) -> None:
+    """`render`'s camera and cutaway options (docs/operator.md, Rendering)."""
+    p.add_argument("--view", choices=("iso", "top", "side", "follow"), default="iso",
+                   help="camera: iso (default), top (a floor plan with --cut-above), side, "
+                   "follow (behind the robot)")  # fmt: skip
+    p.add_argument("--camera", type=_point, default=None, metavar="X,Y,Z",
+                   help="camera position, m (with --look-at; overrides --view)")  # fmt: skip
+    p.add_argument("--look-at", type=_point, default=None, metavar="X,Y,Z")
+    p.add_argument("--cut-above", type=_cut, default="scene", metavar="Z|off",
+                   help="hide geometry above this height, m (default: the scene file's "
+                   "cut_above, if any)")  # fmt: skip
+    p.add_argument("--ghost", action="store_true", help="draw the cut-away part faint")
+    p.add_argument("--frame", type=_int_range(0, None, "frame"), default=None,
+                   help="local-path state the robot shows (default: the last)")  # fmt: skip
+    p.add_argument("--look", choices=("report", "app"), default="report",
+                   help="report: flat light, fast (default); app: the app's shadows and "
+                   "lighting, slow in software WebGL")  # fmt: skip
 
 
 def _boxes(text: str) -> list:
@@ -399,6 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
         default=0,
         help="learning iterations before the shot",
     )
+    _add_render_view(p)
     p.set_defaults(func=_cmd_render)
     _add_experiment(sub)
     return parser

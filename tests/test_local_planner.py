@@ -237,6 +237,18 @@ def test_invalidations_raise_the_weights_they_name():
         # Contacts weight the cells around them, not only g_i.
         assert any(inv.spread > 0 for inv in res.invalidations if inv.reason == "collision")
         assert len(pos) > len({inv.cell for inv in res.invalidations})
+        # The whole global path the local path followed, not just the last replan's piece:
+        # from the start cell to the goal cell, one neighbour move at a time.
+        f = res.followed
+        cells = f.cells
+        assert len(f.pieces) >= 2 and f.requests[-1] == res.requests
+        assert np.array_equal(f.pieces[-1], res.global_plan.cells)
+        assert len(cells) > len(res.global_plan.cells)
+        assert tuple(cells[0]) == tuple(s.world.snap(s.state.start, "start"))
+        assert tuple(cells[-1]) == tuple(s.world.snap(s.state.goal, "goal"))
+        assert np.abs(np.diff(cells, axis=0)).max() == 1
+        assert list(f.requests) == sorted(set(f.requests))
+        assert len(f.replans) == len(f.pieces) - 1
 
 
 def test_learning_loop_converges_and_weights_only_grow():

@@ -7,11 +7,14 @@ from __future__ import annotations
 
 import ipaddress
 import logging
+import math
 import socket
 import tempfile
 import time
 import webbrowser
 from pathlib import Path
+
+import numpy as np
 
 from ..browser import BrowserNotFound, render_ready
 from ..preflight import (
@@ -24,21 +27,23 @@ from ..preflight import (
 )
 from ..session import Session, load_session
 from ._app import OperatorApp as OperatorApp
-from ._export import (
-    CAMERA_FOV,
-    browser_page,
-    default_camera,
-    render_client,
-    wait_for_client,
-    write_png,
-)
+from ._export import CAMERA_FOV, write_png
 from ._export import RenderError as RenderError
+from ._render import LOOKS
+from ._render import RenderContext as RenderContext
+from ._scene_layer import GHOST_OPACITY
+from ._views import VIEWS as VIEWS
+from ._views import Shot, view_shot
+from ._views import ViewError as ViewError
 
 log = logging.getLogger(__name__)
 
 __all__ = [
+    "VIEWS",
     "OperatorApp",
+    "RenderContext",
     "RenderError",
+    "ViewError",
     "default_autosave_path",
     "free_port",
     "render_png",
@@ -156,6 +161,10 @@ def serve(
         app.close()
 
 
+SCENE_CUT = "scene"
+"""`render_png(cut_above=SCENE_CUT)`: the scene file's own `cut_above` (none when it has none)."""
+
+
 def render_png(
     scene: str,
     out: Path,
@@ -165,17 +174,32 @@ def render_png(
     height: int = 720,
     robot: str | None = None,
     camera: tuple | None = None,
+    view: str = "iso",
+    cut_above: float | None | str = SCENE_CUT,
+    ghost: bool = False,
+    frame: int | None = None,
+    look: str = "report",
     learn: int = 0,
     setup=None,
+    context: RenderContext | None = None,
 ) -> Path:
     """Screenshot of `scene` with its plan and robot: serve headless on a free loopback port,
-    wait for the plan, render through headless Chromium from a camera that sees the scene.
+    wait for the plan, render through headless Chromium.
 
-    camera: optional (position, look_at); learn: learning iterations to run first;
-    setup: optional callable(app) run before planning finishes (docs, tests)."""
+    camera: optional (position, look_at), else the named `view` (iso, top, side, follow;
+    see `_views.py`); cut_above: hide geometry above this height (m), None for no cut, default
+    the scene file's; ghost: draw the cut-away part faint instead; frame: the local-path state
+    the robot shows (default the last); look: "report" (fast, flat light) or "app" (the
+    operator's look, slow in software WebGL); learn: learning iterations to run first;
+    setup: optional callable(app) run before planning finishes (docs, tests); context: a
+    RenderContext whose browser is reused (a report rendering in a loop)."""
     width, height = int(width), int(height)
     if not (16 <= width <= 4096 and 16 <= height <= 4096):
         raise RenderError(f"width and height must be 16..4096 pixels, got {width}x{height}")
+    if view not in VIEWS:
+        raise ViewError(f"unknown view {view!r}; choose one of {', '.join(VIEWS)}")
+    if look not in LOOKS:
+        raise RenderError(f"unknown look {look!r}; choose one of {', '.join(LOOKS)}")
     # Everything that needs no work is checked before the seconds of loading and planning.
     out = check_output_file(out, (".png",))
     try:
@@ -190,7 +214,9 @@ def render_png(
             port=free_port(),
             session_file=session_file,
             export_dir=Path(tmp),
+            look=look,
         )
+        own = None
         try:
             if setup is not None:
                 setup(app)
@@ -198,19 +224,36 @@ def render_png(
                 app.session.learn(int(learn), wait=True)
             if not app.wait_drawn(timeout=300):
                 raise RenderError("planning did not finish within 300 s")
-            pos, look = (
-                camera if camera is not None else default_camera(app.session.scene, CAMERA_FOV)
-            )
+            shot = _shot(app, camera, view, cut_above, ghost, frame, width / height)
+            if context is None:
+                context = own = RenderContext()
             t0 = time.perf_counter()
-            with browser_page(app.url, width, height):
-                client = wait_for_client(app.server)
-                log.info("browser connected in %.1f s", time.perf_counter() - t0)
-                client.camera.fov = CAMERA_FOV
-                client.camera.up_direction = (0.0, 0.0, 1.0)
-                client.camera.position = tuple(float(v) for v in pos)
-                client.camera.look_at = tuple(float(v) for v in look)
-                image = render_client(client, width, height)
-                log.info("rendered in %.1f s", time.perf_counter() - t0)
+            image = context.shoot(
+                app.server, app.url, shot, width, height, offscreen=look == "report"
+            )
+            log.info("rendered in %.1f s", time.perf_counter() - t0)
             return write_png(image, Path(out))
         finally:
+            if own is not None:
+                own.close()
             app.close()
+
+
+def _shot(app: OperatorApp, camera, view, cut_above, ghost, frame, aspect: float) -> Shot:
+    """Set the app's cut and robot frame for a render and return its camera."""
+    scene = app.session.scene
+    if isinstance(cut_above, str):
+        cut_above = getattr(scene, "cut_above", None)
+    app.scene_layer.set_cut(cut_above, GHOST_OPACITY if ghost else 0.0)
+    states = app.robot_layer.states
+    trunk = None
+    if states:
+        k = len(states) - 1 if frame is None else int(np.clip(int(frame), 0, len(states) - 1))
+        app.robot_layer.show(k)
+        s = states[k]
+        R = np.asarray(s.rotation, float)
+        trunk = (np.asarray(s.position, float), math.atan2(R[1, 0], R[0, 0]))
+    if camera is not None:
+        pos, look = (np.asarray(v, float).reshape(3) for v in camera)
+        return Shot(pos, look, CAMERA_FOV)
+    return view_shot(view, scene, fov=CAMERA_FOV, aspect=aspect, cut_above=cut_above, trunk=trunk)

@@ -70,7 +70,9 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
         export_dir: str | Path = Path("hyperguider-exports"),
         voxel_size: float | None = None,
         autosave: str | Path | None = None,
+        look: str = "app",
     ) -> None:
+        """look: "app", or "report" for a headless render (see `_render.py`)."""
         self.export_dir = Path(export_dir)
         self.autosave_path = None if autosave is None else Path(autosave)
         """Session file kept up to date after every edit and learning iteration (or None)."""
@@ -97,6 +99,11 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
         self.controls = Controls(self)
         self.robot_layer.on_frame = self._player_frame
         self.edit_layer.on_select = self.controls.show_selected
+        if look == "report":
+            from ._render import ROBOT_COLOR, apply_report_look
+
+            apply_report_look(self.server)
+            self.robot_layer.mesh_color = ROBOT_COLOR
 
         try:
             if session is None:

@@ -76,6 +76,7 @@ class Controls:
                 "footholds": gui.add_checkbox("footholds", True),
                 "robot": gui.add_checkbox("robot", True),
             }
+            self.cut = gui.add_slider("cut above (m)", 0.0, 3.0, 0.05, 3.0)
             self.weight_legend = gui.add_html("")
             self.action_legend = gui.add_html("")
             self.terrain_legend = gui.add_html("")
@@ -83,6 +84,8 @@ class Controls:
             box.on_update(
                 g(f"toggle {key}", lambda e, key=key: app.set_layer(key, bool(e.target.value)))
             )
+
+        self.cut.on_update(g("cut", lambda e: app.scene_layer.slide_cut(e.target.value)))
 
         with gui.add_folder("Robot"):
             self.play = gui.add_button("Play / pause", icon=viser.Icon.PLAYER_PLAY)
@@ -221,6 +224,7 @@ class Controls:
         if session.robot.name in self.robot_pick.options:
             self.robot_pick.value = session.robot.name
         self.voxel.value = float(session.world.voxel_size)
+        self.cut.min, self.cut.max, self.cut.value = self.app.scene_layer.slider_range()
 
     def set_frames(self, n: int) -> None:
         self.frame.max = max(1, n - 1)

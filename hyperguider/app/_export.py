@@ -4,16 +4,14 @@ a good default camera, and headless Chromium (Playwright) for
 
 from __future__ import annotations
 
-import contextlib
 import logging
 import math
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 
-from ..browser import BrowserNotFound, find_chromium, render_ready
+from ..browser import BrowserNotFound, find_chromium
 from ..errors import HyperGuiderError
 
 log = logging.getLogger(__name__)
@@ -42,24 +40,6 @@ def chromium_path() -> str | None:
         return find_chromium()
     except BrowserNotFound:
         return None
-
-
-@contextlib.contextmanager
-def browser_page(url: str, width: int, height: int) -> Iterator[object]:
-    """A headless Chromium page (Playwright) open at `url` with a width x height viewport."""
-    try:
-        exe = render_ready()
-    except BrowserNotFound as exc:
-        raise RenderError(str(exc)) from None
-    from playwright.sync_api import sync_playwright
-    with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
-        try:
-            page = browser.new_page(viewport={"width": int(width), "height": int(height)})
-            page.goto(url)
-            yield page
-        finally:
-            browser.close()
 
 
 def default_camera(scene, fov: float = math.radians(50.0)) -> tuple[np.ndarray, np.ndarray]:

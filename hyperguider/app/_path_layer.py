@@ -1,4 +1,5 @@
-"""The planned paths: the global path (voxel cells), the local path's trunk poses and
+"""The planned paths: the global path the local path followed (voxel cells; each replanned
+piece in the other of two blues, a dot where it begins), the local path's trunk poses and
 footholds, and a faint preview of global plans of the run in progress."""
 
 from __future__ import annotations
@@ -10,6 +11,8 @@ import viser.transforms as vtf
 from ._layer import HandleLayer
 
 GLOBAL_COLOR = (40, 110, 230)
+REPLAN_COLOR = (20, 50, 140)
+"""Every other replanned piece of the followed global path."""
 PREVIEW_COLOR = (150, 180, 235)
 TRUNK_COLOR = (240, 120, 30)
 LEG_COLORS = np.array([(220, 50, 50), (50, 160, 60), (230, 180, 20), (150, 60, 200)], np.uint8)
@@ -22,6 +25,21 @@ def polyline(points: np.ndarray) -> np.ndarray:
     if len(p) < 2:
         return np.zeros((0, 2, 3), np.float32)
     return np.stack([p[:-1], p[1:]], axis=1)
+
+
+def followed_segments(pieces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(points, segments (S, 2, 3), per-segment piece index) of the followed global path in
+    world points: each piece joined to the first point of the next."""
+    parts = [np.asarray(p, dtype=np.float64).reshape(-1, 3) for p in pieces if len(p)]
+    if not parts:
+        return np.zeros((0, 3)), np.zeros((0, 2, 3), np.float32), np.zeros(0, np.int64)
+    segs, which = [], []
+    for k, p in enumerate(parts):
+        q = np.vstack([p, parts[k + 1][:1]]) if k + 1 < len(parts) else p
+        seg = polyline(q)
+        segs.append(seg)
+        which.append(np.full(len(seg), k, np.int64))
+    return np.vstack(parts), np.concatenate(segs), np.concatenate(which)
 
 
 def footholds(states) -> tuple[np.ndarray, np.ndarray]:
@@ -77,21 +95,43 @@ class PathLayer(HandleLayer):
     def draw_result(self, result, spec) -> None:
         """The global path, trunk poses and footholds of one completed result."""
         vs = spec.voxel_size
-        cells = result.global_plan.cells if result.global_plan is not None else np.zeros((0, 3))
-        self.global_points = (
-            spec.index_to_world(np.asarray(cells)) if len(cells) else np.zeros((0, 3))
-        )
+        followed = getattr(result, "followed", None)
+        if followed is not None:
+            pieces = followed.pieces
+        else:
+            pieces = [result.global_plan.cells] if result.global_plan is not None else []
+        pieces = [spec.index_to_world(np.asarray(p)) for p in pieces if len(p)]
+        self.global_points, seg, which = followed_segments(pieces)
         states = result.states
         self.trunk_points = (
             np.array([s.position for s in states], dtype=float) if states else np.zeros((0, 3))
         )
-        seg = polyline(self.global_points)
+        colors = np.where((which % 2 == 0)[:, None], GLOBAL_COLOR, REPLAN_COLOR).astype(np.uint8)
         self._put(
             "global",
             self.server.scene.add_line_segments(
-                "/path/global", seg, GLOBAL_COLOR, thickness=vs * 0.3, visible=self.show["global"]
+                "/path/global",
+                seg,
+                np.repeat(colors[:, None, :], 2, axis=1),
+                thickness=vs * 0.3,
+                visible=self.show["global"],
             )
             if len(seg)
+            else None,
+        )
+        joins = np.array([p[0] for p in pieces[1:]], np.float32).reshape(-1, 3)
+        self._put(
+            "global_replans",
+            self.server.scene.add_point_cloud(
+                "/path/global_replans",
+                joins,
+                colors=REPLAN_COLOR,
+                point_size=vs * 0.6,
+                point_shape="circle",
+                precision="float32",
+                visible=self.show["global"],
+            )
+            if len(joins)
             else None,
         )
         seg = polyline(self.trunk_points)

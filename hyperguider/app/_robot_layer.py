@@ -46,6 +46,9 @@ class RobotLayer:
         self.visible = True
         self.on_frame = None
         """Called with the frame index when the player advances (the app moves its slider)."""
+        self.mesh_color: tuple[float, float, float] | None = None
+        """One RGB (0-1) for all the robot's meshes, drawn plain (no GLB files, no textures:
+        what a headless render wants); None draws the URDF's own materials."""
         self._lock = threading.RLock()
         self._stop = threading.Event()
         self._thread = threading.Thread(
@@ -64,7 +67,9 @@ class RobotLayer:
             self.urdf, self._urdf_lock = urdf, lock
             self.root = self.server.scene.add_frame("/robot", show_axes=False, visible=self.visible)
             with lock:
-                self.viser_urdf = ViserUrdf(self.server, urdf, root_node_name="/robot")
+                self.viser_urdf = ViserUrdf(
+                    self.server, urdf, root_node_name="/robot", mesh_color_override=self.mesh_color
+                )
             self.perm = joint_permutation(robot, self.viser_urdf.get_actuated_joint_names())
             if start_pose is not None:
                 self.root.position = np.asarray(start_pose.position, dtype=float)

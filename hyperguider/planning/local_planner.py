@@ -39,10 +39,12 @@ from ..pose import Pose
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlan, GlobalPlanner
 from .local_types import (
+    FollowedPath,
     Invalidation,
     LocalPlannerParams,
     LocalResult,
     RobotState,
+    followed_path,
     path_length,
 )
 from .problem import PlanningProblem, TerminationCondition
@@ -356,6 +358,8 @@ class LocalPlanner:
         states: list[RobotState] = [s0]
         # achieved[m] = (cell, waypoint segment, index into states) of the m-th reached g_i.
         achieved: list[tuple[tuple[int, int, int], int, int]] = [(_cell(problem.start_cell), 0, 0)]
+        achieved_by = [1]  # the request whose plan each achieved cell was reached on
+        plan_base = 0  # achieved[plan_base] is where the plan followed now begins
         centres = spec.index_to_world(plan.cells)
         n_cells = len(plan.cells)
         i = 1 if n_cells > 1 else 0
@@ -412,6 +416,7 @@ class LocalPlanner:
                         break
                 elif reached:
                     achieved.append((_cell(plan.cells[i]), int(plan.segment[i]), len(states) - 1))
+                    achieved_by.append(requests)
                     i += 1
                     d = np.zeros(3)
                 continue
@@ -467,6 +472,7 @@ class LocalPlanner:
             back = max(0, len(achieved) - 1 - j)
             from_cell, segment, state_index = achieved[back]
             del achieved[back + 1 :]
+            del achieved_by[back + 1 :]
             del states[state_index + 1 :]
             try:
                 plan = request(from_cell, segment)
@@ -475,6 +481,7 @@ class LocalPlanner:
                 reason = f"no global path after learning around {where}: {exc}"
                 break
             requests += 1
+            plan_base = back
             centres = spec.index_to_world(plan.cells)
             n_cells = len(plan.cells)
             i = 1 if n_cells > 1 else 0
@@ -484,6 +491,10 @@ class LocalPlanner:
 
         if not final_reached and not reason:
             reason = f"stopped ({last_reason or 'unknown'})"
+        base = min(plan_base, len(achieved))
+        followed = followed_path(
+            [a[0] for a in achieved[:base]], achieved_by[:base], plan, requests
+        )
         return LocalResult(
             states=states,
             requests=requests,
@@ -493,10 +504,12 @@ class LocalPlanner:
             attempts=attempts,
             partial_reason="" if final_reached else reason,
             time_s=time.perf_counter() - t0,
+            followed=followed,
         )
 
 
 __all__ = [
+    "FollowedPath",
     "Invalidation",
     "LocalPlanner",
     "LocalPlannerParams",

@@ -126,6 +126,50 @@ class Invalidation:
     """The legs that failed (IK, swing)."""
 
 
+@dataclass(frozen=True)
+class FollowedPath:
+    """The global path the final local path followed, start to goal: the stretches of each
+    global plan it walked, in order. A replan starts from a cell the robot backed up to, so
+    the last plan alone (`LocalResult.global_plan`) covers only the way from there."""
+
+    pieces: tuple[np.ndarray, ...]
+    """(N_k, 3) int cells per piece; piece k+1 starts where the robot left piece k."""
+    requests: tuple[int, ...]
+    """The request (1 = the first plan) each piece came from."""
+
+    @property
+    def cells(self) -> np.ndarray:
+        """All the pieces' cells as one (N, 3) path."""
+        if not self.pieces:
+            return np.zeros((0, 3), np.int64)
+        return np.concatenate(self.pieces).astype(np.int64).reshape(-1, 3)
+
+    @property
+    def replans(self) -> np.ndarray:
+        """(R, 3) the cells where a replanned piece begins."""
+        firsts = [p[0] for p in self.pieces[1:] if len(p)]
+        return np.asarray(firsts, np.int64).reshape(-1, 3)
+
+
+def followed_path(
+    reached: Sequence[tuple[int, int, int]], requests: Sequence[int], last, last_request: int
+) -> FollowedPath:
+    """The FollowedPath of the global cells reached before the last plan began (`reached[m]`
+    while plan `requests[m]` was followed) and the last plan (request `last_request`)."""
+    pieces: list[list] = []
+    ids: list[int] = []
+    for cell, req in zip(reached, requests, strict=True):
+        if ids and ids[-1] == req:
+            pieces[-1].append(cell)
+        else:
+            pieces.append([cell])
+            ids.append(int(req))
+    out = [np.asarray(p, np.int64).reshape(-1, 3) for p in pieces]
+    out.append(np.asarray(last.cells, np.int64).reshape(-1, 3))
+    ids.append(int(last_request))
+    return FollowedPath(tuple(out), tuple(ids))
+
+
 @dataclass
 class LocalResult:
     """What one planning iteration produced."""
@@ -143,6 +187,8 @@ class LocalResult:
     partial_reason: str = ""
     """Why the iteration stopped short of the goal ('' when it reached it)."""
     time_s: float = 0.0
+    followed: FollowedPath | None = None
+    """The whole global path the local path followed, with its replanned pieces."""
 
 
 

@@ -179,6 +179,7 @@ def scene_from_dict(data: dict, *, source: str, base_dir: Path | None) -> Scene:
         goal=_pose(meta["goal"]),
         meshes=meshes,
         terrains=terrains,
+        cut_above=meta["cut_above"],
         operator_boxes=[
             OperatorBox(
                 e["name"] or f"operator_box[{i}]",

@@ -102,6 +102,8 @@ class Scene:
     """Terrain classes by name; insertion order defines terrain ids (see terrain_names)."""
     operator_boxes: list[OperatorBox] = field(default_factory=list)
     """The scripted operator's virtual obstacles for guided experiments (`[[operator_box]]`)."""
+    cut_above: float | None = None
+    """Views cut away geometry above this height (m), so a path indoors shows; None: no cut."""
 
     def bounds(self) -> np.ndarray:
         """Axis-aligned bounds of all geometry, [[xmin, ymin, zmin], [xmax, ymax, zmax]]."""

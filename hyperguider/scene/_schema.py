@@ -226,6 +226,9 @@ SCENE = {
     "ground": Field("table", None, fields=GROUND, doc="optional ground slab, top at z = 0"),
     "start": Field("table", fields=POSE, doc="default start pose"),
     "goal": Field("table", fields=POSE, doc="default goal pose"),
+    "cut_above": Field(
+        "float", None, doc="views cut away geometry above this height (m): indoor scenes"
+    ),
 }
 
 TERRAIN = {

@@ -24,7 +24,7 @@ from ..errors import HyperGuiderError, PlanningCancelled, SessionError
 from ..mapping import ActionWeights, PositionWeights
 from ..planning.global_planner import GlobalPlan
 from ..planning.learning import IterationStats, LearningResult
-from ..planning.local_planner import LocalPlannerParams, LocalResult, RobotState
+from ..planning.local_planner import FollowedPath, LocalPlannerParams, LocalResult, RobotState
 from ..planning.world import PlanningWorld
 from .events import (
     EventHub,
@@ -52,6 +52,8 @@ class PlanResult:
     """The local path."""
     stats: IterationStats
     """Its row of the paper's Table I."""
+    followed: FollowedPath | None = None
+    """The whole global path the local path followed, with its replanned pieces."""
 
 
 @dataclass(frozen=True)
@@ -322,7 +324,9 @@ class Scheduler:
                         version, generation, p.copy(), a.copy(), stats, res
                     )
                 self.history.append(stats)
-                self.result = PlanResult(version, res.global_plan, tuple(res.states), stats)
+                self.result = PlanResult(
+                    version, res.global_plan, tuple(res.states), stats, res.followed
+                )
             trunk = np.array([s.position for s in res.states])
             self._hub.emit(IterationFinished(version, stats, trunk))
             if learning and stats.index < first_index + job.max_iterations - 1:
