@@ -204,9 +204,12 @@ def _point(text: str) -> tuple[float, float, float]:
         raise argparse.ArgumentTypeError(str(exc)) from None
 
 
-def _cut(text: str) -> float | None:
+def _cut(text: str) -> float | str | None:
+    """`--cut-above Z|off|scene`: metres, no cut, or the scene file's `cut_above`."""
     if text.strip().lower() in ("off", "none"):
         return None
+    if text.strip().lower() == "scene":
+        return "scene"
     try:
         z = float(text)
     except ValueError:
@@ -225,9 +228,9 @@ def _add_render_view(p: argparse.ArgumentParser) -> None:
     p.add_argument("--camera", type=_point, default=None, metavar="X,Y,Z",
                    help="camera position, m (with --look-at; overrides --view)")  # fmt: skip
     p.add_argument("--look-at", type=_point, default=None, metavar="X,Y,Z")
-    p.add_argument("--cut-above", type=_cut, default="scene", metavar="Z|off",
-                   help="hide geometry above this height, m (default: the scene file's "
-                   "cut_above, if any)")  # fmt: skip
+    p.add_argument("--cut-above", type=_cut, default="scene", metavar="Z|off|scene",
+                   help="hide geometry above this height, m; off: no cut; scene (default): the "
+                   "scene file's cut_above, if any")  # fmt: skip
     p.add_argument("--ghost", action="store_true", help="draw the cut-away part faint")
     p.add_argument("--frame", type=_int_range(0, None, "frame"), default=None,
                    help="local-path state the robot shows (default: the last)")  # fmt: skip

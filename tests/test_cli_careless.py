@@ -44,6 +44,10 @@ def _one_error_line(err: str, *needles: str) -> None:
         (["render", "--out", "x.xyz"], ("x.xyz", ".png")),
         (["render", "--out", "shot.png", "--width", "5"], ("width",)),
         (["render", "--out", "shot.png", "--session", "missing.hgsession"], ("missing",)),
+        (["render", "--out", "shot.png", "--view", "fisheye"], ("view", "fisheye")),
+        (["render", "--out", "shot.png", "--camera", "1,2"], ("camera", "X,Y,Z")),
+        (["render", "--out", "shot.png", "--camera", "1,2,3"], ("--camera", "--look-at")),
+        (["render", "--out", "shot.png", "--cut-above", "high"], ("cut", "high")),
         (["plan", "--json", "run.txt"], ("run.txt", ".json")),
     ],
 )

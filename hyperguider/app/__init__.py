@@ -46,6 +46,7 @@ __all__ = [
     "ViewError",
     "default_autosave_path",
     "free_port",
+    "render_app",
     "render_png",
     "serve",
 ]
@@ -216,27 +217,63 @@ def render_png(
             export_dir=Path(tmp),
             look=look,
         )
-        own = None
         try:
             if setup is not None:
                 setup(app)
             if learn:
                 app.session.learn(int(learn), wait=True)
-            if not app.wait_drawn(timeout=300):
-                raise RenderError("planning did not finish within 300 s")
-            shot = _shot(app, camera, view, cut_above, ghost, frame, width / height)
-            if context is None:
-                context = own = RenderContext()
-            t0 = time.perf_counter()
-            image = context.shoot(
-                app.server, app.url, shot, width, height, offscreen=look == "report"
+            return render_app(
+                app,
+                out,
+                width=width,
+                height=height,
+                camera=camera,
+                view=view,
+                cut_above=cut_above,
+                ghost=ghost,
+                frame=frame,
+                context=context,
             )
-            log.info("rendered in %.1f s", time.perf_counter() - t0)
-            return write_png(image, Path(out))
         finally:
-            if own is not None:
-                own.close()
             app.close()
+
+
+def render_app(
+    app: OperatorApp,
+    out: Path,
+    *,
+    width: int = 1280,
+    height: int = 720,
+    camera: tuple | None = None,
+    view: str = "iso",
+    cut_above: float | None | str = SCENE_CUT,
+    ghost: bool = False,
+    frame: int | None = None,
+    context: RenderContext | None = None,
+) -> Path:
+    """Screenshot of a running app once its plan is drawn (arguments as in `render_png`).
+    With a `context`, rendering the same app again reuses its connected page: a report that
+    renders many frames or views of one plan pays for the page load once."""
+    width, height = int(width), int(height)
+    if not (16 <= width <= 4096 and 16 <= height <= 4096):
+        raise RenderError(f"width and height must be 16..4096 pixels, got {width}x{height}")
+    out = check_output_file(out, (".png",))
+    if not app.wait_drawn(timeout=300):
+        raise RenderError("planning did not finish within 300 s")
+    shot = _shot(app, camera, view, cut_above, ghost, frame, width / height)
+    own = None
+    if context is None:
+        context = own = RenderContext()
+    try:
+        t0 = time.perf_counter()
+        image = context.shoot(
+            app.server, app.url, shot, width, height, offscreen=app.look == "report"
+        )
+        log.info("rendered in %.1f s", time.perf_counter() - t0)
+    finally:
+        if own is not None:
+            own.close()
+    return write_png(image, Path(out))
 
 
 def _shot(app: OperatorApp, camera, view, cut_above, ghost, frame, aspect: float) -> Shot:

@@ -74,6 +74,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
     ) -> None:
         """look: "app", or "report" for a headless render (see `_render.py`)."""
         self.export_dir = Path(export_dir)
+        self.look = look
         self.autosave_path = None if autosave is None else Path(autosave)
         """Session file kept up to date after every edit and learning iteration (or None)."""
         self._autosaver = None

@@ -44,8 +44,8 @@ def apply_report_look(server) -> None:
 class RenderContext:
     """One headless Chromium (Playwright) for any number of renders; `close()` or `with`.
 
-    Pass it to `render_png(..., context=ctx)`: each render opens a fresh page on it instead of
-    starting Playwright and a browser."""
+    Pass it to `render_png(..., context=ctx)` or `render_app`: renders share the browser, and
+    renders of the same running app share its page (loaded, connected, shaders compiled)."""
 
     def __init__(self) -> None:
         try:
@@ -62,10 +62,12 @@ class RenderContext:
             raise
         self.renders = 0
         """Shots taken with this context."""
+        self._page = self._client = self._server = self._url = None
 
     def close(self) -> None:
         if self._pw is None:
             return
+        self._close_page()
         try:
             self.browser.close()
         finally:
@@ -91,7 +93,22 @@ class RenderContext:
         timeout: float = 300.0,
     ) -> np.ndarray:
         """An (H, W, 4) RGBA frame of the page at `url` (served by `server`) from `shot`:
-        rendered again until two frames agree, so meshes still loading have arrived."""
+        rendered again until two frames agree, so meshes still loading have arrived. The page
+        stays open for the next shot of the same server."""
+        client = self._client_for(server, url, width, height, offscreen)
+        img = settled_render(client, shot, width, height, settle=settle, timeout=timeout)
+        self.renders += 1
+        return img
+
+    def _client_for(self, server, url: str, width: int, height: int, offscreen: bool):
+        page = self._page
+        if page is not None:
+            alive = self._client is not None and self._client.client_id in server.get_clients()
+            if self._server is server and self._url == url and alive:
+                if page.viewport_size != {"width": int(width), "height": int(height)}:
+                    page.set_viewport_size({"width": int(width), "height": int(height)})
+                return self._client
+            self._close_page()
         known = set(server.get_clients())
         t0 = time.perf_counter()
         page = self.browser.new_page(viewport={"width": int(width), "height": int(height)})
@@ -100,12 +117,20 @@ class RenderContext:
             if offscreen:
                 page.add_style_tag(content=OFFSCREEN_CSS)
             client = wait_for_client(server, timeout=60.0, known=known)
-            log.info("page loaded and connected in %.1f s", time.perf_counter() - t0)
-            img = settled_render(client, shot, width, height, settle=settle, timeout=timeout)
-        finally:
+        except BaseException:
             page.close()
-        self.renders += 1
-        return img
+            raise
+        log.info("page loaded and connected in %.1f s", time.perf_counter() - t0)
+        self._page, self._client, self._server, self._url = page, client, server, url
+        return client
+
+    def _close_page(self) -> None:
+        if self._page is not None:
+            try:
+                self._page.close()
+            except Exception:  # a browser that already went away
+                log.debug("closing a render page failed", exc_info=True)
+        self._page = self._client = self._server = self._url = None
 
 
 def settled_render(
