@@ -10,7 +10,7 @@ import pytest
 from _app_scenes import indoor_scene
 from PIL import Image
 
-from hyperguider.app import OperatorApp, RenderContext, free_port, render_app
+from hyperguider.app import SCENE_CUT, OperatorApp, RenderContext, _shot, free_port, render_app
 from hyperguider.app._path_layer import GLOBAL_COLOR
 from hyperguider.browser import BrowserNotFound, render_ready
 from hyperguider.session import Session
@@ -40,6 +40,8 @@ def test_top_view_cut_above_one_metre_shows_the_path_indoors(tmp_path):
     )
     try:
         assert app.wait_drawn(300)
+        # The scene file's cut_above (1.0 m) is where the app's cut and its slider start.
+        assert app.scene_layer.cut_above == 1.0 and app.controls.cut.value == 1.0
         # Only the global path, so that its colour is not under the trunk poses or the robot.
         for layer in ("local", "footholds", "robot"):
             app.set_layer(layer, False)
@@ -57,9 +59,8 @@ def test_top_view_cut_above_one_metre_shows_the_path_indoors(tmp_path):
         assert np.ptp(seen[:, 0]) > 120 and np.ptp(seen[:, 1]) < 30
         # The same view without the cut looks at the ceiling: the test can fail.
         assert len(_path_pixels(whole)) < 5
-        # The scene file's own cut_above (1.0 m) is the default.
-        assert app.scene_layer.cut_above is None
-        render_app(app, tmp_path / "default.png", view="top", width=400, height=300)
+        # A render's default cut is the scene file's.
+        _shot(app, None, "top", SCENE_CUT, False, None, 4 / 3)
         assert app.scene_layer.cut_above == 1.0
     finally:
         app.close()
