@@ -24,33 +24,64 @@ from hyperguider.experiments import (
 from hyperguider.experiments.operators import bootstrap_ci, draw_boxes, weight_clusters
 from hyperguider.scene import load_scene
 
-# A low block in the straight way: the global planner thinks go1 can walk over it, the local
-# planner learns otherwise (weights around the block), and a box over it sends the path round.
+# A small trap: the straight way runs through a 0.46 m dog-leg that the global map lets the
+# trunk into and the local planner cannot turn the body in (weights at its mouth), beside an
+# open gap at the end of the wall; a box over the dog-leg sends the path through the gap.
 TINY = """
 [scene]
-name = "block"
+name = "dog-leg"
 voxel_size = 0.05
 robot = "go1"
 
 [scene.ground]
-min = [-1.0, -1.2]
-max = [2.6, 1.2]
+min = [-1.0, -1.4]
+max = [2.6, 1.6]
 
 [scene.start]
 position = [-0.6, 0.0, 0.28]
 
 [scene.goal]
-position = [2.2, 0.0, 0.28]
+position = [2.2, 0.6, 0.28]
 
 [[box]]
-name = "block"
-center = [0.8, 0.0, 0.1]
-size = [0.3, 0.5, 0.2]
+name = "south"
+center = [0.800, -0.415, 0.4]
+size = [1.000, 0.370, 0.8]
+
+[[box]]
+name = "a"
+center = [1.165, 0.000, 0.4]
+size = [0.270, 0.460, 0.8]
+
+[[box]]
+name = "bw"
+center = [0.435, 0.300, 0.4]
+size = [0.270, 0.140, 0.8]
+
+[[box]]
+name = "be"
+center = [1.165, 0.300, 0.4]
+size = [0.270, 0.140, 0.8]
+
+[[box]]
+name = "c"
+center = [0.435, 0.600, 0.4]
+size = [0.270, 0.460, 0.8]
+
+[[box]]
+name = "north"
+center = [0.800, 0.930, 0.4]
+size = [1.000, 0.200, 0.8]
+
+[[box]]
+name = "wall"
+center = [0.800, -1.000, 0.4]
+size = [0.200, 0.800, 0.8]
 
 [[operator_box]]
-name = "over-the-block"
-center = [0.8, 0.0, 0.3]
-size = [0.7, 0.9, 0.6]
+name = "over-the-dog-leg"
+center = [0.8, 0.3, 0.4]
+size = [1.1, 1.2, 0.8]
 yaw_deg = 10
 """
 
@@ -192,7 +223,7 @@ def test_cli_guided_uses_the_scene_files_boxes(tiny, tmp_path, capsys):
     doc = _results(out)
     guided = _by_name(doc)["guided"]["result"]
     assert len(guided["spec"]["boxes"]) == 1
-    assert np.allclose(guided["spec"]["boxes"][0][:3], [0.8, 0.0, 0.3])
+    assert np.allclose(guided["spec"]["boxes"][0][:3], [0.8, 0.3, 0.4])
     assert set(doc["summary"]) >= {"iteration1_time_s", "total_time_s", "final_states"}
     text = (out / "report.md").read_text()
     assert "Table II" in text and "(weights.png)" in text
