@@ -55,8 +55,10 @@ def _proc_stats() -> dict[int, tuple[int, float]]:
 
 
 def browser_cpu() -> float:
-    """CPU seconds of this process's living descendants (Playwright's driver and Chromium)."""
-    info, me, total = _proc_stats(), os.getpid(), 0.0
+    """CPU seconds of this process's descendants (Playwright's driver and Chromium): the
+    living ones, plus those that exited and were waited for (a browser closed per render)."""
+    t = os.times()
+    info, me, total = _proc_stats(), os.getpid(), t.children_user + t.children_system
     for pid, (_, cpu) in info.items():
         p = pid
         while p in info and p not in (me, 1, 0):
@@ -129,6 +131,8 @@ def run(name: str, look: str, loop: int, size: tuple[int, int], shots: Path | No
                                cut_above=cut, context=ctx)  # fmt: skip
                 walls.append(time.perf_counter() - w0)
                 cpus.append(browser_cpu() - c0)
+                print(f"  {name} {look} render {k}: {walls[-1]:.1f} s wall, {cpus[-1]:.1f} s "
+                      f"browser CPU, load {os.getloadavg()[0]:.1f}", flush=True)  # fmt: skip
         finally:
             if ctx is not None:
                 ctx.close()
