@@ -157,6 +157,7 @@ def main() -> int:
     ap.add_argument("--loop", type=int, default=3, help="renders after the first, same app")
     ap.add_argument("--size", default="1280x720")
     ap.add_argument("--shots", type=Path, default=None)
+    ap.add_argument("--looks", nargs="+", choices=("app", "report"), default=["app", "report"])
     args = ap.parse_args()
     size = tuple(int(v) for v in args.size.split("x"))
     if args.shots:
@@ -168,7 +169,7 @@ def main() -> int:
           f"frames (s) | each of {args.loop} more: wall / CPU (median) |")
     print("|---|---|---|---|---|---|---|")
     for name in args.scenes:
-        for look in ("app", "report"):
+        for look in args.looks:
             r = run(name, look, args.loop, size, args.shots)
             more_w = np.median(r["walls"][1:]) if args.loop else float("nan")
             more_c = np.median(r["cpus"][1:]) if args.loop else float("nan")
