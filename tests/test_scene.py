@@ -254,7 +254,7 @@ ERROR_CASES = [
     (("gap",), [{"min": [1.0, 1.0], "max": [0.0, 2.0]}], "gap[0].max: must exceed"),
     (("gap",), [{"min": [0, 0], "max": [1, 1], "terrain": "x"}], "gap[0].terrain: unknown"),
     (("gap",), [{"min": [-5.0, -5.0], "max": [5.0, 5.0]}], "gap: the gaps remove all"),
-    (("mesh",), [{"file": "a.obj", "up_axis": "x"}], "mesh[0].up_axis: must be one of"),
+    (("mesh",), [{"file": "a.obj", "up_axis": "w"}], "mesh[0].up_axis: must be one of"),
     (("mesh",), [{"file": "a.obj", "fill": 1}], "mesh[0].fill: must be true or false"),
     (("mesh",), [{"file": "a.obj"}], "mesh[0].file: relative path"),
     (("box", 0, "name"), "stairs[0]", "box[0].name: mesh name 'stairs[0]' is the default"),

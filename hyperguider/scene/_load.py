@@ -16,7 +16,9 @@ import trimesh
 from hyperguider.errors import SceneError
 from hyperguider.pose import Pose
 from hyperguider.scene import _primitives as prim
+from hyperguider.scene._meshfile import import_mesh
 from hyperguider.scene._model import DEFAULT_TERRAINS, OperatorBox, Scene, SceneMesh, Terrain
+from hyperguider.scene._scan import import_scan
 from hyperguider.scene._schema import Context, validate
 
 _NEW_TERRAIN_COLOR = (128, 128, 128)
@@ -102,7 +104,7 @@ def scene_from_dict(data: dict, *, source: str, base_dir: Path | None) -> Scene:
     meshes: list[SceneMesh] = []
     names: dict[str, str] = {}  # mesh name -> key path of its entry
 
-    def add(path: str, entry: dict, default_name: str, mesh: trimesh.Trimesh, t: str, fill: bool):
+    def add(path, entry: dict, default_name: str, mesh, t: str, fill: bool, info=None) -> None:
         name = entry.get("name") or default_name
         if name in names:
             # Default names are unique among themselves, so at least one side was given.
@@ -113,7 +115,7 @@ def scene_from_dict(data: dict, *, source: str, base_dir: Path | None) -> Scene:
         names[name] = path
         if not (np.isfinite(mesh.vertices).all() and mesh.area > 0):
             raise ctx.error(path, "gives degenerate geometry (sizes too small or too large)")
-        meshes.append(SceneMesh(name, mesh, terrain(f"{path}.terrain", t), fill))
+        meshes.append(SceneMesh(name, mesh, terrain(f"{path}.terrain", t), fill, info or {}))
 
     def build(path: str, fn: Callable[[], trimesh.Trimesh], key: str) -> trimesh.Trimesh:
         try:
@@ -129,7 +131,13 @@ def scene_from_dict(data: dict, *, source: str, base_dir: Path | None) -> Scene:
 
     for i, e in enumerate(v["mesh"]):
         p = f"mesh[{i}]"
-        add(p, e, p, _import_mesh(ctx, p, e, base_dir), e["terrain"], e["fill"])
+        mesh, info = import_mesh(ctx, p, e, base_dir)
+        add(p, e, p, mesh, e["terrain"], e["fill"], info)
+    for i, e in enumerate(v["scan"]):
+        p = f"scan[{i}]"
+        for suffix, mesh, t, info in import_scan(ctx, p, e, base_dir, meta["voxel_size"], terrain):
+            name = (e.get("name") or p) + suffix
+            add(p, {**e, "name": name}, name, mesh, t, False, info)
     for i, e in enumerate(v["box"]):
         p = f"box[{i}]"
         m = prim.box_mesh(e["center"], e["size"], math.radians(e["yaw_deg"]))
@@ -243,43 +251,3 @@ def _add_ground(ctx: Context, ground: dict, gaps: list[dict], add, terrain) -> N
             add(f"gap[{i}]", g, f"gap[{i}]", floor, t, True)
         elif g["terrain"] is not None:
             terrain(f"gap[{i}].terrain", g["terrain"])
-
-
-def _import_mesh(ctx: Context, path: str, e: dict, base_dir: Path | None) -> trimesh.Trimesh:
-    """Load a mesh file and put it in the world frame: scale (file axes), up-axis conversion,
-    roll-pitch-yaw rotation, translation."""
-    file = Path(e["file"]).expanduser()
-    if not file.is_absolute():
-        if base_dir is None:
-            raise ctx.error(f"{path}.file", f"relative path {e['file']!r} needs a scene file")
-        file = base_dir / file
-    if not file.is_file():
-        raise ctx.error(f"{path}.file", f"no such mesh file: {file}")
-    try:
-        loaded = trimesh.load(file, force="mesh", process=True)
-    except Exception as exc:  # trimesh raises many kinds for unreadable files
-        raise ctx.error(f"{path}.file", f"cannot load mesh {file}: {exc}") from exc
-    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-        raise ctx.error(f"{path}.file", f"mesh {file} has no triangles")
-    mesh = loaded
-    if not np.all(np.isfinite(mesh.vertices)):
-        raise ctx.error(f"{path}.file", f"mesh {file} has non-finite vertices")
-    mesh.update_faces(mesh.nondegenerate_faces())
-    if len(mesh.faces) == 0 or not mesh.area > 0:
-        raise ctx.error(f"{path}.file", f"mesh {file} is degenerate (zero area)")
-    mesh.remove_unreferenced_vertices()
-    transform = np.diag([*e["scale"], 1.0])
-    if e["up_axis"] == "y":
-        y_up = trimesh.transformations.rotation_matrix(math.pi / 2, [1.0, 0.0, 0.0])
-        transform = y_up @ transform
-    roll, pitch, yaw = (math.radians(a) for a in e["rpy_deg"])
-    rpy = trimesh.transformations.euler_matrix(roll, pitch, yaw, "sxyz")
-    rpy[:3, 3] = e["position"]
-    mesh.apply_transform(rpy @ transform)
-    if e["fill"] and not mesh.is_watertight:
-        raise ctx.error(
-            f"{path}.fill",
-            f"fill = true needs a closed (watertight) mesh, and {file.name} has open edges; "
-            "set fill = false to voxelize only its surface",
-        )
-    return mesh

@@ -65,6 +65,9 @@ class SceneMesh:
     fill: bool
     """True for closed solids whose inside is occupied too (voxelize filled), False for
     surfaces or open meshes (voxelize the surface only)."""
+    info: dict = field(default_factory=dict)
+    """What the import of a file did, for scene-info: file, parts kept and left out, points
+    read and dropped, the file's declared unit and up axis. Empty for primitives."""
 
 
 @dataclass(frozen=True)

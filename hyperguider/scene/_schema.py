@@ -25,6 +25,12 @@ MAX_MAGNITUDE = 1e6
 MIN_LENGTH = 1e-4
 """Smallest size, length or voxel edge (0.1 mm): below it geometry degenerates."""
 
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "ft": 0.3048}
+"""Unit names a mesh or scan `scale` may be given as: metres per file unit."""
+
+UP_AXES = ("z", "y", "x", "-z", "-y", "-x")
+"""The file axis that points up in the world (`up_axis`)."""
+
 _HEX_COLOR = re.compile(r"^#?([0-9a-fA-F]{6})$")
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 
@@ -34,7 +40,8 @@ class Field:
     """One key of a table: its kind, default and constraint."""
 
     kind: str
-    """str | float | int | bool | vec2 | vec3 | scale | color | choice | table | tables
+    """str | float | int | bool | vec2 | vec3 | scale | length_scale (a scale or a unit name)
+    | names (an array of strings) | color | choice | table | tables
     | map (a table of user-named sub-tables, like [terrains.NAME])."""
     default: Any = REQUIRED
     """Value when absent; REQUIRED makes the key mandatory, None makes it optional."""
@@ -169,6 +176,18 @@ def validate_value(ctx: Context, path: str, value: Any, spec: Field) -> Any:
             return _vector(ctx, path, value, 3, spec.check)
         v = _number(ctx, path, value, spec.check, False)
         return (v, v, v)
+    if kind == "length_scale":
+        # A unit name ("in", "ft", ...), a scalar (uniform) or 3 numbers, one per axis.
+        if isinstance(value, str):
+            if value not in UNITS:
+                allowed = ", ".join(repr(u) for u in UNITS)
+                raise ctx.error(path, f"unknown unit {value!r}; use a number or one of {allowed}")
+            return (UNITS[value],) * 3
+        return validate_value(ctx, path, value, Field("scale", check=spec.check))
+    if kind == "names":
+        if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
+            raise ctx.error(path, f"must be an array of non-empty strings, got {_describe(value)}")
+        return tuple(value)
     if kind == "color":
         return _color(ctx, path, value)
     if kind == "choice":
@@ -233,15 +252,47 @@ TERRAIN = {
     "color": Field("color", None, doc="display colour [r, g, b] 0-255 or '#rrggbb'"),
 }
 
+_PLACEMENT = {
+    "up_axis": Field("choice", "z", choices=UP_AXES, doc="the file axis that points up"),
+    "scale": Field(
+        "length_scale", (1.0, 1.0, 1.0), "positive", doc="unit name, scalar or [sx, sy, sz]"
+    ),
+    "rpy_deg": Field("vec3", (0.0, 0.0, 0.0), doc="roll, pitch, yaw about fixed x, y, z, deg"),
+    "position": Field("vec3", (0.0, 0.0, 0.0), doc="translation, metres"),
+}
+"""How a file is put into the world, in this order: its own scene graph, up axis, scale,
+rpy, position (see hyperguider.scene._placement)."""
+
 MESH = {
     "file": Field("str", doc="mesh file, relative to the scene file"),
     "name": _NAME_FIELD,
-    "scale": Field("scale", (1.0, 1.0, 1.0), "positive", doc="scalar or [sx, sy, sz]"),
-    "up_axis": Field("choice", "z", choices=("z", "y"), doc="the file's up axis"),
-    "position": Field("vec3", (0.0, 0.0, 0.0), doc="translation, metres"),
-    "rpy_deg": Field("vec3", (0.0, 0.0, 0.0), doc="roll, pitch, yaw about fixed x, y, z, deg"),
+    **_PLACEMENT,
+    "include": Field("names", None, doc="glob patterns of node/geometry names to keep"),
+    "exclude": Field("names", (), doc="glob patterns of node/geometry names to leave out"),
     "terrain": _TERRAIN_FIELD,
     "fill": Field("bool", False, doc="closed mesh: fill its inside when voxelizing"),
+}
+
+SCAN_REGION = {
+    "min": Field("vec2", doc="[x, y] minimum corner, metres (world)"),
+    "max": Field("vec2", doc="[x, y] maximum corner, metres (world)"),
+    "z": Field("vec2", None, doc="[zmin, zmax]; absent: every height"),
+    "terrain": Field("str", doc="terrain class of the voxels inside"),
+}
+
+SCAN = {
+    "file": Field("str", doc="point cloud: .ply, .xyz, .csv, .txt, .las, .laz"),
+    "name": _NAME_FIELD,
+    **_PLACEMENT,
+    "crop_z": Field("vec2", None, doc="[zmin, zmax] world heights to keep; absent: all"),
+    "outlier_neighbors": Field(
+        "int", 8, "nonneg", maximum=100, doc="k of the statistical outlier filter; 0: off"
+    ),
+    "outlier_std": Field("float", 2.0, "positive", doc="drop points this many sigmas out"),
+    "min_points": Field("int", 1, "positive", maximum=10**6, doc="points for a voxel to count"),
+    "point_radius": Field("float", 0.0, "nonneg", maximum=10.0, doc="horizontal splat, m"),
+    "terrain": _TERRAIN_FIELD,
+    "regions": Field("tables", [], fields=SCAN_REGION, doc="terrain by region"),
 }
 
 BOX = {
@@ -307,6 +358,7 @@ TOP = {
     "scene": Field("table", fields=SCENE),
     "terrains": Field("map", {}, fields=TERRAIN),
     "mesh": Field("tables", [], fields=MESH),
+    "scan": Field("tables", [], fields=SCAN),
     "box": Field("tables", [], fields=BOX),
     "stairs": Field("tables", [], fields=STAIRS),
     "ramp": Field("tables", [], fields=RAMP),

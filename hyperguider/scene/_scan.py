@@ -1,0 +1,242 @@
+"""`[[scan]]` entries: a point cloud (LiDAR, photogrammetry) straight to occupied voxels, and
+the surface the robot's feet stand on.
+
+Points are read (PLY, XYZ/CSV/TXT through trimesh; LAS/LAZ through laspy with lazrs), placed
+like a mesh (hyperguider.scene._placement), cropped in height, thinned of outliers (a
+statistical filter: a point whose mean distance to its k nearest neighbours is more than
+`outlier_std` standard deviations above the scan's mean is dropped), optionally splatted
+sideways over `point_radius`, and counted per voxel; a voxel with at least `min_points`
+points is occupied.
+
+Footholds need a surface, and a scan has none: each occupied voxel becomes a box whose top
+face sits at the mean height of its points (so a floor is where the points say, not up to
+half a voxel off), and only the faces that look onto free voxels are kept. The local
+planner's vertical ray casts (planning.footholds) then find the floor on those tops, the
+collision checker sees the boxes, and voxelizing the mesh again gives back exactly these
+voxels: the boxes sit on the planning grid's voxels (x and y cut at multiples of the voxel
+size, z centred on them, as planning.world lays its grid out) shrunk by a hair, so no face
+touches a free neighbour. (Tops reach a hair into occupied neighbours so that a foot on a
+voxel boundary finds the floor; at an inside corner of a hole that can occupy one more voxel.)
+"""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import trimesh
+from scipy.spatial import cKDTree
+
+from hyperguider.scene._meshfile import resolve_file
+from hyperguider.scene._placement import apply, placement_matrix
+from hyperguider.scene._schema import Context
+
+SCAN_SUFFIXES = (".ply", ".xyz", ".csv", ".txt", ".pts", ".las", ".laz")
+
+_SHRINK = 1e-3
+"""Boxes are this many voxels inside their voxel on every side (the voxelizer grows by 1e-6)."""
+
+
+def read_points(file: Path) -> np.ndarray:
+    """(N, 3) float64 points of a point-cloud file (a mesh file's vertices count too)."""
+    suffix = file.suffix.lower()
+    if suffix in (".las", ".laz"):
+        try:
+            import laspy
+        except ImportError as exc:  # the optional `scan` extra
+            raise ImportError(
+                "reading LAS/LAZ needs laspy and lazrs: pip install 'hyperguider[scan]'"
+            ) from exc
+        return np.asarray(laspy.read(file).xyz, dtype=np.float64)
+    if suffix == ".ply":
+        loaded = trimesh.load(file, process=False)
+        return np.asarray(loaded.vertices, dtype=np.float64)
+    # XYZ-like text: skip header lines that are not numbers; trimesh reads the first 3 columns.
+    lines = file.read_bytes().splitlines()
+    start = 0
+    while start < len(lines) and not _numeric(lines[start]):
+        start += 1
+    body = b"\n".join(lines[start:])
+    loaded = trimesh.load(io.BytesIO(body), file_type="xyz", process=False)
+    return np.asarray(loaded.vertices, dtype=np.float64)
+
+
+def _numeric(line: bytes) -> bool:
+    fields = line.replace(b",", b" ").split()
+    try:
+        [float(f) for f in fields[:3]]
+    except ValueError:
+        return False
+    return len(fields) >= 3
+
+
+def outlier_mask(points: np.ndarray, k: int, std: float) -> np.ndarray:
+    """True for the points the statistical filter keeps (all when k == 0 or too few points)."""
+    if k <= 0 or len(points) <= k:
+        return np.ones(len(points), dtype=bool)
+    dist, _ = cKDTree(points).query(points, k=k + 1, workers=-1)
+    mean = dist[:, 1:].mean(axis=1)
+    return mean <= mean.mean() + std * mean.std()
+
+
+def occupied_voxels(
+    points: np.ndarray, voxel: float, *, min_points: int = 1, radius: float = 0.0
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """Voxel keys (M, 3) of the occupied voxels, the mean point height in each (M,), and the
+    number of voxels that held fewer than `min_points` points. Voxel (i, j, k) spans x in
+    [i, i+1) * voxel, y likewise, z in [k - 1/2, k + 1/2) * voxel."""
+    keys = np.empty((len(points), 3), dtype=np.int64)
+    keys[:, :2] = np.floor(points[:, :2] / voxel)
+    keys[:, 2] = np.floor(points[:, 2] / voxel + 0.5)
+    z = points[:, 2]
+    if radius > 0:
+        r = int(np.ceil(radius / voxel))
+        d = np.arange(-r, r + 1)
+        di, dj = np.meshgrid(d, d, indexing="ij")
+        near = np.hypot(di, dj) * voxel <= radius + 1e-9
+        offsets = np.stack([di[near], dj[near], np.zeros(int(near.sum()), int)], axis=1)
+        keys = (keys[None] + offsets[:, None]).reshape(-1, 3)
+        z = np.tile(z, len(offsets))
+    uniq, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+    inverse = inverse.reshape(-1)
+    zsum = np.bincount(inverse, weights=z, minlength=len(uniq))
+    keep = counts >= min_points
+    return uniq[keep], (zsum / counts)[keep], int((~keep).sum())
+
+
+def voxel_surface(keys: np.ndarray, heights: np.ndarray, voxel: float, subset=None):
+    """The boxes of occupied voxels `keys` as one mesh (faces onto free voxels only); each
+    box's top at its mean point height, or the voxel's top when the voxel above is occupied.
+    `subset` (bool mask) builds the faces of those voxels only, with neighbours from all."""
+    lo = keys.min(axis=0) - 1
+    dims = keys.max(axis=0) - lo + 2
+    strides = np.array([dims[1] * dims[2], dims[2], 1], dtype=np.int64)
+    lin = (keys - lo) @ strides
+    order = np.sort(lin)
+
+    def occupied(offset: np.ndarray) -> np.ndarray:
+        q = lin + int(offset @ strides)
+        at = np.searchsorted(order, q)
+        return (at < len(order)) & (order[np.minimum(at, len(order) - 1)] == q)
+
+    e = _SHRINK * voxel
+    x0, y0 = keys[:, 0] * voxel + e, keys[:, 1] * voxel + e
+    x1, y1 = x0 + voxel - 2 * e, y0 + voxel - 2 * e
+    zb = (keys[:, 2] - 0.5) * voxel + e
+    ztop = (keys[:, 2] + 0.5) * voxel - e
+    above = occupied(np.array([0, 0, 1]))
+    zt = np.where(above, ztop, np.clip(heights, zb + 0.1 * voxel, ztop))
+    sides = {
+        "+x": occupied(np.array([1, 0, 0])),
+        "-x": occupied(np.array([-1, 0, 0])),
+        "+y": occupied(np.array([0, 1, 0])),
+        "-y": occupied(np.array([0, -1, 0])),
+        "-z": occupied(np.array([0, 0, -1])),
+    }
+    enclosed = above & np.logical_and.reduce(list(sides.values()))
+    # Tops reach a hair into occupied side neighbours, so that a foot on the line between two
+    # voxels (x = 0.5 m exactly) still finds a floor; that neighbour is occupied anyway.
+    tx0 = np.where(sides["-x"], x0 - 2 * e, x0)
+    tx1 = np.where(sides["+x"], x1 + 2 * e, x1)
+    ty0 = np.where(sides["-y"], y0 - 2 * e, y0)
+    ty1 = np.where(sides["+y"], y1 + 2 * e, y1)
+    corners = {
+        "+z": ((tx0, ty0, zt), (tx1, ty0, zt), (tx1, ty1, zt), (tx0, ty1, zt)),
+        "-z": ((x0, y1, zb), (x1, y1, zb), (x1, y0, zb), (x0, y0, zb)),
+        "+x": ((x1, y0, zb), (x1, y1, zb), (x1, y1, zt), (x1, y0, zt)),
+        "-x": ((x0, y1, zb), (x0, y0, zb), (x0, y0, zt), (x0, y1, zt)),
+        "+y": ((x1, y1, zb), (x0, y1, zb), (x0, y1, zt), (x1, y1, zt)),
+        "-y": ((x0, y0, zb), (x1, y0, zb), (x1, y0, zt), (x0, y0, zt)),
+    }
+    # A voxel with no free neighbour keeps its top anyway, so that it is voxelized again.
+    need = {"+z": ~above | enclosed, **{k: ~v for k, v in sides.items()}}
+    mine = np.ones(len(keys), bool) if subset is None else np.asarray(subset, bool)
+    quads = []
+    for face, (a, b, c, d) in corners.items():
+        m = need[face] & mine
+        quads.append(
+            np.stack([np.stack([q[0][m], q[1][m], q[2][m]], axis=1) for q in (a, b, c, d)], 1)
+        )
+    quads = np.concatenate(quads)
+    verts = quads.reshape(-1, 3)
+    base = np.arange(len(quads))[:, None] * 4
+    faces = np.concatenate([base + [0, 1, 2], base + [0, 2, 3]])
+    return trimesh.Trimesh(verts, faces, process=False)
+
+
+def region_terrains(keys: np.ndarray, voxel: float, regions: list[dict], default: str) -> list:
+    """The terrain name of each voxel: the last region holding its centre, else `default`."""
+    names = np.full(len(keys), default, dtype=object)
+    centre = np.column_stack([(keys[:, :2] + 0.5) * voxel, keys[:, 2] * voxel])
+    for r in regions:
+        inside = np.all((centre[:, :2] >= r["min"]) & (centre[:, :2] <= r["max"]), axis=1)
+        if r["z"] is not None:
+            inside &= (centre[:, 2] >= r["z"][0]) & (centre[:, 2] <= r["z"][1])
+        names[inside] = r["terrain"]
+    return list(names)
+
+
+def import_scan(
+    ctx: Context,
+    path: str,
+    e: dict,
+    base_dir: Path | None,
+    voxel: float,
+    terrain: Callable[[str, str], str],
+) -> list[tuple[str, trimesh.Trimesh, str, dict]]:
+    """The scan's surface meshes, one per terrain class: (name suffix, mesh, terrain, info).
+    The default terrain's mesh has suffix "", a region's "/<terrain>"."""
+    file = resolve_file(ctx, path, e["file"], base_dir, "scan")
+    if file.suffix.lower() not in SCAN_SUFFIXES:
+        raise ctx.error(
+            f"{path}.file", f"{file.name}: not a point cloud ({', '.join(SCAN_SUFFIXES)})"
+        )
+    try:
+        raw = read_points(file)
+    except Exception as exc:  # trimesh and laspy raise many kinds for unreadable files
+        raise ctx.error(f"{path}.file", f"cannot read points from {file}: {exc}") from exc
+    if raw.ndim != 2 or raw.shape[1] != 3 or len(raw) == 0:
+        raise ctx.error(f"{path}.file", f"{file} holds no points")
+    finite = np.all(np.isfinite(raw), axis=1)
+    pts = apply(raw[finite], placement_matrix(e))
+    info = {
+        "kind": "scan",
+        "file": str(file),
+        "points": len(raw),
+        "non_finite": int((~finite).sum()),
+    }
+    if e["crop_z"] is not None:
+        zlo, zhi = e["crop_z"]
+        if not zlo < zhi:
+            raise ctx.error(f"{path}.crop_z", f"needs zmin < zmax, got {e['crop_z']}")
+        inside = (pts[:, 2] >= zlo) & (pts[:, 2] <= zhi)
+        info["cropped"] = int((~inside).sum())
+        pts = pts[inside]
+    keep = outlier_mask(pts, e["outlier_neighbors"], e["outlier_std"])
+    info["outliers"] = int((~keep).sum())
+    pts = pts[keep]
+    if len(pts) == 0:
+        raise ctx.error(
+            f"{path}.file", f"no points of {file.name} are left after crop_z and outlier removal"
+        )
+    keys, heights, sparse = occupied_voxels(
+        pts, voxel, min_points=e["min_points"], radius=e["point_radius"]
+    )
+    info.update(kept=len(pts), voxels=len(keys), sparse_voxels=sparse, voxel_size=voxel)
+    if len(keys) == 0:
+        raise ctx.error(f"{path}.min_points", f"no voxel holds {e['min_points']} points")
+    for i, r in enumerate(e["regions"]):
+        terrain(f"{path}.regions[{i}].terrain", r["terrain"])
+    names = np.array(region_terrains(keys, voxel, e["regions"], e["terrain"]), dtype=object)
+    out = []
+    for t in dict.fromkeys(names.tolist()):
+        mask = names == t
+        mesh = voxel_surface(keys, heights, voxel, subset=mask)
+        suffix = "" if t == e["terrain"] else f"/{t}"
+        out.append((suffix, mesh, t, {**info, "terrain_voxels": int(mask.sum())}))
+    return out
+
+
+__all__ = ["SCAN_SUFFIXES", "import_scan", "occupied_voxels", "outlier_mask", "read_points"]
