@@ -125,6 +125,11 @@ def _field_value(name: str, spec: Field, one_in: int = 6) -> st.SearchStrategy:
         good = vec(n, 0.01, 1.5) if positive else vec(n, -2.0, 2.0)
     elif kind == "scale":
         good = st.one_of(st.floats(0.01, 1.5), vec(3, 0.01, 1.5))
+    elif kind == "length_scale":
+        units = st.sampled_from(["in", "ft", "cm", "mm", "m", "yard", ""])
+        good = st.one_of(st.floats(0.01, 1.5), vec(3, 0.01, 1.5), units)
+    elif kind == "names":
+        good = st.lists(st.sampled_from(["*", "cube*", "nothing", "", "[", "?"]), max_size=3)
     elif kind == "color":
         good = st.one_of(
             st.lists(st.integers(0, 255), min_size=3, max_size=3),
@@ -286,7 +291,7 @@ def test_scene_dicts_give_a_scene_or_a_scene_error(mesh_dir, data):
     file=st.sampled_from([*MESH_FILES, "missing.obj"]),
     scale=mostly(st.one_of(st.floats(0.01, 3.0), vec(3, 0.01, 3.0)), nasty, 3),
     fill=st.booleans(),
-    up=st.sampled_from(["z", "y"]),
+    up=st.sampled_from(["z", "y", "x", "-z", "-y", "-x"]),
 )
 def test_mesh_files_give_a_scene_or_a_scene_error(mesh_dir, file, scale, fill, up):
     data = {

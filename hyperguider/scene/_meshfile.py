@@ -8,7 +8,7 @@ import numpy as np
 import trimesh
 
 from hyperguider.scene._parts import file_info, load_parts, select
-from hyperguider.scene._placement import apply, placement_matrix
+from hyperguider.scene._placement import placement_matrix
 from hyperguider.scene._schema import Context
 
 
@@ -49,11 +49,12 @@ def import_mesh(
     if not np.all(np.isfinite(tris)):
         raise ctx.error(f"{path}.file", f"mesh {file} has non-finite vertices")
     faces = np.arange(len(tris)).reshape(-1, 3)
-    mesh = trimesh.Trimesh(apply(tris, placement_matrix(e)), faces, process=True)
+    mesh = trimesh.Trimesh(tris, faces, process=True)
     mesh.update_faces(mesh.nondegenerate_faces())
     if len(mesh.faces) == 0 or not mesh.area > 0:
         raise ctx.error(f"{path}.file", f"mesh {file} is degenerate (zero area)")
     mesh.remove_unreferenced_vertices()
+    mesh.apply_transform(placement_matrix(e))
     if e["fill"] and not mesh.is_watertight:
         raise ctx.error(
             f"{path}.fill",
