@@ -29,6 +29,7 @@ from ..session import (
     IterationFinished,
     LearningFinished,
     LocalProgress,
+    OperatorNotice,
     PlanningFailed,
     Session,
     StatusChanged,
@@ -276,6 +277,9 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
             elif isinstance(ev, PlanningFailed):
                 self._notices.append(("Planning failed", ev.message, "red", None))
                 flags = Redraw.STATUS | Redraw.NOTICES
+            elif isinstance(ev, OperatorNotice):
+                self._notices.append(("Note", ev.message, "yellow", None))
+                flags = Redraw.NOTICES
         self.request_redraw(flags)
 
     def wait_drawn(self, timeout: float = 60.0) -> bool:

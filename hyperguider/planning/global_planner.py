@@ -12,8 +12,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InvalidPoseError
+from ..errors import InvalidPoseError, NoPathError
 from ..mapping.grid import GridSpec
+from .components import unreachable_message, where
 from .grid_astar import GridPath, grid_astar
 
 
@@ -67,6 +68,19 @@ def snap_to_standable(
     return tuple(int(v) for v in best)
 
 
+def snap_notice(spec: GridSpec, position, cell, what: str) -> str | None:
+    """What the operator should hear when a pose was moved to a standable cell: None when
+    `cell` is the position's own cell, else the distance moved and where to."""
+    p = np.asarray(position, dtype=float)
+    if tuple(int(v) for v in spec.world_to_index(p)) == tuple(int(v) for v in cell):
+        return None
+    dist = float(np.linalg.norm(spec.index_to_world(np.asarray(cell)) - p))
+    return (
+        f"{what} moved {dist:.2f} m to the nearest standable cell, at {where(spec, cell)} "
+        f"(it was at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m)"
+    )
+
+
 class GlobalPlanner:
     """A* through an ordered list of waypoint cells on one standable array."""
 
@@ -93,16 +107,28 @@ class GlobalPlanner:
         here = tuple(int(v) for v in start)
         for s in range(first_segment, len(targets)):
             target = tuple(int(v) for v in targets[s])
-            path: GridPath = grid_astar(
-                self.standable,
-                here,
-                target,
-                action_weights=action_weights,
-                position_weights=position_weights,
-                max_expansions=max_expansions,
-                cancel=cancel,
-                position_in_cost=position_in_cost,
-            )
+            try:
+                path: GridPath = grid_astar(
+                    self.standable,
+                    here,
+                    target,
+                    action_weights=action_weights,
+                    position_weights=position_weights,
+                    max_expansions=max_expansions,
+                    cancel=cancel,
+                    position_in_cost=position_in_cost,
+                )
+            except NoPathError as exc:
+                last = len(targets) - 1
+                names = ("start" if s == first_segment else f"waypoint {s}", "goal")
+                if s < last:
+                    names = (names[0], f"waypoint {s + 1}")
+                raise NoPathError(
+                    unreachable_message(
+                        self.standable, self.spec, here, target,
+                        start_name=names[0], goal_name=names[1],
+                    )
+                ) from exc  # fmt: skip
             cells.append(path.cells[1:])
             # A cell reached on segment s has waypoint s behind it once it is the target itself.
             seg = np.full(len(path.cells) - 1, s, dtype=np.int64)

@@ -10,6 +10,7 @@ from .events import GlobalPathReady as GlobalPathReady
 from .events import IterationFinished as IterationFinished
 from .events import LearningFinished as LearningFinished
 from .events import LocalProgress as LocalProgress
+from .events import OperatorNotice as OperatorNotice
 from .events import PlanningFailed as PlanningFailed
 from .events import StatusChanged as StatusChanged
 from .fileformat import SceneRef as SceneRef

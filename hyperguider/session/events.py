@@ -111,6 +111,17 @@ class PlanningFailed:
     """The error's class name (NoPathError, InvalidPoseError, ...)."""
 
 
+@dataclass(frozen=True)
+class OperatorNotice:
+    """Something the operator should know that is not an error, e.g. a pose that was moved to
+    the nearest standable cell (sent once per edit state, when it first applies)."""
+
+    version: int
+    """Edit-state version."""
+    message: str
+    """One line, in metres."""
+
+
 Event = (
     EditApplied
     | StatusChanged
@@ -119,6 +130,7 @@ Event = (
     | IterationFinished
     | LearningFinished
     | PlanningFailed
+    | OperatorNotice
 )
 
 

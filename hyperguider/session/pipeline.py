@@ -14,11 +14,11 @@ import numpy as np
 
 from ..errors import InvalidPoseError
 from ..mapping import ActionWeights, PositionWeights
-from ..planning.global_planner import GlobalPlan
+from ..planning.global_planner import GlobalPlan, snap_notice
 from ..planning.learning import IterationStats, LearningResult, learn
 from ..planning.local_planner import LocalPlanner, LocalPlannerParams, LocalResult
 from ..planning.world import PlanningWorld
-from .events import Event, GlobalPathReady, LocalProgress
+from .events import Event, GlobalPathReady, LocalProgress, OperatorNotice
 from .jobs import Job, JobKind, Progress
 from .state import EditState
 
@@ -71,6 +71,26 @@ class Pipeline:
         self._emit = emit
         self._progress = progress
         self._local: LocalPlanner | None = None
+        self._noticed: tuple[int, tuple[str, ...]] | None = None
+
+    def snap_all(self, state: EditState) -> tuple[tuple[int, int, int], list]:
+        """Start cell and target cells (waypoints, then the goal); a pose moved to a nearby
+        standable cell is said once per edit state as a Notice, with the distance moved."""
+        world = self.world
+        named = [("start", state.start)]
+        named += [(f"waypoint {wid}", p) for wid, p in state.waypoints]
+        named.append(("goal", state.goal))
+        cells = [world.snap(pose, what) for what, pose in named]
+        notes = [
+            snap_notice(world.spec, pose.xyz, c, w)
+            for (w, pose), c in zip(named, cells, strict=True)
+        ]
+        said = (state.version, tuple(n for n in notes if n))
+        if said[1] and said != self._noticed:
+            for note in said[1]:
+                self._emit(OperatorNotice(state.version, note))
+        self._noticed = said
+        return cells[0], cells[1:]
 
     def sync(self, state: EditState) -> None:
         """Make the world's maps hold the state's obstacles; refuse poses inside a box."""
@@ -88,10 +108,10 @@ class Pipeline:
     ) -> GlobalPlan:
         """The global path alone, through every waypoint, with the terrain prior and weights."""
         world = self.world
+        start_cell, targets = self.snap_all(state)
         return world.global_planner().plan(
-            world.snap(state.start, "start"),
-            [world.snap(p, f"waypoint {wid}") for wid, p in state.waypoints]
-            + [world.snap(state.goal, "goal")],
+            start_cell,
+            targets,
             position_weights=world.weights_for_search(pos),
             action_weights=act,
             cancel=job.cancel,
@@ -114,9 +134,7 @@ class Pipeline:
             self._local = world.local_planner(self.params)
         local = self._local
         version = state.version
-        start_cell = world.snap(state.start, "start")
-        targets = [world.snap(p, f"waypoint {wid}") for wid, p in state.waypoints]
-        targets.append(world.snap(state.goal, "goal"))
+        start_cell, targets = self.snap_all(state)
         planner = world.global_planner()
         request_no = [0]
         plan_cells = [0]
