@@ -58,6 +58,22 @@ def _cmd_scenes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_scene_info(args: argparse.Namespace) -> int:
+    from .robot import load_robot
+    from .scene import load_scene
+    from .scene_info import scene_report
+
+    scene = load_scene(args.file)
+    robot = None if args.no_maps else load_robot(args.robot or scene.robot)
+    print(scene_report(scene, robot, args.voxel_size).text())
+    return 0
+
+
+def _print_warnings(lines: list[str]) -> None:
+    for line in lines:
+        print(f"warning: {line}", file=sys.stderr, flush=True)
+
+
 def _cmd_robots(args: argparse.Namespace) -> int:
     from .robot import list_robots
 
@@ -83,6 +99,15 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     with Session(args.scene, args.robot, voxel_size=args.voxel_size, autoplan=False) as session:
+        from .scene_info import load_warnings
+        from .session import OperatorNotice
+
+        _print_warnings(load_warnings(session.world))
+        def note(ev) -> None:
+            if isinstance(ev, OperatorNotice):
+                print(f"note: {ev.message}", flush=True)
+
+        session.subscribe(note)
         for center, size, yaw in args.obstacle or []:
             session.add_obstacle(center, size, yaw)
         setup = time.perf_counter() - t0
@@ -297,6 +322,19 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("scenes", help="list the built-in scenes")
     p.set_defaults(func=_cmd_scenes)
+    p = sub.add_parser(
+        "scene-info",
+        help="what a scene holds: bounds, imports, units, up axis, where the robot can stand",
+    )
+    p.add_argument("file", metavar="FILE", help="a scene file (.toml) or a built-in's name")
+    p.add_argument("--robot", default=None, help="robot name or URDF path (default: the scene's)")
+    p.add_argument(
+        "--voxel-size", type=_voxel_size, default=None, help="0.005..1 m (default: the scene's)"
+    )
+    p.add_argument(
+        "--no-maps", action="store_true", help="geometry only: skip the robot and standable maps"
+    )
+    p.set_defaults(func=_cmd_scene_info)
     p = sub.add_parser("robots", help="list the supported robots")
     p.set_defaults(func=_cmd_robots)
 

@@ -117,6 +117,10 @@ def serve(
         session = load_session(resume, autoplan=True)
     else:
         session = Session(scene, robot)
+    from ..scene_info import load_warnings
+
+    for line in load_warnings(session.world):
+        print(f"warning: {line}", flush=True)
     try:
         autosave.parent.mkdir(parents=True, exist_ok=True)
         app = OperatorApp(

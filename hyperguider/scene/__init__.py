@@ -1,6 +1,9 @@
 """Scenes: TOML files (plus standard mesh files) describing a robot's world as world-frame
 meshes labelled with terrain classes, with default start/goal poses. See docs/scenes.md."""
 
+from hyperguider.scene._checks import UpEvidence as UpEvidence
+from hyperguider.scene._checks import units_guess as units_guess
+from hyperguider.scene._checks import up_evidence as up_evidence
 from hyperguider.scene._load import list_scenes as list_scenes
 from hyperguider.scene._load import load_scene as load_scene
 from hyperguider.scene._load import scene_from_dict as scene_from_dict
@@ -18,9 +21,12 @@ __all__ = [
     "Scene",
     "SceneMesh",
     "Terrain",
+    "UpEvidence",
     "list_scenes",
     "load_scene",
     "first_hit",
     "scene_from_dict",
     "top_below",
+    "units_guess",
+    "up_evidence",
 ]

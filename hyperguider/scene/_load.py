@@ -16,6 +16,7 @@ import trimesh
 from hyperguider.errors import SceneError
 from hyperguider.pose import Pose
 from hyperguider.scene import _primitives as prim
+from hyperguider.scene._checks import pose_warnings, up_evidence, upside_down_warning
 from hyperguider.scene._meshfile import import_mesh
 from hyperguider.scene._model import DEFAULT_TERRAINS, OperatorBox, Scene, SceneMesh, Terrain
 from hyperguider.scene._scan import import_scan
@@ -208,7 +209,22 @@ def scene_from_dict(data: dict, *, source: str, base_dir: Path | None) -> Scene:
             )
         if xyz[2] < bounds[0, 2]:
             raise ctx.error(f"scene.{key}.position", f"z={xyz[2]} is below all geometry")
+    scene.warnings = load_checks(scene)
     return scene
+
+
+def load_checks(scene: Scene) -> list[str]:
+    """The warnings `Scene.warnings` holds: upside-down geometry, poses over no geometry."""
+    meshes = [m.mesh for m in scene.meshes]
+    out = []
+    flips = {"z": "-z", "-z": "z", "y": "-y", "-y": "y", "x": "-x", "-x": "x"}
+    entries = [(m.name, m.info["up_axis"]) for m in scene.meshes if "up_axis" in m.info]
+    hint = "; ".join(f"{n}: try up_axis = {flips[u]!r}" for n, u in dict(entries).items())
+    warning = upside_down_warning(up_evidence(meshes), f" ({hint})" if hint else "")
+    if warning:
+        out.append(warning)
+    poses = {"start": scene.start.xyz, "goal": scene.goal.xyz}
+    return out + pose_warnings(meshes, poses)
 
 
 def _pose(entry: dict) -> Pose:

@@ -105,6 +105,9 @@ class Scene:
     """Terrain classes by name; insertion order defines terrain ids (see terrain_names)."""
     operator_boxes: list[OperatorBox] = field(default_factory=list)
     """The scripted operator's virtual obstacles for guided experiments (`[[operator_box]]`)."""
+    warnings: list[str] = field(default_factory=list)
+    """What looked wrong at load (upside down, start or goal over no geometry): `plan`,
+    `serve` and `scene-info` print these; the scene is usable anyway."""
 
     def bounds(self) -> np.ndarray:
         """Axis-aligned bounds of all geometry, [[xmin, ymin, zmin], [xmax, ymax, zmax]]."""

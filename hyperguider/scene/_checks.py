@@ -1,0 +1,168 @@
+"""Geometry checks that catch a wrong import before anyone plans on it: upside down, wrong
+units, start or goal over no geometry. Plain numpy over the triangles (no ray tracer to
+build), so `load_scene` runs them on every load and `plan` / `serve` print the warnings.
+
+The up-axis evidence, in order of trust:
+- where the floor is: the height with the most upward-facing area (closed solids and
+  double-sided floors have as much downward as upward area, but their floor's top still
+  faces up); a right-way-up building rises above its floor and hangs little below it;
+- the share of horizontal area facing up against down, which only single-sided exports
+  (a floor drawn as one face) tell apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import trimesh
+
+HORIZONTAL_NZ = 0.7
+"""A face whose unit normal has |z| above this counts as horizontal (floor or ceiling)."""
+
+
+@dataclass(frozen=True)
+class UpEvidence:
+    """How the geometry's faces point, in the world frame after import."""
+
+    up_area: float
+    """m² of faces facing up (nz > 0.7)."""
+    down_area: float
+    """m² of faces facing down (nz < -0.7)."""
+    total_area: float
+    """m² of all faces."""
+    floor_z: float
+    """Height of the most upward-facing area: where the floor is."""
+    floor_area: float
+    """m² of upward-facing area within a few cm of floor_z."""
+    above: float
+    """How far the geometry rises above the floor, m."""
+    below: float
+    """How far it hangs below the floor, m."""
+
+    @property
+    def up_share(self) -> float:
+        """Upward-facing share of the horizontal area (0.5 for closed solids)."""
+        horizontal = self.up_area + self.down_area
+        return self.up_area / horizontal if horizontal > 0 else 0.5
+
+    def upside_down(self) -> bool:
+        """Whether the geometry looks upside down: it hangs well below its floor and rises
+        little above it, or its horizontal faces mostly face down."""
+        hangs = self.below > max(0.5, 2.0 * self.above)
+        faces_down = self.down_area > 2.0 * self.up_area and self.down_area > 0.05 * self.total_area
+        return hangs or faces_down
+
+
+def up_evidence(meshes: list[trimesh.Trimesh], bin_size: float = 0.05) -> UpEvidence:
+    """The up-axis evidence of world-frame meshes (taken together)."""
+    normals = np.concatenate([np.asarray(m.face_normals) for m in meshes])
+    areas = np.concatenate([np.asarray(m.area_faces) for m in meshes])
+    zc = np.concatenate([np.asarray(m.triangles_center)[:, 2] for m in meshes])
+    up = normals[:, 2] > HORIZONTAL_NZ
+    down = normals[:, 2] < -HORIZONTAL_NZ
+    bounds = np.array([m.bounds[:, 2] for m in meshes])
+    lo, hi = float(bounds[:, 0].min()), float(bounds[:, 1].max())
+    if up.any():
+        bins = np.floor((zc[up] - lo) / bin_size).astype(np.int64)
+        per = np.bincount(bins, weights=areas[up])
+        best = int(np.argmax(per))
+        mask = bins == best
+        floor_z = float(np.average(zc[up][mask], weights=areas[up][mask]))
+        floor_area = float(per[best])
+    else:
+        floor_z, floor_area = lo, 0.0
+    return UpEvidence(
+        float(areas[up].sum()),
+        float(areas[down].sum()),
+        float(areas.sum()),
+        floor_z,
+        floor_area,
+        hi - floor_z,
+        floor_z - lo,
+    )
+
+
+def columns_at(meshes: list[trimesh.Trimesh], xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each (x, y), the lowest and highest z where the meshes cross that vertical line
+    (NaN where they do not)."""
+    tri = np.concatenate([np.asarray(m.triangles) for m in meshes])
+    out_lo = np.full(len(xy), np.nan)
+    out_hi = np.full(len(xy), np.nan)
+    tmin, tmax = tri[:, :, :2].min(axis=1), tri[:, :, :2].max(axis=1)
+    for n, (x, y) in enumerate(np.asarray(xy, dtype=float)):
+        near = np.flatnonzero(
+            (tmin[:, 0] <= x) & (tmax[:, 0] >= x) & (tmin[:, 1] <= y) & (tmax[:, 1] >= y)
+        )
+        if not len(near):
+            continue
+        a, b, c = tri[near, 0], tri[near, 1], tri[near, 2]
+        det = (b[:, 1] - c[:, 1]) * (a[:, 0] - c[:, 0]) + (c[:, 0] - b[:, 0]) * (a[:, 1] - c[:, 1])
+        ok = np.abs(det) > 1e-14
+        with np.errstate(divide="ignore", invalid="ignore"):
+            l1 = ((b[:, 1] - c[:, 1]) * (x - c[:, 0]) + (c[:, 0] - b[:, 0]) * (y - c[:, 1])) / det
+            l2 = ((c[:, 1] - a[:, 1]) * (x - c[:, 0]) + (a[:, 0] - c[:, 0]) * (y - c[:, 1])) / det
+        l3 = 1 - l1 - l2
+        hit = ok & (l1 >= -1e-9) & (l2 >= -1e-9) & (l3 >= -1e-9)
+        if hit.any():
+            z = l1[hit] * a[hit, 2] + l2[hit] * b[hit, 2] + l3[hit] * c[hit, 2]
+            out_lo[n], out_hi[n] = z.min(), z.max()
+    return out_lo, out_hi
+
+
+def pose_warnings(meshes: list[trimesh.Trimesh], poses: dict[str, np.ndarray]) -> list[str]:
+    """A warning for each named trunk position with no geometry under it: nothing at all in
+    its column (outside the geometry) or only geometry above it (under all geometry)."""
+    names = list(poses)
+    xyz = np.array([poses[n] for n in names], dtype=float).reshape(-1, 3)
+    lo, _ = columns_at(meshes, xyz[:, :2])
+    out = []
+    for name, p, low in zip(names, xyz, lo, strict=True):
+        where = f"({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m"
+        if np.isnan(low):
+            out.append(f"{name} at {where} is outside the geometry: nothing lies under it")
+        elif low > p[2]:
+            out.append(
+                f"{name} at {where} is under all geometry (the lowest surface in its column is "
+                f"at z {low:.2f} m): is the scene upside down, or the pose too low?"
+            )
+    return out
+
+
+def upside_down_warning(ev: UpEvidence, hint: str = "") -> str | None:
+    """The warning for geometry that looks upside down, or None."""
+    if not ev.upside_down():
+        return None
+    return (
+        f"the geometry looks upside down: the floor (most upward-facing area, "
+        f"{ev.floor_area:.1f} m² at z {ev.floor_z:.2f} m) has {ev.below:.2f} m of geometry "
+        f"below it and {ev.above:.2f} m above, and {100 * ev.up_share:.0f}% of the horizontal "
+        f"area faces up{hint}"
+    )
+
+
+def units_guess(extent: float, declared_m: float | None = None) -> str:
+    """A one-line guess at the units from the scene's largest extent (m after scale)."""
+    if declared_m is not None and abs(declared_m - 1.0) > 1e-6:
+        note = f"the file declares 1 unit = {declared_m:g} m (not applied: set scale)"
+    else:
+        note = ""
+    if extent > 500:
+        guess = f"largest extent {extent:.0f} m: probably mm or inches, not metres"
+    elif extent > 150:
+        guess = f'largest extent {extent:.0f} m: maybe inches or cm (scale = "in" / "cm")'
+    elif extent < 0.5:
+        guess = f"largest extent {extent:.2f} m: too small for a robot's world (km? ft?)"
+    else:
+        guess = f"largest extent {extent:.1f} m: plausible in metres"
+    return f"{guess}; {note}" if note else guess
+
+
+__all__ = [
+    "UpEvidence",
+    "columns_at",
+    "pose_warnings",
+    "units_guess",
+    "up_evidence",
+    "upside_down_warning",
+]
