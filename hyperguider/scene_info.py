@@ -111,7 +111,8 @@ def _import_lines(m) -> list[str]:
         lines = [
             f"{name} from {info['points']:,} points of {info['file']}: "
             f"{info.get('cropped', 0):,} cropped, {info['outliers']:,} outliers dropped, "
-            f"{info['voxels']:,} voxels occupied ({info['sparse_voxels']:,} too sparse), "
+            f"{info['voxels']:,} voxels occupied ({info['sparse_voxels']:,} too sparse, "
+            f"{info['filled']:,} holes filled), "
             f"{info['terrain_voxels']:,} of them {m.terrain}"
         ]
         return lines

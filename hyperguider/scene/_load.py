@@ -204,8 +204,9 @@ def scene_from_dict(data: dict, *, source: str, base_dir: Path | None) -> Scene:
         if np.any(xyz[:2] < bounds[0, :2]) or np.any(xyz[:2] > bounds[1, :2]):
             raise ctx.error(
                 f"scene.{key}.position",
-                f"{tuple(xyz)} lies outside the scene's x/y bounds "
-                f"{tuple(bounds[0, :2])}..{tuple(bounds[1, :2])}",
+                f"({xyz[0]:g}, {xyz[1]:g}, {xyz[2]:g}) lies outside the scene's x/y bounds "
+                f"x {bounds[0, 0]:.3f}..{bounds[1, 0]:.3f}, "
+                f"y {bounds[0, 1]:.3f}..{bounds[1, 1]:.3f}",
             )
         if xyz[2] < bounds[0, 2]:
             raise ctx.error(f"scene.{key}.position", f"z={xyz[2]} is below all geometry")

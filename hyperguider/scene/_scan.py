@@ -6,7 +6,8 @@ like a mesh (hyperguider.scene._placement), cropped in height, thinned of outlie
 statistical filter: a point whose mean distance to its k nearest neighbours is more than
 `outlier_std` standard deviations above the scan's mean is dropped), optionally splatted
 sideways over `point_radius`, and counted per voxel; a voxel with at least `min_points`
-points is occupied.
+points is occupied, and small holes in a floor (a free voxel between occupied ones on 3 of
+its 4 sides) are filled, as a foot would otherwise fall through them.
 
 Footholds need a surface, and a scan has none: each occupied voxel becomes a box whose top
 face sits at the mean height of its points (so a floor is where the points say, not up to
@@ -16,7 +17,7 @@ collision checker sees the boxes, and voxelizing the mesh again gives back exact
 voxels: the boxes sit on the planning grid's voxels (x and y cut at multiples of the voxel
 size, z centred on them, as planning.world lays its grid out) shrunk by a hair, so no face
 touches a free neighbour. (Tops reach a hair into occupied neighbours so that a foot on a
-voxel boundary finds the floor; at an inside corner of a hole that can occupy one more voxel.)
+voxel boundary finds the floor.)
 """
 
 from __future__ import annotations
@@ -106,6 +107,36 @@ def occupied_voxels(
     return uniq[keep], (zsum / counts)[keep], int((~keep).sum())
 
 
+_SIDE = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]], dtype=np.int64)
+
+
+def fill_holes(keys: np.ndarray, heights: np.ndarray, passes: int = 2):
+    """Occupy each free voxel with at least 3 of its 4 side neighbours occupied in the same
+    layer (a gap in a sparsely scanned floor, where a foot would fall through), at their
+    mean height; `passes` rounds close holes up to about 2 x `passes` voxels across."""
+    for _ in range(passes):
+        near = (keys[None] + _SIDE[:, None]).reshape(-1, 3)
+        z = np.tile(heights, 4)
+        cand, inverse, count = np.unique(near, axis=0, return_inverse=True, return_counts=True)
+        inverse = inverse.reshape(-1)
+        zsum = np.bincount(inverse, weights=z, minlength=len(cand))
+        have = _member(cand, keys)
+        new = (count >= 3) & ~have
+        if not new.any():
+            break
+        keys = np.concatenate([keys, cand[new]])
+        heights = np.concatenate([heights, (zsum / count)[new]])
+    return keys, heights
+
+
+def _member(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Which rows of int array a (N, 3) occur in b (M, 3)."""
+    lo = np.minimum(a.min(axis=0), b.min(axis=0))
+    dims = np.maximum(a.max(axis=0), b.max(axis=0)) - lo + 1
+    strides = np.array([dims[1] * dims[2], dims[2], 1], dtype=np.int64)
+    return np.isin((a - lo) @ strides, (b - lo) @ strides)
+
+
 def voxel_surface(keys: np.ndarray, heights: np.ndarray, voxel: float, subset=None):
     """The boxes of occupied voxels `keys` as one mesh (faces onto free voxels only); each
     box's top at its mean point height, or the voxel's top when the voxel above is occupied.
@@ -138,10 +169,14 @@ def voxel_surface(keys: np.ndarray, heights: np.ndarray, voxel: float, subset=No
     enclosed = above & np.logical_and.reduce(list(sides.values()))
     # Tops reach a hair into occupied side neighbours, so that a foot on the line between two
     # voxels (x = 0.5 m exactly) still finds a floor; that neighbour is occupied anyway.
-    tx0 = np.where(sides["-x"], x0 - 2 * e, x0)
-    tx1 = np.where(sides["+x"], x1 + 2 * e, x1)
-    ty0 = np.where(sides["-y"], y0 - 2 * e, y0)
-    ty1 = np.where(sides["+y"], y1 + 2 * e, y1)
+    # A top reaching into both an x and a y neighbour also touches their diagonal voxel, so
+    # it reaches in y only where that diagonal is occupied too.
+    xm, xp = sides["-x"], sides["+x"]
+    diag = {(a, b): occupied(np.array([a, b, 0])) for a in (-1, 1) for b in (-1, 1)}
+    ym = sides["-y"] & ~(xm & ~diag[-1, -1]) & ~(xp & ~diag[1, -1])
+    yp = sides["+y"] & ~(xm & ~diag[-1, 1]) & ~(xp & ~diag[1, 1])
+    tx0, tx1 = np.where(xm, x0 - 2 * e, x0), np.where(xp, x1 + 2 * e, x1)
+    ty0, ty1 = np.where(ym, y0 - 2 * e, y0), np.where(yp, y1 + 2 * e, y1)
     corners = {
         "+z": ((tx0, ty0, zt), (tx1, ty0, zt), (tx1, ty1, zt), (tx0, ty1, zt)),
         "-z": ((x0, y1, zb), (x1, y1, zb), (x1, y0, zb), (x0, y0, zb)),
@@ -224,7 +259,14 @@ def import_scan(
     keys, heights, sparse = occupied_voxels(
         pts, voxel, min_points=e["min_points"], radius=e["point_radius"]
     )
-    info.update(kept=len(pts), voxels=len(keys), sparse_voxels=sparse, voxel_size=voxel)
+    filled = 0
+    if e["fill_holes"] and len(keys):
+        n = len(keys)
+        keys, heights = fill_holes(keys, heights)
+        filled = len(keys) - n
+    info.update(
+        kept=len(pts), voxels=len(keys), sparse_voxels=sparse, filled=filled, voxel_size=voxel
+    )
     if len(keys) == 0:
         raise ctx.error(f"{path}.min_points", f"no voxel holds {e['min_points']} points")
     for i, r in enumerate(e["regions"]):
