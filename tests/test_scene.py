@@ -532,3 +532,41 @@ def test_load_scene_accepts_paths_in_several_forms(tmp_path):
         scene = load_scene(arg)
         assert scene.name == "stairs10" and len(scene.meshes) == 2
     assert Path(load_scene("stairs10").path) == src
+
+
+def _doc_rows() -> dict[str, list[str]]:
+    text = (Path(__file__).resolve().parents[1] / "docs" / "scenes.md").read_text()
+    table = text[text.index("| name | what | bounds (m) | start | goal |") :]
+    rows = {}
+    for line in table.splitlines()[2:]:
+        if not line.startswith("| `"):
+            break
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        rows[cells[0].strip("`")] = cells
+    return rows
+
+
+def _numbers(text: str) -> list[float]:
+    import re
+
+    return [float(v) for v in re.findall(r"-?\d+(?:\.\d+)?", text)]
+
+
+def test_builtin_table_in_docs_matches_the_files():
+    """docs/scenes.md's table of built-ins: one row per file, and its bounds, start, goal and
+    stairs rise are the files' (the table once gave stairs10 a 0.05 m rise and goal z 0.78)."""
+    import tomllib
+
+    rows = _doc_rows()
+    assert sorted(rows) == BUILTINS
+    for name, (_, what, bounds, start, goal) in rows.items():
+        scene = load_scene(name)
+        b = scene.bounds()
+        want = [b[0, 0], b[1, 0], b[0, 1], b[1, 1], b[0, 2], b[1, 2]]
+        np.testing.assert_allclose(_numbers(bounds), want, atol=1e-9, err_msg=name)
+        np.testing.assert_allclose(_numbers(start)[:3], scene.start.xyz, err_msg=name)
+        np.testing.assert_allclose(_numbers(goal)[:3], scene.goal.xyz, err_msg=name)
+        if "rise " in what:
+            data = tomllib.loads((builtin_dir() / f"{name}.toml").read_text())
+            rise = _numbers(what.split("rise ", 1)[1])[0]
+            assert rise == data["stairs"][0]["rise"], name
