@@ -209,10 +209,11 @@ def test_ply_scan_with_outliers_becomes_a_floor_the_robot_walks(tmp_path):
 
 def test_scan_voxels_survive_voxelizing_the_surface_again(tmp_path):
     from hyperguider.mapping import GridSpec, voxelize
-    from hyperguider.scene._scan import occupied_voxels, voxel_surface
+    from hyperguider.scene._scan import bin_points, voxel_surface
 
     pts, _ = sampled_scan(scan_world(), 30000, noise=0.01, outliers=0, seed=3)
-    keys, heights, _ = occupied_voxels(pts, 0.05)
+    binned = bin_points(pts, 0.05)
+    keys, heights = binned.keys, binned.heights
     mesh = voxel_surface(keys, heights, 0.05)
     lo = keys.min(axis=0) - 2
     spec = GridSpec((lo[0] * 0.05, lo[1] * 0.05, (lo[2] - 0.5) * 0.05), 0.05, (100, 60, 30))

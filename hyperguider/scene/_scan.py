@@ -3,8 +3,9 @@ the surface the robot's feet stand on.
 
 Points are read (PLY, XYZ/CSV/TXT through trimesh; LAS/LAZ through laspy with lazrs), placed
 like a mesh (hyperguider.scene._placement), cropped in height, thinned of outliers (a
-statistical filter: a point whose mean distance to its k nearest neighbours is more than
-`outlier_std` standard deviations above the scan's mean is dropped), optionally splatted
+statistical filter on the voxels the points fall in: a voxel whose mean distance to its k
+nearest occupied voxels is more than `outlier_std` standard deviations above the scan's mean
+is dropped with its points), optionally splatted
 sideways over `point_radius`, and counted per voxel; a voxel with at least `min_points`
 points is occupied, and small holes in a floor (a free voxel between occupied ones on 3 of
 its 4 sides) are filled, as a foot would otherwise fall through them.
@@ -24,6 +25,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -73,25 +75,38 @@ def _numeric(line: bytes) -> bool:
     return len(fields) >= 3
 
 
-def outlier_mask(points: np.ndarray, k: int, std: float) -> np.ndarray:
-    """True for the points the statistical filter keeps (all when k == 0 or too few points)."""
-    if k <= 0 or len(points) <= k:
-        return np.ones(len(points), dtype=bool)
-    dist, _ = cKDTree(points).query(points, k=k + 1, workers=-1)
-    mean = dist[:, 1:].mean(axis=1)
-    return mean <= mean.mean() + std * mean.std()
+@dataclass(frozen=True)
+class Binned:
+    """Points counted per voxel."""
+
+    keys: np.ndarray
+    """(M, 3) int64 voxel keys: voxel (i, j, k) spans x in [i, i+1) * voxel, y likewise, z in
+    [k - 1/2, k + 1/2) * voxel."""
+    counts: np.ndarray
+    """(M,) points in each voxel."""
+    heights: np.ndarray
+    """(M,) mean point height in each voxel."""
+    centroids: np.ndarray
+    """(M, 3) mean point of each voxel."""
+    inverse: np.ndarray
+    """(N,) the voxel of each point (of each splatted copy with a radius)."""
 
 
-def occupied_voxels(
-    points: np.ndarray, voxel: float, *, min_points: int = 1, radius: float = 0.0
-) -> tuple[np.ndarray, np.ndarray, int]:
-    """Voxel keys (M, 3) of the occupied voxels, the mean point height in each (M,), and the
-    number of voxels that held fewer than `min_points` points. Voxel (i, j, k) spans x in
-    [i, i+1) * voxel, y likewise, z in [k - 1/2, k + 1/2) * voxel."""
+def _linear(keys: np.ndarray) -> np.ndarray:
+    """Row-major int64 index of keys within their bounding box grown by one voxel each side
+    (so that a neighbour offset never wraps onto another row)."""
+    lo = keys.min(axis=0) - 1
+    dims = keys.max(axis=0) - lo + 2
+    return (keys - lo) @ np.array([dims[1] * dims[2], dims[2], 1], dtype=np.int64)
+
+
+def bin_points(points: np.ndarray, voxel: float, radius: float = 0.0) -> Binned:
+    """Count points per voxel; with `radius`, each point also counts for the voxels whose
+    centres lie within that horizontal distance of it."""
     keys = np.empty((len(points), 3), dtype=np.int64)
     keys[:, :2] = np.floor(points[:, :2] / voxel)
     keys[:, 2] = np.floor(points[:, 2] / voxel + 0.5)
-    z = points[:, 2]
+    pts = points
     if radius > 0:
         r = int(np.ceil(radius / voxel))
         d = np.arange(-r, r + 1)
@@ -99,12 +114,27 @@ def occupied_voxels(
         near = np.hypot(di, dj) * voxel <= radius + 1e-9
         offsets = np.stack([di[near], dj[near], np.zeros(int(near.sum()), int)], axis=1)
         keys = (keys[None] + offsets[:, None]).reshape(-1, 3)
-        z = np.tile(z, len(offsets))
-    uniq, inverse, counts = np.unique(keys, axis=0, return_inverse=True, return_counts=True)
+        pts = np.tile(points, (len(offsets), 1))
+    _, first, inverse, counts = np.unique(
+        _linear(keys), return_index=True, return_inverse=True, return_counts=True
+    )
     inverse = inverse.reshape(-1)
-    zsum = np.bincount(inverse, weights=z, minlength=len(uniq))
-    keep = counts >= min_points
-    return uniq[keep], (zsum / counts)[keep], int((~keep).sum())
+    sums = np.stack([np.bincount(inverse, weights=pts[:, a]) for a in range(3)], axis=1)
+    centroids = sums / counts[:, None]
+    return Binned(keys[first], counts, centroids[:, 2].copy(), centroids, inverse)
+
+
+def voxel_outliers(binned: Binned, k: int, std: float) -> np.ndarray:
+    """True for the voxels the statistical filter drops: a voxel whose centroid's mean
+    distance to the k nearest other voxels' centroids is more than `std` standard deviations
+    above the mean over the scan. Run on voxels, not points, it costs the same for a scan of
+    ten million points as for one of a hundred thousand over the same site."""
+    c = binned.centroids
+    if k <= 0 or len(c) <= k:
+        return np.zeros(len(c), dtype=bool)
+    dist, _ = cKDTree(c).query(c, k=k + 1, workers=-1)
+    mean = dist[:, 1:].mean(axis=1)
+    return mean > mean.mean() + std * mean.std()
 
 
 _SIDE = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0]], dtype=np.int64)
@@ -116,25 +146,19 @@ def fill_holes(keys: np.ndarray, heights: np.ndarray, passes: int = 2):
     mean height; `passes` rounds close holes up to about 2 x `passes` voxels across."""
     for _ in range(passes):
         near = (keys[None] + _SIDE[:, None]).reshape(-1, 3)
-        z = np.tile(heights, 4)
-        cand, inverse, count = np.unique(near, axis=0, return_inverse=True, return_counts=True)
-        inverse = inverse.reshape(-1)
-        zsum = np.bincount(inverse, weights=z, minlength=len(cand))
-        have = _member(cand, keys)
-        new = (count >= 3) & ~have
+        both = np.concatenate([keys, near])
+        lin = _linear(both)
+        have, cand = lin[: len(keys)], lin[len(keys) :]
+        uniq, first, inverse, count = np.unique(
+            cand, return_index=True, return_inverse=True, return_counts=True
+        )
+        zsum = np.bincount(inverse.reshape(-1), weights=np.tile(heights, 4))
+        new = (count >= 3) & ~np.isin(uniq, have)
         if not new.any():
             break
-        keys = np.concatenate([keys, cand[new]])
+        keys = np.concatenate([keys, near[first[new]]])
         heights = np.concatenate([heights, (zsum / count)[new]])
     return keys, heights
-
-
-def _member(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Which rows of int array a (N, 3) occur in b (M, 3)."""
-    lo = np.minimum(a.min(axis=0), b.min(axis=0))
-    dims = np.maximum(a.max(axis=0), b.max(axis=0)) - lo + 1
-    strides = np.array([dims[1] * dims[2], dims[2], 1], dtype=np.int64)
-    return np.isin((a - lo) @ strides, (b - lo) @ strides)
 
 
 def voxel_surface(keys: np.ndarray, heights: np.ndarray, voxel: float, subset=None):
@@ -144,7 +168,7 @@ def voxel_surface(keys: np.ndarray, heights: np.ndarray, voxel: float, subset=No
     lo = keys.min(axis=0) - 1
     dims = keys.max(axis=0) - lo + 2
     strides = np.array([dims[1] * dims[2], dims[2], 1], dtype=np.int64)
-    lin = (keys - lo) @ strides
+    lin = _linear(keys)
     order = np.sort(lin)
 
     def occupied(offset: np.ndarray) -> np.ndarray:
@@ -249,26 +273,31 @@ def import_scan(
         inside = (pts[:, 2] >= zlo) & (pts[:, 2] <= zhi)
         info["cropped"] = int((~inside).sum())
         pts = pts[inside]
-    keep = outlier_mask(pts, e["outlier_neighbors"], e["outlier_std"])
+        if len(pts) == 0:
+            raise ctx.error(f"{path}.crop_z", f"no point of {file.name} lies in {e['crop_z']}")
+    binned = bin_points(pts, voxel)
+    drop = voxel_outliers(binned, e["outlier_neighbors"], e["outlier_std"])
+    keep = ~drop[binned.inverse]
     info["outliers"] = int((~keep).sum())
     pts = pts[keep]
     if len(pts) == 0:
         raise ctx.error(
             f"{path}.file", f"no points of {file.name} are left after crop_z and outlier removal"
         )
-    keys, heights, sparse = occupied_voxels(
-        pts, voxel, min_points=e["min_points"], radius=e["point_radius"]
-    )
+    if e["point_radius"] > 0 or drop.any():
+        binned = bin_points(pts, voxel, e["point_radius"])
+    dense = binned.counts >= e["min_points"]
+    keys, heights, sparse = binned.keys[dense], binned.heights[dense], int((~dense).sum())
+    if len(keys) == 0:
+        raise ctx.error(f"{path}.min_points", f"no voxel holds {e['min_points']} points")
     filled = 0
-    if e["fill_holes"] and len(keys):
+    if e["fill_holes"]:
         n = len(keys)
         keys, heights = fill_holes(keys, heights)
         filled = len(keys) - n
     info.update(
         kept=len(pts), voxels=len(keys), sparse_voxels=sparse, filled=filled, voxel_size=voxel
     )
-    if len(keys) == 0:
-        raise ctx.error(f"{path}.min_points", f"no voxel holds {e['min_points']} points")
     for i, r in enumerate(e["regions"]):
         terrain(f"{path}.regions[{i}].terrain", r["terrain"])
     names = np.array(region_terrains(keys, voxel, e["regions"], e["terrain"]), dtype=object)
@@ -281,4 +310,13 @@ def import_scan(
     return out
 
 
-__all__ = ["SCAN_SUFFIXES", "import_scan", "occupied_voxels", "outlier_mask", "read_points"]
+__all__ = [
+    "SCAN_SUFFIXES",
+    "Binned",
+    "bin_points",
+    "fill_holes",
+    "import_scan",
+    "read_points",
+    "voxel_outliers",
+    "voxel_surface",
+]
