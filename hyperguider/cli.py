@@ -63,10 +63,27 @@ def _cmd_scene_info(args: argparse.Namespace) -> int:
     from .scene import load_scene
     from .scene_info import scene_report
 
-    scene = load_scene(args.file)
-    robot = None if args.no_maps else load_robot(args.robot or scene.robot)
+    path = Path(args.file)
+    bare = path.suffix.lower() != ".toml" and path.is_file()
+    if bare:  # a mesh or point-cloud file alone: its geometry, before writing a scene for it
+        from .scene import file_scene
+
+        scene = file_scene(path, {"up_axis": args.up_axis, "scale": _scale_value(args.scale)})
+    elif args.up_axis != "z" or args.scale != "1":
+        raise HyperGuiderError("--up-axis and --scale are for a bare mesh or scan file")
+    else:
+        scene = load_scene(args.file)
+    robot = None if args.no_maps or bare else load_robot(args.robot or scene.robot)
     print(scene_report(scene, robot, args.voxel_size).text())
     return 0
+
+
+def _scale_value(text: str):
+    """--scale: a unit name or a number (the scene file's `scale`)."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
 
 
 def _print_warnings(lines: list[str]) -> None:
@@ -326,7 +343,20 @@ def build_parser() -> argparse.ArgumentParser:
         "scene-info",
         help="what a scene holds: bounds, imports, units, up axis, where the robot can stand",
     )
-    p.add_argument("file", metavar="FILE", help="a scene file (.toml) or a built-in's name")
+    p.add_argument(
+        "file",
+        metavar="FILE",
+        help="a scene file (.toml), a built-in's name, or a bare mesh or point-cloud file",
+    )
+    p.add_argument(
+        "--up-axis",
+        default="z",
+        choices=("z", "y", "x", "-z", "-y", "-x"),
+        help="bare file: its up axis (default z; write --up-axis=-y for a minus sign)",
+    )
+    p.add_argument(
+        "--scale", default="1", help="bare file: a unit name (in, ft, cm, mm, m) or a factor"
+    )
     p.add_argument("--robot", default=None, help="robot name or URDF path (default: the scene's)")
     p.add_argument(
         "--voxel-size", type=_voxel_size, default=None, help="0.005..1 m (default: the scene's)"

@@ -15,7 +15,7 @@ import numpy as np
 
 from .errors import InvalidPoseError
 from .planning.components import Components, components, where
-from .scene import Scene, UpEvidence, units_guess, up_evidence
+from .scene import Scene, UpEvidence, units_guess, up_axis_guess, up_evidence
 
 LEVEL_SHARE = 0.05
 """A height with at least this share of the standable floor (and 0.5 m²) is a level; the
@@ -115,7 +115,8 @@ def _import_lines(m) -> list[str]:
             f"{info['filled']:,} holes filled), "
             f"{info['terrain_voxels']:,} of them {m.terrain}"
         ]
-        return lines
+        return lines + _guess_lines(m)
+    lines_guess = _guess_lines(m)
     kept, left = info["parts"], info["excluded"]
     lines = [
         f"{name} from {info['file']} (up_axis {info['up_axis']!r}, scale {info['scale'][0]:g})"
@@ -128,7 +129,20 @@ def _import_lines(m) -> list[str]:
     declared = [d for d in declared if d]
     if declared:
         lines.append(f"  the file declares {', '.join(declared)} (reported, not applied)")
-    return lines
+    return lines + lines_guess
+
+
+def _guess_lines(m) -> list[str]:
+    """'up axis guess' when another up_axis looks better than the entry's."""
+    ranked = up_axis_guess(m.mesh, m.info)
+    best, ok, area = ranked[0]
+    now = next(c for c in ranked if c[0] == m.info["up_axis"])
+    if best == now[0] or not ok or (now[1] and area < 1.5 * now[2]):
+        return []
+    state = "looks upside down" if not now[1] else f"finds {now[2]:.1f} m² of floor"
+    return [
+        f"  up axis guess: {best!r} (finds {area:.1f} m² of floor); the entry's {now[0]!r} {state}"
+    ]
 
 
 def _levels(world) -> tuple[list[Level], float]:
@@ -174,8 +188,15 @@ def scene_report(scene: Scene, robot=None, voxel_size: float | None = None) -> S
     meshes = [m.mesh for m in scene.meshes]
     bounds = scene.bounds()
     extent = float(np.max(bounds[1] - bounds[0]))
+    # A declared unit the entry's scale does not already match (it is never applied).
     declared = next(
-        (m.info["declared_unit_m"] for m in scene.meshes if m.info.get("declared_unit_m")), None
+        (
+            m.info["declared_unit_m"]
+            for m in scene.meshes
+            if m.info.get("declared_unit_m")
+            and abs(m.info["scale"][0] - m.info["declared_unit_m"]) > 1e-9
+        ),
+        None,
     )
     report = SceneReport(
         scene=scene,

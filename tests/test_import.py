@@ -262,3 +262,16 @@ def test_a_start_next_to_a_wall_is_moved_with_a_notice_in_metres():
     assert text.startswith("start moved ") and " m to the nearest standable cell" in text
     moved = float(text.split()[2])
     assert 0.04 < moved < 0.5
+
+
+def test_scene_info_on_a_bare_file_guesses_the_up_axis_and_the_units(room, capsys):
+    """Before any scene file is written: the room as it comes (z up, unit 1) looks upside
+    down and 197 m long; scene-info says '-y' and inches; with them it looks right."""
+    assert main(["scene-info", str(room / "room.dae")]) == 0
+    out = capsys.readouterr().out
+    assert "up axis guess: '-y'" in out and "maybe inches" in out
+    assert "try up_axis = '-y'" in out
+    assert main(["scene-info", str(room / "room.dae"), "--up-axis=-y", "--scale", "in"]) == 0
+    out = capsys.readouterr().out
+    assert "warnings  none" in out and "(5.00 x 2.00 x 2.10 m)" in out
+    assert "up axis guess" not in out and "plausible in metres" in out

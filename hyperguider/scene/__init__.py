@@ -3,7 +3,9 @@ meshes labelled with terrain classes, with default start/goal poses. See docs/sc
 
 from hyperguider.scene._checks import UpEvidence as UpEvidence
 from hyperguider.scene._checks import units_guess as units_guess
+from hyperguider.scene._checks import up_axis_guess as up_axis_guess
 from hyperguider.scene._checks import up_evidence as up_evidence
+from hyperguider.scene._load import file_scene as file_scene
 from hyperguider.scene._load import list_scenes as list_scenes
 from hyperguider.scene._load import load_scene as load_scene
 from hyperguider.scene._load import scene_from_dict as scene_from_dict
@@ -24,9 +26,11 @@ __all__ = [
     "UpEvidence",
     "list_scenes",
     "load_scene",
+    "file_scene",
     "first_hit",
     "scene_from_dict",
     "top_below",
     "units_guess",
+    "up_axis_guess",
     "up_evidence",
 ]

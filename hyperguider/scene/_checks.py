@@ -12,6 +12,7 @@ The up-axis evidence, in order of trust:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -141,6 +142,23 @@ def upside_down_warning(ev: UpEvidence, hint: str = "") -> str | None:
     )
 
 
+def up_axis_guess(mesh: trimesh.Trimesh, info: dict) -> list[tuple[str, bool, float]]:
+    """Each up axis the entry could have used, best first: (axis, looks right way up, m² of
+    floor found). The imported mesh is turned as if the entry had named that axis (about
+    the world origin, assuming a uniform scale; the evidence does not depend on position)."""
+    from hyperguider.scene._placement import up_axis_rotation
+
+    roll, pitch, yaw = (math.radians(a) for a in info.get("rpy_deg", (0.0, 0.0, 0.0)))
+    rpy = trimesh.transformations.euler_matrix(roll, pitch, yaw, "sxyz")
+    current = up_axis_rotation(info["up_axis"])
+    out = []
+    for axis in ("z", "y", "x", "-z", "-y", "-x"):
+        turn = rpy @ up_axis_rotation(axis) @ current.T @ rpy.T
+        ev = up_evidence([mesh.copy().apply_transform(turn)])
+        out.append((axis, not ev.upside_down(), ev.floor_area))
+    return sorted(out, key=lambda c: (not c[1], -c[2]))
+
+
 def units_guess(extent: float, declared_m: float | None = None) -> str:
     """A one-line guess at the units from the scene's largest extent (m after scale)."""
     if declared_m is not None and abs(declared_m - 1.0) > 1e-6:
@@ -163,6 +181,7 @@ __all__ = [
     "columns_at",
     "pose_warnings",
     "units_guess",
+    "up_axis_guess",
     "up_evidence",
     "upside_down_warning",
 ]

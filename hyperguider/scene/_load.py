@@ -16,7 +16,12 @@ import trimesh
 from hyperguider.errors import SceneError
 from hyperguider.pose import Pose
 from hyperguider.scene import _primitives as prim
-from hyperguider.scene._checks import pose_warnings, up_evidence, upside_down_warning
+from hyperguider.scene._checks import (
+    pose_warnings,
+    up_axis_guess,
+    up_evidence,
+    upside_down_warning,
+)
 from hyperguider.scene._meshfile import import_mesh
 from hyperguider.scene._model import DEFAULT_TERRAINS, OperatorBox, Scene, SceneMesh, Terrain
 from hyperguider.scene._scan import import_scan
@@ -214,18 +219,51 @@ def scene_from_dict(data: dict, *, source: str, base_dir: Path | None) -> Scene:
     return scene
 
 
-def load_checks(scene: Scene) -> list[str]:
+def file_scene(file: str | os.PathLike, entry: dict | None = None) -> Scene:
+    """A scene of one mesh or point-cloud file alone (a `[[mesh]]` or, for point-cloud
+    suffixes, a `[[scan]]` entry with `entry`'s keys), for looking at a file before writing
+    its scene: scene-info on a bare file. Start and goal are placeholders over the middle."""
+    from hyperguider.scene._scan import SCAN_SUFFIXES
+
+    path = Path(file).expanduser().resolve()
+    section = "scan" if path.suffix.lower() in SCAN_SUFFIXES else "mesh"
+    ctx = Context(str(path))
+    data = {"file": str(path), "name": path.stem, **(entry or {})}
+    e = validate(ctx, {"scene": {"start": {"position": [0, 0, 0]}, "goal": {"position": [0, 0, 0]}},
+                       section: [data]})[section][0]  # fmt: skip
+    if section == "mesh":
+        mesh, info = import_mesh(ctx, "mesh[0]", e, None)
+        meshes = [SceneMesh(path.stem, mesh, e["terrain"], False, info)]
+    else:
+        parts = import_scan(ctx, "scan[0]", e, None, 0.05, lambda _p, t: t)
+        meshes = [SceneMesh(path.stem + suf, m, t, False, info) for suf, m, t, info in parts]
+    scene = Scene(path.stem, f"the file {path.name} alone", None, 0.05, "go1",
+                  Pose((0.0, 0.0, 0.0)), Pose((0.0, 0.0, 0.0)), meshes)  # fmt: skip
+    lo, hi = scene.bounds()
+    middle = Pose(((lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, hi[2]))
+    scene.start = scene.goal = middle
+    scene.warnings = load_checks(scene, poses=False)
+    return scene
+
+
+def load_checks(scene: Scene, poses: bool = True) -> list[str]:
     """The warnings `Scene.warnings` holds: upside-down geometry, poses over no geometry."""
     meshes = [m.mesh for m in scene.meshes]
     out = []
-    flips = {"z": "-z", "-z": "z", "y": "-y", "-y": "y", "x": "-x", "-x": "x"}
-    entries = [(m.name, m.info["up_axis"]) for m in scene.meshes if "up_axis" in m.info]
-    hint = "; ".join(f"{n}: try up_axis = {flips[u]!r}" for n, u in dict(entries).items())
-    warning = upside_down_warning(up_evidence(meshes), f" ({hint})" if hint else "")
-    if warning:
-        out.append(warning)
-    poses = {"start": scene.start.xyz, "goal": scene.goal.xyz}
-    return out + pose_warnings(meshes, poses)
+    evidence = up_evidence(meshes)
+    if evidence.upside_down():
+        flips = {"z": "-z", "-z": "z", "y": "-y", "-y": "y", "x": "-x", "-x": "x"}
+        hints = {}
+        for m in scene.meshes:
+            if "up_axis" in m.info and m.name not in hints:
+                best, ok, _ = up_axis_guess(m.mesh, m.info)[0]
+                hints[m.name] = best if ok and best != m.info["up_axis"] else None
+                hints[m.name] = hints[m.name] or flips[m.info["up_axis"]]
+        hint = "; ".join(f"{n}: try up_axis = {u!r}" for n, u in hints.items())
+        out.append(upside_down_warning(evidence, f" ({hint})" if hint else ""))
+    if not poses:
+        return out
+    return out + pose_warnings(meshes, {"start": scene.start.xyz, "goal": scene.goal.xyz})
 
 
 def _pose(entry: dict) -> Pose:

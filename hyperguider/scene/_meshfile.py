@@ -71,6 +71,7 @@ def import_mesh(
         "declared_up_axis": declared.up_axis,
         "up_axis": e["up_axis"],
         "scale": tuple(e["scale"]),
+        "rpy_deg": tuple(e["rpy_deg"]),
     }
     return mesh, info
 

@@ -265,6 +265,9 @@ def import_scan(
         "file": str(file),
         "points": len(raw),
         "non_finite": int((~finite).sum()),
+        "up_axis": e["up_axis"],
+        "scale": tuple(e["scale"]),
+        "rpy_deg": tuple(e["rpy_deg"]),
     }
     if e["crop_z"] is not None:
         zlo, zhi = e["crop_z"]
