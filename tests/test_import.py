@@ -275,3 +275,31 @@ def test_scene_info_on_a_bare_file_guesses_the_up_axis_and_the_units(room, capsy
     out = capsys.readouterr().out
     assert "warnings  none" in out and "(5.00 x 2.00 x 2.10 m)" in out
     assert "up axis guess" not in out and "plausible in metres" in out
+
+
+def test_gltf_nodes_and_obj_groups_can_be_left_out(tmp_path):
+    """glTF keeps node and mesh names through trimesh's scene graph (with parents), OBJ its
+    groups (`g`); in both the door goes with `exclude`."""
+    parts = room_parts()
+    gltf = trimesh.Scene()
+    gltf.add_geometry(parts["Floor"], node_name="House", geom_name="floor_mesh")
+    for name in ("Wall_South", "Wall_North", "Door_Leaf"):
+        gltf.add_geometry(parts[name], node_name=name, geom_name=f"{name}_mesh",
+                          parent_node_name="House")  # fmt: skip
+    gltf.export(tmp_path / "room.glb")
+    lines, base = [], 1
+    for name, mesh in parts.items():
+        lines.append(f"g {name}")
+        lines += [f"v {x:.6f} {y:.6f} {z:.6f}" for x, y, z in mesh.vertices]
+        lines += [f"f {a + base} {b + base} {c + base}" for a, b, c in mesh.faces]
+        base += len(mesh.vertices)
+    (tmp_path / "room.obj").write_text("\n".join(lines) + "\n")
+    for file in ("room.glb", "room.obj"):
+        toml = tmp_path / f"{file}.toml"
+        toml.write_text(POSES + f'[[mesh]]\nfile = "{file}"\nexclude = ["Door*"]\n')
+        scene = load_scene(toml)
+        info = scene.meshes[0].info
+        assert len(info["parts"]) == 3 and len(info["excluded"]) == 1, info
+        assert "Door_Leaf" in info["excluded"][0]
+        walls = trimesh.util.concatenate([parts[n] for n in parts if n != "Door_Leaf"])
+        assert scene.meshes[0].mesh.area == pytest.approx(walls.area, rel=1e-6)
