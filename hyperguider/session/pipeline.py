@@ -75,7 +75,7 @@ class Pipeline:
 
     def snap_all(self, state: EditState) -> tuple[tuple[int, int, int], list]:
         """Start cell and target cells (waypoints, then the goal); a pose moved to a nearby
-        standable cell is said once per edit state as a Notice, with the distance moved."""
+        standable cell is said once per edit state as an OperatorNotice, with the distance."""
         world = self.world
         named = [("start", state.start)]
         named += [(f"waypoint {wid}", p) for wid, p in state.waypoints]
