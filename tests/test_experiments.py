@@ -201,7 +201,7 @@ def test_pool_records_dead_and_hung_workers_and_carries_on():
 
 
 def test_cli_guided_uses_the_scene_files_boxes(tiny, tmp_path, capsys):
-    assert load_scene(tiny).operator_boxes[0].name == "over-the-block"
+    assert load_scene(tiny).operator_boxes[0].name == "over-the-dog-leg"
     out = tmp_path / "guided"
     rc = main(
         [
