@@ -24,6 +24,7 @@ from typing import Any, Protocol
 
 from ..errors import SessionError
 from .events import EditApplied, Event, IterationFinished, LearningFinished, Subscriber
+from .journal import Journal, journal_path
 from .persist import SessionLike, save_session
 
 
@@ -31,6 +32,11 @@ class SavableSession(SessionLike, Protocol):
     """What the autosaver needs of a session: save it, and hear about its changes."""
 
     def subscribe(self, callback: Subscriber) -> Callable[[], None]: ...
+
+    def attach_journal(self, journal: Journal, before: Callable[[], None] | None = None): ...
+
+    def detach_journal(self) -> Journal | None: ...
+
 
 log = logging.getLogger(__name__)
 
@@ -45,6 +51,11 @@ class Autosaver:
     meanwhile join the same write). `min_interval`: least seconds between two writes (0.5 gives
     at most 2 writes a second). `on_error(exc)` is called (on the autosave thread) for each
     failed write; `on_saved(path)` after each successful one. `meta` is stored in the file.
+
+    `journal`: also keep the edit journal beside the file (journal.py): every edit is on disk
+    before it is shown, the file is written once at once (naming the journal), each later
+    write clears the journal, and `close` removes it once the last write succeeded. Without a
+    journal the edits of the last `delay` .. `min_interval` seconds are lost in a crash.
     """
 
     def __init__(
@@ -58,6 +69,7 @@ class Autosaver:
         on_error: Callable[[Exception], None] | None = None,
         on_saved: Callable[[Path], None] | None = None,
         meta: dict[str, Any] | None = None,
+        journal: bool = False,
     ) -> None:
         for name, value in (
             ("delay", delay),
@@ -92,6 +104,11 @@ class Autosaver:
         self._retry_at = -math.inf
         self._backoff = self.retry_interval
         self._closed = False
+        self._journal: Journal | None = None
+        if journal:
+            self._journal = Journal(journal_path(self.path))
+            # The first snapshot names the journal; edits wait until it is on disk.
+            session.attach_journal(self._journal, before=self._first_write)
         self._thread = threading.Thread(target=self._run, name="hyperguider-autosave", daemon=True)
         self._thread.start()
         self._unsubscribe = session.subscribe(self._on_event)
@@ -122,9 +139,18 @@ class Autosaver:
             self._cond.notify_all()
         self._unsubscribe()
         self._thread.join(timeout=30)
-        if self.dirty or self.writes == 0:
-            return self.flush()
-        return True
+        journal = self.session.detach_journal() if self._journal is not None else None
+        if journal is None and not (self.dirty or self.writes == 0):
+            return True
+        ok = self.flush()  # without the journal's mark: this file holds every edit
+        if journal is not None:
+            journal.close()
+            if ok:
+                try:
+                    journal.path.unlink()
+                except OSError:
+                    pass  # an empty or covered journal is ignored on resume anyway
+        return ok
 
     def __enter__(self) -> Autosaver:
         return self
@@ -165,11 +191,20 @@ class Autosaver:
                 changes = self._changes
             self._write(changes)
 
+    def _first_write(self) -> None:
+        """Under the session's lock: the snapshot that names the new journal."""
+        save_session(self.session, self.path, meta=self.meta)
+        self.writes += 1
+        self._last_write = time.monotonic()
+
     def _write(self, changes: int) -> bool:
         with self._write_lock:
             started = time.monotonic()
             try:
-                save_session(self.session, self.path, meta=self.meta)
+                snap = save_session(self.session, self.path, meta=self.meta)
+                mark = getattr(snap, "journal", None)
+                if self._journal is not None and mark is not None and mark.id == self._journal.id:
+                    self._journal.compact(mark.seq)
             except Exception as exc:  # disk full, permissions, a bug: never into the session
                 with self._cond:
                     self.failures += 1

@@ -22,21 +22,24 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import HyperGuiderError, SessionError
+from ..errors import HyperGuiderError, SessionError, StorageError
 from ..mapping import ActionWeights, PositionWeights
 from ..planning.global_planner import GlobalPlan
-from ..planning.learning import LearningResult
+from ..planning.learning import IterationStats, LearningResult
 from ..planning.local_planner import LocalPlannerParams
 from ..planning.world import PlanningWorld
 from ..preflight import check_urdf, looks_like_path
 from ..robot import load_robot
 from ..scene import Scene, first_hit, load_scene, top_below
 from .autosave import Autosaver
+from .delta import apply_delta, delta
 from .events import EditApplied, EventHub, Subscriber
-from .fileformat import SessionFile
+from .fileformat import JournalMark, SessionFile, weights_json
 from .history import EditHistory
 from .jobs import Status
+from .journal import Journal
 from .persist import open_saved_scene, read_session_file, resume_into, save_session
+from .reader import weights_from_json
 from .scheduler import PlanResult, Scheduler
 from .snapshot import SessionSnapshot
 from .state import EditState, make_box, make_pose
@@ -73,6 +76,8 @@ class Session:
         self.max_iterations = int(max_iterations)
 
         self._lock = threading.RLock()
+        self._journal: Journal | None = None  # every accepted edit is appended here first
+        self._refusing = ""  # why edits are refused ('' while they are accepted)
         self._events = EventHub()
         self._history = EditHistory(
             EditState(
@@ -141,6 +146,13 @@ class Session:
                 action_weights=sch.learned_act.to_arrays(),
                 standable=sch.standable,
                 progress=sch.progress,
+                undo=self._history.stacks()[0],
+                redo=self._history.stacks()[1],
+                journal=(
+                    None
+                    if self._journal is None
+                    else JournalMark(self._journal.id, self._journal.seq)
+                ),
             )
 
     def subscribe(self, callback: Subscriber) -> Callable[[], None]:
@@ -181,12 +193,15 @@ class Session:
 
     # ================================================================== edits
     def _apply(self, what: str, make: Callable[[EditState], EditState]) -> EditState:
-        """Build the next edit state from the current one, publish it and replan."""
+        """Build the next edit state from the current one, journal it, publish it, replan."""
         with self._lock:
-            self._scheduler.ensure_open()
+            self._check_open()
+            mark, old = self._history.mark(), self._history.state
             new = self._history.apply(make)
             if new is None:
                 return self._history.state
+            if self._journal is not None:
+                self._record(mark, {"op": "edit", "what": what, "delta": delta(old, new)})
             self._scheduler.state_changed()
         self._events.emit(EditApplied(new.version, what))
         return new
@@ -277,10 +292,13 @@ class Session:
 
     def _step(self, what: str) -> bool:
         with self._lock:
-            self._scheduler.ensure_open()
+            self._check_open()
+            mark = self._history.mark()
             new = self._history.undo() if what == "undo" else self._history.redo()
             if new is None:
                 return False
+            if self._journal is not None:
+                self._record(mark, {"op": what})
             self._scheduler.state_changed()
         self._events.emit(EditApplied(new.version, what))
         return True
@@ -308,12 +326,92 @@ class Session:
         self, position: PositionWeights, action: ActionWeights, what: str, *, clear: bool = False
     ) -> None:
         with self._lock:
-            self._scheduler.ensure_open()
+            self._check_open()
+            if self._journal is not None:
+                record: dict[str, Any] = {"op": "weights", "what": what}
+                if not clear:
+                    record["position"] = weights_json(position)
+                    record["action"] = weights_json(action)
+                self._record(None, record)
             if clear:
                 self._scheduler.history.clear()
             self._scheduler.replace_weights(position, action)
             version = self._history.state.version
         self._events.emit(EditApplied(version, what))
+
+    # ================================================================== durability hooks
+    def _check_open(self) -> None:
+        """Under the lock: raise when edits are not accepted (closed, shutting down)."""
+        self._scheduler.ensure_open()
+        if self._refusing:
+            raise SessionError(f"edit refused: {self._refusing}")
+
+    def _record(self, mark: tuple | None, record: dict[str, Any]) -> None:
+        """Under the lock: append the edit to the journal; when the disk refuses, take the edit
+        back (`mark`) and refuse it, so no edit is ever shown that a crash could lose."""
+        try:
+            self._journal.append(record)
+        except StorageError as exc:
+            if mark is not None:
+                self._history.rollback(mark)
+            raise SessionError(f"edit not applied, it could not be journaled: {exc}") from exc
+
+    def attach_journal(self, journal: Journal, before: Callable[[], None] | None = None) -> None:
+        """From now on append every accepted edit to `journal` before it becomes visible.
+        `before()` runs first with edits held back (the autosaver writes the snapshot that
+        names the journal, so no edit falls between the two)."""
+        with self._lock:
+            self._journal = journal
+            try:
+                if before is not None:
+                    before()
+            except BaseException:
+                self._journal = None
+                raise
+
+    def detach_journal(self) -> Journal | None:
+        """Stop journaling; the journal that was attached (or None)."""
+        with self._lock:
+            journal, self._journal = self._journal, None
+            return journal
+
+    def refuse_edits(self, reason: str) -> None:
+        """Refuse every edit from now on with `reason` (a shutdown in progress)."""
+        with self._lock:
+            self._refusing = str(reason) or "edits are closed"
+
+    def resume_history(
+        self, undo: tuple[EditState, ...], state: EditState, redo: tuple[EditState, ...],
+        iterations: tuple[IterationStats, ...] = (),
+    ) -> None:
+        """Take over a saved session's whole edit history (current state, undo and redo stacks)
+        and its learning run's iterations; one 'resume' change, not itself undoable."""
+        with self._lock:
+            self._check_open()
+            new = self._history.restore(undo, state, redo)
+            self._scheduler.history[:] = list(iterations)
+            self._scheduler.state_changed()
+        self._events.emit(EditApplied(new.version, "resume"))
+
+    def replay(self, records: list[dict[str, Any]], *, source: str = "journal") -> int:
+        """Apply journal records (journal.py) as the edits they were; the number applied. A
+        record that does not apply stops the replay with SessionError (earlier ones stay)."""
+        for i, rec in enumerate(records):
+            where = f"{source}: record {rec.get('seq', i)}"
+            op = rec.get("op")
+            if op == "edit":
+                what, d = str(rec.get("what", "edit")), rec.get("delta")
+                self._apply(what, lambda s, d=d, w=where: apply_delta(s, d, where=w))
+            elif op in ("undo", "redo"):
+                if not self._step(op):
+                    raise SessionError(f"{where}: nothing to {op}")
+            elif op == "weights" and rec.get("what") == "reset_weights":
+                self.reset_weights()
+            elif op == "weights":
+                self.set_weights(*weights_from_json(rec, where))
+            else:
+                raise SessionError(f"{where}: unknown operation {op!r}")
+        return len(records)
 
     # ================================================================== planning requests
     def plan(self) -> None:
@@ -401,7 +499,7 @@ def load_session(
         except HyperGuiderError as exc:
             raise SessionError(f"{file.path}: cannot open the saved session: {exc}") from exc
     try:
-        resume_into(session, file)
+        resume_into(session, file, history=True)
         session.autoplan = autoplan
         if autoplan:
             session.plan()

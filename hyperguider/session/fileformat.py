@@ -24,8 +24,9 @@ from ..atomic import atomic_write
 from ..errors import SessionError, StorageError
 from ..mapping.weights import ActionWeights, PositionWeights
 from ..planning.learning import IterationStats
-from ..pose import Pose
 from ..scene._load import builtin_dir
+from .delta import box_json as _box_json
+from .delta import chain, pose_json, waypoint_json
 from .state import EditState
 
 if TYPE_CHECKING:  # annotations only; the scheduler imports nothing from the file format
@@ -42,6 +43,16 @@ _MAX_KEY = 2**31 - 1
 
 
 # ================================================================== what a file holds
+@dataclass(frozen=True)
+class JournalMark:
+    """Which edit journal continues a snapshot, and how far the snapshot already covers it."""
+
+    id: str
+    """The journal's id (its header holds the same)."""
+    seq: int
+    """The last journal record the snapshot includes; replay starts after it."""
+
+
 @dataclass(frozen=True)
 class SceneRef:
     """How a session file names its scene, so that loading can find it again."""
@@ -122,6 +133,12 @@ class SessionFile:
     """The last completed result for `state`, or None when there was none."""
     meta: dict[str, Any] = field(default_factory=dict)
     """A JSON object chosen by the writer (the app's camera, a note, ...); not interpreted."""
+    undo: tuple[EditState, ...] = ()
+    """The states undo leads back to, oldest first (bounded by the session's history limit)."""
+    redo: tuple[EditState, ...] = ()
+    """The states redo leads forward to, oldest first."""
+    journal: JournalMark | None = None
+    """The edit journal that continues this snapshot, when the session kept one."""
 
 
 # ================================================================== writing
@@ -137,6 +154,9 @@ def write_session_file(
     result: PlanResult | ResultSummary | None = None,
     history: tuple[IterationStats, ...] | list[IterationStats] = (),
     meta: dict[str, Any] | None = None,
+    undo: tuple[EditState, ...] = (),
+    redo: tuple[EditState, ...] = (),
+    journal: JournalMark | None = None,
 ) -> None:
     """Write a session file atomically: a temporary file in the same folder is written, flushed
     and fsynced, then renamed over `path`, and the folder is fsynced. A crash or kill at any
@@ -173,13 +193,16 @@ def write_session_file(
         "voxel_size": vs,
         "state": _state_to_json(state),
         "weights": {
-            "position": _weights_to_json(position_weights),
-            "action": _weights_to_json(action_weights),
+            "position": weights_json(position_weights),
+            "action": weights_json(action_weights),
         },
         "history": [s.to_dict() for s in history],
         "result": None if summary is None else _result_to_json(summary),
         "meta": {} if meta is None else meta,
+        "edits": {"undo": chain(undo, state), "redo": chain(redo, state)},
     }
+    if journal is not None:
+        doc["journal"] = {"id": journal.id, "seq": int(journal.seq)}
     try:
         text = json.dumps(doc, allow_nan=False, separators=(",", ":"))
     except (TypeError, ValueError) as exc:
@@ -191,22 +214,17 @@ def write_session_file(
 
 
 def _state_to_json(state: EditState) -> dict:
-    def pose(p: Pose) -> dict:
-        return {"position": list(p.position), "yaw": p.yaw}
-
     return {
-        "start": pose(state.start),
-        "goal": pose(state.goal),
-        "obstacles": [
-            {"id": oid, "center": list(b.center), "size": list(b.size), "yaw": b.yaw}
-            for oid, b in state.obstacles
-        ],
-        "waypoints": [{"id": wid, "position": list(p.position)} for wid, p in state.waypoints],
+        "start": pose_json(state.start),
+        "goal": pose_json(state.goal),
+        "obstacles": [_box_json(oid, b) for oid, b in state.obstacles],
+        "waypoints": [waypoint_json(wid, p) for wid, p in state.waypoints],
         "next_id": state.next_id,
     }
 
 
-def _weights_to_json(weights: PositionWeights | ActionWeights) -> dict:
+def weights_json(weights: PositionWeights | ActionWeights) -> dict:
+    """Learned weights as the file stores them: {"keys": [[i, j, k(, a)], ...], "values"}."""
     keys, values = weights.to_arrays()
     return {"keys": keys.tolist(), "values": values.tolist()}
 
@@ -224,8 +242,10 @@ __all__ = [
     "MAX_FILE_BYTES",
     "SESSION_FORMAT",
     "SESSION_VERSION",
+    "JournalMark",
     "ResultSummary",
     "SceneRef",
     "SessionFile",
+    "weights_json",
     "write_session_file",
 ]

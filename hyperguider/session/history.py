@@ -16,8 +16,31 @@ class EditHistory:
     def __init__(self, initial: EditState, limit: int = 200) -> None:
         self.state = initial
         """The current edit state; replaced, never mutated."""
+        self.limit = int(limit)
         self._undo: deque[EditState] = deque(maxlen=limit)
         self._redo: deque[EditState] = deque(maxlen=limit)
+
+    def stacks(self) -> tuple[tuple[EditState, ...], tuple[EditState, ...]]:
+        """(undo, redo), oldest first: what a session file keeps of the history."""
+        return tuple(self._undo), tuple(self._redo)
+
+    def restore(self, undo, state: EditState, redo) -> EditState:
+        """Replace the whole history (a resumed session file); the newest `limit` entries of
+        each stack are kept. Returns the new current state (its version counts on)."""
+        self._undo = deque(undo, maxlen=self.limit)
+        self._redo = deque(redo, maxlen=self.limit)
+        self.state = replace(state, version=self.state.version + 1)
+        return self.state
+
+    def mark(self) -> tuple:
+        """Everything `rollback` needs to undo the next operation (an edit the journal could
+        not record is taken back)."""
+        return self.state, tuple(self._undo), tuple(self._redo)
+
+    def rollback(self, mark: tuple) -> None:
+        self.state, undo, redo = mark
+        self._undo = deque(undo, maxlen=self.limit)
+        self._redo = deque(redo, maxlen=self.limit)
 
     def apply(self, make: Callable[[EditState], EditState]) -> EditState | None:
         """Make the next state from the current one; None (and nothing recorded) when the edit

@@ -7,19 +7,24 @@ reader.py.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from ..errors import SessionError
+from ..errors import SessionError, StorageError
 from ..mapping.weights import ActionWeights, PositionWeights
 from ..planning.world import PlanningWorld
 from ..robot import Quadruped, list_robots, urdf_path
 from ..scene import Scene, load_scene
 from .fileformat import SceneRef, SessionFile, write_session_file
+from .journal import journal_path, read_journal
 from .reader import read_session_file
 from .state import EditState
+
+log = logging.getLogger(__name__)
 
 
 class SessionLike(Protocol):
@@ -35,6 +40,22 @@ class SessionLike(Protocol):
 
     def restore(self, state: EditState, what: str = "restore") -> None: ...
 
+    def resume_history(self, undo, state: EditState, redo, iterations=()) -> None: ...
+
+    def replay(self, records: list[dict[str, Any]], *, source: str = "journal") -> int: ...
+
+
+@dataclass(frozen=True)
+class Replay:
+    """What resuming took from a session file's edit journal."""
+
+    applied: int = 0
+    """Journal records re-applied on top of the snapshot."""
+    torn_bytes: int = 0
+    """Bytes of a torn or damaged journal tail that were dropped."""
+    note: str = ""
+    """Why records were dropped or the journal ignored ('' when all went in)."""
+
 
 def robot_ref(robot: Quadruped) -> str:
     """What a session file stores for a loaded robot: its built-in name, else its URDF path."""
@@ -46,8 +67,8 @@ def robot_ref(robot: Quadruped) -> str:
 
 def save_session(
     session: SessionLike, path: str | os.PathLike[str], *, meta: dict[str, Any] | None = None
-) -> None:
-    """Write `session` (a consistent snapshot of it) to `path` atomically."""
+) -> Any:
+    """Write `session` (a consistent snapshot of it) to `path` atomically; the snapshot."""
     snap = session.snapshot()
     write_session_file(
         path,
@@ -60,7 +81,11 @@ def save_session(
         result=snap.result,
         history=snap.history,
         meta=meta,
+        undo=snap.undo,
+        redo=snap.redo,
+        journal=snap.journal,
     )
+    return snap
 
 
 def open_saved_scene(file: SessionFile) -> Scene:
@@ -77,12 +102,20 @@ def open_saved_scene(file: SessionFile) -> Scene:
     )
 
 
-def resume_into(session: SessionLike, file: SessionFile | str | os.PathLike[str]) -> None:
-    """Restore a session file's edit state and learned weights into an open session.
+def resume_into(
+    session: SessionLike,
+    file: SessionFile | str | os.PathLike[str],
+    *,
+    history: bool = False,
+) -> Replay:
+    """Restore a session file's edit state and learned weights into an open session, then
+    re-apply the edits its journal holds after the snapshot (`replay_journal`).
 
     The session must show the same scene (by name), robot and voxel size the file was saved
-    with, since weights are keyed by voxel cells of that map; otherwise SessionError. The state
-    change is one undoable edit ("resume").
+    with, since weights are keyed by voxel cells of that map; otherwise SessionError. With
+    `history` (a freshly opened session) the file's undo and redo stacks and learning
+    iterations replace the session's; otherwise the state change is one undoable edit
+    ("resume").
     """
     if not isinstance(file, SessionFile):
         file = read_session_file(file)
@@ -100,13 +133,60 @@ def resume_into(session: SessionLike, file: SessionFile | str | os.PathLike[str]
             f"{session.world.voxel_size} m (learned weights are per voxel)"
         )
     session.set_weights(file.position_weights, file.action_weights)
-    session.restore(file.state, "resume")
+    if history:
+        session.resume_history(file.undo, file.state, file.redo, file.history)
+    else:
+        session.restore(file.state, "resume")
+    return replay_journal(session, file)
+
+
+def replay_journal(session: SessionLike, file: SessionFile) -> Replay:
+    """Re-apply the records of `file`'s journal that its snapshot does not hold yet.
+
+    A journal that belongs to another snapshot (its id differs from the one the file names)
+    is ignored; a torn tail, a gap in the sequence or a record that no longer applies ends the
+    replay there, with one warning. Nothing is raised for a damaged journal: the snapshot and
+    every intact record before the damage are what the operator gets back.
+    """
+    path = journal_path(file.path)
+    try:
+        contents = read_journal(path)
+    except StorageError as exc:
+        log.warning("%s", exc)
+        return Replay(note=str(exc))
+    if contents.id is None and not contents.torn_bytes:
+        return Replay()
+    mark = file.journal
+    if mark is None or contents.id != mark.id:
+        note = f"{path}: ignored, it belongs to another save of {file.path.name}"
+        log.warning("%s", note)
+        return Replay(note=note)
+    applied, note, expect = 0, contents.problem, mark.seq + 1
+    for rec in contents.records:
+        if rec["seq"] <= mark.seq:
+            continue
+        if rec["seq"] != expect:
+            note = f"record {expect} is missing"
+            break
+        try:
+            session.replay([rec], source=str(path))
+        except SessionError as exc:
+            note = str(exc)
+            break
+        applied, expect = applied + 1, expect + 1
+    if note:
+        log.warning("%s: replayed %d edit(s), then stopped: %s", path, applied, note)
+    elif applied:
+        log.info("%s: replayed %d edit(s) made after the last snapshot", path, applied)
+    return Replay(applied, contents.torn_bytes, note)
 
 
 __all__ = [
+    "Replay",
     "SessionLike",
     "open_saved_scene",
     "read_session_file",
+    "replay_journal",
     "resume_into",
     "robot_ref",
     "save_session",

@@ -18,10 +18,12 @@ from ..errors import SessionError, type_name
 from ..mapping.weights import N_ACTIONS, ActionWeights, PositionWeights
 from ..planning.learning import IterationStats
 from ..pose import Pose
+from .delta import unchain
 from .fileformat import (
     MAX_FILE_BYTES,
     SESSION_FORMAT,
     SESSION_VERSION,
+    JournalMark,
     ResultSummary,
     SceneRef,
     SessionFile,
@@ -81,6 +83,14 @@ def read_session_file(path: str | os.PathLike[str]) -> SessionFile:
         raise SessionError(f"{path}: not a usable session file: {exc}") from None
     r = _Reader(str(path))
     return r.session(doc, path)
+
+
+def weights_from_json(record: dict, source: str) -> tuple[PositionWeights, ActionWeights]:
+    """The "position" and "action" weights of a journal record (checked as in a file)."""
+    r = _Reader(source)
+    pos = r.weights(r.get(record, "position", ""), "position", 3)
+    act = r.weights(r.get(record, "action", ""), "action", 4)
+    return pos, act
 
 
 class _Reader:
@@ -185,6 +195,15 @@ class _Reader:
         result = None if result_raw is None else self.result(result_raw)
         meta_raw = self.get(doc, "meta", "", optional=True)
         meta = {} if meta_raw is None else self.table(meta_raw, "meta")
+        undo, redo = self.edits(self.get(doc, "edits", "", optional=True), state)
+        journal_raw = self.get(doc, "journal", "", optional=True)
+        journal = None
+        if journal_raw is not None:
+            t = self.table(journal_raw, "journal")
+            journal = JournalMark(
+                id=self.string(self.get(t, "id", "journal"), "journal.id"),
+                seq=self.integer(self.get(t, "seq", "journal"), "journal.seq", lo=0),
+            )
         return SessionFile(
             path=path,
             version=version,
@@ -198,7 +217,23 @@ class _Reader:
             history=history,
             result=result,
             meta=meta,
+            undo=undo,
+            redo=redo,
+            journal=journal,
         )
+
+    def edits(self, value: Any, state: EditState) -> tuple[tuple, tuple]:
+        """The undo and redo stacks (stored as differences walking down from `state`)."""
+        if value is None:
+            return (), ()
+        t = self.table(value, "edits")
+        try:
+            return tuple(
+                unchain(self.get(t, key, "edits", optional=True) or [], state, where=key)
+                for key in ("undo", "redo")
+            )
+        except SessionError as exc:
+            raise self.error("edits", str(exc)) from None
 
     def scene(self, value: Any) -> SceneRef:
         t = self.table(value, "scene")

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..planning.learning import IterationStats
+from .fileformat import JournalMark
 from .jobs import Progress
 from .scheduler import PlanResult, StandableMap
 from .state import EditState
@@ -32,6 +33,12 @@ class SessionSnapshot:
     """The standable cells as last published by the planner thread (read-only)."""
     progress: Progress | None = None
     """How far the running job is (None when idle)."""
+    undo: tuple[EditState, ...] = field(default=(), repr=False)
+    """The states undo leads back to, oldest first."""
+    redo: tuple[EditState, ...] = field(default=(), repr=False)
+    """The states redo leads forward to, oldest first."""
+    journal: JournalMark | None = None
+    """The edit journal this snapshot is consistent with (its id and last record), if any."""
 
 
 __all__ = ["SessionSnapshot"]
