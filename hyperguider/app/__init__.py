@@ -7,8 +7,11 @@ from __future__ import annotations
 
 import ipaddress
 import logging
+import secrets
+import signal
 import socket
 import tempfile
+import threading
 import time
 import webbrowser
 from pathlib import Path
@@ -33,6 +36,7 @@ from ._export import (
     write_png,
 )
 from ._export import RenderError as RenderError
+from ._gate import TokenGate
 
 log = logging.getLogger(__name__)
 
@@ -86,7 +90,12 @@ def serve(
     tls: tuple[str, str] | None = None,
 ) -> None:
     """Run the operator app and the XR bridge (docs/xr.md: on `xr_port`, default the desktop
-    port + 1; `token`, `tls` = (cert, key)) until Ctrl-C; prints both URLs.
+    port + 1; `token`, `tls` = (cert, key)) until SIGINT (Ctrl-C) or SIGTERM; prints both URLs.
+    Either signal stops it cleanly: edits are refused, the session is saved, the planner
+    thread stops, clients are disconnected, and `serve` returns.
+
+    On a non-loopback `host` both the desktop app (behind `TokenGate`) and the XR bridge
+    require an access token (`token`, else a random one), printed inside the URLs.
 
     The session is built (or resumed from `session_file`, which brings its own scene, robot
     and voxel size, see docs/sessions.md) before the server starts, so a bad scene or robot
@@ -94,11 +103,13 @@ def serve(
     so); an explicit port that is busy is an error. The session is autosaved after every edit
     and learning iteration, atomically, to `session_file` when one is named, else to
     `autosave` (default: `default_autosave_path(scene)`); the path is printed."""
-    if not _is_loopback(host):
+    gated = not _is_loopback(host)
+    if gated:
+        token = token or secrets.token_urlsafe(16)
         print(
-            f"WARNING: serving on {host}: viser has no authentication, no TLS and no Origin "
-            "check; anyone who can reach this port can edit the session and write exports. "
-            "See docs/security.md (prefer 127.0.0.1 with an SSH tunnel)."
+            f"serving on {host}: the desktop app and the XR bridge require the access token "
+            "printed in their URLs; there is no TLS on the desktop port. See docs/security.md "
+            "(prefer 127.0.0.1 with an SSH tunnel)."
         )
     resume = None
     if session_file is not None:
@@ -120,21 +131,34 @@ def serve(
     try:
         autosave.parent.mkdir(parents=True, exist_ok=True)
         app = OperatorApp(
-            session=session, host=host, port=port, export_dir=export_dir, autosave=autosave
+            session=session,
+            host="127.0.0.1" if gated else host,
+            port=free_port() if gated else port,
+            export_dir=export_dir,
+            autosave=autosave,
         )
     except BaseException:
         session.close()
         raise
-    xr = None
+    stop = threading.Event()
+    previous = _stop_on_signals(stop)
+    xr = gate = None
     try:
-        if port and app.server.get_port() != port:
+        url = app.url
+        if gated:
+            gate = TokenGate(host, port, app.server.get_port(), token)
+            from ..xr.cert import lan_address
+
+            shown = lan_address() if host in ("0.0.0.0", "", "::") else host
+            url = f"http://{shown}:{gate.port}/?token={token}"
+        elif port and app.server.get_port() != port:
             raise InputError(f"port {port} on {host} was taken while the session loaded")
         from ..xr import XRBridge
 
-        xr_port = app.server.get_port() + 1 if xr_port is None else xr_port
+        xr_port = port + 1 if xr_port is None else xr_port
         xr = XRBridge(lambda: app.session, host=host, port=xr_port, token=token, tls=tls)
         print(
-            f"HyperGuider: {app.session.scene.name} with {app.session.robot.name} at {app.url}",
+            f"HyperGuider: {app.session.scene.name} with {app.session.robot.name} at {url}",
             flush=True,
         )
         print(f"XR: {xr.url}", flush=True)
@@ -145,15 +169,56 @@ def serve(
         else:
             print(f"autosaving the session to {autosave} (resume with --session)", flush=True)
         if open_browser:
-            webbrowser.open(app.url)
-        while True:
-            time.sleep(1.0)
+            webbrowser.open(url)
+        while not stop.wait(0.5):
+            pass
     except KeyboardInterrupt:
         pass
     finally:
-        if xr is not None:
-            xr.close()
-        app.close()
+        _restore_signals(previous)
+        saved = _shut_down(app, xr, gate)
+    print(
+        f"stopped; the session is saved in {autosave}"
+        if saved
+        else f"stopped; WARNING: the last save of {autosave} failed, its journal keeps the edits",
+        flush=True,
+    )
+
+
+def _stop_on_signals(stop: threading.Event) -> dict:
+    """SIGTERM and SIGINT set `stop` (the main loop then shuts down cleanly); a second signal
+    gets the default action. Only the main thread can install handlers: elsewhere a no-op."""
+    if threading.current_thread() is not threading.main_thread():
+        return {}
+
+    def handler(signum, frame) -> None:
+        log.info("signal %s: shutting down", signal.Signals(signum).name)
+        stop.set()
+        _restore_signals(previous)
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGINT)}
+    return previous
+
+
+def _restore_signals(previous: dict) -> None:
+    for sig, old in previous.items():
+        try:
+            signal.signal(sig, old)
+        except (ValueError, TypeError):  # not the main thread, or an unset handler
+            pass
+
+
+def _shut_down(app: OperatorApp, xr, gate) -> bool:
+    """Stop accepting edits, then the bridges, then the app (final save, planner thread, viser
+    and its clients); True when the session file holds the last edit."""
+    try:
+        app.session.refuse_edits("the server is shutting down")
+    except Exception:  # a session being swapped: closing it below still saves
+        log.debug("could not close edits before shutdown", exc_info=True)
+    for part in (gate, xr):
+        if part is not None:
+            part.close()
+    return app.close()
 
 
 def render_png(

@@ -109,7 +109,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
                 session = Session(scene, robot, voxel_size=voxel_size)
             self.install(session)
             if session_file:
-                resume_into(session, session_file)
+                resume_into(session, session_file, history=True)
         except BaseException:
             self.server.stop()
             raise
@@ -132,20 +132,21 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
         """Completed redraw passes (tests wait on it)."""
         return self.redraws.passes
 
-    def close(self) -> None:
+    def close(self) -> bool:
+        """Stop everything; True when the autosave file holds the last edit (or none is kept)."""
         with self._lock:
             if self._closed:
-                return
+                return True
             self._closed = True
         self.redraws.close()
         self.edit_layer.close()
         self.robot_layer.close()
         if self._unsubscribe:
             self._unsubscribe()
-        if self._autosaver is not None:
-            self._autosaver.close()
+        saved = self._autosaver.close() if self._autosaver is not None else True
         self.session.close()
         self.server.stop()
+        return saved
 
     def __enter__(self) -> OperatorApp:
         return self
@@ -232,7 +233,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
                 self._autosaver.close()
             self._session = session
             if self.autosave_path is not None:
-                self._autosaver = session.autosave(self.autosave_path)
+                self._autosaver = session.autosave(self.autosave_path, journal=True)
             self.painter.reset()
             self._preview = None
             self._unsubscribe = session.subscribe(lambda ev, s=session: self._on_event(s, ev))
