@@ -11,6 +11,7 @@ import viser
 
 from ..robot import list_robots
 from ..scene import list_scenes
+from ._inputs import GuiInputs
 from ._plots import PlotsPanel
 
 _NONE = "(none)"
@@ -21,6 +22,7 @@ class Controls:
         self.app = app
         gui: viser.GuiApi = app.server.gui
         self.gui = gui
+        self.inputs = inp = GuiInputs(app.server)  # every input element is made (checked) here
         gui.configure_theme(control_width="medium", dark_mode=False, show_logo=False)
         g = app.guard
 
@@ -30,11 +32,11 @@ class Controls:
             self.summary = gui.add_markdown("")
 
         with gui.add_folder("Plan"):
-            self.max_iter = gui.add_number("max iterations", 10, min=1, max=100, step=1)
-            self.learn = gui.add_button("Learn (iterate to convergence)", icon=viser.Icon.SCHOOL)
-            self.iterate = gui.add_button("One iteration", icon=viser.Icon.PLAYER_TRACK_NEXT)
-            self.reset = gui.add_button("Reset weights", icon=viser.Icon.ERASER)
-            self.undo_redo = gui.add_button_group("history", ("Undo", "Redo"))
+            self.max_iter = inp.number("max iterations", 10, min=1, max=100, step=1)
+            self.learn = inp.button("Learn (iterate to convergence)", icon=viser.Icon.SCHOOL)
+            self.iterate = inp.button("One iteration", icon=viser.Icon.PLAYER_TRACK_NEXT)
+            self.reset = inp.button("Reset weights", icon=viser.Icon.ERASER)
+            self.undo_redo = inp.button_group("history", ("Undo", "Redo"))
         self.learn.on_click(g("learn", lambda e: app.learn(_int(self.max_iter.value, 10))))
         self.iterate.on_click(g("one iteration", lambda e: app.iterate()))
         self.reset.on_click(g("reset weights", lambda e: app.reset_weights()))
@@ -43,18 +45,18 @@ class Controls:
         )
 
         with gui.add_folder("Obstacles and waypoints"):
-            self.add_box = gui.add_button("Add box", icon=viser.Icon.BOX)
-            self.clear_boxes = gui.add_button("Clear obstacles", icon=viser.Icon.TRASH)
-            self.box_pick = gui.add_dropdown("box", (_NONE,))
-            self.box_size = gui.add_vector3(
+            self.add_box = inp.button("Add box", icon=viser.Icon.BOX)
+            self.clear_boxes = inp.button("Clear obstacles", icon=viser.Icon.TRASH)
+            self.box_pick = inp.dropdown("box", (_NONE,))
+            self.box_size = inp.vector3(
                 "size (m)", (0.3, 0.3, 0.3), min=(0.01,) * 3, max=(20.0,) * 3, step=0.01
             )
-            self.box_yaw = gui.add_number("yaw (deg)", 0.0, min=-360.0, max=360.0, step=1.0)
-            self.box_delete = gui.add_button("Delete box", icon=viser.Icon.X)
+            self.box_yaw = inp.number("yaw (deg)", 0.0, min=-360.0, max=360.0, step=1.0)
+            self.box_delete = inp.button("Delete box", icon=viser.Icon.X)
             self.box_list = gui.add_markdown("no boxes")
-            self.add_wp = gui.add_button("Add waypoint", icon=viser.Icon.MAP_PIN)
-            self.wp_pick = gui.add_dropdown("waypoint", (_NONE,))
-            self.wp_delete = gui.add_button("Delete waypoint", icon=viser.Icon.X)
+            self.add_wp = inp.button("Add waypoint", icon=viser.Icon.MAP_PIN)
+            self.wp_pick = inp.dropdown("waypoint", (_NONE,))
+            self.wp_delete = inp.button("Delete waypoint", icon=viser.Icon.X)
         self.add_box.on_click(g("add box", lambda e: app.add_box(client=e.client)))
         self.clear_boxes.on_click(g("clear obstacles", lambda e: app.clear_obstacles()))
         self.box_pick.on_update(g("select box", lambda e: self._picked_box()))
@@ -66,15 +68,15 @@ class Controls:
 
         with gui.add_folder("Layers"):
             self.toggles = {
-                "voxels": gui.add_checkbox("voxel map", False),
-                "standable": gui.add_checkbox("standable cells", False),
-                "weights": gui.add_checkbox("positional weights", True),
-                "prior": gui.add_checkbox("…include terrain prior", False),
-                "actions": gui.add_checkbox("action weights", True),
-                "global": gui.add_checkbox("global path", True),
-                "local": gui.add_checkbox("local path (trunk poses)", True),
-                "footholds": gui.add_checkbox("footholds", True),
-                "robot": gui.add_checkbox("robot", True),
+                "voxels": inp.checkbox("voxel map", False),
+                "standable": inp.checkbox("standable cells", False),
+                "weights": inp.checkbox("positional weights", True),
+                "prior": inp.checkbox("…include terrain prior", False),
+                "actions": inp.checkbox("action weights", True),
+                "global": inp.checkbox("global path", True),
+                "local": inp.checkbox("local path (trunk poses)", True),
+                "footholds": inp.checkbox("footholds", True),
+                "robot": inp.checkbox("robot", True),
             }
             self.weight_legend = gui.add_html("")
             self.action_legend = gui.add_html("")
@@ -85,8 +87,8 @@ class Controls:
             )
 
         with gui.add_folder("Robot"):
-            self.play = gui.add_button("Play / pause", icon=viser.Icon.PLAYER_PLAY)
-            self.frame = gui.add_slider("state", min=0, max=1, step=1, initial_value=0)
+            self.play = inp.button("Play / pause", icon=viser.Icon.PLAYER_PLAY)
+            self.frame = inp.slider("state", min=0, max=1, step=1, initial=0)
         self.play.on_click(g("play", lambda e: app.toggle_play()))
         self.frame.on_update(g("scrub", lambda e: app.robot_layer.show(_int(e.target.value, 0))))
 
@@ -94,23 +96,23 @@ class Controls:
             self.plots = PlotsPanel(gui)
 
         with gui.add_folder("Session", expand_by_default=False):
-            self.scene_pick = gui.add_dropdown(
+            self.scene_pick = inp.dropdown(
                 "scene", tuple(n for n, _ in list_scenes()) or ("stairs10",)
             )
-            self.robot_pick = gui.add_dropdown(
+            self.robot_pick = inp.dropdown(
                 "robot", ("(scene default)", *(n for n, _ in list_robots()))
             )
-            self.voxel = gui.add_number("voxel size (m)", 0.05, min=0.01, max=0.5, step=0.005)
-            self.rebuild = gui.add_button(
+            self.voxel = inp.number("voxel size (m)", 0.05, min=0.01, max=0.5, step=0.005)
+            self.rebuild = inp.button(
                 "Load scene / robot / voxel size", icon=viser.Icon.REFRESH
             )
-            self.save = gui.add_button("Save session", icon=viser.Icon.DEVICE_FLOPPY)
-            self.load_pick = gui.add_dropdown("saved", (_NONE,))
-            self.load = gui.add_button("Load saved session", icon=viser.Icon.FOLDER_OPEN)
-            self.shot = gui.add_button("Screenshot (PNG)", icon=viser.Icon.CAMERA)
-            self.html = gui.add_button("Export HTML", icon=viser.Icon.FILE_CODE)
-            self.path = gui.add_button("Export path (JSON)", icon=viser.Icon.ROUTE)
-            self.mcap = gui.add_button("Export for Foxglove (MCAP)", icon=viser.Icon.MOVIE)
+            self.save = inp.button("Save session", icon=viser.Icon.DEVICE_FLOPPY)
+            self.load_pick = inp.dropdown("saved", (_NONE,))
+            self.load = inp.button("Load saved session", icon=viser.Icon.FOLDER_OPEN)
+            self.shot = inp.button("Screenshot (PNG)", icon=viser.Icon.CAMERA)
+            self.html = inp.button("Export HTML", icon=viser.Icon.FILE_CODE)
+            self.path = inp.button("Export path (JSON)", icon=viser.Icon.ROUTE)
+            self.mcap = inp.button("Export for Foxglove (MCAP)", icon=viser.Icon.MOVIE)
         self.rebuild.on_click(g("switch scene", lambda e: self._rebuild()))
         self.save.on_click(g("save session", lambda e: self._save(e)))
         self.load.on_click(g("load session", lambda e: self._load()))
@@ -155,9 +157,11 @@ class Controls:
             self.app.remove_waypoint(wid)
 
     def _rebuild(self) -> None:
-        robot = self.robot_pick.value
+        robot = self.robot_pick.value  # both values are among the options (GuiInputs)
+        current = self.app.session.scene
+        picked = self.scene_pick.value
         self.app.switch(
-            scene=self.scene_pick.value,
+            scene=current if picked == current.name else picked,
             robot=None if robot.startswith("(") else robot,
             voxel_size=float(self.voxel.value),
         )
