@@ -1,0 +1,146 @@
+"""Clients are untrusted: a raw websocket client cannot choose what the GUI did not offer (an
+out-of-options scene name, an out-of-range voxel size, a NaN vector, a rewrite of a dropdown's
+options, a 5 MB value: refused with one short log line each, widgets and session unchanged),
+and off loopback the token gate lets nobody in without the token (403 without it, with a
+wrong one or from a foreign Origin; the page and a working websocket with it)."""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import urllib.error
+import urllib.request
+
+import pytest
+import websockets
+from _app_scenes import tiny_scene
+from _ws_client import SUBPROTOCOL, ViserWsClient
+
+from hyperguider.app import OperatorApp, free_port
+from hyperguider.app._gate import COOKIE, TokenGate
+from hyperguider.session import Session
+
+TOKEN = "s3cret-token-for-tests"
+
+
+@pytest.fixture(scope="module")
+def app(tmp_path_factory):
+    app = OperatorApp(
+        session=Session(tiny_scene()), port=free_port(), export_dir=tmp_path_factory.mktemp("x")
+    )
+    try:
+        assert app.wait_drawn(300)
+        yield app
+    finally:
+        app.close()
+
+
+async def _attack(app: OperatorApp) -> None:
+    c = app.controls
+    client = await ViserWsClient.connect(app.url)
+    try:
+
+        async def send(handle, updates) -> None:
+            uuid = handle._impl.uuid
+            await client.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": updates})
+
+        await send(c.scene_pick, {"value": "/etc/hyperguider-evil.toml"})
+        await send(c.scene_pick, {"options": ["/tmp/evil.toml"], "value": "/tmp/evil.toml"})
+        await send(c.voxel, {"value": 5.0})
+        await send(c.voxel, {"value": float("nan")})
+        await send(c.box_size, {"value": [float("nan"), 0.3, 0.3]})
+        await send(c.max_iter, {"value": 1e9})
+        await send(c.toggles["voxels"], {"value": "yes"})
+        await send(c.load_pick, {"value": "x" * 5_000_000})  # the 5 MB message
+        await send(c.voxel, {"value": 0.1})  # a good one still goes through
+        await client.wait_for(lambda: False, 1.0)
+        await client.click("Load scene / robot / voxel size")
+        await client.wait_for(lambda: False, 1.0)
+    finally:
+        await client.close()
+
+
+def test_raw_client_cannot_pick_what_was_not_offered(app, caplog, capfd):
+    oid = app.session.add_obstacle((0.9, 0.0, 0.5), (0.2, 0.2, 0.2))
+    app.controls.show_selected(oid)
+    assert app.wait_drawn(300)
+    before = app.session
+    state, size = before.state, app.controls.box_size.value
+    with caplog.at_level(logging.INFO, logger="hyperguider.app._inputs"):
+        asyncio.run(_attack(app))
+    for _ in range(600):  # the Load click rebuilds the session in the background
+        if app.session is not before and not app.notes()[1]:
+            break
+        app.redraws.wait_change(0.05)
+    assert app.wait_drawn(300)
+    c = app.controls
+    assert c.inputs.refused == 8
+    assert c.scene_pick.value == "tiny" and "/tmp/evil.toml" not in c.scene_pick.options
+    assert c.box_size.value == size and c.max_iter.value == 10
+    assert c.toggles["voxels"].value is False
+    # Load used what the server holds: the same scene, the one good voxel size.
+    assert app.session.scene.name == "tiny"
+    assert app.session.world.voxel_size == 0.1
+    assert before.state == state  # the NaN resize never reached the old session
+    out, err = capfd.readouterr()
+    assert len(out) + len(err) < 20_000  # nothing echoes the 5 MB value
+    assert sum(len(r.getMessage()) for r in caplog.records) < 20_000
+    lines = [r.getMessage() for r in caplog.records if r.name == "hyperguider.app._inputs"]
+    assert 1 <= len(lines) <= 6, lines  # 5 per client per window, then silence
+    assert all(len(line) < 400 and "\n" not in line for line in lines)
+    assert any("dropdown 'scene'" in line for line in lines)
+
+
+def _get(url: str, headers: dict | None = None) -> tuple[int, bytes, str]:
+    req = urllib.request.Request(url, headers=headers or {})
+    try:
+        with urllib.request.urlopen(req, timeout=30) as r:
+            return r.status, r.read(), r.headers.get("Set-Cookie", "")
+    except urllib.error.HTTPError as exc:
+        return exc.code, exc.read(), ""
+
+
+async def _websockets(base: str) -> list:
+    ws = base.replace("http://", "ws://")
+    results = []
+    for url, headers in (
+        (ws + "/", {}),
+        (ws + "/?token=wrong-token-xyz", {}),
+        (ws + f"/?token={TOKEN}", {"Origin": "http://evil.example"}),
+    ):
+        try:
+            conn = await websockets.asyncio.client.connect(
+                url,
+                subprotocols=[websockets.Subprotocol(SUBPROTOCOL)],
+                additional_headers=headers,
+                open_timeout=20,
+            )
+            await conn.close()
+            results.append("open")
+        except websockets.exceptions.InvalidStatus as exc:
+            results.append(exc.response.status_code)
+    client = await ViserWsClient.connect(base + f"/?token={TOKEN}")  # replays the scene
+    results.append(sorted(client.gizmos))
+    await client.close()
+    return results
+
+
+def test_token_gate(app):
+    gate = TokenGate("127.0.0.1", free_port(), app.server.get_port(), TOKEN)
+    base = f"http://127.0.0.1:{gate.port}"
+    try:
+        assert app.wait_drawn(300)
+        assert _get(base + "/")[0] == 403
+        assert _get(base + "/?token=nope-nope-nope")[0] == 403
+        status, body, cookie = _get(base + f"/?token={TOKEN}")
+        assert status == 200 and b"<html" in body.lower()
+        assert cookie.startswith(f"{COOKIE}={TOKEN}") and "HttpOnly" in cookie
+        assert _get(base + "/", {"Cookie": f"{COOKIE}={TOKEN}"})[0] == 200
+        results = asyncio.run(_websockets(base))
+        assert results[:3] == [403, 403, 403]
+        assert results[3] == ["/edit/goal", "/edit/start"]
+        assert gate.refused == 5
+    finally:
+        gate.close()
+    with pytest.raises(Exception, match="at least 8"):
+        TokenGate("127.0.0.1", free_port(), 1, "short")
