@@ -22,31 +22,30 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import HyperGuiderError, SessionError, StorageError
+from ..errors import HyperGuiderError, SessionError
 from ..mapping import ActionWeights, PositionWeights
 from ..planning.global_planner import GlobalPlan
-from ..planning.learning import IterationStats, LearningResult
+from ..planning.learning import LearningResult
 from ..planning.local_planner import LocalPlannerParams
 from ..planning.world import PlanningWorld
 from ..preflight import check_urdf, looks_like_path
 from ..robot import load_robot
 from ..scene import Scene, first_hit, load_scene, top_below
 from .autosave import Autosaver
-from .delta import apply_delta, delta
+from .delta import delta
+from .durable import JournaledEdits
 from .events import EditApplied, EventHub, Subscriber
 from .fileformat import JournalMark, SessionFile, weights_json
 from .history import EditHistory
 from .jobs import Status
-from .journal import Journal
 from .persist import open_saved_scene, read_session_file, resume_into, save_session
-from .reader import weights_from_json
 from .scheduler import PlanResult, Scheduler
 from .snapshot import SessionSnapshot
 from .state import EditState, make_box, make_pose
 from .validate import check_free
 
 
-class Session:
+class Session(JournaledEdits):
     """A planning session on one scene and robot.
 
     Construction loads the scene and robot and builds the maps (seconds for a large scene);
@@ -76,7 +75,7 @@ class Session:
         self.max_iterations = int(max_iterations)
 
         self._lock = threading.RLock()
-        self._journal: Journal | None = None  # every accepted edit is appended here first
+        self._journal = None  # every accepted edit is appended here first (durable.py)
         self._refusing = ""  # why edits are refused ('' while they are accepted)
         self._events = EventHub()
         self._history = EditHistory(
@@ -338,80 +337,6 @@ class Session:
             self._scheduler.replace_weights(position, action)
             version = self._history.state.version
         self._events.emit(EditApplied(version, what))
-
-    # ================================================================== durability hooks
-    def _check_open(self) -> None:
-        """Under the lock: raise when edits are not accepted (closed, shutting down)."""
-        self._scheduler.ensure_open()
-        if self._refusing:
-            raise SessionError(f"edit refused: {self._refusing}")
-
-    def _record(self, mark: tuple | None, record: dict[str, Any]) -> None:
-        """Under the lock: append the edit to the journal; when the disk refuses, take the edit
-        back (`mark`) and refuse it, so no edit is ever shown that a crash could lose."""
-        try:
-            self._journal.append(record)
-        except StorageError as exc:
-            if mark is not None:
-                self._history.rollback(mark)
-            raise SessionError(f"edit not applied, it could not be journaled: {exc}") from exc
-
-    def attach_journal(self, journal: Journal, before: Callable[[], None] | None = None) -> None:
-        """From now on append every accepted edit to `journal` before it becomes visible.
-        `before()` runs first with edits held back (the autosaver writes the snapshot that
-        names the journal, so no edit falls between the two)."""
-        with self._lock:
-            self._journal = journal
-            try:
-                if before is not None:
-                    before()
-            except BaseException:
-                self._journal = None
-                raise
-
-    def detach_journal(self) -> Journal | None:
-        """Stop journaling; the journal that was attached (or None)."""
-        with self._lock:
-            journal, self._journal = self._journal, None
-            return journal
-
-    def refuse_edits(self, reason: str) -> None:
-        """Refuse every edit from now on with `reason` (a shutdown in progress)."""
-        with self._lock:
-            self._refusing = str(reason) or "edits are closed"
-
-    def resume_history(
-        self, undo: tuple[EditState, ...], state: EditState, redo: tuple[EditState, ...],
-        iterations: tuple[IterationStats, ...] = (),
-    ) -> None:
-        """Take over a saved session's whole edit history (current state, undo and redo stacks)
-        and its learning run's iterations; one 'resume' change, not itself undoable."""
-        with self._lock:
-            self._check_open()
-            new = self._history.restore(undo, state, redo)
-            self._scheduler.history[:] = list(iterations)
-            self._scheduler.state_changed()
-        self._events.emit(EditApplied(new.version, "resume"))
-
-    def replay(self, records: list[dict[str, Any]], *, source: str = "journal") -> int:
-        """Apply journal records (journal.py) as the edits they were; the number applied. A
-        record that does not apply stops the replay with SessionError (earlier ones stay)."""
-        for i, rec in enumerate(records):
-            where = f"{source}: record {rec.get('seq', i)}"
-            op = rec.get("op")
-            if op == "edit":
-                what, d = str(rec.get("what", "edit")), rec.get("delta")
-                self._apply(what, lambda s, d=d, w=where: apply_delta(s, d, where=w))
-            elif op in ("undo", "redo"):
-                if not self._step(op):
-                    raise SessionError(f"{where}: nothing to {op}")
-            elif op == "weights" and rec.get("what") == "reset_weights":
-                self.reset_weights()
-            elif op == "weights":
-                self.set_weights(*weights_from_json(rec, where))
-            else:
-                raise SessionError(f"{where}: unknown operation {op!r}")
-        return len(records)
 
     # ================================================================== planning requests
     def plan(self) -> None:

@@ -13,7 +13,9 @@ file, never replays a stranger's journal). Every later record carries `seq`, cou
 A record whose length runs past the end of the file, whose checksum does not match or whose
 payload is not JSON is a torn tail (a crash mid-append, a power cut): it and anything after it
 are dropped on reading. Measured on this machine's ext4 disk an append + fsync of a 200-byte
-record takes 0.16 ms (p99 0.3 ms), so each edit syncs on its own; no batching window.
+record takes 0.16 ms (p99 0.3 ms) on a quiet disk and 4 ms (p99 12 ms) while other jobs write;
+each edit syncs on its own, under the session's lock, so nothing shows an edit before it is on
+disk (docs/benchmarks.md has the throughput this allows).
 """
 
 from __future__ import annotations
@@ -148,7 +150,7 @@ class Journal:
                 raise StorageError(f"{self.path}: the journal is closed")
             seq = self._seq + 1
             data = frame({"seq": seq, **record})
-            at = os.lseek(self._fd, 0, os.SEEK_END)
+            at = self._size
             try:
                 view = memoryview(data)
                 while view:
@@ -163,6 +165,7 @@ class Journal:
                     f"{self.path}: cannot write the journal: {os_reason(exc)}"
                 ) from exc
             self._seq = seq
+            self._size += len(data)
             self._pending.append((seq, data))
             self.appends += 1
             return seq
@@ -183,6 +186,7 @@ class Journal:
                     raise StorageError(
                         f"{self.path}: cannot clear the journal: {os_reason(exc)}"
                     ) from exc
+                self._size = len(self._header)
             else:  # edits arrived while the snapshot was written: keep exactly those
                 os.close(self._fd)
                 self._fd = -1
@@ -197,6 +201,7 @@ class Journal:
 
     def _open(self, content: bytes) -> None:
         atomic_write(self.path, content)
+        self._size = len(content)
         try:
             self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
         except OSError as exc:
