@@ -32,8 +32,10 @@ from ..preflight import check_urdf, looks_like_path
 from ..robot import load_robot
 from ..scene import Scene, first_hit, load_scene, top_below
 from .autosave import Autosaver
+from .delta import delta
+from .durable import JournaledEdits
 from .events import EditApplied, EventHub, Subscriber
-from .fileformat import SessionFile
+from .fileformat import JournalMark, SessionFile, weights_json
 from .history import EditHistory
 from .jobs import Status
 from .persist import open_saved_scene, read_session_file, resume_into, save_session
@@ -43,7 +45,7 @@ from .state import EditState, make_box, make_pose
 from .validate import check_free
 
 
-class Session:
+class Session(JournaledEdits):
     """A planning session on one scene and robot.
 
     Construction loads the scene and robot and builds the maps (seconds for a large scene);
@@ -73,6 +75,8 @@ class Session:
         self.max_iterations = int(max_iterations)
 
         self._lock = threading.RLock()
+        self._journal = None  # every accepted edit is appended here first (durable.py)
+        self._refusing = ""  # why edits are refused ('' while they are accepted)
         self._events = EventHub()
         self._history = EditHistory(
             EditState(
@@ -141,6 +145,13 @@ class Session:
                 action_weights=sch.learned_act.to_arrays(),
                 standable=sch.standable,
                 progress=sch.progress,
+                undo=self._history.stacks()[0],
+                redo=self._history.stacks()[1],
+                journal=(
+                    None
+                    if self._journal is None
+                    else JournalMark(self._journal.id, self._journal.seq)
+                ),
             )
 
     def subscribe(self, callback: Subscriber) -> Callable[[], None]:
@@ -181,12 +192,15 @@ class Session:
 
     # ================================================================== edits
     def _apply(self, what: str, make: Callable[[EditState], EditState]) -> EditState:
-        """Build the next edit state from the current one, publish it and replan."""
+        """Build the next edit state from the current one, journal it, publish it, replan."""
         with self._lock:
-            self._scheduler.ensure_open()
+            self._check_open()
+            mark, old = self._history.mark(), self._history.state
             new = self._history.apply(make)
             if new is None:
                 return self._history.state
+            if self._journal is not None:
+                self._record(mark, {"op": "edit", "what": what, "delta": delta(old, new)})
             self._scheduler.state_changed()
         self._events.emit(EditApplied(new.version, what))
         return new
@@ -277,10 +291,13 @@ class Session:
 
     def _step(self, what: str) -> bool:
         with self._lock:
-            self._scheduler.ensure_open()
+            self._check_open()
+            mark = self._history.mark()
             new = self._history.undo() if what == "undo" else self._history.redo()
             if new is None:
                 return False
+            if self._journal is not None:
+                self._record(mark, {"op": what})
             self._scheduler.state_changed()
         self._events.emit(EditApplied(new.version, what))
         return True
@@ -308,7 +325,13 @@ class Session:
         self, position: PositionWeights, action: ActionWeights, what: str, *, clear: bool = False
     ) -> None:
         with self._lock:
-            self._scheduler.ensure_open()
+            self._check_open()
+            if self._journal is not None:
+                record: dict[str, Any] = {"op": "weights", "what": what}
+                if not clear:
+                    record["position"] = weights_json(position)
+                    record["action"] = weights_json(action)
+                self._record(None, record)
             if clear:
                 self._scheduler.history.clear()
             self._scheduler.replace_weights(position, action)
@@ -401,7 +424,7 @@ def load_session(
         except HyperGuiderError as exc:
             raise SessionError(f"{file.path}: cannot open the saved session: {exc}") from exc
     try:
-        resume_into(session, file)
+        resume_into(session, file, history=True)
         session.autoplan = autoplan
         if autoplan:
             session.plan()
