@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from _app_scenes import tiny_scene
 
-from hyperguider.app import OperatorApp, free_port
+from hyperguider.app import OperatorApp, _edit_layer, free_port
 from hyperguider.errors import SessionError
 from hyperguider.session import Session
 
@@ -74,7 +74,43 @@ def test_drag_updates_are_coalesced_to_a_bounded_rate(app):
     assert n <= 2 + elapsed / app.edit_layer.pump.interval
     assert n < 10
     assert app.session.state.goal.position[1] == pytest.approx(-0.2)
-    assert app.session.state.version - v0 == n
+    # The updates were previews; only the drag's end (and a rested pose) is an edit.
+    assert 1 <= app.session.state.version - v0 <= 1 + elapsed / _edit_layer.REST_S
+
+
+def test_a_drag_previews_and_commits_when_let_go_or_rested(app, monkeypatch):
+    monkeypatch.setattr(_edit_layer, "REST_S", 60.0)  # no rest commit in this part
+    v0, history = app.session.state.version, app.session.snapshot().history
+    shown = app.preview_layer.shown
+    edit = app.edit_layer
+    edit.drag("goal", None, None, "start")
+    for k in range(5):
+        edit.drag("goal", (1.4, 0.05 * k, 0.28), (1, 0, 0, 0), "update")
+    assert _until(lambda: app.preview_layer.shown is not shown, 60)
+    assert _until(lambda: app.preview_layer.shown.points[-1][1] > 0.15, 60)
+    assert "drag_preview/path" in app.preview_layer.handles
+    assert app.session.state.version == v0 and app.session.snapshot().history == history
+    assert app.path_layer.drawn_version == v0  # the committed plan stays on show
+    monkeypatch.setattr(_edit_layer, "REST_S", 0.2)  # the hand rests here: committed
+    edit.drag("goal", (1.4, 0.25, 0.28), (1, 0, 0, 0), "update")
+    assert _until(lambda: app.session.state.version == v0 + 1, 60)
+    assert app.session.state.goal.position[1] == pytest.approx(0.25)
+    assert "goal" in edit.dragging
+    edit.drag("goal", (1.4, 0.25, 0.28), (1, 0, 0, 0), "end")  # let go where it rested
+    _settle(app)
+    assert app.session.state.version == v0 + 1
+    assert app.path_layer.drawn_version == v0 + 1
+    assert app.preview_layer.shown is None and not app.preview_layer.handles
+    assert [it.index for it in app.session.snapshot().history][0] == 1  # a learning run
+
+
+def _until(cond, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        time.sleep(0.02)
+    return cond()
 
 
 @pytest.mark.parametrize(

@@ -30,6 +30,7 @@ from ..session import (
     LearningFinished,
     LocalProgress,
     PlanningFailed,
+    PreviewReady,
     Session,
     StatusChanged,
     read_session_file,
@@ -44,6 +45,7 @@ from ._files import SaveAndExport
 from ._map_layer import MapLayer
 from ._painter import Painter
 from ._path_layer import PathLayer
+from ._preview_layer import PreviewLayer
 from ._redraw import DrawScheduler, Redraw
 from ._robot_layer import RobotLayer
 from ._scene_layer import SceneLayer
@@ -70,8 +72,13 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
         export_dir: str | Path = Path("hyperguider-exports"),
         voxel_size: float | None = None,
         autosave: str | Path | None = None,
+        learn_on_edit: int = 10,
     ) -> None:
         self.export_dir = Path(export_dir)
+        self.learn_on_edit = int(learn_on_edit)
+        """Learning iterations each committed edit runs (drag end, a rested gizmo, a panel
+        edit); drags in progress are only previewed and learn nothing."""
+        self._drag_preview: PreviewReady | None = None
         self.autosave_path = None if autosave is None else Path(autosave)
         """Session file kept up to date after every edit and learning iteration (or None)."""
         self._autosaver = None
@@ -92,6 +99,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
         self.scene_layer = SceneLayer(self.server)
         self.map_layer = MapLayer(self.server)
         self.path_layer = PathLayer(self.server)
+        self.preview_layer = PreviewLayer(self.server)
         self.robot_layer = RobotLayer(self.server)
         self.edit_layer = EditLayer(self.server, self)
         self.controls = Controls(self)
@@ -214,6 +222,11 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
         with self._lock:
             return self._preview
 
+    def drag_preview(self) -> PreviewReady | None:
+        """The newest preview of a gizmo drag (the global path for a pose not committed)."""
+        with self._lock:
+            return self._drag_preview
+
     def _set_switching(self, on: bool) -> bool:
         with self._lock:
             if on and self._switching:
@@ -231,6 +244,8 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
             if self._autosaver is not None:
                 self._autosaver.close()
             self._session = session
+            session.learn_on_edit = self.learn_on_edit
+            self._drag_preview = None
             if self.autosave_path is not None:
                 self._autosaver = session.autosave(self.autosave_path)
             self.painter.reset()
@@ -274,8 +289,15 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
                 self._notices.append(("Learning", f"{word} after {n} iteration(s)", "green", None))
                 flags = Redraw.PLOTS | Redraw.NOTICES
             elif isinstance(ev, PlanningFailed):
-                self._notices.append(("Planning failed", ev.message, "red", None))
-                flags = Redraw.STATUS | Redraw.NOTICES
+                flags = Redraw.STATUS
+                if not self.edit_layer.dragging:  # a rested pose mid-drag: the status says it
+                    self._notices.append(("Planning failed", ev.message, "red", None))
+                    flags |= Redraw.NOTICES
+            elif isinstance(ev, PreviewReady):
+                old = self._drag_preview
+                if old is None or ev.seq > old.seq:
+                    self._drag_preview = ev
+                flags = Redraw.PREVIEW
         self.request_redraw(flags)
 
     def wait_drawn(self, timeout: float = 60.0) -> bool:

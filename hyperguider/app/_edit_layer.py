@@ -1,6 +1,11 @@
 """The operator's handles on the edit state: start and goal gizmos (position and yaw), virtual
 obstacle boxes with their gizmos, waypoint gizmos; and the pump that turns drags into session
-edits at a bounded rate (only the latest pose of a drag is sent; drag end is sent at once)."""
+edits at a bounded rate.
+
+Preview and commit: while a gizmo moves, each pose (the latest one, at most every
+`PREVIEW_INTERVAL_S`) is only *previewed* (the global path alone, nothing learned, nothing in
+the history); the pose is committed as an edit (local planner and learning) when the drag ends
+or when the hand has rested on it for `REST_S`."""
 
 from __future__ import annotations
 
@@ -24,6 +29,14 @@ GOAL_COLOR = (220, 50, 50)
 BOX_COLOR = (235, 140, 40)
 SELECTED_COLOR = (250, 200, 40)
 WAYPOINT_COLOR = (120, 80, 220)
+
+PREVIEW_INTERVAL_S = 0.05
+"""At most this often a drag's latest pose is previewed (a global plan takes ~10 ms)."""
+REST_S = 0.4
+"""A gizmo held still this long mid-drag is committed as if let go: long enough that a hand
+moving on (pointer updates come every ~16 ms while it moves) never commits a pose it passes
+through, short enough to feel like the plan follows a pause (the usual dwell time of 0.3-0.5 s
+for hover actions)."""
 
 
 def finite_vector(value, n: int, what: str) -> np.ndarray:
@@ -52,17 +65,21 @@ def yaw_wxyz(yaw: float) -> np.ndarray:
 
 
 class EditPump:
-    """Sends the latest pending edit per key at most every `interval` seconds (drag end: now).
+    """Sends the latest pending edit per key at most every `interval` seconds (drag end: now),
+    and a key's deferred edit once nothing new came for it in its delay (the hand rested).
 
     Edits run on the pump's own thread, so a gizmo callback never waits for the session."""
 
     def __init__(
-        self, on_error: Callable[[str, BaseException, bool], None], interval: float = 0.1
+        self,
+        on_error: Callable[[str, BaseException, bool], None],
+        interval: float = PREVIEW_INTERVAL_S,
     ) -> None:
         self.interval = float(interval)
         self.on_error = on_error
         self._cond = threading.Condition()
         self._pending: dict[str, tuple[Callable[[], None], bool]] = {}
+        self._deferred: dict[str, tuple[float, Callable[[], None]]] = {}
         self._last: dict[str, float] = {}
         self._busy = False
         self._closed = False
@@ -77,13 +94,21 @@ class EditPump:
             self._pending[key] = (fn, final or (prev is not None and prev[1]))
             if final:
                 self._last.pop(key, None)
+                self._deferred.pop(key, None)
+            self._cond.notify_all()
+
+    def defer(self, key: str, fn: Callable[[], None], delay: float) -> None:
+        """Send `fn` for `key` once `delay` seconds pass with no newer `defer` or final
+        `submit` for it (each call restarts the wait)."""
+        with self._cond:
+            self._deferred[key] = (time.monotonic() + float(delay), fn)
             self._cond.notify_all()
 
     def flush(self, timeout: float = 5.0) -> bool:
         """Wait until every pending edit was sent (tests, render)."""
         deadline = time.monotonic() + timeout
         with self._cond:
-            while self._pending or self._busy:
+            while self._pending or self._deferred or self._busy:
                 left = deadline - time.monotonic()
                 if left <= 0:
                     return False
@@ -113,6 +138,18 @@ class EditPump:
                     if due is not None:
                         fn, final = self._pending.pop(due)
                         self._last[due] = now
+                        self._busy = True
+                        break
+                    for key, (t, _) in self._deferred.items():
+                        if key in self._pending:
+                            continue  # its latest pose goes first
+                        if t <= now:
+                            due = key
+                            break
+                        wait = t - now if wait is None else min(wait, t - now)
+                    if due is not None:
+                        _, fn = self._deferred.pop(due)
+                        final = False
                         self._busy = True
                         break
                     self._cond.wait(wait)
@@ -149,7 +186,8 @@ class EditLayer:
 
     # ------------------------------------------------------------------ drags → edits
     def drag(self, key: str, position, wxyz, phase: str = "update") -> None:
-        """What a gizmo callback does: queue the edit for `key` at this pose.
+        """What a gizmo callback does: queue a preview of `key` at this pose (and its commit,
+        should the hand rest here), or at drag end the commit itself.
 
         key: "start", "goal", "obstacle:<id>" or "waypoint:<id>"; phase: start/update/end."""
         with self._lock:
@@ -167,29 +205,38 @@ class EditLayer:
             self._edit_failed(key, exc, final)
             return
 
-        def send() -> None:
+        def send(preview: bool) -> None:
             if self.app.session is not session:
                 return  # the scene was switched meanwhile
             kind, _, ident = key.partition(":")
             if kind == "start":
-                session.set_start(pos, yaw)
+                session.set_start(pos, yaw, preview=preview)
             elif kind == "goal":
-                session.set_goal(pos, yaw)
+                session.set_goal(pos, yaw, preview=preview)
             elif kind == "obstacle":
-                session.move_obstacle(int(ident), pos, yaw)
+                session.move_obstacle(int(ident), pos, yaw, preview=preview)
             elif kind == "waypoint":
-                session.move_waypoint(int(ident), pos)
+                session.move_waypoint(int(ident), pos, preview=preview)
             else:
                 raise SessionError(f"unknown handle {key!r}")
-            self.app.clear_edit_error()
+            if not preview:
+                self.app.clear_edit_error()
 
-        self.pump.submit(key, send, final=final)
+        if final:
+            self.pump.submit(key, lambda: send(False), final=True)
+        else:
+            self.pump.submit(key, lambda: send(True))
+            self.pump.defer(key, lambda: send(False), REST_S)
 
     def _edit_failed(self, key: str, exc: BaseException, final: bool) -> None:
-        self.app.report_error(f"{key}: {exc}", notify=final)
-        if final:
-            self.drawn.pop(key, None)  # put the gizmo back where the session has it
-            self.app.request_redraw(Redraw.STATE)
+        if not final:
+            # Mid-drag (a preview, or the commit of a rested pose): the preview layer already
+            # says quietly what is wrong there; nothing flashes for a pose passed through.
+            log.debug("mid-drag edit of %s refused: %s", key, exc)
+            return
+        self.app.report_error(f"{key}: {exc}", notify=True)
+        self.drawn.pop(key, None)  # put the gizmo back where the session has it
+        self.app.request_redraw(Redraw.STATE)
 
     def _gizmo(
         self, key: str, name: str, pose_pos, yaw: float, **kw

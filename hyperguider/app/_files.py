@@ -56,9 +56,10 @@ class SaveAndExport:
         resume_into(self.session, path)
 
     def _offer(self, client: viser.ClientHandle | None, path: Path) -> None:
-        """Send a written file to the client that asked for it (a download link)."""
+        """Send a written file to the client that asked for it: the browser saves it at once
+        (no link left in a notification); the file stays in the export folder too."""
         if client is not None:
-            client.send_file_download(path.name, path.read_bytes())
+            client.send_file_download(path.name, path.read_bytes(), save_immediately=True)
 
     def screenshot(
         self, client: viser.ClientHandle | None, width: int | None = None, height: int | None = None

@@ -1,5 +1,7 @@
 """The mapping layers: occupied voxels, standable cells, the positional weight heatmap and the
-action weights. Each is one instanced draw call, so 200k voxels stay interactive."""
+action weights. Each is one instanced draw call, so 200k voxels stay interactive; the two
+layers that grow with learning are capped ("top N", said in their legends), and the action
+weights are aggregated to one glyph per cell (docs/operator.md)."""
 
 from __future__ import annotations
 
@@ -15,6 +17,56 @@ MAX_INSTANCES = 400_000
 """More instances than this are thinned out evenly (the browser would crawl otherwise)."""
 
 _OBSTACLE_COLOR = (235, 140, 40)
+
+TOP_ACTION_CELLS = 2_000
+"""At most this many action-weight glyphs: the cells with the largest total f̂ are drawn."""
+TOP_WEIGHT_CELLS = 5_000
+"""At most this many positional-weight cells: those with the largest ĥ are drawn."""
+
+
+def action_glyphs(
+    keys: np.ndarray, values: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Action weights aggregated per cell: (cells (M, 3), total f̂ of the cell's moves (M,),
+    the cell's heaviest move as an index into ACTIONS (M,)), heaviest total first."""
+    keys = np.asarray(keys, dtype=np.int64).reshape(-1, 4)
+    values = np.asarray(values, dtype=float).reshape(-1)
+    if len(keys) == 0:
+        return np.zeros((0, 3), np.int64), np.zeros(0), np.zeros(0, np.int64)
+    cells, inverse = np.unique(keys[:, :3], axis=0, return_inverse=True)
+    inverse = inverse.reshape(-1)
+    totals = np.bincount(inverse, weights=values, minlength=len(cells))
+    # Heaviest move per cell: sort by (cell, value) and take each cell's last row.
+    order = np.lexsort((values, inverse))
+    last = np.r_[np.nonzero(np.diff(inverse[order]))[0], len(order) - 1]
+    heaviest = np.empty(len(cells), np.int64)
+    heaviest[inverse[order[last]]] = keys[order[last], 3]
+    rank = np.argsort(-totals, kind="stable")
+    return cells[rank], totals[rank], heaviest[rank]
+
+
+def _rotations_to(directions: np.ndarray) -> np.ndarray:
+    """(N, 4) wxyz turning +z onto each (nonzero) direction."""
+    d = np.asarray(directions, float).reshape(-1, 3)
+    d = d / np.linalg.norm(d, axis=1, keepdims=True)
+    axis = np.cross([0.0, 0.0, 1.0], d)
+    s = np.linalg.norm(axis, axis=1)
+    c = d[:, 2]
+    angle = np.arctan2(s, c)
+    safe = np.where(s > 1e-9, s, 1.0)[:, None]
+    axis = np.where(s[:, None] > 1e-9, axis / safe, [1.0, 0.0, 0.0])
+    half = angle / 2
+    return np.column_stack([np.cos(half), axis * np.sin(half)[:, None]]).astype(np.float32)
+
+
+def _cone() -> tuple[np.ndarray, np.ndarray]:
+    """A unit-height cone along +z centred on its middle: the action glyph (points along the
+    cell's heaviest move)."""
+    cone = trimesh.creation.cone(radius=0.4, height=1.0, sections=8)
+    return (
+        np.asarray(cone.vertices, np.float32) - np.float32([0, 0, 0.5]),
+        np.asarray(cone.faces, np.uint32),
+    )
 
 
 def surface_cells(occupied: np.ndarray) -> np.ndarray:
@@ -185,10 +237,14 @@ class MapLayer(HandleLayer):
         values = np.asarray(values, dtype=float).reshape(-1)
         ok = np.isfinite(values)
         keys, values = keys[ok], values[ok]
+        total = len(keys)
+        lo, hi = (float(values.min()), float(values.max())) if len(values) else (0.0, 0.0)
+        if total > TOP_WEIGHT_CELLS:  # the heaviest cells; the colour scale stays the full one
+            top = np.argsort(-values, kind="stable")[:TOP_WEIGHT_CELLS]
+            keys, values = keys[top], values[top]
         self.counts["weights"] = len(keys)
         spec = world.spec
         vs = spec.voxel_size
-        lo, hi = (float(values.min()), float(values.max())) if len(values) else (0.0, 0.0)
         self.weight_range = (lo, hi)
         self._put(
             "weights",
@@ -202,36 +258,62 @@ class MapLayer(HandleLayer):
                 opacity=0.85,
             ),
         )
-        return legend_html(f"positional weight ĥ ({len(keys)} cells)", lo, hi)
+        title = f"positional weight ĥ ({total} cells)"
+        if total > len(keys):
+            title = f"positional weight ĥ (top {len(keys)} of {total} cells)"
+        return legend_html(title, lo, hi)
 
     def draw_actions(self, world, action_weights: tuple[np.ndarray, np.ndarray]) -> str:
-        """Each weighted move as an arrow from its cell to its neighbour, coloured by weight."""
+        """One cone per cell that has weighted moves, pointing along its heaviest move, sized
+        and coloured by the cell's total f̂; the TOP_ACTION_CELLS heaviest cells, as one
+        instanced mesh (one arrow per move made the view crawl as weights piled up)."""
         keys, values = action_weights
         keys = np.asarray(keys, dtype=np.int64).reshape(-1, 4)
         values = np.asarray(values, dtype=float).reshape(-1)
         ok = np.isfinite(values) & (keys[:, 3] >= 0) & (keys[:, 3] < len(ACTIONS))
         keys, values = keys[ok], values[ok]
-        self.counts["actions"] = len(keys)
-        spec = world.spec
-        lo, hi = (float(values.min()), float(values.max())) if len(values) else (0.0, 0.0)
+        cells, totals, heaviest = action_glyphs(keys, values)
+        n_cells = len(cells)
+        lo, hi = (float(totals.min()), float(totals.max())) if n_cells else (0.0, 0.0)
         self.action_range = (lo, hi)
-        if len(keys) == 0:
+        cells, totals, heaviest = (
+            cells[:TOP_ACTION_CELLS],
+            totals[:TOP_ACTION_CELLS],
+            heaviest[:TOP_ACTION_CELLS],
+        )
+        self.counts["actions"] = len(cells)
+        self.counts["action_moves"] = len(keys)
+        if len(cells) == 0:
             self._put("actions", None)
             return legend_html("action weight f̂ (none yet)", 0.0, 0.0)
-        a = spec.index_to_world(keys[:, :3])
-        b = spec.index_to_world(keys[:, :3] + ACTIONS[keys[:, 3]])
-        points = np.stack([a, a + 0.8 * (b - a)], axis=1).astype(np.float32)
+        spec = world.spec
         vs = spec.voxel_size
+        t = np.clip((totals - lo) / (hi - lo), 0.0, 1.0) if hi > lo else np.ones(len(totals))
+        size = (vs * (0.35 + 0.55 * np.sqrt(t))).astype(np.float32)
+        v, f = _cone()
         self._put(
             "actions",
-            self.server.scene.add_arrows(
+            self.server.scene.add_batched_meshes_simple(
                 "/map/actions",
-                points,
-                colors=colormap(values, lo, hi),
-                shaft_radius=vs * 0.06,
-                head_radius=vs * 0.15,
-                head_length=vs * 0.3,
+                v,
+                f,
+                batched_wxyzs=_rotations_to(ACTIONS[heaviest]),
+                batched_positions=spec.index_to_world(cells).astype(np.float32),
+                batched_scales=np.repeat(size[:, None], 3, axis=1),
+                batched_colors=colormap(totals, lo, hi),
+                flat_shading=True,
+                cast_shadow=False,
+                receive_shadow=False,
+                lod="off",
                 visible=self.show["actions"],
             ),
         )
-        return legend_html(f"action weight f̂ ({len(keys)} moves)", lo, hi)
+        shown = f"{n_cells} cells"
+        if n_cells > len(cells):
+            shown = f"top {len(cells)} of {n_cells} cells"
+        return legend_html(
+            f"action weight f̂ per cell, total ({shown}, {len(keys)} moves; "
+            "size and colour: the cell's total, cone: its heaviest move)",
+            lo,
+            hi,
+        )

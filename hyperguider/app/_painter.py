@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from ..session import SessionSnapshot, Status
+from ._preview_layer import preview_done
 from ._redraw import Redraw
 from ._status import status_text
 
@@ -33,6 +34,7 @@ class Painter:
         snap = session.snapshot()
         if Redraw.SCENE in dirty:
             app.path_layer.clear()
+            app.preview_layer.clear()
             app.map_layer.clear()
             app.edit_layer.clear()
             app.scene_layer.draw(session.scene)
@@ -55,6 +57,7 @@ class Painter:
             busy = snap.status in (Status.PLANNING, Status.LEARNING)
             if preview is not None and preview[0] == snap.state.version and busy:
                 app.path_layer.draw_preview(preview[1], world.voxel_size)
+            self._draw_drag_preview(snap)
         if Redraw.WEIGHTS in dirty:
             app.controls.weight_legend.content = app.map_layer.draw_weights(
                 world, snap.position_weights
@@ -70,7 +73,25 @@ class Painter:
             self._draw_status(snap)
         if Redraw.SAVED in dirty:
             app.controls.show_saved(app.saved_sessions())
+        shown = app.preview_layer.shown
+        drawn = None if self.drawn_result is None else self.drawn_result.version
+        if preview_done(shown, snap, drawn, bool(app.edit_layer.dragging)):
+            app.preview_layer.clear()
         app.flush_notices()
+
+    def _draw_drag_preview(self, snap: SessionSnapshot) -> None:
+        """The newest drag preview, unless the commit that followed it is already on show."""
+        app = self.app
+        preview = app.drag_preview()
+        shown = app.preview_layer.shown
+        if preview is None or (shown is not None and shown.seq >= preview.seq):
+            return
+        drawn = None if self.drawn_result is None else self.drawn_result.version
+        if preview.version < snap.state.version and not app.edit_layer.dragging:
+            return  # a late preview of a drag already committed
+        if drawn is not None and drawn > preview.version and not app.edit_layer.dragging:
+            return
+        app.preview_layer.draw(preview, app.session.world.voxel_size)
 
     def _draw_lazy_maps(self, snap: SessionSnapshot) -> None:
         """Voxels and standable cells are drawn only once the operator turns them on."""

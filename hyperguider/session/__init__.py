@@ -11,6 +11,7 @@ from .events import IterationFinished as IterationFinished
 from .events import LearningFinished as LearningFinished
 from .events import LocalProgress as LocalProgress
 from .events import PlanningFailed as PlanningFailed
+from .events import PreviewReady as PreviewReady
 from .events import StatusChanged as StatusChanged
 from .fileformat import SceneRef as SceneRef
 from .fileformat import SessionFile as SessionFile

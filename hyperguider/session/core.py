@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import HyperGuiderError, SessionError
+from ..errors import HyperGuiderError, InvalidPoseError, SessionError
 from ..mapping import ActionWeights, PositionWeights
 from ..planning.global_planner import GlobalPlan
 from ..planning.learning import LearningResult
@@ -100,6 +100,20 @@ class Session:
     @autoplan.setter
     def autoplan(self, value: bool) -> None:
         self._scheduler.autoplan = bool(value)
+
+    @property
+    def learn_on_edit(self) -> int:
+        """Learning iterations each committed edit starts (with autoplan); 0, the default,
+        plans once and learns nothing (scripted sessions stay reproducible). Previews never
+        learn."""
+        return self._scheduler.learn_on_edit
+
+    @learn_on_edit.setter
+    def learn_on_edit(self, value: int) -> None:
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 0:
+            raise SessionError(f"learn_on_edit must be a whole number >= 0, got {value!r}")
+        with self._lock:
+            self._scheduler.learn_on_edit = int(value)
 
     @property
     def state(self) -> EditState:
@@ -191,17 +205,44 @@ class Session:
         self._events.emit(EditApplied(new.version, what))
         return new
 
-    def set_start(self, position, yaw: float | None = None) -> None:
-        """Move the start pose (yaw in radians; None keeps the current one)."""
-        pose = make_pose(position, yaw, what="start", default_yaw=self.state.start.yaw)
-        check_free(self.world, pose, "start", self.state)
-        self._apply("set_start", lambda s: replace(s, start=pose))
+    def _preview(self, what: str, make: Callable[[EditState], EditState], focus) -> int:
+        """Plan the global path for an edit without making it (a drag in progress): no new
+        edit state, no history entry, no learning; the answer is a `PreviewReady` event, and
+        a failure is said there quietly. Returns the preview's sequence number."""
+        with self._lock:
+            self._scheduler.ensure_open()
+            try:
+                proposed = make(self._history.state)
+            except SessionError as exc:  # e.g. the obstacle was deleted meanwhile
+                return self._scheduler.preview_failed(what, str(exc), focus)
+            return self._scheduler.preview(proposed, what, focus)
 
-    def set_goal(self, position, yaw: float | None = None) -> None:
-        """Move the goal pose (yaw in radians; None keeps the current one)."""
+    def _pose_edit(
+        self, what: str, pose, name: str, make: Callable[[EditState], EditState], preview: bool
+    ) -> int | None:
+        """A start/goal/waypoint edit, committed or (`preview`) only previewed."""
+        try:
+            check_free(self.world, pose, name, self.state)
+        except InvalidPoseError as exc:
+            if not preview:
+                raise
+            return self._scheduler.preview_failed(what, str(exc), pose.xyz)
+        if preview:
+            return self._preview(what, make, pose.xyz)
+        self._apply(what, make)
+        return None
+
+    def set_start(self, position, yaw: float | None = None, *, preview: bool = False) -> None:
+        """Move the start pose (yaw in radians; None keeps the current one). `preview`: only
+        plan the global path for it (a drag in progress; see `_preview`)."""
+        pose = make_pose(position, yaw, what="start", default_yaw=self.state.start.yaw)
+        self._pose_edit("set_start", pose, "start", lambda s: replace(s, start=pose), preview)
+
+    def set_goal(self, position, yaw: float | None = None, *, preview: bool = False) -> None:
+        """Move the goal pose (yaw in radians; None keeps the current one). `preview`: only
+        plan the global path for it (a drag in progress)."""
         pose = make_pose(position, yaw, what="goal", default_yaw=self.state.goal.yaw)
-        check_free(self.world, pose, "goal", self.state)
-        self._apply("set_goal", lambda s: replace(s, goal=pose))
+        self._pose_edit("set_goal", pose, "goal", lambda s: replace(s, goal=pose), preview)
 
     def add_obstacle(self, center, size, yaw: float = 0.0) -> int:
         """Add a virtual obstacle box and return its id."""
@@ -216,13 +257,22 @@ class Session:
         self._apply("add_obstacle", make)
         return holder[0]
 
-    def move_obstacle(self, obstacle_id: int, center, yaw: float | None = None) -> None:
-        """Move (and optionally turn) an obstacle box."""
+    def move_obstacle(
+        self, obstacle_id: int, center, yaw: float | None = None, *, preview: bool = False
+    ) -> None:
+        """Move (and optionally turn) an obstacle box; `preview`: only plan the global path
+        with it there (a drag in progress)."""
         old = self.state.obstacle(obstacle_id)
         box = make_box(center, old.size, old.yaw if yaw is None else yaw)
-        self._apply(
-            f"move_obstacle {obstacle_id}", lambda s: s.with_obstacle_replaced(obstacle_id, box)
-        )
+        what = f"move_obstacle {obstacle_id}"
+
+        def make(s: EditState) -> EditState:
+            return s.with_obstacle_replaced(obstacle_id, box)
+
+        if preview:
+            self._preview(what, make, box.center)
+        else:
+            self._apply(what, make)
 
     def resize_obstacle(self, obstacle_id: int, size) -> None:
         old = self.state.obstacle(obstacle_id)
@@ -252,12 +302,16 @@ class Session:
         self._apply("add_waypoint", make)
         return holder[0]
 
-    def move_waypoint(self, waypoint_id: int, position) -> None:
+    def move_waypoint(self, waypoint_id: int, position, *, preview: bool = False) -> None:
+        """Move a waypoint; `preview`: only plan the global path through it there."""
         self.state.waypoint(waypoint_id)
         pose = make_pose(position, 0.0, what="waypoint")
-        check_free(self.world, pose, "waypoint", self.state)
-        self._apply(
-            f"move_waypoint {waypoint_id}", lambda s: s.with_waypoint_moved(waypoint_id, pose)
+        self._pose_edit(
+            f"move_waypoint {waypoint_id}",
+            pose,
+            "waypoint",
+            lambda s: s.with_waypoint_moved(waypoint_id, pose),
+            preview,
         )
 
     def remove_waypoint(self, waypoint_id: int) -> None:

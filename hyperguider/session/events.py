@@ -111,6 +111,28 @@ class PlanningFailed:
     """The error's class name (NoPathError, InvalidPoseError, ...)."""
 
 
+@dataclass(frozen=True)
+class PreviewReady:
+    """A preview of a gizmo drag was planned: the global path alone (paper IV.A) for an edit
+    not yet committed. It learns nothing, changes neither the edit state nor the history, and
+    a failure here is quiet (`ok` False) rather than a `PlanningFailed`."""
+
+    version: int
+    """Committed edit-state version the preview was made from (it is still on show)."""
+    seq: int
+    """Counts previews within the session; a larger one is newer."""
+    what: str
+    """The edit previewed, e.g. 'set_goal' or 'move_obstacle 3'."""
+    points: np.ndarray = field(repr=False)
+    """(N, 3) world positions of the global path's cells (what was found, may be empty)."""
+    ok: bool = True
+    """False when no global path reaches the target from here (the preview shows why)."""
+    message: str = ""
+    """Why the preview failed, for a quiet label; empty when ok."""
+    focus: tuple[float, float, float] | None = None
+    """Where the dragged thing is in this preview (for the label)."""
+
+
 Event = (
     EditApplied
     | StatusChanged
@@ -119,6 +141,7 @@ Event = (
     | IterationFinished
     | LearningFinished
     | PlanningFailed
+    | PreviewReady
 )
 
 

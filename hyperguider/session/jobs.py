@@ -11,6 +11,7 @@ import numpy as np
 
 from ..planning.global_planner import GlobalPlan
 from ..planning.learning import LearningResult
+from .state import EditState
 
 
 class Status(enum.StrEnum):
@@ -34,6 +35,9 @@ class JobKind(enum.Enum):
     GLOBAL = "global"
     """Only the global A* path (paper IV.A) on the current state and weights; learns nothing
     and publishes no result (`hyperguider plan --global-only`)."""
+    PREVIEW = "preview"
+    """The global path for an edit not yet committed (a gizmo being dragged), published as
+    `PreviewReady`: learns nothing, keeps the result, history and status as they are."""
 
 
 @dataclass
@@ -58,6 +62,24 @@ class Job:
     """Set to 1 to stop the job at the next check (shared with the planners' inner loops)."""
     inputs: tuple[int, int] | None = None
     """(edit-state version, weight generation) the job started from; None until it starts."""
+    preview: PreviewRequest | None = None
+    """What a PREVIEW job plans (its own edit state, never the session's)."""
+    completed: int = 0
+    """Iterations of this job that completed (a pre-empted learning run resumes the rest)."""
+
+
+@dataclass(frozen=True)
+class PreviewRequest:
+    """An edit to preview: the edit state it would make, and what to label it."""
+
+    state: EditState
+    """The edit state as it would be after the edit (not in the history)."""
+    seq: int
+    """Counts previews within the session."""
+    what: str
+    """The edit, e.g. 'set_goal'."""
+    focus: tuple[float, float, float]
+    """Where the dragged thing is."""
 
 
 @dataclass(frozen=True)
@@ -89,4 +111,4 @@ class Progress:
         return min(0.99, (self.iteration - 1 + walked) / max(1, self.iterations))
 
 
-__all__ = ["Job", "JobKind", "Progress", "Status", "Ticket"]
+__all__ = ["Job", "JobKind", "PreviewRequest", "Progress", "Status", "Ticket"]

@@ -31,9 +31,10 @@ from .events import (
     IterationFinished,
     LearningFinished,
     PlanningFailed,
+    PreviewReady,
     StatusChanged,
 )
-from .jobs import Job, JobKind, Progress, Status, Ticket
+from .jobs import Job, JobKind, PreviewRequest, Progress, Status, Ticket
 from .pipeline import Pipeline, Speculation
 from .state import EditState
 
@@ -100,7 +101,13 @@ class Scheduler:
         self.standable = self._publish_standable()
         self._speculation: Speculation | None = None
         self._pending: Job | None = None
+        self._pending_preview: Job | None = None
         self._running: Job | None = None
+        self.preview_seq = 0
+        """Counts previews (`PreviewReady.seq`)."""
+        self.learn_on_edit = 0
+        """Iterations of learning a committed edit starts (0: a single plan that learns
+        nothing, the default for scripted sessions; the operator app learns on every commit)."""
         self._closed = False
         self._thread = threading.Thread(
             target=self._worker, name="hyperguider-planner", daemon=True
@@ -108,9 +115,11 @@ class Scheduler:
         self._thread.start()
 
     # ================================================================== requests (any thread)
-    def state_changed(self) -> None:
-        """Under the lock: drop results of the old state, cancel stale work, ask for a replan."""
+    def state_changed(self, *, edit: bool = True) -> None:
+        """Under the lock: drop results of the old state, cancel stale work, ask for a replan
+        (a learning run of `learn_on_edit` iterations when `edit` is an operator's commit)."""
         self.result = None
+        self._drop_preview()
         running = self._running
         if running is not None:
             running.cancel[0] = 1
@@ -119,8 +128,67 @@ class Scheduler:
             self._submit(Job(JobKind.LEARN, running.max_iterations, running.ticket, True))
         elif self.autoplan:
             pending = self._pending
-            if pending is None or pending.kind is not JobKind.LEARN:
-                self._submit(Job(JobKind.PLAN, 1, pending.ticket if pending else Ticket()))
+            ticket = pending.ticket if pending else Ticket()
+            if pending is not None and pending.kind is JobKind.LEARN:
+                pass  # a pending learning run already learns on the new state
+            elif edit and self.learn_on_edit > 0:
+                self._submit(Job(JobKind.LEARN, self.learn_on_edit, ticket))
+            else:
+                self._submit(Job(JobKind.PLAN, 1, ticket))
+
+    # ------------------------------------------------------------------ previews
+    def preview(self, state: EditState, what: str, focus) -> int:
+        """Under the lock: plan the global path for `state` (an edit being dragged, not in the
+        history) ahead of other work; returns its sequence number.
+
+        A committed plan or learning run that is under way is pre-empted and queued again (its
+        edit state has not changed, so nothing it would compute is stale): the hand leads."""
+        self.ensure_open()
+        self.preview_seq += 1
+        request = PreviewRequest(state, self.preview_seq, what, _point(focus))
+        running = self._running
+        if running is not None and running.kind is JobKind.PREVIEW:
+            running.cancel[0] = 1
+        elif running is not None and running.kind in (JobKind.PLAN, JobKind.LEARN):
+            if not running.cancel[0] and self._pending is None:
+                left = max(1, running.max_iterations - running.completed)
+                again = running.kind is JobKind.LEARN and (running.continues or running.completed)
+                self._pending = Job(running.kind, left, running.ticket, bool(again))
+            running.cancel[0] = 1
+        old = self._pending_preview
+        if old is not None:
+            old.ticket.done.set()
+        self._pending_preview = Job(JobKind.PREVIEW, preview=request)
+        self._wake.notify_all()
+        return request.seq
+
+    def preview_failed(self, what: str, message: str, focus) -> int:
+        """A preview refused before planning (the pose is in a box, outside the map): said
+        quietly, as a failed `PreviewReady`; returns its sequence number."""
+        with self._lock:
+            self.ensure_open()
+            self._drop_preview()
+            self.preview_seq += 1
+            event = PreviewReady(
+                self._state().version,
+                self.preview_seq,
+                what,
+                np.zeros((0, 3)),
+                False,
+                message,
+                _point(focus),
+            )
+        self._hub.emit(event)
+        return event.seq
+
+    def _drop_preview(self) -> None:
+        """Under the lock: previews of an older drag are of no use any more."""
+        if self._pending_preview is not None:
+            self._pending_preview.ticket.done.set()
+            self._pending_preview = None
+        running = self._running
+        if running is not None and running.kind is JobKind.PREVIEW:
+            running.cancel[0] = 1
 
     def plan(self) -> None:
         """Ask for one planning iteration on the current state (replaces running work)."""
@@ -166,13 +234,17 @@ class Scheduler:
         self.learned_act = action.copy()
         self.generation += 1
         self._speculation = None
-        self.state_changed()
+        self.state_changed(edit=False)
 
     def wait(self, timeout: float | None = None) -> bool:
         """Block until the planner is idle; False on timeout."""
         deadline = None if timeout is None else time.monotonic() + timeout
         with self._lock:
-            while self._pending is not None or self._running is not None:
+            while (
+                self._pending is not None
+                or self._pending_preview is not None
+                or self._running is not None
+            ):
                 left = None if deadline is None else deadline - time.monotonic()
                 if left is not None and left <= 0:
                     return False
@@ -190,6 +262,7 @@ class Scheduler:
             if self._pending is not None:
                 self._pending.ticket.done.set()
                 self._pending = None
+            self._drop_preview()
             self._wake.notify_all()
         self._thread.join(timeout=10)
 
@@ -227,18 +300,24 @@ class Scheduler:
     def _worker(self) -> None:
         while True:
             with self._lock:
-                while self._pending is None and not self._closed:
+                while self._pending is None and self._pending_preview is None and not self._closed:
                     self._wake.wait()
                 if self._closed:
                     self._running = None
                     self._wake.notify_all()
                     return
-                job, self._pending = self._pending, None
+                if self._pending_preview is not None:  # the hand leads
+                    job, self._pending_preview = self._pending_preview, None
+                else:
+                    job, self._pending = self._pending, None
                 self._running = job
                 state = self._state()
                 job.inputs = (state.version, self.generation)
             try:
-                self._run_job(job, state)
+                if job.kind is JobKind.PREVIEW:
+                    self._run_preview(job, state.version)
+                else:
+                    self._run_job(job, state)
             except PlanningCancelled:
                 pass
             except HyperGuiderError as exc:
@@ -277,6 +356,35 @@ class Scheduler:
         self._hub.emit(PlanningFailed(version, str(exc), type(exc).__name__))
         self.set_status(Status.ERROR, str(exc), version)
 
+    def _run_preview(self, job: Job, version: int) -> None:
+        """A PREVIEW job: the global path alone for the previewed state. Every failure is
+        quiet (a failed PreviewReady); nothing it does touches results, history or status."""
+        request = job.preview
+        assert request is not None
+        points = np.zeros((0, 3))
+        ok, message = True, ""
+        try:
+            self._pipeline.sync(request.state)
+            with self._lock:
+                pos, act = self.learned_pos.copy(), self.learned_act.copy()
+            plan = self._pipeline.plan_global(request.state, pos, act, job)
+            points = self.world.spec.index_to_world(np.asarray(plan.cells).reshape(-1, 3))
+            if plan.partial:
+                ok, message = False, "no path found within the search budget"
+        except PlanningCancelled:
+            raise
+        except HyperGuiderError as exc:
+            ok, message = False, str(exc)
+        except Exception as exc:  # a bug: log it, but a preview never alarms the operator
+            log.exception("preview crashed")
+            ok, message = False, f"internal error {type(exc).__name__}"
+        with self._lock:
+            if job.cancel[0]:
+                return
+        self._hub.emit(
+            PreviewReady(version, request.seq, request.what, points, ok, message, request.focus)
+        )
+
     def _run_job(self, job: Job, state: EditState) -> None:
         version = state.version
         learning = job.kind is JobKind.LEARN
@@ -313,6 +421,7 @@ class Scheduler:
             with self._lock:
                 if job.cancel[0]:
                     raise PlanningCancelled("stale")
+                job.completed += 1
                 if learning:
                     self.learned_pos, self.learned_act = p.copy(), a.copy()
                     self.generation += 1
@@ -345,6 +454,11 @@ class Scheduler:
             message = f"goal not reached: {final.partial_reason}"
             self._hub.emit(PlanningFailed(version, message, "PartialPath"))
             self.set_status(Status.ERROR, message, version)
+
+
+def _point(value) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in np.asarray(value, dtype=float).reshape(3))
+    return (x, y, z)
 
 
 __all__ = ["PlanResult", "Scheduler", "StandableMap"]
