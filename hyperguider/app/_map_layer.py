@@ -18,7 +18,7 @@ MAX_INSTANCES = 400_000
 
 _OBSTACLE_COLOR = (235, 140, 40)
 
-TOP_ACTION_CELLS = 2_000
+TOP_ACTION_CELLS = 1_000
 """At most this many action-weight glyphs: the cells with the largest total f̂ are drawn."""
 TOP_WEIGHT_CELLS = 5_000
 """At most this many positional-weight cells: those with the largest ĥ are drawn."""
@@ -60,9 +60,9 @@ def _rotations_to(directions: np.ndarray) -> np.ndarray:
 
 
 def _cone() -> tuple[np.ndarray, np.ndarray]:
-    """A unit-height cone along +z centred on its middle: the action glyph (points along the
-    cell's heaviest move)."""
-    cone = trimesh.creation.cone(radius=0.4, height=1.0, sections=8)
+    """A unit-height four-sided pyramid along +z centred on its middle: the action glyph
+    (points along the cell's heaviest move; 6 triangles, cheap in software WebGL)."""
+    cone = trimesh.creation.cone(radius=0.45, height=1.0, sections=4)
     return (
         np.asarray(cone.vertices, np.float32) - np.float32([0, 0, 0.5]),
         np.asarray(cone.faces, np.uint32),

@@ -7,18 +7,19 @@ which decides after each iteration whether they are committed."""
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import InvalidPoseError
+from ..errors import HyperGuiderError, InvalidPoseError, PlanningCancelled
 from ..mapping import ActionWeights, PositionWeights
 from ..planning.global_planner import GlobalPlan
 from ..planning.learning import IterationStats, LearningResult, learn
 from ..planning.local_planner import LocalPlanner, LocalPlannerParams, LocalResult
 from ..planning.world import PlanningWorld
-from .events import Event, GlobalPathReady, LocalProgress
+from .events import Event, GlobalPathReady, LocalProgress, PreviewReady
 from .jobs import Job, JobKind, Progress
 from .state import EditState
 
@@ -42,6 +43,8 @@ class Speculation:
     stats: IterationStats
     local: LocalResult
 
+
+log = logging.getLogger(__name__)
 
 IterationHook = Callable[[IterationStats, LocalResult, PositionWeights, ActionWeights], None]
 """Called after each completed iteration with the weights as learned so far; it may raise
@@ -96,6 +99,30 @@ class Pipeline:
             action_weights=act,
             cancel=job.cancel,
         )
+
+    def preview(
+        self, job: Job, version: int, pos: PositionWeights, act: ActionWeights
+    ) -> PreviewReady:
+        """A PREVIEW job's answer: the global path for its edit state (not the session's).
+        Every failure is quiet, a PreviewReady with `ok` False; only cancelling raises."""
+        request = job.preview
+        assert request is not None
+        points = np.zeros((0, 3))
+        ok, message = True, ""
+        try:
+            self.sync(request.state)
+            plan = self.plan_global(request.state, pos, act, job)
+            points = self.world.spec.index_to_world(np.asarray(plan.cells).reshape(-1, 3))
+            if plan.partial:
+                ok, message = False, "no path found within the search budget"
+        except PlanningCancelled:
+            raise
+        except HyperGuiderError as exc:
+            ok, message = False, str(exc)
+        except Exception as exc:  # a bug: log it, but a preview never alarms the operator
+            log.exception("preview crashed")
+            ok, message = False, f"internal error {type(exc).__name__}"
+        return PreviewReady(version, request.seq, request.what, points, ok, message, request.focus)
 
     def run(
         self,

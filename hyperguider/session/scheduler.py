@@ -357,33 +357,15 @@ class Scheduler:
         self.set_status(Status.ERROR, str(exc), version)
 
     def _run_preview(self, job: Job, version: int) -> None:
-        """A PREVIEW job: the global path alone for the previewed state. Every failure is
-        quiet (a failed PreviewReady); nothing it does touches results, history or status."""
-        request = job.preview
-        assert request is not None
-        points = np.zeros((0, 3))
-        ok, message = True, ""
-        try:
-            self._pipeline.sync(request.state)
-            with self._lock:
-                pos, act = self.learned_pos.copy(), self.learned_act.copy()
-            plan = self._pipeline.plan_global(request.state, pos, act, job)
-            points = self.world.spec.index_to_world(np.asarray(plan.cells).reshape(-1, 3))
-            if plan.partial:
-                ok, message = False, "no path found within the search budget"
-        except PlanningCancelled:
-            raise
-        except HyperGuiderError as exc:
-            ok, message = False, str(exc)
-        except Exception as exc:  # a bug: log it, but a preview never alarms the operator
-            log.exception("preview crashed")
-            ok, message = False, f"internal error {type(exc).__name__}"
+        """A PREVIEW job: the global path alone for the previewed state, published unless a
+        newer edit or preview made it stale; it touches no result, history or status."""
+        with self._lock:
+            pos, act = self.learned_pos.copy(), self.learned_act.copy()
+        event = self._pipeline.preview(job, version, pos, act)
         with self._lock:
             if job.cancel[0]:
                 return
-        self._hub.emit(
-            PreviewReady(version, request.seq, request.what, points, ok, message, request.focus)
-        )
+        self._hub.emit(event)
 
     def _run_job(self, job: Job, state: EditState) -> None:
         version = state.version
