@@ -100,10 +100,16 @@ def main() -> None:
         if args.no_robot:
             app.set_layer("robot", False)
         goal = np.asarray(app.session.state.goal.position, float)
-        client.camera.up_direction = (0.0, 0.0, 1.0)
-        client.camera.position = tuple(goal + (-0.8, -1.4, 1.0))
-        client.camera.look_at = tuple(goal)
-        settle(client, 1.0)
+        settle(client, 2.0)  # the page has loaded (it resets its camera when it has)
+        eye = goal + (-0.8, -1.4, 1.0)
+        for _ in range(10):
+            client.camera.up_direction = (0.0, 0.0, 1.0)
+            client.camera.position = tuple(eye)
+            client.camera.look_at = tuple(goal)
+            settle(client, 1.0)
+            if np.linalg.norm(np.asarray(client.camera.position) - eye) < 0.05:
+                break
+        print("ready", flush=True)
         rec = Recorder(app)
         for k in range(args.drags):
             v0 = app.session.state.version
@@ -111,9 +117,11 @@ def main() -> None:
                 rec.updates.clear()
             if not one_drag(page, client, app, 1.0 if k % 2 == 0 else -1.0):
                 misses += 1
+                print(f"drag {k + 1}: no grab", flush=True)
                 continue
             if not _wait(lambda v0=v0: app.session.state.version > v0, 60):
                 misses += 1
+                print(f"drag {k + 1}: no commit", flush=True)
                 continue
             version = app.session.state.version
             ok = _wait(

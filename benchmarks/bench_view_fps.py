@@ -1,4 +1,5 @@
-"""Frames per second of the operator view in headless Chromium (software WebGL, pixel ratio 1)
+"""Frames per second of the operator view in headless Chromium (software WebGL, 800 × 450,
+pixel ratio 1)
 with 0, 2,000 and 20,000 learned action weights on show, the camera orbiting; the app's
 action-weights layer (one instanced glyph per cell, the heaviest TOP_ACTION_CELLS cells)
 beside the peer it replaced in the same run (one arrow per weighted move, `add_arrows`).
@@ -77,9 +78,11 @@ def main() -> None:
     ap.add_argument("--no-robot", action="store_true", help="hide the robot's meshes")
     args = ap.parse_args()
     rows = []
-    with app_and_page(args.scene, learn_on_edit=0) as (app, page, client):
+    with app_and_page(args.scene, learn_on_edit=0, width=800, height=450) as (app, page, client):
         if args.no_robot:
             app.set_layer("robot", False)
+        settle(client, 2.0)
+        measure_fps(page, client, app.session.scene, 3.0)  # warm-up: meshes, shaders compiled
         standable = app.session.snapshot().standable.cells
         for rep in range(args.reps):
             for n in args.counts:

@@ -257,6 +257,13 @@ def test_save_load_and_exports(app):
     assert np.asarray(doc["states"][0]["joints"]).shape == (4, 3)
     assert app.export_path(suffix=".mcap").read_bytes()[:8] == b"\x89MCAP0\r\n"
     assert "<html" in app.export_html().read_text().lower()
+    # The button's client gets a direct download of the very file left in the export folder.
+    sent = []
+    client = SimpleNamespace(send_file_download=lambda *a, **kw: sent.append((a, kw)))
+    path = app.export_path(client)
+    assert path.parent == app.export_dir and path.is_file()
+    ((args, kwargs),) = sent
+    assert args == (path.name, path.read_bytes()) and kwargs == {"save_immediately": True}
 
 
 def test_switch_scene_swaps_the_session(app):

@@ -31,11 +31,11 @@ from .events import (
     IterationFinished,
     LearningFinished,
     PlanningFailed,
-    PreviewReady,
     StatusChanged,
 )
-from .jobs import Job, JobKind, PreviewRequest, Progress, Status, Ticket
+from .jobs import Job, JobKind, Progress, Status, Ticket
 from .pipeline import Pipeline, Speculation
+from .previews import PreviewQueue
 from .state import EditState
 
 log = logging.getLogger(__name__)
@@ -66,7 +66,7 @@ class StandableMap:
     """(nx, ny, nz) bool, read-only."""
 
 
-class Scheduler:
+class Scheduler(PreviewQueue):
     """Owns the planner thread, the queue of (at most one pending) job, and what planning
     publishes: committed weights, the latest result, the run's history, status and progress.
 
@@ -135,60 +135,6 @@ class Scheduler:
                 self._submit(Job(JobKind.LEARN, self.learn_on_edit, ticket))
             else:
                 self._submit(Job(JobKind.PLAN, 1, ticket))
-
-    # ------------------------------------------------------------------ previews
-    def preview(self, state: EditState, what: str, focus) -> int:
-        """Under the lock: plan the global path for `state` (an edit being dragged, not in the
-        history) ahead of other work; returns its sequence number.
-
-        A committed plan or learning run that is under way is pre-empted and queued again (its
-        edit state has not changed, so nothing it would compute is stale): the hand leads."""
-        self.ensure_open()
-        self.preview_seq += 1
-        request = PreviewRequest(state, self.preview_seq, what, _point(focus))
-        running = self._running
-        if running is not None and running.kind is JobKind.PREVIEW:
-            running.cancel[0] = 1
-        elif running is not None and running.kind in (JobKind.PLAN, JobKind.LEARN):
-            if not running.cancel[0] and self._pending is None:
-                left = max(1, running.max_iterations - running.completed)
-                again = running.kind is JobKind.LEARN and (running.continues or running.completed)
-                self._pending = Job(running.kind, left, running.ticket, bool(again))
-            running.cancel[0] = 1
-        old = self._pending_preview
-        if old is not None:
-            old.ticket.done.set()
-        self._pending_preview = Job(JobKind.PREVIEW, preview=request)
-        self._wake.notify_all()
-        return request.seq
-
-    def preview_failed(self, what: str, message: str, focus) -> int:
-        """A preview refused before planning (the pose is in a box, outside the map): said
-        quietly, as a failed `PreviewReady`; returns its sequence number."""
-        with self._lock:
-            self.ensure_open()
-            self._drop_preview()
-            self.preview_seq += 1
-            event = PreviewReady(
-                self._state().version,
-                self.preview_seq,
-                what,
-                np.zeros((0, 3)),
-                False,
-                message,
-                _point(focus),
-            )
-        self._hub.emit(event)
-        return event.seq
-
-    def _drop_preview(self) -> None:
-        """Under the lock: previews of an older drag are of no use any more."""
-        if self._pending_preview is not None:
-            self._pending_preview.ticket.done.set()
-            self._pending_preview = None
-        running = self._running
-        if running is not None and running.kind is JobKind.PREVIEW:
-            running.cancel[0] = 1
 
     def plan(self) -> None:
         """Ask for one planning iteration on the current state (replaces running work)."""
@@ -436,11 +382,6 @@ class Scheduler:
             message = f"goal not reached: {final.partial_reason}"
             self._hub.emit(PlanningFailed(version, message, "PartialPath"))
             self.set_status(Status.ERROR, message, version)
-
-
-def _point(value) -> tuple[float, float, float]:
-    x, y, z = (float(v) for v in np.asarray(value, dtype=float).reshape(3))
-    return (x, y, z)
 
 
 __all__ = ["PlanResult", "Scheduler", "StandableMap"]
