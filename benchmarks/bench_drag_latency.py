@@ -6,6 +6,8 @@ result), and to the app's draw alone; p50 and p95. The peer in the same run: the
 session alone takes from the same commit to its first iteration (no browser, no drawing).
 
     python benchmarks/bench_drag_latency.py [--scene stairs10] [--drags 20] [--no-robot]
+    python benchmarks/bench_drag_latency.py --headless  # the same drags into the app's gizmo
+        handler, no browser (and the first preview's latency)
 
 Needs a Chromium (as hyperguider.browser finds one) and Playwright.
 """
@@ -23,8 +25,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _browser_view import app_and_page, load1, machine, settle  # noqa: E402
 
+from hyperguider.app import OperatorApp, free_port  # noqa: E402
 from hyperguider.app._export import project  # noqa: E402
-from hyperguider.session import IterationFinished  # noqa: E402
+from hyperguider.session import IterationFinished, PreviewReady  # noqa: E402
 
 
 def _wait(pred, timeout: float) -> bool:
@@ -89,12 +92,78 @@ def one_drag(page, client, app, sign: float) -> bool:
     return False
 
 
+def headless(scene: str, drags: int) -> None:
+    """The drags as the gizmo callback delivers them (10 updates at 60 Hz, then the end at the
+    last pose), into the app without a browser: last update → committed result drawn by the
+    app, and first update → first preview."""
+    app = OperatorApp(scene, port=free_port())
+    try:
+        assert app.wait_drawn(900)
+        rec = Recorder(app)
+        previews: list[float] = []
+        app.session.subscribe(
+            lambda ev: previews.append(time.time()) if isinstance(ev, PreviewReady) else None
+        )
+        goal = np.asarray(app.session.state.goal.position, float)
+        drawn_s, preview_s, loads = [], [], []
+        for k in range(drags):
+            v0 = app.session.state.version
+            sign = 1.0 if k % 2 == 0 else -1.0
+            start = goal if k % 2 == 0 else goal + [0.15, 0, 0]
+            previews.clear()
+            app.edit_layer.drag("goal", start, (1, 0, 0, 0), "start")
+            t_first = time.time()
+            for i in range(1, 11):
+                pose = start + [sign * 0.015 * i, 0, 0]
+                app.edit_layer.drag("goal", pose, (1, 0, 0, 0), "update")
+                t_last = time.time()
+                time.sleep(1 / 60)
+            app.edit_layer.drag("goal", pose, (1, 0, 0, 0), "end")
+            ok = _wait(
+                lambda v0=v0: any(v > v0 for _, v in rec.drawn) and app.session.wait(0), 600
+            )
+            with rec.lock:
+                t_draw = min((t for t, v in rec.drawn if v > v0), default=None)
+            if not ok or t_draw is None:
+                print(f"drag {k + 1}: no committed result drawn", flush=True)
+                continue
+            drawn_s.append(t_draw - t_last)
+            preview_s.append(min(previews, default=float("nan")) - t_first)
+            loads.append(load1())
+            print(
+                f"drag {k + 1}: drawn {drawn_s[-1]:.2f} s after the last update, first preview "
+                f"{preview_s[-1] * 1000:.0f} ms after the first, load {loads[-1]:.1f}",
+                flush=True,
+            )
+    finally:
+        app.close()
+    print(f"\n{scene}, headless (the app's gizmo handler), {machine()}")
+    print(f"{len(drawn_s)} of {drags} drags\n")
+    print("| | p50 | p95 | max |")
+    print("|---|---|---|---|")
+    print(
+        f"| last pose update → committed plan drawn by the app "
+        f"| {np.percentile(drawn_s, 50):.2f} s | {np.percentile(drawn_s, 95):.2f} s "
+        f"| {max(drawn_s):.2f} s |"
+    )
+    ms = [1000 * x for x in preview_s]
+    print(
+        f"| first pose update → first preview | {np.percentile(ms, 50):.0f} ms "
+        f"| {np.percentile(ms, 95):.0f} ms | {max(ms):.0f} ms |"
+    )
+    print(f"\nload (1 min) during the drags: {min(loads):.1f}–{max(loads):.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scene", default="stairs10")
     ap.add_argument("--drags", type=int, default=20)
     ap.add_argument("--no-robot", action="store_true", help="hide the robot's meshes")
+    ap.add_argument("--headless", action="store_true", help="no browser: the app's handler")
     args = ap.parse_args()
+    if args.headless:
+        headless(args.scene, args.drags)
+        return
     on_screen, drawn_s, session_s, loads, misses = [], [], [], [], 0
     with app_and_page(args.scene) as (app, page, client):
         if args.no_robot:
