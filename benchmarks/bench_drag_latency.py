@@ -96,7 +96,7 @@ def headless(scene: str, drags: int) -> None:
     """The drags as the gizmo callback delivers them (10 updates at 60 Hz, then the end at the
     last pose), into the app without a browser: last update → committed result drawn by the
     app, and first update → first preview."""
-    app = OperatorApp(scene, port=free_port())
+    app = OperatorApp(scene, port=free_port(), learn_on_edit=10)  # as `hyperguider serve`
     try:
         assert app.wait_drawn(900)
         rec = Recorder(app)
@@ -165,7 +165,7 @@ def main() -> None:
         headless(args.scene, args.drags)
         return
     on_screen, drawn_s, session_s, loads, misses = [], [], [], [], 0
-    with app_and_page(args.scene) as (app, page, client):
+    with app_and_page(args.scene, learn_on_edit=10) as (app, page, client):
         if args.no_robot:
             app.set_layer("robot", False)
         goal = np.asarray(app.session.state.goal.position, float)

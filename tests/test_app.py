@@ -101,7 +101,22 @@ def test_a_drag_previews_and_commits_when_let_go_or_rested(app, monkeypatch):
     assert app.session.state.version == v0 + 1
     assert app.path_layer.drawn_version == v0 + 1
     assert app.preview_layer.shown is None and not app.preview_layer.handles
-    assert [it.index for it in app.session.snapshot().history][0] == 1  # a learning run
+
+
+def test_with_learn_on_edit_a_drag_end_learns(app):
+    app.session.learn_on_edit = 3  # as `hyperguider serve` sets it (10)
+    try:
+        runs = []
+        unsubscribe = app.session.subscribe(
+            lambda ev: runs.append(ev) if type(ev).__name__ == "LearningFinished" else None
+        )
+        app.edit_layer.drag("goal", (1.4, -0.15, 0.28), (1, 0, 0, 0), "end")
+        _settle(app)
+        unsubscribe()
+        assert len(runs) == 1 and runs[0].version == app.session.state.version
+        assert [it.index for it in app.session.snapshot().history][0] == 1
+    finally:
+        app.session.learn_on_edit = 0
 
 
 def _until(cond, timeout: float) -> bool:

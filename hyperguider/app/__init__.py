@@ -84,6 +84,7 @@ def serve(
     xr_port: int | None = None,
     token: str | None = None,
     tls: tuple[str, str] | None = None,
+    learn_on_edit: int = 10,
 ) -> None:
     """Run the operator app and the XR bridge (docs/xr.md: on `xr_port`, default the desktop
     port + 1; `token`, `tls` = (cert, key)) until Ctrl-C; prints both URLs.
@@ -120,7 +121,12 @@ def serve(
     try:
         autosave.parent.mkdir(parents=True, exist_ok=True)
         app = OperatorApp(
-            session=session, host=host, port=port, export_dir=export_dir, autosave=autosave
+            session=session,
+            host=host,
+            port=port,
+            export_dir=export_dir,
+            autosave=autosave,
+            learn_on_edit=learn_on_edit,  # the operator's app learns on every commit
         )
     except BaseException:
         session.close()

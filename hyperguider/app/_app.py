@@ -72,12 +72,13 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
         export_dir: str | Path = Path("hyperguider-exports"),
         voxel_size: float | None = None,
         autosave: str | Path | None = None,
-        learn_on_edit: int = 10,
+        learn_on_edit: int = 0,
     ) -> None:
         self.export_dir = Path(export_dir)
         self.learn_on_edit = int(learn_on_edit)
         """Learning iterations each committed edit runs (drag end, a rested gizmo, a panel
-        edit); drags in progress are only previewed and learn nothing."""
+        edit; `serve` sets 10, 0 plans once as scripted sessions do); drags in progress are
+        only previewed and learn nothing."""
         self._drag_preview: PreviewReady | None = None
         self.autosave_path = None if autosave is None else Path(autosave)
         """Session file kept up to date after every edit and learning iteration (or None)."""
