@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from _app_scenes import tiny_scene
 
-from hyperguider.app import OperatorApp, free_port
+from hyperguider.app import OperatorApp, _edit_layer, free_port
 from hyperguider.errors import SessionError
 from hyperguider.session import Session
 
@@ -74,7 +74,58 @@ def test_drag_updates_are_coalesced_to_a_bounded_rate(app):
     assert n <= 2 + elapsed / app.edit_layer.pump.interval
     assert n < 10
     assert app.session.state.goal.position[1] == pytest.approx(-0.2)
-    assert app.session.state.version - v0 == n
+    # The updates were previews; only the drag's end (and a rested pose) is an edit.
+    assert 1 <= app.session.state.version - v0 <= 1 + elapsed / _edit_layer.REST_S
+
+
+def test_a_drag_previews_and_commits_when_let_go_or_rested(app, monkeypatch):
+    monkeypatch.setattr(_edit_layer, "REST_S", 60.0)  # no rest commit in this part
+    v0, history = app.session.state.version, app.session.snapshot().history
+    shown = app.preview_layer.shown
+    edit = app.edit_layer
+    edit.drag("goal", None, None, "start")
+    for k in range(5):
+        edit.drag("goal", (1.4, 0.05 * k, 0.28), (1, 0, 0, 0), "update")
+    assert _until(lambda: app.preview_layer.shown is not shown, 60)
+    assert _until(lambda: app.preview_layer.shown.points[-1][1] > 0.15, 60)
+    assert "drag_preview/path" in app.preview_layer.handles
+    assert app.session.state.version == v0 and app.session.snapshot().history == history
+    assert app.path_layer.drawn_version == v0  # the committed plan stays on show
+    monkeypatch.setattr(_edit_layer, "REST_S", 0.2)  # the hand rests here: committed
+    edit.drag("goal", (1.4, 0.25, 0.28), (1, 0, 0, 0), "update")
+    assert _until(lambda: app.session.state.version == v0 + 1, 60)
+    assert app.session.state.goal.position[1] == pytest.approx(0.25)
+    assert "goal" in edit.dragging
+    edit.drag("goal", (1.4, 0.25, 0.28), (1, 0, 0, 0), "end")  # let go where it rested
+    _settle(app)
+    assert app.session.state.version == v0 + 1
+    assert app.path_layer.drawn_version == v0 + 1
+    assert app.preview_layer.shown is None and not app.preview_layer.handles
+
+
+def test_with_learn_on_edit_a_drag_end_learns(app):
+    app.session.learn_on_edit = 3  # as `hyperguider serve` sets it (10)
+    try:
+        runs = []
+        unsubscribe = app.session.subscribe(
+            lambda ev: runs.append(ev) if type(ev).__name__ == "LearningFinished" else None
+        )
+        app.edit_layer.drag("goal", (1.4, -0.15, 0.28), (1, 0, 0, 0), "end")
+        _settle(app)
+        unsubscribe()
+        assert len(runs) == 1 and runs[0].version == app.session.state.version
+        assert [it.index for it in app.session.snapshot().history][0] == 1
+    finally:
+        app.session.learn_on_edit = 0
+
+
+def _until(cond, timeout: float) -> bool:
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if cond():
+            return True
+        time.sleep(0.02)
+    return cond()
 
 
 @pytest.mark.parametrize(
@@ -221,6 +272,13 @@ def test_save_load_and_exports(app):
     assert np.asarray(doc["states"][0]["joints"]).shape == (4, 3)
     assert app.export_path(suffix=".mcap").read_bytes()[:8] == b"\x89MCAP0\r\n"
     assert "<html" in app.export_html().read_text().lower()
+    # The button's client gets a direct download of the very file left in the export folder.
+    sent = []
+    client = SimpleNamespace(send_file_download=lambda *a, **kw: sent.append((a, kw)))
+    path = app.export_path(client)
+    assert path.parent == app.export_dir and path.is_file()
+    ((args, kwargs),) = sent
+    assert args == (path.name, path.read_bytes()) and kwargs == {"save_immediately": True}
 
 
 def test_switch_scene_swaps_the_session(app):

@@ -257,6 +257,11 @@ def test_a_start_next_to_a_wall_is_moved_with_a_notice_in_metres():
         session.subscribe(lambda ev: notes.append(ev) if isinstance(ev, OperatorNotice) else 0)
         session.plan_global()
         session.plan_global()  # the same state: said once
+        # A drag's preview through poses next to the wall says nothing (nobody chose them).
+        start = session.state.start
+        for dx in (0.01, 0.02, 0.03):
+            session.set_start(start.xyz + np.array([dx, 0.0, 0.0]), start.yaw, preview=True)
+        assert session.wait(60)
     assert len(notes) == 1, notes
     text = notes[0].message
     assert text.startswith("start moved ") and " m to the nearest standable cell" in text

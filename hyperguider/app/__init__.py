@@ -88,6 +88,7 @@ def serve(
     xr_port: int | None = None,
     token: str | None = None,
     tls: tuple[str, str] | None = None,
+    learn_on_edit: int = 10,
 ) -> None:
     """Run the operator app and the XR bridge (docs/xr.md: on `xr_port`, default the desktop
     port + 1; `token`, `tls` = (cert, key)) until SIGINT (Ctrl-C) or SIGTERM; prints both URLs.
@@ -140,6 +141,7 @@ def serve(
             port=free_port() if gated else port,
             export_dir=export_dir,
             autosave=autosave,
+            learn_on_edit=learn_on_edit,  # the operator's app learns on every commit
         )
     except BaseException:
         session.close()
