@@ -20,6 +20,8 @@ from hyperguider.mapping.voxels import Region, VoxelGrid
 # Boxes must overlap a voxel by more than this fraction of a voxel to occupy it, so a box whose
 # face lies exactly on a voxel boundary does not spill into the next layer.
 _TOL = 1e-7
+_MAX_OVERLAP = 255
+"""Obstacle boxes that may cover one voxel (the per-voxel count is one byte)."""
 
 
 @dataclass(frozen=True)
@@ -106,7 +108,8 @@ class VoxelMap:
         self._base = base.occupied.copy()
         self._base.setflags(write=False)
         self.terrain = base.terrain
-        self._count = np.zeros(self.spec.shape, dtype=np.int32)
+        # One byte a cell (int32 was 0.5 GB on a 50 m building): at most 255 boxes may overlap.
+        self._count = np.zeros(self.spec.shape, dtype=np.uint8)
         self._occupied = self._base.copy()
         self._obstacles: dict[int, BoxObstacle] = {}
         self._footprints: dict[int, tuple[Region, np.ndarray] | None] = {}
@@ -145,8 +148,10 @@ class VoxelMap:
         if footprint is None:
             return None
         region, mask = footprint
-        count = self._count[region]
-        count += mask.astype(np.int32) * delta
+        count = self._count[region].astype(np.int16) + mask.astype(np.int16) * delta
+        if count.max(initial=0) > _MAX_OVERLAP:
+            raise MapError(f"more than {_MAX_OVERLAP} obstacle boxes would overlap one voxel")
+        self._count[region] = count
         self._occupied[region] = self._base[region] | (count > 0)
         return region
 
@@ -163,11 +168,12 @@ class VoxelMap:
         """Add a box and return its id; `last_region` tells which voxels changed."""
         box = self._check(box)
         footprint = box_voxels(box, self.spec)
+        region = self._apply(footprint, +1)
         oid = self._next_id
         self._next_id += 1
         self._obstacles[oid] = box
         self._footprints[oid] = footprint
-        self.last_region = self._apply(footprint, +1)
+        self.last_region = region
         return oid
 
     def update_obstacle(self, obstacle_id: int, box: BoxObstacle) -> Region | None:
@@ -176,7 +182,11 @@ class VoxelMap:
         box = self._check(box)
         new = box_voxels(box, self.spec)
         old_region = self._apply(self._footprints[obstacle_id], -1)
-        new_region = self._apply(new, +1)
+        try:
+            new_region = self._apply(new, +1)
+        except MapError:
+            self._apply(self._footprints[obstacle_id], +1)  # put the old place back
+            raise
         self._obstacles[obstacle_id] = box
         self._footprints[obstacle_id] = new
         self.last_region = union_region(old_region, new_region)

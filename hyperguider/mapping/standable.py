@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 from scipy import ndimage
 
@@ -78,7 +79,103 @@ def _nearest_below(occ: np.ndarray) -> np.ndarray:
     return np.maximum.accumulate(np.where(occ, k, np.int32(-1)), axis=2)
 
 
+@nb.njit(cache=True, nogil=True)
+def _pack_columns(occ: np.ndarray, words: int) -> np.ndarray:
+    """(nx, ny, words) uint64: each column's occupancy as bits along z (bit k%64 of word k//64)."""
+    nx, ny, nz = occ.shape
+    bits = np.zeros((nx, ny, words), np.uint64)
+    for i in range(nx):
+        for j in range(ny):
+            for k in range(nz):
+                if occ[i, j, k]:
+                    bits[i, j, k >> 6] |= np.uint64(1) << np.uint64(k & 63)
+    return bits
+
+
+@nb.njit(cache=True, nogil=True)
+def _columns_kernel(occ, offsets, h_lo, h_hi, above_n, use_body, use_rise, rise_n, out):
+    """Standable cells of `occ` into `out`, column by column: the same rules as
+    `_block_numpy`, in one pass over each column with the body disk's neighbourhood taken as
+    the OR of the neighbouring columns' bit-packed occupancy (no dense dilation, no dense
+    int or float temporaries)."""
+    nx, ny, nz = occ.shape
+    words = (nz + 63) >> 6
+    bits = _pack_columns(occ, words)
+    near = np.zeros(words, np.uint64)
+    cn = np.zeros(nz + 1, np.int32)
+    nxt = np.zeros(nz, np.int32)
+    big = nz + above_n + 1
+    for i in range(nx):
+        for j in range(ny):
+            any_occ = False
+            for w in range(words):
+                if bits[i, j, w] != 0:
+                    any_occ = True
+            if not any_occ:  # nothing to stand on in this column
+                for k in range(nz):
+                    out[i, j, k] = False
+                continue
+            if use_body:
+                for w in range(words):
+                    near[w] = 0
+                for o in range(offsets.shape[0]):
+                    a = i + offsets[o, 0]
+                    b = j + offsets[o, 1]
+                    if 0 <= a < nx and 0 <= b < ny:
+                        for w in range(words):
+                            near[w] |= bits[a, b, w]
+                for k in range(nz):
+                    bit = (near[k >> 6] >> np.uint64(k & 63)) & np.uint64(1)
+                    cn[k + 1] = cn[k] + np.int32(bit)
+            if above_n > 0:
+                n = big
+                for k in range(nz - 1, -1, -1):
+                    if occ[i, j, k]:
+                        n = k
+                    nxt[k] = n
+            below = -1
+            for k in range(nz):
+                if occ[i, j, k]:
+                    below = k
+                    out[i, j, k] = False
+                    continue
+                ok = below >= 0
+                if ok:
+                    height = k - below - 0.5
+                    ok = height >= h_lo and height <= h_hi
+                if ok and above_n > 0:
+                    ok = nxt[k] > k + above_n
+                if ok and use_body:
+                    if use_rise:
+                        lo = min(below + 1 + rise_n, k)
+                        hi = min(k + above_n, nz - 1)
+                        ok = cn[hi + 1] - cn[lo] == 0
+                    else:
+                        ok = cn[k + 1] - cn[k] == 0
+                out[i, j, k] = ok
+
+
 def _block(occ: np.ndarray, spec: GridSpec, params: Standability) -> np.ndarray:
+    """Standable cells of a block of voxels (outside the block counts as free, unsupported).
+
+    The numba column kernel; `_block_numpy` is the same rules as whole-array numpy operations
+    (the reference the tests and benchmarks/bench_scale.py compare it with): it needs a dense
+    dilation and int/float temporaries of 4-8 bytes a cell, ~10 GiB on a 50 m building."""
+    h = spec.voxel_size
+    _, above_n, _ = _reach(spec, params)
+    fp = _footprint(spec, params)[:, :, 0]
+    r = fp.shape[0] // 2
+    offsets = (np.argwhere(fp) - r).astype(np.int64)
+    rise_n = 0 if params.rise is None else max(int(math.ceil((params.rise - h / 2) / h - _EPS)), 0)
+    out = np.empty(occ.shape, dtype=np.bool_)
+    _columns_kernel(
+        np.ascontiguousarray(occ), offsets, params.h_min / h - _EPS, params.h_max / h + _EPS,
+        int(above_n), params.body_radius > 0, params.rise is not None, int(rise_n), out,
+    )  # fmt: skip
+    return out
+
+
+def _block_numpy(occ: np.ndarray, spec: GridSpec, params: Standability) -> np.ndarray:
     """Standable cells of a block of voxels (outside the block counts as free, unsupported)."""
     h = spec.voxel_size
     _, above_n, _ = _reach(spec, params)
@@ -196,6 +293,23 @@ def support_terrain(
         standable = standable_cells(occupied, spec, params)
     elif standable.shape != spec.shape:
         raise PlanningError(f"standable must have shape {spec.shape}")
-    below = _nearest_below(occupied)
-    ids = np.take_along_axis(terrain_ids, np.maximum(below, 0), axis=2)
-    return np.where(standable & (below >= 0), ids, np.uint8(NO_TERRAIN)).astype(np.uint8)
+    out = np.empty(spec.shape, dtype=np.uint8)
+    _support_kernel(
+        np.ascontiguousarray(occupied), np.ascontiguousarray(terrain_ids),
+        np.ascontiguousarray(standable), out,
+    )  # fmt: skip
+    return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _support_kernel(occ, ids, standable, out):
+    """out = terrain id of the highest occupied voxel at or below each standable cell, 255
+    elsewhere; one pass per column (a dense int32 'nearest below' array is 4 bytes a cell)."""
+    nx, ny, nz = occ.shape
+    for i in range(nx):
+        for j in range(ny):
+            t = np.uint8(NO_TERRAIN)
+            for k in range(nz):
+                if occ[i, j, k]:
+                    t = ids[i, j, k]
+                out[i, j, k] = t if standable[i, j, k] else np.uint8(NO_TERRAIN)

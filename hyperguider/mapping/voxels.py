@@ -132,6 +132,16 @@ def _voxelize_kernel(tris: np.ndarray, out: np.ndarray, hs: float) -> None:
     column along the axis the triangle's normal points most along, and only over the span of
     that column its plane crosses; the exact SAT test then decides each voxel.
     """
+    _voxelize_labelled(tris, out, np.zeros((1, 1, 1), np.uint8), 0, False, hs)
+
+
+@numba.njit(cache=True)
+def _voxelize_labelled(
+    tris: np.ndarray, out: np.ndarray, label: np.ndarray, tid: int, labelled: bool, hs: float
+) -> None:
+    """`_voxelize_kernel`, writing `tid` into `label` (same shape as out) for every voxel the
+    triangles meet when `labelled`: a voxel already occupied with another label is tested
+    again, so later meshes overwrite earlier ones' terrain as a separate pass would."""
     shape = out.shape
     lo = np.empty(3, np.int64)
     hi = np.empty(3, np.int64)
@@ -190,10 +200,14 @@ def _voxelize_kernel(tris: np.ndarray, out: np.ndarray, hs: float) -> None:
                 idx[s] = isv
                 for kw in range(k0, k1 + 1):
                     idx[w] = kw
-                    if out[idx[0], idx[1], idx[2]]:
+                    if out[idx[0], idx[1], idx[2]] and (
+                        not labelled or label[idx[0], idx[1], idx[2]] == tid
+                    ):
                         continue
                     if _tri_box_overlap(tri, idx[0] + 0.5, idx[1] + 0.5, idx[2] + 0.5, hs):
                         out[idx[0], idx[1], idx[2]] = True
+                        if labelled:
+                            label[idx[0], idx[1], idx[2]] = tid
 
 
 def _mesh_triangles(mesh: trimesh.Trimesh) -> np.ndarray:
@@ -239,6 +253,14 @@ def voxelize_into(
     if np.any(lo > hi):
         return None
     region: Region = tuple(slice(int(a), int(b) + 1) for a, b in zip(lo, hi, strict=True))
+    if not fill and occupied.flags.c_contiguous and (terrain is None or terrain.flags.c_contiguous):
+        # Straight into the grid: no block of the mesh's bounding box to allocate and merge,
+        # which cost more than the triangles for a floor slab or a building's walls.
+        label = np.zeros((1, 1, 1), np.uint8) if terrain is None else terrain
+        _voxelize_labelled(
+            np.ascontiguousarray(g), occupied, label, int(terrain_id), terrain is not None, _HALF
+        )
+        return region
     local = np.zeros(tuple(int(v) for v in hi - lo + 1), dtype=np.bool_)
     _voxelize_kernel(np.ascontiguousarray(g - lo), local, _HALF)
     if fill:

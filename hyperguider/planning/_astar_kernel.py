@@ -177,6 +177,11 @@ def astar_search(
     max_expansions,  # int64
     cancel,  # uint8 (1,): polled every `poll` expansions; non-zero stops the search
     poll,  # int
+    guide,  # float64 (flat coarse grid): path distance to the goal per coarse cell, or dummy
+    gparent,  # int32 (flat coarse grid): next coarse cell towards the goal, -1 for none
+    gdims,  # int64 (3,) coarse grid shape
+    gfac,  # int: fine cells per coarse cell along each axis
+    use_guide,  # bool: h = max(Euclidean, `_guided`)
 ):
     """Run A*; returns (status, end node, expansions, heap): `end` is the goal or the best
     partial; `heap` is the (possibly grown) array the caller should keep for the next search.
@@ -198,6 +203,8 @@ def astar_search(
     g[start] = 0.0
     parent[start] = -1
     h0 = np.sqrt(float(best_d2))
+    if use_guide:
+        h0 = max(h0, _guided(guide, gparent, gdims, gfac, si, sj, sk))
     if has_pos_weight and not pos_in_cost:
         r = _hash_find(pos_keys, pos_rows, pos_bits, start)
         if r >= 0:
@@ -214,7 +221,8 @@ def astar_search(
             trav, shape, g, parent, state, gen, heap, size,
             expansions, best, best_d2, offsets, actions, lengths, goal, pos_keys, pos_rows,
             pos_bits, pos_values, has_pos_weight, pos_in_cost, act_keys, act_rows, act_bits,
-            act_table, has_action_weight, max_expansions, cancel, poll,
+            act_table, has_action_weight, max_expansions, cancel, poll, guide, gparent, gdims,
+            gfac, use_guide,
         )  # fmt: skip
         if status != _GROW:
             return status, end, expansions, heap
@@ -225,12 +233,32 @@ _GROW = -1
 """Internal status of `_search`: the heap needs more room before the next expansion."""
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def _guided(guide, gparent, gdims, gfac, i, j, k):
+    """The coarse guide's estimate of the distance to the goal from fine cell (i, j, k), in
+    fine voxels: straight to the centre of the next coarse cell towards the goal, then that
+    cell's coarse distance (smooth inside a coarse cell, unlike the cell's own distance)."""
+    plane = gdims[1] * gdims[2]
+    c = ((i // gfac) * gdims[1] + j // gfac) * gdims[2] + k // gfac
+    p = gparent[c]
+    if p < 0:  # the goal's coarse cell (0) or one the goal cannot reach (inf)
+        return guide[c] * gfac
+    pi = p // plane
+    pj = (p - pi * plane) // gdims[2]
+    pk = p - pi * plane - pj * gdims[2]
+    half = 0.5 * (gfac - 1)
+    di = i - (pi * gfac + half)
+    dj = j - (pj * gfac + half)
+    dk = k - (pk * gfac + half)
+    return guide[p] * gfac + np.sqrt(di * di + dj * dj + dk * dk)
+
+
 @nb.njit(cache=True, nogil=True)
 def _search(
     trav, shape, g, parent, state, gen, heap, size, expansions,
     best, best_d2, offsets, actions, lengths, goal, pos_keys, pos_rows, pos_bits, pos_values,
     has_pos_weight, pos_in_cost, act_keys, act_rows, act_bits, act_table, has_action_weight,
-    max_expansions, cancel, poll,
+    max_expansions, cancel, poll, guide, gparent, gdims, gfac, use_guide,
 ):  # fmt: skip
     """The A* loop from a given open heap; see `astar_search` for the arguments. Returns
     (status, end, expansions, size, best, best_d2)."""
@@ -302,10 +330,23 @@ def _search(
             # weights in the heuristic, h is inconsistent and the first closing may be wrong.
             if seen and cost >= g[nbr] - (1e-9 if p == CLOSED else 0.0):
                 continue
+            if use_guide and p == CLOSED:
+                # The guide is inconsistent by design (it stands in for the true distance);
+                # reopening every cell it misjudged by a hair costs more than it gains.
+                continue
             di = gi - ci - actions[a, 0]
             dj = gj - cj - actions[a, 1]
             dk = gk - ck - actions[a, 2]
-            f = cost + np.sqrt(float(di * di + dj * dj + dk * dk))
+            h = np.sqrt(float(di * di + dj * dj + dk * dk))
+            if use_guide:
+                h = max(
+                    h,
+                    _guided(
+                        guide, gparent, gdims, gfac, ci + actions[a, 0], cj + actions[a, 1],
+                        ck + actions[a, 2],
+                    ),
+                )  # fmt: skip
+            f = cost + h
             if not pos_in_cost:
                 f += extra
             g[nbr] = cost

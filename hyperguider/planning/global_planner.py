@@ -70,9 +70,11 @@ def snap_to_standable(
 class GlobalPlanner:
     """A* through an ordered list of waypoint cells on one standable array."""
 
-    def __init__(self, standable: np.ndarray, spec: GridSpec) -> None:
+    def __init__(self, standable: np.ndarray, spec: GridSpec, guide=None) -> None:
         self.standable = standable
         self.spec = spec
+        self.guide = guide
+        """A `planning.guide.CoarseGuide` over `standable` (large grids), or None."""
 
     def plan(
         self,
@@ -102,6 +104,7 @@ class GlobalPlanner:
                 max_expansions=max_expansions,
                 cancel=cancel,
                 position_in_cost=position_in_cost,
+                guide=None if self.guide is None else self.guide.for_goal(target),
             )
             cells.append(path.cells[1:])
             # A cell reached on segment s has waypoint s behind it once it is the target itself.

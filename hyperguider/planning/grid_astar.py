@@ -66,6 +66,7 @@ def grid_astar(
     max_expansions: int | None = None,
     cancel: np.ndarray | None = None,
     position_in_cost: bool = False,
+    guide: tuple[np.ndarray, np.ndarray, int] | None = None,
 ) -> GridPath:
     """Plan on the cells where `traversable` (3D bool) is True, from `start` to `goal` (i, j, k).
 
@@ -77,7 +78,11 @@ def grid_astar(
     ≥ 0; weights on cells outside the grid are ignored. `max_expansions`: stop after that many
     expansions and return the best partial path (`partial=True`). `cancel`: a 1-element
     int8/uint8 array read every few thousand expansions; when non-zero the search raises
-    `PlanningCancelled`.
+    `PlanningCancelled`. `guide`: (distances, next cells, factor) from
+    `planning.guide.CoarseGuide.for_goal`, path distances to the goal on a grid `factor` times
+    coarser; the heuristic becomes the larger of the Euclidean one and the guide's estimate,
+    which keeps the search near the corridor a building's walls and stairs allow, at the price
+    of exact optimality (see that module).
 
     Raises `InvalidPoseError` for a start/goal outside the grid or on a blocked cell,
     `NoPathError` when the goal is unreachable and `PlanningError` for malformed inputs.
@@ -101,6 +106,7 @@ def grid_astar(
     pos_hash, pos_values, has_pos_w = _position_table(position_weights, shape, strides)
     act_hash, act_table, has_act_w = _action_tables(action_weights, shape, strides)
 
+    g_table, g_next, g_dims, g_fac, use_guide = _guide_arrays(guide, shape)
     bufs = _buffers(n_cells)
     start_flat = int(np.asarray(s) @ strides)
     goal_flat = int(np.asarray(t) @ strides)
@@ -127,6 +133,11 @@ def grid_astar(
         limit,
         flag,
         _CANCEL_POLL,
+        g_table,
+        g_next,
+        g_dims,
+        g_fac,
+        use_guide,
     )
     if status == _k.CANCELLED:
         raise PlanningCancelled(f"cancelled after {expansions} expansions")
@@ -156,6 +167,37 @@ class _Buffers:
         self.state = np.zeros(n_cells, dtype=np.int64)
         self.gen = 0
         self.heap = np.empty(3 * _HEAP_START, dtype=np.float64)
+
+
+def _guide_arrays(
+    guide: tuple[np.ndarray, np.ndarray, int] | None, shape: tuple[int, ...]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, int, bool]:
+    """(flat distances, flat next cells, coarse shape, factor, use) for the kernel; dummies
+    without a guide."""
+    if guide is None:
+        return np.zeros(1), np.full(1, -1, np.int32), np.ones(3, dtype=np.int64), 1, False
+    try:
+        table, nxt, factor = guide
+        factor = int(factor)
+    except (TypeError, ValueError):
+        raise PlanningError("guide must be (distances, next cells, factor)") from None
+    want = tuple(-(-n // max(factor, 1)) for n in shape)
+    ok = (
+        factor >= 1
+        and isinstance(table, np.ndarray)
+        and table.shape == want
+        and table.dtype == np.float64
+        and isinstance(nxt, np.ndarray)
+        and nxt.shape == want
+        and nxt.dtype == np.int32
+    )
+    if not ok:
+        raise PlanningError(
+            f"guide must be float64 distances and int32 next cells of shape {want} for a grid "
+            f"of shape {shape}, got {getattr(table, 'shape', type(table))} and factor {factor}"
+        )
+    flat = np.ascontiguousarray(table).reshape(-1)
+    return flat, np.ascontiguousarray(nxt).reshape(-1), np.array(want, np.int64), factor, True
 
 
 _HEAP_START = 4096

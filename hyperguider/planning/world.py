@@ -18,6 +18,7 @@ from ..mapping import (
     PositionWeights,
     Standability,
     VoxelMap,
+    affected_region,
     standable_cells,
     support_terrain,
     terrain_prior,
@@ -27,7 +28,12 @@ from ..mapping import (
 from ..pose import Pose
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlanner, snap_to_standable
+from .guide import CoarseGuide
 from .local_planner import LocalPlanner, LocalPlannerParams
+
+GUIDE_MIN_CELLS = 16_000_000
+"""Grids with at least this many cells (a ~20 m building at 5 cm) plan with the coarse guide
+of `planning.guide`; smaller ones keep the exact A*, whose cost there is a few ms."""
 
 
 class CombinedPositionWeights:
@@ -132,6 +138,8 @@ class PlanningWorld:
         self.voxels = VoxelMap(base.grid)
         self._standable = base.standable.copy()
         self._prior = (base.prior_keys, base.prior_values)
+        big = self._standable.size >= GUIDE_MIN_CELLS
+        self._guide = CoarseGuide(self._standable) if big else None
         mesh = scene.combined_mesh()
         self.mesh = mesh
         self.collision = CollisionWorld(mesh)
@@ -204,6 +212,8 @@ class PlanningWorld:
                 region=region,
                 out=self._standable,
             )
+            if self._guide is not None:
+                self._guide.invalidate(affected_region(region, self.spec, self.standability))
 
     def obstacle_containing(self, point: np.ndarray) -> int | None:
         """Session id of a synced obstacle box that contains `point`, if any."""
@@ -226,7 +236,7 @@ class PlanningWorld:
         return snap_to_standable(self._standable, self.spec, pose.xyz, what=what)
 
     def global_planner(self) -> GlobalPlanner:
-        return GlobalPlanner(self._standable, self.spec)
+        return GlobalPlanner(self._standable, self.spec, self._guide)
 
     def plan_global(
         self, start: Pose, goal: Pose, learned: PositionWeights | None = None, action_weights=None
