@@ -16,10 +16,13 @@ during it (sampled every 5 ms) and the process's high-water mark after it:
   weights     support terrain ids and the terrain prior (the cost arrays A* reads)
   session     the rest of Session(...) before the first plan: obstacle map, collision world
               (coal BVH), footholds' surface buckets, published standable copy
-  A*          one global plan start -> goal (median of 3, after a warm-up call)
+  A*          one global plan start -> goal (median of 3, after a warm-up call that also
+              computes the coarse guide's distance field for this goal)
   learn       Session.learn until converged (max 10 iterations)
 
-The robot's URDF load is scene-independent and reported once. Prints a markdown table.
+The robot's URDF load is scene-independent and reported once. Each cell gives wall seconds,
+CPU seconds of this process (steadier than wall time on a shared machine) and peak RSS.
+Prints a markdown table.
 """
 
 from __future__ import annotations
@@ -64,6 +67,7 @@ class _Stage:
         self.thread = threading.Thread(target=self._sample, daemon=True)
         self.thread.start()
         self.t0 = time.perf_counter()
+        self.c0 = time.process_time()
         return self
 
     def _sample(self) -> None:
@@ -72,10 +76,16 @@ class _Stage:
 
     def __exit__(self, *exc) -> None:
         dt = time.perf_counter() - self.t0
+        cpu = time.process_time() - self.c0
         self.done.set()
         self.thread.join()
         cur, hwm = _rss_mib()
-        self.rows[self.name] = {"s": dt, "peak_mib": max(self.peak, cur), "hwm_mib": hwm}
+        self.rows[self.name] = {
+            "s": dt,
+            "cpu_s": cpu,
+            "peak_mib": max(self.peak, cur),
+            "hwm_mib": hwm,
+        }
 
 
 def run_one(side: float, peer: bool, learn_iters: int) -> dict:
@@ -85,7 +95,7 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
         GridSpec,
         standable_cells,
         support_terrain,
-        terrain_prior,
+        terrain_prior_arrays,
         voxelize_meshes,
     )
     from hyperguider.mapping import standable as standable_mod
@@ -137,7 +147,7 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
     with _Stage(rows, "weights"):
         ids = support_terrain(grid.occupied, grid.terrain, spec, params, standable)
         costs = np.array([scene.terrains[n].cost for n in names], dtype=float)
-        prior = terrain_prior(standable, ids, costs).to_arrays()
+        prior = terrain_prior_arrays(standable, ids, costs)
     info["prior_weights"] = len(prior[0])
     del grid, standable, ids, prior
     with _Stage(rows, "session"):
@@ -152,13 +162,15 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
     state = session.snapshot().state
     start, goal = state.start, state.goal
     world.plan_global(start, goal)  # warm-up (kernel load)
-    times, plan = [], None
+    times, cpus, plan = [], [], None
     with _Stage(rows, "A*"):
         for _ in range(3):
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             plan = world.plan_global(start, goal)
             times.append(time.perf_counter() - t)
+            cpus.append(time.process_time() - c)
     rows["A*"]["s"] = statistics.median(times)
+    rows["A*"]["cpu_s"] = statistics.median(cpus)
     info["astar_expansions"] = int(plan.expansions)
     info["astar_cells"] = len(plan.cells)
     info["astar_length_m"] = float(np.linalg.norm(np.diff(plan.cells, axis=0), axis=1).sum() * vs)
@@ -220,7 +232,11 @@ def main() -> None:
         cells = []
         for s in stages:
             row = r["rows"].get(s)
-            cells.append("–" if row is None else f"{row['s']:.2f} s / {row['peak_mib']:.0f} MiB")
+            cells.append(
+                "–"
+                if row is None
+                else f"{row['s']:.2f} s ({row['cpu_s']:.2f} cpu) / {row['peak_mib']:.0f} MiB"
+            )
         print(
             f"| {r['side']:g} m | {r['triangles']:,} | {r['cells_M']:.0f} | "
             f"{r['standable_cells']:,} | " + " | ".join(cells) + f" | {r['peak_mib']:.0f} MiB |"

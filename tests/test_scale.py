@@ -173,3 +173,21 @@ def test_guided_search_finds_a_path_nearly_as_short_with_fewer_expansions():
     guide.invalidate((slice(20, 21), slice(30, 34), slice(1, 2)))
     with pytest.raises(NoPathError):
         grid_astar(grid, start, goal, guide=guide.for_goal(goal))
+
+
+def test_terrain_prior_arrays_equal_the_map_built_key_by_key():
+    from hyperguider.mapping import PositionWeights, terrain_prior_arrays
+
+    rng = np.random.default_rng(5)
+    standable = rng.random((9, 8, 7)) < 0.4
+    ids = rng.integers(0, 4, standable.shape).astype(np.uint8)
+    ids[rng.random(standable.shape) < 0.2] = 255
+    costs = np.array([0.0, 0.5, 0.0, 2.0])
+    ref = PositionWeights()
+    for cell in np.argwhere(standable):
+        t = ids[tuple(cell)]
+        if t != 255 and costs[t] > 0:
+            ref.add(tuple(cell), costs[t])
+    keys, values = terrain_prior_arrays(standable, ids, costs)
+    rk, rv = ref.to_arrays()
+    assert np.array_equal(keys, rk) and np.array_equal(values, rv)

@@ -24,3 +24,4 @@ from hyperguider.mapping.weights import PositionWeights as PositionWeights
 from hyperguider.mapping.weights import load_weights as load_weights
 from hyperguider.mapping.weights import save_weights as save_weights
 from hyperguider.mapping.weights import terrain_prior as terrain_prior
+from hyperguider.mapping.weights import terrain_prior_arrays as terrain_prior_arrays

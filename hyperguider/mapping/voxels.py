@@ -67,60 +67,41 @@ def _separated(p0: float, p1: float, p2: float, rad: float) -> bool:
 @numba.njit(cache=True)
 def _tri_box_overlap(tri: np.ndarray, cx: float, cy: float, cz: float, hs: float) -> bool:
     """Akenine-Möller SAT: does triangle `tri` (3, 3) meet the closed cube centred at c?"""
-    v = np.empty((3, 3))
-    for r in range(3):
-        v[r, 0] = tri[r, 0] - cx
-        v[r, 1] = tri[r, 1] - cy
-        v[r, 2] = tri[r, 2] - cz
+    # Scalars, not a (3, 3) scratch array: an allocation per voxel test was most of the
+    # kernel's time on large triangles (floor slabs, walls).
+    ax, ay, az = tri[0, 0] - cx, tri[0, 1] - cy, tri[0, 2] - cz
+    bx, by, bz = tri[1, 0] - cx, tri[1, 1] - cy, tri[1, 2] - cz
+    qx, qy, qz = tri[2, 0] - cx, tri[2, 1] - cy, tri[2, 2] - cz
     # The three box face normals (bounding-box test).
-    for a in range(3):
-        if _separated(v[0, a], v[1, a], v[2, a], hs):
-            return False
+    if _separated(ax, bx, qx, hs) or _separated(ay, by, qy, hs) or _separated(az, bz, qz, hs):
+        return False
     # The nine cross products of box axes and triangle edges.
     for e in range(3):
-        s = e
-        t = (e + 1) % 3
-        ex = v[t, 0] - v[s, 0]
-        ey = v[t, 1] - v[s, 1]
-        ez = v[t, 2] - v[s, 2]
+        if e == 0:
+            ex, ey, ez = bx - ax, by - ay, bz - az
+        elif e == 1:
+            ex, ey, ez = qx - bx, qy - by, qz - bz
+        else:
+            ex, ey, ez = ax - qx, ay - qy, az - qz
         # x cross edge = (0, -ez, ey)
         rad = hs * (abs(ez) + abs(ey))
-        if _separated(
-            -ez * v[0, 1] + ey * v[0, 2],
-            -ez * v[1, 1] + ey * v[1, 2],
-            -ez * v[2, 1] + ey * v[2, 2],
-            rad,
-        ):
+        if _separated(-ez * ay + ey * az, -ez * by + ey * bz, -ez * qy + ey * qz, rad):
             return False
         # y cross edge = (ez, 0, -ex)
         rad = hs * (abs(ez) + abs(ex))
-        if _separated(
-            ez * v[0, 0] - ex * v[0, 2],
-            ez * v[1, 0] - ex * v[1, 2],
-            ez * v[2, 0] - ex * v[2, 2],
-            rad,
-        ):
+        if _separated(ez * ax - ex * az, ez * bx - ex * bz, ez * qx - ex * qz, rad):
             return False
         # z cross edge = (-ey, ex, 0)
         rad = hs * (abs(ey) + abs(ex))
-        if _separated(
-            -ey * v[0, 0] + ex * v[0, 1],
-            -ey * v[1, 0] + ex * v[1, 1],
-            -ey * v[2, 0] + ex * v[2, 1],
-            rad,
-        ):
+        if _separated(-ey * ax + ex * ay, -ey * bx + ex * by, -ey * qx + ex * qy, rad):
             return False
     # The triangle's plane.
-    e0x = v[1, 0] - v[0, 0]
-    e0y = v[1, 1] - v[0, 1]
-    e0z = v[1, 2] - v[0, 2]
-    e1x = v[2, 0] - v[1, 0]
-    e1y = v[2, 1] - v[1, 1]
-    e1z = v[2, 2] - v[1, 2]
+    e0x, e0y, e0z = bx - ax, by - ay, bz - az
+    e1x, e1y, e1z = qx - bx, qy - by, qz - bz
     nx = e0y * e1z - e0z * e1y
     ny = e0z * e1x - e0x * e1z
     nz = e0x * e1y - e0y * e1x
-    d = nx * v[0, 0] + ny * v[0, 1] + nz * v[0, 2]
+    d = nx * ax + ny * ay + nz * az
     return abs(d) <= hs * (abs(nx) + abs(ny) + abs(nz))
 
 

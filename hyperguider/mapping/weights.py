@@ -269,6 +269,14 @@ def terrain_prior(
     Lets a scene say "prefer the floor to the gravel" before anything is learned; terrains of
     cost 0 and cells with no terrain (255) add nothing.
     """
+    return PositionWeights.from_arrays(*terrain_prior_arrays(standable, support_terrain_ids, costs))
+
+
+def terrain_prior_arrays(
+    standable: np.ndarray, support_terrain_ids: np.ndarray, costs: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """`terrain_prior` as (keys (N, 3) int32 sorted, values (N,)), what `to_arrays()` of it
+    gives, without building the map one key at a time (seconds on a 50 m building)."""
     costs = np.asarray(costs, dtype=np.float64)
     if costs.ndim != 1 or not np.all(np.isfinite(costs)) or np.any(costs < 0):
         raise SceneError(f"terrain costs must be a 1-D array of finite costs >= 0, got {costs}")
@@ -276,10 +284,14 @@ def terrain_prior(
         raise SceneError(
             f"standable {standable.shape} and terrain ids {support_terrain_ids.shape} differ"
         )
-    cells = np.argwhere(standable & (support_terrain_ids != NO_TERRAIN))
-    ids = support_terrain_ids[tuple(cells.T)].astype(np.int64)
-    if len(ids) and ids.max() >= len(costs):
-        raise SceneError(f"terrain id {ids.max()} has no cost (costs has {len(costs)} entries)")
-    w = costs[ids]
-    keep = w > 0
-    return PositionWeights.from_arrays(cells[keep], w[keep])
+    ids = np.asarray(support_terrain_ids, dtype=np.uint8)
+    used = np.flatnonzero(np.bincount(ids[standable], minlength=256))
+    used = used[used != NO_TERRAIN]
+    if len(used) and used.max() >= len(costs):
+        raise SceneError(f"terrain id {used.max()} has no cost (costs has {len(costs)} entries)")
+    lut = np.zeros(256, dtype=np.float64)
+    lut[: min(len(costs), NO_TERRAIN)] = costs[:NO_TERRAIN]
+    # A bool lookup (one byte a cell), not the float costs (eight).
+    cells = np.argwhere(standable & (lut > 0)[ids])
+    values = lut[ids[tuple(cells.T)]]
+    return cells.astype(np.int32).reshape(-1, 3), values

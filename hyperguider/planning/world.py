@@ -21,7 +21,7 @@ from ..mapping import (
     affected_region,
     standable_cells,
     support_terrain,
-    terrain_prior,
+    terrain_prior_arrays,
     union_region,
     voxelize_meshes,
 )
@@ -112,7 +112,7 @@ def _base_maps(scene, robot, voxel_size: float) -> _BaseMaps:
     standable = standable_cells(grid.occupied, spec, params)
     costs = np.array([scene.terrains[n].cost for n in names], dtype=float)
     ids = support_terrain(grid.occupied, grid.terrain, spec, params, standable)
-    pk, pv = terrain_prior(standable, ids, costs).to_arrays()
+    pk, pv = terrain_prior_arrays(standable, ids, costs)
     for arr in (standable, pk, pv, grid.occupied):
         arr.setflags(write=False)
     base = _BaseMaps(spec, grid, standable, pk, pv, params, scene, robot)

@@ -71,7 +71,9 @@ class CollisionWorld:
             if len(f) and (f.min() < 0 or f.max() >= len(v)):
                 raise RobotError("scene faces index vertices that do not exist")
             if len(f):
-                bvh = coal.BVHModelOBBRSS()
+                # OBB, not OBBRSS: only collision queries run on it (no distances), and it
+                # builds in half the time (~4 s against ~8 s for a 1M-triangle building).
+                bvh = coal.BVHModelOBB()
                 bvh.beginModel(len(f), len(v))
                 bvh.addVertices(v)
                 bvh.addTriangles(f)
