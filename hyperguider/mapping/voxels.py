@@ -57,14 +57,14 @@ class VoxelGrid:
             )
 
 
-@numba.njit(cache=True, inline="always")
+@numba.njit(cache=True, nogil=True, inline="always")
 def _separated(p0: float, p1: float, p2: float, rad: float) -> bool:
     lo = min(p0, min(p1, p2))
     hi = max(p0, max(p1, p2))
     return lo > rad or hi < -rad
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _tri_box_overlap(tri: np.ndarray, cx: float, cy: float, cz: float, hs: float) -> bool:
     """Akenine-Möller SAT: does triangle `tri` (3, 3) meet the closed cube centred at c?"""
     # Scalars, not a (3, 3) scratch array: an allocation per voxel test was most of the
@@ -105,7 +105,7 @@ def _tri_box_overlap(tri: np.ndarray, cx: float, cy: float, cz: float, hs: float
     return abs(d) <= hs * (abs(nx) + abs(ny) + abs(nz))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _voxelize_kernel(tris: np.ndarray, out: np.ndarray, hs: float) -> None:
     """Mark in `out` every voxel (unit cubes [i, i+1]^3) that a triangle of `tris` meets.
 
@@ -116,7 +116,7 @@ def _voxelize_kernel(tris: np.ndarray, out: np.ndarray, hs: float) -> None:
     _voxelize_labelled(tris, out, np.zeros((1, 1, 1), np.uint8), 0, False, hs)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _voxelize_labelled(
     tris: np.ndarray, out: np.ndarray, label: np.ndarray, tid: int, labelled: bool, hs: float
 ) -> None:

@@ -21,6 +21,7 @@ once. `traversable` must not be written while a call on it runs.
 
 from __future__ import annotations
 
+import mmap
 import threading
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -108,6 +109,18 @@ def grid_astar(
 
     g_table, g_next, g_dims, g_fac, use_guide = _guide_arrays(guide, shape)
     bufs = _buffers(n_cells)
+    try:
+        return _run(bufs, trav, dims, shape, s, t, strides, offsets, pos_hash, pos_values,
+                    has_pos_w, position_in_cost, act_hash, act_table, has_act_w, limit, flag,
+                    g_table, g_next, g_dims, g_fac, use_guide)  # fmt: skip
+    finally:
+        bufs.release()
+
+
+def _run(bufs, trav, dims, shape, s, t, strides, offsets, pos_hash, pos_values, has_pos_w,
+         position_in_cost, act_hash, act_table, has_act_w, limit, flag, g_table, g_next,
+         g_dims, g_fac, use_guide) -> GridPath:  # fmt: skip
+    """The kernel call and its result, on this thread's buffers."""
     start_flat = int(np.asarray(s) @ strides)
     goal_flat = int(np.asarray(t) @ strides)
     status, end, expansions, bufs.heap = _k.astar_search(
@@ -156,17 +169,43 @@ def grid_astar(
     )
 
 
+_SPARSE_BYTES = 1 << 26
+"""Buffers at least this large (64 MiB: a grid of ~8M cells) live in anonymous mappings whose
+pages are handed back after every search (`_Buffers.release`)."""
+
+
+def _sparse_zeros(n: int, dtype) -> tuple[np.ndarray, mmap.mmap | None]:
+    """A zeroed array and, when it is large, the anonymous mapping under it, in 4 KiB pages
+    (numpy asks for huge pages on large arrays) that `release` can hand back."""
+    size = max(int(n) * np.dtype(dtype).itemsize, 1)
+    if size < _SPARSE_BYTES:
+        return np.zeros(n, dtype=dtype), None
+    buf = mmap.mmap(-1, size)
+    if hasattr(mmap, "MADV_NOHUGEPAGE"):
+        buf.madvise(mmap.MADV_NOHUGEPAGE)
+    return np.frombuffer(buf, dtype=dtype, count=n), buf
+
+
 class _Buffers:
     """One thread's reusable search state (see `_astar_kernel`): per-cell g, parent and a
     packed visit stamp / heap slot (20 bytes a cell), plus the open heap. A search writes only
     the cells it reaches; the generation number `gen` makes all earlier writes read as unseen."""
 
     def __init__(self, n_cells: int) -> None:
-        self.g = np.empty(n_cells, dtype=np.float64)
-        self.parent = np.empty(n_cells, dtype=np.int32)
-        self.state = np.zeros(n_cells, dtype=np.int64)
+        self.g, g_map = _sparse_zeros(n_cells, np.float64)
+        self.parent, p_map = _sparse_zeros(n_cells, np.int32)
+        self.state, s_map = _sparse_zeros(n_cells, np.int64)
+        self._maps = [m for m in (g_map, p_map, s_map) if m is not None]
         self.gen = 0
         self.heap = np.empty(3 * _HEAP_START, dtype=np.float64)
+
+    def release(self) -> None:
+        """Hand the touched pages of large buffers back to the system (they read as zeros
+        afterwards, which the generation stamp takes as unseen). Searches from many places on
+        a 50 m building otherwise leave all 2.6 GiB of a thread's buffers resident."""
+        if hasattr(mmap, "MADV_DONTNEED"):
+            for m in self._maps:
+                m.madvise(mmap.MADV_DONTNEED)
 
 
 def _guide_arrays(

@@ -132,6 +132,10 @@ class PlanningWorld:
         self.scene = scene
         self.robot = robot
         self.voxel_size = float(voxel_size or scene.voxel_size)
+        # The collision BVH and the footholds' buckets need only the mesh: build them on a
+        # second thread while this one voxelizes (the map kernels release the GIL), which
+        # hides most of the BVH's seconds on a large building.
+        geometry = _Background(lambda: _geometry(scene, CollisionWorld))
         base = _base_maps(scene, robot, self.voxel_size)
         self.spec: GridSpec = base.spec
         self.standability = base.params
@@ -140,10 +144,7 @@ class PlanningWorld:
         self._prior = (base.prior_keys, base.prior_values)
         big = self._standable.size >= GUIDE_MIN_CELLS
         self._guide = CoarseGuide(self._standable) if big else None
-        mesh = scene.combined_mesh()
-        self.mesh = mesh
-        self.collision = CollisionWorld(mesh)
-        self.surface = SurfaceQuery(mesh)
+        self.mesh, self.collision, self.surface = geometry.result()
         # session obstacle id -> (voxel map id, box)
         self._obstacles: dict[int, tuple[int, BoxObstacle]] = {}
         self.version = 0
@@ -255,6 +256,33 @@ class PlanningWorld:
         return LocalPlanner(
             self.robot, self.robot.workspace(), self.collision, self.surface, self.spec, params
         )
+
+
+def _geometry(scene, collision_world):
+    mesh = scene.combined_mesh()
+    return mesh, collision_world(mesh), SurfaceQuery(mesh)
+
+
+class _Background:
+    """Run `fn` on a thread now; `result()` waits and returns it or raises what it raised."""
+
+    def __init__(self, fn) -> None:
+        self._out: list = []
+        self._thread = threading.Thread(target=self._run, args=(fn,), daemon=True)
+        self._thread.start()
+
+    def _run(self, fn) -> None:
+        try:
+            self._out.append((True, fn()))
+        except BaseException as exc:  # re-raised on the caller's thread
+            self._out.append((False, exc))
+
+    def result(self):
+        self._thread.join()
+        ok, value = self._out[0]
+        if not ok:
+            raise value
+        return value
 
 
 _WARM = False
