@@ -13,7 +13,8 @@ during it (sampled every 5 ms) and the process's high-water mark after it:
   voxelize    voxelize_meshes onto the planning grid
   standable   standable_cells (the numba column kernel); with --peer also the numpy rules
               (`_block_numpy`, the code path before issue 13) on the same occupancy
-  weights     support terrain ids and the terrain prior (the cost arrays A* reads)
+  weights     the terrain prior (support_prior: the cost arrays A* reads); with --peer also
+              the dense path before issue 13 (support_terrain + terrain_prior's map)
   session     the rest of Session(...) before the first plan: obstacle map, collision world
               (coal BVH), footholds' surface buckets, published standable copy
   A*          one global plan start -> goal (median of 3, after a warm-up call that also
@@ -94,8 +95,9 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
     from hyperguider.mapping import (
         GridSpec,
         standable_cells,
+        support_prior,
         support_terrain,
-        terrain_prior_arrays,
+        terrain_prior,
         voxelize_meshes,
     )
     from hyperguider.mapping import standable as standable_mod
@@ -144,12 +146,19 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
             old = standable_mod._block_numpy(grid.occupied, spec, params)
         info["peer_equal"] = bool(np.array_equal(old, standable))
         del old
+    costs = np.array([scene.terrains[n].cost for n in names], dtype=float)
     with _Stage(rows, "weights"):
-        ids = support_terrain(grid.occupied, grid.terrain, spec, params, standable)
-        costs = np.array([scene.terrains[n].cost for n in names], dtype=float)
-        prior = terrain_prior_arrays(standable, ids, costs)
+        prior = support_prior(grid.occupied, grid.terrain, standable, costs)
     info["prior_weights"] = len(prior[0])
-    del grid, standable, ids, prior
+    if peer:
+        with _Stage(rows, "weights (dense peer)"):
+            ids = support_terrain(grid.occupied, grid.terrain, spec, params, standable)
+            old_prior = terrain_prior(standable, ids, costs).to_arrays()
+        info["peer_equal"] = info["peer_equal"] and all(
+            np.array_equal(a, b) for a, b in zip(prior, old_prior, strict=True)
+        )
+        del ids, old_prior
+    del grid, standable, prior
     with _Stage(rows, "session"):
         # Builds its own maps again through the same functions (not cached: a new spec
         # object), so this stage is the whole Session setup; the rows above split it.
@@ -221,8 +230,8 @@ def main() -> None:
         info["load"] = f"{load_before} -> {_load()}"
         results.append(info)
         print(json.dumps(info), file=sys.stderr)
-    stages = ["import", "voxelize", "standable", "standable (numpy peer)", "weights", "session",
-              "A*", "learn"]  # fmt: skip
+    stages = ["import", "voxelize", "standable", "standable (numpy peer)", "weights",
+              "weights (dense peer)", "session", "A*", "learn"]  # fmt: skip
     print()
     print(
         "| side | triangles | grid (M cells) | standable | " + " | ".join(stages) + " | peak RSS |"

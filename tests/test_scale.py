@@ -191,3 +191,21 @@ def test_terrain_prior_arrays_equal_the_map_built_key_by_key():
     keys, values = terrain_prior_arrays(standable, ids, costs)
     rk, rv = ref.to_arrays()
     assert np.array_equal(keys, rk) and np.array_equal(values, rv)
+
+
+def test_support_prior_equals_the_dense_support_terrain_path():
+    from hyperguider.mapping import support_prior, terrain_prior_arrays
+
+    rng = np.random.default_rng(6)
+    spec = GridSpec((0.0, 0.0, 0.0), 0.05, (10, 11, 30))
+    occ = rng.random(spec.shape) < 0.1
+    ids = rng.integers(0, 4, spec.shape).astype(np.uint8)
+    params = Standability(0.05, 0.3, 0.05, 0.0, None)
+    standable = standable_cells(occ, spec, params)
+    costs = np.array([0.0, 0.5, 0.0, 2.0])
+    want = terrain_prior_arrays(
+        standable, support_terrain(occ, ids, spec, params, standable), costs
+    )
+    got = support_prior(occ, ids, standable, costs)
+    assert len(want[0]) > 0
+    assert np.array_equal(got[0], want[0]) and np.array_equal(got[1], want[1])

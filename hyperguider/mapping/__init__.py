@@ -11,6 +11,7 @@ from hyperguider.mapping.obstacles import union_region as union_region
 from hyperguider.mapping.standable import Standability as Standability
 from hyperguider.mapping.standable import affected_region as affected_region
 from hyperguider.mapping.standable import standable_cells as standable_cells
+from hyperguider.mapping.standable import support_prior as support_prior
 from hyperguider.mapping.standable import support_terrain as support_terrain
 from hyperguider.mapping.voxels import NO_TERRAIN as NO_TERRAIN
 from hyperguider.mapping.voxels import Region as Region

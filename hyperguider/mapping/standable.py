@@ -313,3 +313,51 @@ def _support_kernel(occ, ids, standable, out):
                 if occ[i, j, k]:
                     t = ids[i, j, k]
                 out[i, j, k] = t if standable[i, j, k] else np.uint8(NO_TERRAIN)
+
+
+def support_prior(
+    occupied: np.ndarray,
+    terrain_ids: np.ndarray,
+    standable: np.ndarray,
+    costs: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """`terrain_prior_arrays(standable, support_terrain(...), costs)` in one pass over the
+    columns, without the dense support-terrain array: (keys (N, 3) int32 in C order, values).
+
+    Terrain ids without a cost, or of 255, add nothing (a scene's terrain ids always have one)."""
+    shape = occupied.shape
+    if terrain_ids.shape != shape or standable.shape != shape:
+        raise PlanningError(f"occupied, terrain ids and standable must share shape {shape}")
+    costs = np.asarray(costs, dtype=np.float64)
+    lut = np.zeros(256, dtype=np.float64)
+    lut[: min(len(costs), NO_TERRAIN)] = costs[:NO_TERRAIN]
+    args = (
+        np.ascontiguousarray(occupied), np.ascontiguousarray(terrain_ids, dtype=np.uint8),
+        np.ascontiguousarray(standable), lut,
+    )  # fmt: skip
+    n = _prior_kernel(*args, np.empty((0, 3), np.int32), np.empty(0))
+    keys, values = np.empty((n, 3), np.int32), np.empty(n)
+    _prior_kernel(*args, keys, values)
+    return keys, values
+
+
+@nb.njit(cache=True, nogil=True)
+def _prior_kernel(occ, ids, standable, lut, keys, values):
+    """Count (keys empty) or write the standable cells whose support has a cost > 0."""
+    nx, ny, nz = occ.shape
+    fill = keys.shape[0] > 0
+    n = 0
+    for i in range(nx):
+        for j in range(ny):
+            c = 0.0
+            for k in range(nz):
+                if occ[i, j, k]:
+                    c = lut[ids[i, j, k]]
+                elif c > 0.0 and standable[i, j, k]:
+                    if fill:
+                        keys[n, 0] = i
+                        keys[n, 1] = j
+                        keys[n, 2] = k
+                        values[n] = c
+                    n += 1
+    return n

@@ -20,8 +20,7 @@ from ..mapping import (
     VoxelMap,
     affected_region,
     standable_cells,
-    support_terrain,
-    terrain_prior_arrays,
+    support_prior,
     union_region,
     voxelize_meshes,
 )
@@ -111,8 +110,7 @@ def _base_maps(scene, robot, voxel_size: float) -> _BaseMaps:
     )
     standable = standable_cells(grid.occupied, spec, params)
     costs = np.array([scene.terrains[n].cost for n in names], dtype=float)
-    ids = support_terrain(grid.occupied, grid.terrain, spec, params, standable)
-    pk, pv = terrain_prior_arrays(standable, ids, costs)
+    pk, pv = support_prior(grid.occupied, grid.terrain, standable, costs)
     for arr in (standable, pk, pv, grid.occupied):
         arr.setflags(write=False)
     base = _BaseMaps(spec, grid, standable, pk, pv, params, scene, robot)
