@@ -18,7 +18,8 @@ during it (sampled every 5 ms) and the process's high-water mark after it:
   session     the rest of Session(...) before the first plan: obstacle map, collision world
               (coal BVH), footholds' surface buckets, published standable copy
   A*          one global plan start -> goal (median of 3, after a warm-up call that also
-              computes the coarse guide's distance field for this goal)
+              computes the coarse guide's distance field for this goal); with --peer also
+              one exact search without the guide (the code path before issue 13)
   learn       Session.learn until converged (max 10 iterations)
 
 The robot's URDF load is scene-independent and reported once. Each cell gives wall seconds,
@@ -42,6 +43,9 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+_NUMPY_PEER_CELLS = 50_000_000
+"""Larger grids skip the numpy standable peer: its temporaries need ~10 GiB at 50 m."""
 
 
 def _rss_mib() -> tuple[float, float]:
@@ -94,6 +98,7 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
     from hyperguider import LocalPlannerParams, Session, load_robot
     from hyperguider.mapping import (
         GridSpec,
+        PositionWeights,
         standable_cells,
         support_prior,
         support_terrain,
@@ -141,7 +146,7 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
     with _Stage(rows, "standable"):
         standable = standable_cells(grid.occupied, spec, params)
     info["standable_cells"] = int(standable.sum())
-    if peer:
+    if peer and spec.shape[0] * spec.shape[1] * spec.shape[2] <= _NUMPY_PEER_CELLS:
         with _Stage(rows, "standable (numpy peer)"):
             old = standable_mod._block_numpy(grid.occupied, spec, params)
         info["peer_equal"] = bool(np.array_equal(old, standable))
@@ -154,7 +159,7 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
         with _Stage(rows, "weights (dense peer)"):
             ids = support_terrain(grid.occupied, grid.terrain, spec, params, standable)
             old_prior = terrain_prior(standable, ids, costs).to_arrays()
-        info["peer_equal"] = info["peer_equal"] and all(
+        info["peer_equal"] = info.get("peer_equal", True) and all(
             np.array_equal(a, b) for a, b in zip(prior, old_prior, strict=True)
         )
         del ids, old_prior
@@ -183,6 +188,19 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
     info["astar_expansions"] = int(plan.expansions)
     info["astar_cells"] = len(plan.cells)
     info["astar_length_m"] = float(np.linalg.norm(np.diff(plan.cells, axis=0), axis=1).sum() * vs)
+    if peer:
+        # The exact search (no coarse guide), what every grid used before issue 13.
+        from hyperguider.planning.global_planner import GlobalPlanner
+
+        exact = GlobalPlanner(world.standable, world.spec)
+        weights = world.weights_for_search(PositionWeights())
+        cells = (world.snap(start, "start"), [world.snap(goal, "goal")])
+        with _Stage(rows, "A* (exact peer)"):
+            ref = exact.plan(cells[0], cells[1], position_weights=weights)
+        info["exact_expansions"] = int(ref.expansions)
+        info["exact_length_m"] = float(
+            np.linalg.norm(np.diff(ref.cells, axis=0), axis=1).sum() * vs
+        )
     if learn_iters:
         with _Stage(rows, "learn"):
             result = session.learn(learn_iters)
@@ -231,7 +249,7 @@ def main() -> None:
         results.append(info)
         print(json.dumps(info), file=sys.stderr)
     stages = ["import", "voxelize", "standable", "standable (numpy peer)", "weights",
-              "weights (dense peer)", "session", "A*", "learn"]  # fmt: skip
+              "weights (dense peer)", "session", "A*", "A* (exact peer)", "learn"]  # fmt: skip
     print()
     print(
         "| side | triangles | grid (M cells) | standable | " + " | ".join(stages) + " | peak RSS |"
@@ -256,7 +274,9 @@ def main() -> None:
         print(
             f"- {r['side']:g} m: load {r['load']}; robot load {r['robot_load_s']:.2f} s; "
             f"generate {r['generate_s']:.2f} s; A* {r['astar_expansions']:,} expansions, "
-            f"{r['astar_length_m']:.1f} m; learn {ln}; peer equal {r.get('peer_equal')}"
+            f"{r['astar_length_m']:.1f} m (exact: {r.get('exact_expansions', '–')} expansions, "
+            f"{r.get('exact_length_m', float('nan')):.1f} m); learn {ln}; "
+            f"peer equal {r.get('peer_equal')}"
         )
 
 
