@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 _NUMPY_PEER_CELLS = 50_000_000
-"""Larger grids skip the numpy standable peer: its temporaries need ~10 GiB at 50 m."""
+"""Larger grids skip the numpy standable peer: its temporaries need ~6 GiB more at 50 m."""
 
 
 def _rss_mib() -> tuple[float, float]:

@@ -160,7 +160,7 @@ def _block(occ: np.ndarray, spec: GridSpec, params: Standability) -> np.ndarray:
 
     The numba column kernel; `_block_numpy` is the same rules as whole-array numpy operations
     (the reference the tests and benchmarks/bench_scale.py compare it with): it needs a dense
-    dilation and int/float temporaries of 4-8 bytes a cell, ~10 GiB on a 50 m building."""
+    dilation and int/float temporaries of 4-8 bytes a cell (+1.5 GiB at 25 m)."""
     h = spec.voxel_size
     _, above_n, _ = _reach(spec, params)
     fp = _footprint(spec, params)[:, :, 0]
