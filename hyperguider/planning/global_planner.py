@@ -84,9 +84,11 @@ def snap_notice(spec: GridSpec, position, cell, what: str) -> str | None:
 class GlobalPlanner:
     """A* through an ordered list of waypoint cells on one standable array."""
 
-    def __init__(self, standable: np.ndarray, spec: GridSpec) -> None:
+    def __init__(self, standable: np.ndarray, spec: GridSpec, guide=None) -> None:
         self.standable = standable
         self.spec = spec
+        self.guide = guide
+        """A `planning.guide.CoarseGuide` over `standable` (large grids), or None."""
 
     def plan(
         self,
@@ -117,6 +119,7 @@ class GlobalPlanner:
                     max_expansions=max_expansions,
                     cancel=cancel,
                     position_in_cost=position_in_cost,
+                    guide=None if self.guide is None else self.guide.for_goal(target),
                 )
             except NoPathError as exc:
                 last = len(targets) - 1

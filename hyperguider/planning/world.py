@@ -18,16 +18,21 @@ from ..mapping import (
     PositionWeights,
     Standability,
     VoxelMap,
+    affected_region,
     standable_cells,
-    support_terrain,
-    terrain_prior,
+    support_prior,
     union_region,
     voxelize_meshes,
 )
 from ..pose import Pose
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlanner, snap_to_standable
+from .guide import CoarseGuide
 from .local_planner import LocalPlanner, LocalPlannerParams
+
+GUIDE_MIN_CELLS = 16_000_000
+"""Grids with at least this many cells (a ~20 m building at 5 cm) plan with the coarse guide
+of `planning.guide`; smaller ones keep the exact A*, whose cost there is a few ms."""
 
 
 class CombinedPositionWeights:
@@ -105,8 +110,7 @@ def _base_maps(scene, robot, voxel_size: float) -> _BaseMaps:
     )
     standable = standable_cells(grid.occupied, spec, params)
     costs = np.array([scene.terrains[n].cost for n in names], dtype=float)
-    ids = support_terrain(grid.occupied, grid.terrain, spec, params, standable)
-    pk, pv = terrain_prior(standable, ids, costs).to_arrays()
+    pk, pv = support_prior(grid.occupied, grid.terrain, standable, costs)
     for arr in (standable, pk, pv, grid.occupied):
         arr.setflags(write=False)
     base = _BaseMaps(spec, grid, standable, pk, pv, params, scene, robot)
@@ -126,16 +130,19 @@ class PlanningWorld:
         self.scene = scene
         self.robot = robot
         self.voxel_size = float(voxel_size or scene.voxel_size)
+        # The collision BVH and the footholds' buckets need only the mesh: build them on a
+        # second thread while this one voxelizes (the map kernels release the GIL), which
+        # hides most of the BVH's seconds on a large building.
+        geometry = _Background(lambda: _geometry(scene, CollisionWorld))
         base = _base_maps(scene, robot, self.voxel_size)
         self.spec: GridSpec = base.spec
         self.standability = base.params
         self.voxels = VoxelMap(base.grid)
         self._standable = base.standable.copy()
         self._prior = (base.prior_keys, base.prior_values)
-        mesh = scene.combined_mesh()
-        self.mesh = mesh
-        self.collision = CollisionWorld(mesh)
-        self.surface = SurfaceQuery(mesh)
+        big = self._standable.size >= GUIDE_MIN_CELLS
+        self._guide = CoarseGuide(self._standable) if big else None
+        self.mesh, self.collision, self.surface = geometry.result()
         # session obstacle id -> (voxel map id, box)
         self._obstacles: dict[int, tuple[int, BoxObstacle]] = {}
         self.version = 0
@@ -204,6 +211,8 @@ class PlanningWorld:
                 region=region,
                 out=self._standable,
             )
+            if self._guide is not None:
+                self._guide.invalidate(affected_region(region, self.spec, self.standability))
 
     def obstacle_containing(self, point: np.ndarray) -> int | None:
         """Session id of a synced obstacle box that contains `point`, if any."""
@@ -226,7 +235,7 @@ class PlanningWorld:
         return snap_to_standable(self._standable, self.spec, pose.xyz, what=what)
 
     def global_planner(self) -> GlobalPlanner:
-        return GlobalPlanner(self._standable, self.spec)
+        return GlobalPlanner(self._standable, self.spec, self._guide)
 
     def plan_global(
         self, start: Pose, goal: Pose, learned: PositionWeights | None = None, action_weights=None
@@ -245,6 +254,33 @@ class PlanningWorld:
         return LocalPlanner(
             self.robot, self.robot.workspace(), self.collision, self.surface, self.spec, params
         )
+
+
+def _geometry(scene, collision_world):
+    mesh = scene.combined_mesh()
+    return mesh, collision_world(mesh), SurfaceQuery(mesh)
+
+
+class _Background:
+    """Run `fn` on a thread now; `result()` waits and returns it or raises what it raised."""
+
+    def __init__(self, fn) -> None:
+        self._out: list = []
+        self._thread = threading.Thread(target=self._run, args=(fn,), daemon=True)
+        self._thread.start()
+
+    def _run(self, fn) -> None:
+        try:
+            self._out.append((True, fn()))
+        except BaseException as exc:  # re-raised on the caller's thread
+            self._out.append((False, exc))
+
+    def result(self):
+        self._thread.join()
+        ok, value = self._out[0]
+        if not ok:
+            raise value
+        return value
 
 
 _WARM = False
