@@ -58,6 +58,39 @@ def _cmd_scenes(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_scene_info(args: argparse.Namespace) -> int:
+    from .robot import load_robot
+    from .scene import load_scene
+    from .scene_info import scene_report
+
+    path = Path(args.file)
+    bare = path.suffix.lower() != ".toml" and path.is_file()
+    if bare:  # a mesh or point-cloud file alone: its geometry, before writing a scene for it
+        from .scene import file_scene
+
+        scene = file_scene(path, {"up_axis": args.up_axis, "scale": _scale_value(args.scale)})
+    elif args.up_axis != "z" or args.scale != "1":
+        raise HyperGuiderError("--up-axis and --scale are for a bare mesh or scan file")
+    else:
+        scene = load_scene(args.file)
+    robot = None if args.no_maps or bare else load_robot(args.robot or scene.robot)
+    print(scene_report(scene, robot, args.voxel_size).text())
+    return 0
+
+
+def _scale_value(text: str):
+    """--scale: a unit name or a number (the scene file's `scale`)."""
+    try:
+        return float(text)
+    except ValueError:
+        return text
+
+
+def _print_warnings(lines: list[str]) -> None:
+    for line in lines:
+        print(f"warning: {line}", file=sys.stderr, flush=True)
+
+
 def _cmd_robots(args: argparse.Namespace) -> int:
     from .robot import list_robots
 
@@ -83,6 +116,15 @@ def _cmd_plan(args: argparse.Namespace) -> int:
 
     t0 = time.perf_counter()
     with Session(args.scene, args.robot, voxel_size=args.voxel_size, autoplan=False) as session:
+        from .scene_info import load_warnings
+        from .session import OperatorNotice
+
+        _print_warnings(load_warnings(session.world))
+        def note(ev) -> None:
+            if isinstance(ev, OperatorNotice):
+                print(f"note: {ev.message}", flush=True)
+
+        session.subscribe(note)
         for center, size, yaw in args.obstacle or []:
             session.add_obstacle(center, size, yaw)
         setup = time.perf_counter() - t0
@@ -349,6 +391,32 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("scenes", help="list the built-in scenes")
     p.set_defaults(func=_cmd_scenes)
+    p = sub.add_parser(
+        "scene-info",
+        help="what a scene holds: bounds, imports, units, up axis, where the robot can stand",
+    )
+    p.add_argument(
+        "file",
+        metavar="FILE",
+        help="a scene file (.toml), a built-in's name, or a bare mesh or point-cloud file",
+    )
+    p.add_argument(
+        "--up-axis",
+        default="z",
+        choices=("z", "y", "x", "-z", "-y", "-x"),
+        help="bare file: its up axis (default z; write --up-axis=-y for a minus sign)",
+    )
+    p.add_argument(
+        "--scale", default="1", help="bare file: a unit name (in, ft, cm, mm, m) or a factor"
+    )
+    p.add_argument("--robot", default=None, help="robot name or URDF path (default: the scene's)")
+    p.add_argument(
+        "--voxel-size", type=_voxel_size, default=None, help="0.005..1 m (default: the scene's)"
+    )
+    p.add_argument(
+        "--no-maps", action="store_true", help="geometry only: skip the robot and standable maps"
+    )
+    p.set_defaults(func=_cmd_scene_info)
     p = sub.add_parser("robots", help="list the supported robots")
     p.set_defaults(func=_cmd_robots)
 
@@ -424,7 +492,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--export-dir", default="hyperguider-exports", help="screenshots, saves")
     p.add_argument("--open", action="store_true", help="open a browser on the URL")
     p.add_argument("--xr-port", type=int, default=None, help="XR client port (default port+1)")
-    p.add_argument("--token", default=None, help="XR access token (default: random off-loopback)")
+    p.add_argument("--token", default=None, help="app + XR access token (random off-loopback)")
     p.add_argument("--tls-cert", default=None, metavar="PEM", help="serve XR over HTTPS/WSS")
     p.add_argument("--tls-key", default=None, metavar="PEM", help="the --tls-cert's key")
     p.set_defaults(func=_cmd_serve)

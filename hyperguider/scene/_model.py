@@ -65,6 +65,9 @@ class SceneMesh:
     fill: bool
     """True for closed solids whose inside is occupied too (voxelize filled), False for
     surfaces or open meshes (voxelize the surface only)."""
+    info: dict = field(default_factory=dict)
+    """What the import of a file did, for scene-info: file, parts kept and left out, points
+    read and dropped, the file's declared unit and up axis. Empty for primitives."""
 
 
 @dataclass(frozen=True)
@@ -104,6 +107,9 @@ class Scene:
     """The scripted operator's virtual obstacles for guided experiments (`[[operator_box]]`)."""
     cut_above: float | None = None
     """Views cut away geometry above this height (m), so a path indoors shows; None: no cut."""
+    warnings: list[str] = field(default_factory=list)
+    """What looked wrong at load (upside down, start or goal over no geometry): `plan`,
+    `serve` and `scene-info` print these; the scene is usable anyway."""
 
     def bounds(self) -> np.ndarray:
         """Axis-aligned bounds of all geometry, [[xmin, ymin, zmin], [xmax, ymax, zmax]]."""

@@ -7,18 +7,19 @@ which decides after each iteration whether they are committed."""
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import InvalidPoseError
+from ..errors import HyperGuiderError, InvalidPoseError, PlanningCancelled
 from ..mapping import ActionWeights, PositionWeights
-from ..planning.global_planner import GlobalPlan
+from ..planning.global_planner import GlobalPlan, snap_notice
 from ..planning.learning import IterationStats, LearningResult, learn
 from ..planning.local_planner import LocalPlanner, LocalPlannerParams, LocalResult
 from ..planning.world import PlanningWorld
-from .events import Event, GlobalPathReady, LocalProgress
+from .events import Event, GlobalPathReady, LocalProgress, OperatorNotice, PreviewReady
 from .jobs import Job, JobKind, Progress
 from .state import EditState
 
@@ -42,6 +43,8 @@ class Speculation:
     stats: IterationStats
     local: LocalResult
 
+
+log = logging.getLogger(__name__)
 
 IterationHook = Callable[[IterationStats, LocalResult, PositionWeights, ActionWeights], None]
 """Called after each completed iteration with the weights as learned so far; it may raise
@@ -71,6 +74,31 @@ class Pipeline:
         self._emit = emit
         self._progress = progress
         self._local: LocalPlanner | None = None
+        self._noticed: tuple[int, tuple[str, ...]] | None = None
+
+    def snap_all(
+        self, state: EditState, *, notify: bool = True
+    ) -> tuple[tuple[int, int, int], list]:
+        """Start cell and target cells (waypoints, then the goal); a pose moved to a nearby
+        standable cell is said once per edit state as an OperatorNotice, with the distance
+        (not for a drag's preview, `notify` False: only a committed pose is worth a notice)."""
+        world = self.world
+        named = [("start", state.start)]
+        named += [(f"waypoint {wid}", p) for wid, p in state.waypoints]
+        named.append(("goal", state.goal))
+        cells = [world.snap(pose, what) for what, pose in named]
+        if not notify:
+            return cells[0], cells[1:]
+        notes = [
+            snap_notice(world.spec, pose.xyz, c, w)
+            for (w, pose), c in zip(named, cells, strict=True)
+        ]
+        said = (state.version, tuple(n for n in notes if n))
+        if said[1] and said != self._noticed:
+            for note in said[1]:
+                self._emit(OperatorNotice(state.version, note))
+        self._noticed = said
+        return cells[0], cells[1:]
 
     def sync(self, state: EditState) -> None:
         """Make the world's maps hold the state's obstacles; refuse poses inside a box."""
@@ -84,18 +112,48 @@ class Pipeline:
                 )
 
     def plan_global(
-        self, state: EditState, pos: PositionWeights, act: ActionWeights, job: Job
+        self,
+        state: EditState,
+        pos: PositionWeights,
+        act: ActionWeights,
+        job: Job,
+        *,
+        notify: bool = True,
     ) -> GlobalPlan:
         """The global path alone, through every waypoint, with the terrain prior and weights."""
         world = self.world
+        start_cell, targets = self.snap_all(state, notify=notify)
         return world.global_planner().plan(
-            world.snap(state.start, "start"),
-            [world.snap(p, f"waypoint {wid}") for wid, p in state.waypoints]
-            + [world.snap(state.goal, "goal")],
+            start_cell,
+            targets,
             position_weights=world.weights_for_search(pos),
             action_weights=act,
             cancel=job.cancel,
         )
+
+    def preview(
+        self, job: Job, version: int, pos: PositionWeights, act: ActionWeights
+    ) -> PreviewReady:
+        """A PREVIEW job's answer: the global path for its edit state (not the session's).
+        Every failure is quiet, a PreviewReady with `ok` False; only cancelling raises."""
+        request = job.preview
+        assert request is not None
+        points = np.zeros((0, 3))
+        ok, message = True, ""
+        try:
+            self.sync(request.state)
+            plan = self.plan_global(request.state, pos, act, job, notify=False)
+            points = self.world.spec.index_to_world(np.asarray(plan.cells).reshape(-1, 3))
+            if plan.partial:
+                ok, message = False, "no path found within the search budget"
+        except PlanningCancelled:
+            raise
+        except HyperGuiderError as exc:
+            ok, message = False, str(exc)
+        except Exception as exc:  # a bug: log it, but a preview never alarms the operator
+            log.exception("preview crashed")
+            ok, message = False, f"internal error {type(exc).__name__}"
+        return PreviewReady(version, request.seq, request.what, points, ok, message, request.focus)
 
     def run(
         self,
@@ -114,9 +172,7 @@ class Pipeline:
             self._local = world.local_planner(self.params)
         local = self._local
         version = state.version
-        start_cell = world.snap(state.start, "start")
-        targets = [world.snap(p, f"waypoint {wid}") for wid, p in state.waypoints]
-        targets.append(world.snap(state.goal, "goal"))
+        start_cell, targets = self.snap_all(state)
         planner = world.global_planner()
         request_no = [0]
         plan_cells = [0]

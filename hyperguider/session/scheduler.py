@@ -35,6 +35,7 @@ from .events import (
 )
 from .jobs import Job, JobKind, Progress, Status, Ticket
 from .pipeline import Pipeline, Speculation
+from .previews import PreviewQueue
 from .state import EditState
 
 log = logging.getLogger(__name__)
@@ -67,7 +68,7 @@ class StandableMap:
     """(nx, ny, nz) bool, read-only."""
 
 
-class Scheduler:
+class Scheduler(PreviewQueue):
     """Owns the planner thread, the queue of (at most one pending) job, and what planning
     publishes: committed weights, the latest result, the run's history, status and progress.
 
@@ -102,7 +103,13 @@ class Scheduler:
         self.standable = self._publish_standable()
         self._speculation: Speculation | None = None
         self._pending: Job | None = None
+        self._pending_preview: Job | None = None
         self._running: Job | None = None
+        self.preview_seq = 0
+        """Counts previews (`PreviewReady.seq`)."""
+        self.learn_on_edit = 0
+        """Iterations of learning a committed edit starts (0: a single plan that learns
+        nothing, the default for scripted sessions; the operator app learns on every commit)."""
         self._closed = False
         self._thread = threading.Thread(
             target=self._worker, name="hyperguider-planner", daemon=True
@@ -110,9 +117,11 @@ class Scheduler:
         self._thread.start()
 
     # ================================================================== requests (any thread)
-    def state_changed(self) -> None:
-        """Under the lock: drop results of the old state, cancel stale work, ask for a replan."""
+    def state_changed(self, *, edit: bool = True) -> None:
+        """Under the lock: drop results of the old state, cancel stale work, ask for a replan
+        (a learning run of `learn_on_edit` iterations when `edit` is an operator's commit)."""
         self.result = None
+        self._drop_preview()
         running = self._running
         if running is not None:
             running.cancel[0] = 1
@@ -121,8 +130,13 @@ class Scheduler:
             self._submit(Job(JobKind.LEARN, running.max_iterations, running.ticket, True))
         elif self.autoplan:
             pending = self._pending
-            if pending is None or pending.kind is not JobKind.LEARN:
-                self._submit(Job(JobKind.PLAN, 1, pending.ticket if pending else Ticket()))
+            ticket = pending.ticket if pending else Ticket()
+            if pending is not None and pending.kind is JobKind.LEARN:
+                pass  # a pending learning run already learns on the new state
+            elif edit and self.learn_on_edit > 0:
+                self._submit(Job(JobKind.LEARN, self.learn_on_edit, ticket))
+            else:
+                self._submit(Job(JobKind.PLAN, 1, ticket))
 
     def plan(self) -> None:
         """Ask for one planning iteration on the current state (replaces running work)."""
@@ -168,13 +182,17 @@ class Scheduler:
         self.learned_act = action.copy()
         self.generation += 1
         self._speculation = None
-        self.state_changed()
+        self.state_changed(edit=False)
 
     def wait(self, timeout: float | None = None) -> bool:
         """Block until the planner is idle; False on timeout."""
         deadline = None if timeout is None else time.monotonic() + timeout
         with self._lock:
-            while self._pending is not None or self._running is not None:
+            while (
+                self._pending is not None
+                or self._pending_preview is not None
+                or self._running is not None
+            ):
                 left = None if deadline is None else deadline - time.monotonic()
                 if left is not None and left <= 0:
                     return False
@@ -192,6 +210,7 @@ class Scheduler:
             if self._pending is not None:
                 self._pending.ticket.done.set()
                 self._pending = None
+            self._drop_preview()
             self._wake.notify_all()
         self._thread.join(timeout=10)
 
@@ -229,18 +248,24 @@ class Scheduler:
     def _worker(self) -> None:
         while True:
             with self._lock:
-                while self._pending is None and not self._closed:
+                while self._pending is None and self._pending_preview is None and not self._closed:
                     self._wake.wait()
                 if self._closed:
                     self._running = None
                     self._wake.notify_all()
                     return
-                job, self._pending = self._pending, None
+                if self._pending_preview is not None:  # the hand leads
+                    job, self._pending_preview = self._pending_preview, None
+                else:
+                    job, self._pending = self._pending, None
                 self._running = job
                 state = self._state()
                 job.inputs = (state.version, self.generation)
             try:
-                self._run_job(job, state)
+                if job.kind is JobKind.PREVIEW:
+                    self._run_preview(job, state.version)
+                else:
+                    self._run_job(job, state)
             except PlanningCancelled:
                 pass
             except HyperGuiderError as exc:
@@ -279,6 +304,17 @@ class Scheduler:
         self._hub.emit(PlanningFailed(version, str(exc), type(exc).__name__))
         self.set_status(Status.ERROR, str(exc), version)
 
+    def _run_preview(self, job: Job, version: int) -> None:
+        """A PREVIEW job: the global path alone for the previewed state, published unless a
+        newer edit or preview made it stale; it touches no result, history or status."""
+        with self._lock:
+            pos, act = self.learned_pos.copy(), self.learned_act.copy()
+        event = self._pipeline.preview(job, version, pos, act)
+        with self._lock:
+            if job.cancel[0]:
+                return
+        self._hub.emit(event)
+
     def _run_job(self, job: Job, state: EditState) -> None:
         version = state.version
         learning = job.kind is JobKind.LEARN
@@ -315,6 +351,7 @@ class Scheduler:
             with self._lock:
                 if job.cancel[0]:
                     raise PlanningCancelled("stale")
+                job.completed += 1
                 if learning:
                     self.learned_pos, self.learned_act = p.copy(), a.copy()
                     self.generation += 1
