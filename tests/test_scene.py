@@ -262,7 +262,12 @@ ERROR_CASES = [
 ]
 
 
-@pytest.mark.parametrize(("path", "value", "expect"), ERROR_CASES, ids=lambda v: str(v)[:30])
+def _case_id(value) -> str:
+    """The same on every xdist worker (a bare object's repr holds its address)."""
+    return "<deleted>" if value is _DELETE else str(value)[:30]
+
+
+@pytest.mark.parametrize(("path", "value", "expect"), ERROR_CASES, ids=_case_id)
 def test_bad_input_raises_scene_error_naming_file_and_key(path, value, expect):
     with pytest.raises(SceneError) as info:
         build(_set(minimal(), path, value))

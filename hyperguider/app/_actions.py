@@ -33,6 +33,10 @@ class OperatorActions:
     # ------------------------------------------------------------------ layers and playback
     def set_layer(self, key: str, visible: bool) -> None:
         """Show or hide one drawn layer (the panel's toggles)."""
+        with self.painter.lock:  # never between a pass's replacing a node and keeping it
+            self._set_layer(key, visible)
+
+    def _set_layer(self, key: str, visible: bool) -> None:
         if key in ("voxels", "standable", "weights", "actions"):
             self.map_layer.set_visible(key, visible)
             if key == "voxels":

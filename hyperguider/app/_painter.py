@@ -4,6 +4,7 @@ from the PlanningWorld the planner thread is changing."""
 
 from __future__ import annotations
 
+import threading
 from typing import TYPE_CHECKING
 
 from ..session import SessionSnapshot, Status
@@ -22,12 +23,19 @@ class Painter:
         self.app = app
         self.drawn_result = None
         """The PlanResult on show (None until one is drawn)."""
+        self.lock = threading.RLock()
+        """Held for a whole pass, and by a panel toggle that shows or hides drawn nodes, so that
+        no thread sets `visible` on a handle another pass has just replaced."""
 
     def reset(self) -> None:
         """A new session: nothing of it is on show yet."""
         self.drawn_result = None
 
     def draw(self, dirty: Redraw) -> None:
+        with self.lock:
+            self._draw(dirty)
+
+    def _draw(self, dirty: Redraw) -> None:
         app = self.app
         session = app.session
         world = session.world
