@@ -59,6 +59,7 @@ async def _drag_goal(url: str, y: float, session) -> bool:
 def test_sigterm_and_sigint_save_and_exit_zero(tmp_path, capsys):
     (tmp_path / "tiny.toml").write_text(TINY_TOML)
     session = tmp_path / "s.hgsession"
+    before = signal.getsignal(signal.SIGTERM)  # not always SIG_DFL: e.g. ray.init sets one
     for sig, y in ((signal.SIGTERM, 0.2), (signal.SIGINT, -0.2)):
         port = free_port()
         edited: list[bool] = []
@@ -88,4 +89,4 @@ def test_sigterm_and_sigint_save_and_exit_zero(tmp_path, capsys):
         assert abs(saved.state.goal.position[1] - y) < 1e-9
         assert saved.journal is None
     assert len(saved.undo) >= 2  # both runs' goal moves are in the history
-    assert signal.getsignal(signal.SIGTERM) == signal.SIG_DFL  # handlers given back
+    assert signal.getsignal(signal.SIGTERM) == before  # handlers given back

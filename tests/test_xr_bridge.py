@@ -56,6 +56,20 @@ def _recv_until(ws, kind: str, timeout=60.0):
                 return msg, None
 
 
+def _recv_ack_and_state(ws, timeout=60.0) -> tuple[dict, dict]:
+    """The edit's ack and the state of the ack's version, in whatever order they come (the
+    bridge may push the new state before it answers the edit that made it)."""
+    ack = state = None
+    while ack is None or state is None or state["version"] != ack["version"]:
+        m = ws.recv(timeout=timeout)
+        msg = protocol.decode_binary(m)[0] if isinstance(m, bytes) else json.loads(m)
+        if msg["type"] == "ack":
+            ack = msg
+        elif msg["type"] == "state":
+            state = msg
+    return ack, state
+
+
 # ================================================================== protocol
 def test_decode_accepts_valid_messages_and_refuses_bad_ones():
     m = protocol.decode('{"type":"set_goal","position":[1,2,0.3],"yaw":0.5,"id":7}')
@@ -174,10 +188,9 @@ def test_a_client_gets_the_scene_and_each_update_carries_the_version(bridge, ses
                 }
             )
         )
-        ack, _ = _recv_until(ws, "ack")
+        ack, state = _recv_ack_and_state(ws)
         assert ack["ref"] == 11 and ack["version"] == session.state.version
         oid = ack["result"]
-        state, _ = _recv_until(ws, "state")
         assert state["version"] == ack["version"]
         assert [o["id"] for o in state["obstacles"]][-1] == oid
         result, arrays = _recv_until(ws, "result")
