@@ -45,6 +45,7 @@ def render_trial(result: dict, out: Path, *, width: int = 1280, height: int = 72
             robot=spec.get("robot"),
             width=width,
             height=height,
+            view="top",  # weights learned in a passage or behind a wall show from above
             setup=setup,
         )
     except RenderError as exc:
