@@ -7,6 +7,7 @@ it is injected as an init script, so it replaces navigator.xr before the client'
 
 from __future__ import annotations
 
+import fcntl
 import shutil
 import subprocess
 import time
@@ -26,12 +27,20 @@ _INSTALL = """
 
 
 def ensure_node_modules() -> Path:
-    """web/node_modules from the lockfile (npm ci) when it is not there yet."""
-    if not (WEB / "node_modules" / "iwer" / "build" / "iwer.min.js").exists():
+    """web/node_modules from the lockfile (npm ci) when it is not there yet. Under xdist two
+    workers may ask at once, and `npm ci` first deletes node_modules: one installs while the
+    other waits on a file lock, then finds it there."""
+    marker = WEB / "node_modules" / "iwer" / "build" / "iwer.min.js"
+    if not marker.exists():
         npm = shutil.which("npm")
         if npm is None:
             raise RuntimeError("npm is needed for the XR browser tests (Node 20 + npm)")
-        subprocess.run([npm, "ci", "--no-audit", "--no-fund"], cwd=WEB, check=True, timeout=600)
+        with open(WEB / ".npm-ci.lock", "w") as lock:
+            fcntl.flock(lock, fcntl.LOCK_EX)
+            if not marker.exists():
+                subprocess.run(
+                    [npm, "ci", "--no-audit", "--no-fund"], cwd=WEB, check=True, timeout=600
+                )
     return WEB / "node_modules"
 
 
