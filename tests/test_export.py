@@ -370,3 +370,27 @@ def test_the_documented_foxglove_layout_is_the_generated_one():
 
     for topic in ("/scene", "/robot", "/weights", "/local_path", "/hyperguider/iterations"):
         assert topic in CHANNELS and f'"{topic}' in text
+
+
+def test_exports_carry_the_whole_followed_global_path_not_the_last_piece():
+    """A box mid-staircase makes the local planner replan; the plan file, the XR frame and
+    the session file's summary must all hold the global path from the start cell to the goal
+    cell (the last plan alone starts where the robot backed up to)."""
+    from hyperguider.session.fileformat import ResultSummary
+    from hyperguider.xr import protocol
+    from hyperguider.xr.payloads import result_frame
+
+    with Session("stairs10", autoplan=False) as s:
+        s.add_obstacle(center=(1.35, 0.0, 0.6), size=(0.2, 0.2, 0.2))
+        s.iterate()
+        result = s.snapshot().result
+        followed = result.followed
+        assert followed is not None and len(followed.pieces) >= 2
+        assert len(followed.cells) > len(result.global_plan.cells)
+        spec = s.world.spec
+        whole = spec.index_to_world(followed.cells)
+        assert tuple(followed.cells[0]) == tuple(s.world.snap(s.state.start, "start"))
+        np.testing.assert_allclose(plan_export(s).global_path, whole)
+        _, arrays = protocol.decode_binary(result_frame(s, result))
+        np.testing.assert_allclose(arrays["global"], whole, atol=1e-5)
+        np.testing.assert_array_equal(ResultSummary.of(result).global_cells, followed.cells)

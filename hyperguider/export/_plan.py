@@ -75,7 +75,7 @@ def plan_export(session) -> PlanExport:
         raise ExportError("no completed plan to export yet (plan or learn first)")
     spec = session.world.spec
     keys, values = snap.position_weights
-    cells = np.asarray(result.global_plan.cells) if result.global_plan is not None else None
+    cells = result.global_cells()  # the whole followed path, not the last replan's piece
     return PlanExport(
         scene=session.scene,
         robot=session.robot,

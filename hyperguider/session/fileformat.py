@@ -100,9 +100,7 @@ class ResultSummary:
     def of(cls, result: PlanResult) -> ResultSummary:
         """The summary of a session's `PlanResult`."""
         trunk = np.array([s.position for s in result.states], dtype=float).reshape(-1, 3)
-        plan = result.global_plan
-        cells = None if plan is None else np.asarray(plan.cells, dtype=np.int64).reshape(-1, 3)
-        return cls(stats=result.stats, trunk=trunk, global_cells=cells)
+        return cls(stats=result.stats, trunk=trunk, global_cells=result.global_cells())
 
 
 @dataclass(frozen=True)

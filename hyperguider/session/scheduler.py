@@ -56,6 +56,16 @@ class PlanResult:
     followed: FollowedPath | None = None
     """The whole global path the local path followed, with its replanned pieces."""
 
+    def global_cells(self) -> np.ndarray | None:
+        """(M, 3) int cells of the whole global path the local path followed, start to goal
+        (the last plan alone starts where the robot backed up to before the last replan);
+        None when there is no global plan."""
+        if self.followed is not None and self.followed.pieces:
+            return self.followed.cells
+        if self.global_plan is None:
+            return None
+        return np.asarray(self.global_plan.cells, dtype=np.int64).reshape(-1, 3)
+
 
 @dataclass(frozen=True)
 class StandableMap:

@@ -147,8 +147,8 @@ def preview_frame(version: int, points: np.ndarray, request: int) -> bytes:
 def result_frame(session, result) -> bytes:
     """One completed iteration: global path, local trunk path, body poses per state, footholds."""
     spec = session.world.spec
-    gp = result.global_plan
-    cells = np.asarray(gp.cells) if gp is not None else np.zeros((0, 3), np.int64)
+    cells = result.global_cells()
+    cells = cells if cells is not None else np.zeros((0, 3), np.int64)
     gpts = spec.index_to_world(cells) if len(cells) else np.zeros((0, 3))
     states = result.states
     trunk = np.array([s.position for s in states], float) if states else np.zeros((0, 3))
