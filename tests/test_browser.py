@@ -4,7 +4,6 @@ first page's edit, and a screenshot is not blank."""
 
 from __future__ import annotations
 
-import os
 import time
 
 import numpy as np
@@ -13,33 +12,15 @@ from _app_scenes import tiny_scene
 
 from hyperguider.app import OperatorApp, free_port
 from hyperguider.app._export import (
-    CHROMIUM_ARGS,
     project,
     render_client,
     wait_for_client,
 )
-from hyperguider.browser import BrowserNotFound, render_ready
 from hyperguider.session import Session
 
 pytestmark = pytest.mark.browser
 
 VIEW = {"width": 1000, "height": 700}
-
-
-@pytest.fixture(scope="module")
-def browser():
-    try:
-        exe = render_ready()
-    except BrowserNotFound as exc:
-        if os.environ.get("CI"):
-            pytest.fail(str(exc))
-        pytest.skip(str(exc))
-    from playwright import sync_api
-
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 @pytest.fixture(scope="module")

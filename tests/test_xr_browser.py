@@ -6,7 +6,6 @@ browser and one headset page and run in file order, each starting from what the 
 from __future__ import annotations
 
 import math
-import os
 import re
 import time
 
@@ -16,30 +15,12 @@ from _app_scenes import tiny_scene
 from _xr_page import aim, button, frames, open_xr, point_and_click, set_controller, wait_js
 
 from hyperguider.app import OperatorApp, free_port
-from hyperguider.app._export import CHROMIUM_ARGS
-from hyperguider.browser import BrowserNotFound, render_ready
 from hyperguider.session import LearningFinished, Session
 from hyperguider.xr import XRBridge
 
 pytestmark = pytest.mark.browser
 
 HEAD = np.array([0.0, 1.6, 0.0])
-
-
-@pytest.fixture(scope="module")
-def browser():
-    try:
-        exe = render_ready()
-    except BrowserNotFound as exc:
-        if os.environ.get("CI"):
-            pytest.fail(str(exc))
-        pytest.skip(str(exc))
-    from playwright import sync_api
-
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
-        yield b
-        b.close()
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,6 @@ from __future__ import annotations
 import asyncio
 import hmac
 import logging
-import threading
 import time
 import urllib.error
 import urllib.request
@@ -35,6 +34,7 @@ from websockets.datastructures import Headers
 from websockets.http11 import Request, Response
 
 from ..errors import HyperGuiderError
+from ..loop_thread import LoopThread
 
 log = logging.getLogger(__name__)
 
@@ -62,39 +62,16 @@ class TokenGate:
         self.refused = 0
         """Requests and handshakes refused so far (tests read it)."""
         self._last_line: dict[str, float] = {}
-        self._ready = threading.Event()
-        self._error: BaseException | None = None
-        self._loop: asyncio.AbstractEventLoop | None = None
-        self._stop: asyncio.Event | None = None
-        self._thread = threading.Thread(target=self._run, name="hyperguider-gate", daemon=True)
-        self._thread.start()
-        self._ready.wait(30)
-        if self._error is not None:
-            raise GateError(f"cannot listen on {host}:{port}: {self._error}")
+        self._thread = LoopThread("hyperguider-gate", self._main)
+        error = self._thread.start()
+        if error is not None:
+            raise GateError(f"cannot listen on {host}:{port}: {error}")
 
     def close(self) -> None:
-        loop, stop = self._loop, self._stop
-        if loop is not None and stop is not None and not loop.is_closed():
-            try:
-                loop.call_soon_threadsafe(stop.set)
-            except RuntimeError:
-                pass
-        self._thread.join(timeout=5)
+        self._thread.close()
 
     # ------------------------------------------------------------------ loop
-    def _run(self) -> None:
-        try:
-            asyncio.run(self._main())
-        except BaseException as exc:
-            if not self._ready.is_set():
-                self._error = exc
-                self._ready.set()
-            else:
-                log.exception("the token gate's loop died")
-
-    async def _main(self) -> None:
-        self._loop = asyncio.get_running_loop()
-        self._stop = asyncio.Event()
+    async def _main(self, stop: asyncio.Event) -> None:
         async with serve(
             self._relay,
             self.host,
@@ -108,8 +85,8 @@ class TokenGate:
             server_header="HyperGuider",
         ) as server:
             self.port = int(list(server.sockets)[0].getsockname()[1])
-            self._ready.set()
-            await self._stop.wait()
+            self._thread.ready()
+            await stop.wait()
 
     # ------------------------------------------------------------------ checks
     def _token_ok(self, request: Request) -> tuple[bool, bool]:

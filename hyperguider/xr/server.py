@@ -19,7 +19,6 @@ import logging
 import mimetypes
 import secrets
 import ssl
-import threading
 import time
 from collections.abc import Callable
 from importlib import resources
@@ -32,6 +31,7 @@ from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
 from ..errors import HyperGuiderError
+from ..loop_thread import LoopThread
 from ..session import (
     EditApplied,
     GlobalPathReady,
@@ -116,17 +116,12 @@ class XRBridge:
         self._progress = None
         self._scene_cache: tuple[object, bytes] | None = None
         self._sent_result = None
-        self._ready = threading.Event()
-        self._start_error: BaseException | None = None
-        self._loop: asyncio.AbstractEventLoop | None = None
-        self._stop: asyncio.Event | None = None
         self._port_arg = int(port)
         self.port = self._port_arg
-        self._thread = threading.Thread(target=self._run, name="hyperguider-xr", daemon=True)
-        self._thread.start()
-        self._ready.wait(30)
-        if self._start_error is not None:
-            raise XRError(f"XR bridge cannot listen on {host}:{port}: {self._start_error}")
+        self._thread = LoopThread("hyperguider-xr", self._main)
+        error = self._thread.start()
+        if error is not None:
+            raise XRError(f"XR bridge cannot listen on {host}:{port}: {error}")
 
     # ================================================================== basics
     @property
@@ -141,13 +136,7 @@ class XRBridge:
         return f"{scheme}://{host}:{self.port}{PATH}{query}"
 
     def close(self) -> None:
-        loop, stop = self._loop, self._stop
-        if loop is not None and stop is not None and not loop.is_closed():
-            try:
-                loop.call_soon_threadsafe(stop.set)
-            except RuntimeError:
-                pass
-        self._thread.join(timeout=5)
+        self._thread.close()
         if self._unsubscribe:
             self._unsubscribe()
 
@@ -158,19 +147,7 @@ class XRBridge:
         self.close()
 
     # ================================================================== loop
-    def _run(self) -> None:
-        try:
-            asyncio.run(self._main())
-        except BaseException as exc:  # surfaced by __init__ when the start failed
-            if not self._ready.is_set():
-                self._start_error = exc
-                self._ready.set()
-            else:
-                log.exception("XR bridge loop died")
-
-    async def _main(self) -> None:
-        self._loop = asyncio.get_running_loop()
-        self._stop = asyncio.Event()
+    async def _main(self, stop: asyncio.Event) -> None:
         self._wake = asyncio.Event()
         async with serve(
             self._handle,
@@ -184,9 +161,9 @@ class XRBridge:
         ) as server:
             self.port = int(list(server.sockets)[0].getsockname()[1])
             self._follow_session()
-            self._ready.set()
+            self._thread.ready()
             pump = asyncio.create_task(self._pump())
-            await self._stop.wait()
+            await stop.wait()
             pump.cancel()
             for ws in list(self.clients):
                 await ws.close(1001, "server shutting down")
@@ -253,7 +230,7 @@ class XRBridge:
         self._preview = None
         self._progress = None
         self._sent_result = None
-        loop = self._loop
+        loop = self._thread.loop
 
         def on_event(ev, s=session) -> None:
             try:
