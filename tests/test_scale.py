@@ -175,6 +175,22 @@ def test_guided_search_finds_a_path_nearly_as_short_with_fewer_expansions():
         grid_astar(grid, start, goal, guide=guide.for_goal(goal))
 
 
+def test_guided_search_goes_along_the_way_instead_of_widening_a_band():
+    # A 12 x 8 m floor at 5 cm, three cells deep (the band of trunk heights over a floor),
+    # with a wall whose gap is at the far end: the guided search must expand few more cells
+    # than the path has (with a Euclidean, unweighted guide it expanded ~20x the path).
+    grid = np.zeros((240, 160, 8), bool)
+    grid[:, :, 2:5] = True
+    grid[100:104, 0:140, :] = False
+    guide = CoarseGuide(grid)
+    for start, goal in [((3, 5, 3), (230, 120, 3)), ((3, 150, 3), (230, 5, 3))]:
+        exact = grid_astar(grid, start, goal)
+        guided = grid_astar(grid, start, goal, guide=guide.for_goal(goal))
+        assert tuple(guided.cells[-1]) == goal
+        assert guided.expansions <= 3 * len(guided.cells)
+        assert guided.cost <= exact.cost * 1.01
+
+
 def test_terrain_prior_arrays_equal_the_map_built_key_by_key():
     from hyperguider.mapping import PositionWeights, terrain_prior_arrays
 

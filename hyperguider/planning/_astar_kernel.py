@@ -204,7 +204,10 @@ def astar_search(
     parent[start] = -1
     h0 = np.sqrt(float(best_d2))
     if use_guide:
-        h0 = max(h0, _guided(guide, gparent, gdims, gfac, si, sj, sk))
+        h0 = max(
+            _octile(float(gi - si), float(gj - sj), float(gk - sk)),
+            _guided(guide, gparent, gdims, gfac, si, sj, sk),
+        )
     if has_pos_weight and not pos_in_cost:
         r = _hash_find(pos_keys, pos_rows, pos_bits, start)
         if r >= 0:
@@ -233,6 +236,33 @@ _GROW = -1
 """Internal status of `_search`: the heap needs more room before the next expansion."""
 
 
+GUIDE_WEIGHT = 1.05
+"""The guided heuristic is scaled by this (weighted A*): among the many cells whose guided
+f lies within the guide's rounding of the best, the search then goes deep along the way to
+the goal instead of widening a band around it; ~10x fewer expansions for paths ~0.2 % longer
+(tests/test_scale.py and benchmarks/bench_scale.py compare with the exact search)."""
+
+_SQRT2_1 = np.sqrt(2.0) - 1.0
+_SQRT3_2 = np.sqrt(3.0) - np.sqrt(2.0)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _octile(di, dj, dk):
+    """The length of a shortest obstacle-free path of the 26 moves (1, √2, √3) over the offset
+    (di, dj, dk): exact on open floor, where the Euclidean distance undershoots by up to 8 %
+    and A* then floods a room-wide lens of equally good cells."""
+    a = abs(di)
+    b = abs(dj)
+    c = abs(dk)
+    if a < b:
+        a, b = b, a
+    if b < c:
+        b, c = c, b
+    if a < b:
+        a, b = b, a
+    return a + _SQRT2_1 * b + _SQRT3_2 * c
+
+
 @nb.njit(cache=True, nogil=True, inline="always")
 def _guided(guide, gparent, gdims, gfac, i, j, k):
     """The coarse guide's estimate of the distance to the goal from fine cell (i, j, k), in
@@ -250,7 +280,7 @@ def _guided(guide, gparent, gdims, gfac, i, j, k):
     di = i - (pi * gfac + half)
     dj = j - (pj * gfac + half)
     dk = k - (pk * gfac + half)
-    return guide[p] * gfac + np.sqrt(di * di + dj * dj + dk * dk)
+    return guide[p] * gfac + _octile(di, dj, dk)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -337,15 +367,16 @@ def _search(
             di = gi - ci - actions[a, 0]
             dj = gj - cj - actions[a, 1]
             dk = gk - ck - actions[a, 2]
-            h = np.sqrt(float(di * di + dj * dj + dk * dk))
             if use_guide:
-                h = max(
-                    h,
+                h = GUIDE_WEIGHT * max(
+                    _octile(float(di), float(dj), float(dk)),
                     _guided(
                         guide, gparent, gdims, gfac, ci + actions[a, 0], cj + actions[a, 1],
                         ck + actions[a, 2],
                     ),
                 )  # fmt: skip
+            else:
+                h = np.sqrt(float(di * di + dj * dj + dk * dk))
             f = cost + h
             if not pos_in_cost:
                 f += extra

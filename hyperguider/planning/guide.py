@@ -5,14 +5,16 @@ whole ground floor before it finds the stairs (2-3 M expansions across a 50 m bu
 5 cm). So on large grids the global planner first marks every coarse cell (4 x 4 x 4 fine
 cells) that holds a standable cell, computes exact path distances from the goal's coarse cell
 over that coarse grid (one exhaustive search, 64x fewer cells, reused by every request with
-the same goal on the same map), and lets the fine search use max(Euclidean, 4 x coarse
-distance) as its heuristic.
+the same goal on the same map), and lets the fine search use 1.05 x max(octile distance,
+4 x coarse distance) as its heuristic (`_astar_kernel.GUIDE_WEIGHT`: weighted A*, which goes
+deep along the guided way instead of widening a band of near-ties around it).
 
 What it costs: the coarse grid connects everything the fine one does (any path of fine cells
 is a path of coarse cells), so no goal becomes unreachable; but coarse distances may exceed
 fine ones by a few coarse cells (a diagonal that the coarse grid takes as two straight
 steps), so the heuristic can overestimate by about that much and the path is no longer
-guaranteed optimal. benchmarks/bench_scale.py reports the length against the exact search.
+guaranteed optimal; the weight adds at most 5 % on top (0.2 % measured on open floors).
+benchmarks/bench_scale.py reports the length against the exact search.
 """
 
 from __future__ import annotations
