@@ -3,6 +3,7 @@ robots and scenes, checked where it matters by the independent path validator.""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -319,3 +320,25 @@ def test_turning_on_the_spot_is_a_one_cell_plan_that_reaches_the_goal_yaw():
         last = s.result.states[-1]
         assert last.rpy[2] == pytest.approx(math.radians(90), abs=s.params.rot_max)
         assert len(s.result.global_plan.cells) == 1
+
+
+def test_the_time_budget_grows_with_the_first_global_paths_length():
+    from hyperguider.planning.problem import TerminationCondition
+
+    term = TerminationCondition(time_budget_s=20.0)
+    term.scale_budget(117.0, 2.0)
+    assert term.time_budget_s == 234.0
+    term = TerminationCondition(time_budget_s=20.0)
+    term.scale_budget(3.0, 2.0)  # a room's path keeps the plain budget
+    assert term.time_budget_s == 20.0
+    term.scale_budget(500.0, None)
+    assert term.time_budget_s == 20.0
+    # In the planner: a budget far too small for stairs10's path stops the iteration, unless
+    # it is given per metre of the path.
+    with Session("stairs10", autoplan=False) as s:
+        tight = dataclasses.replace(s.params, time_budget_s=0.01, time_budget_s_per_m=None)
+        res = _run(s, s.world.local_planner(tight), PositionWeights(), ActionWeights())
+        assert not res.reached_goal and "time budget" in res.partial_reason
+        scaled = dataclasses.replace(tight, time_budget_s_per_m=60.0)
+        res = _run(s, s.world.local_planner(scaled), PositionWeights(), ActionWeights())
+        assert res.reached_goal, res.partial_reason

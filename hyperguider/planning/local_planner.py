@@ -355,6 +355,7 @@ class LocalPlanner:
         s0 = self.initial_state(problem.start)
         plan = request(problem.start_cell, 0)
         requests = 1
+        term.scale_budget(_cells_length(plan.cells) * vox, prm.time_budget_s_per_m)
         states: list[RobotState] = [s0]
         # achieved[m] = (cell, waypoint segment, index into states) of the m-th reached g_i.
         achieved: list[tuple[tuple[int, int, int], int, int]] = [(_cell(problem.start_cell), 0, 0)]
@@ -517,3 +518,9 @@ __all__ = [
     "RobotState",
     "path_length",
 ]
+
+
+def _cells_length(cells: np.ndarray) -> float:
+    """Length of a path of cells, in cells."""
+    steps = np.diff(np.asarray(cells, dtype=float).reshape(-1, 3), axis=0)
+    return float(np.linalg.norm(steps, axis=1).sum())
