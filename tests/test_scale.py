@@ -118,6 +118,29 @@ def test_direct_voxelization_keeps_later_meshes_terrain():
     assert np.all(grid.terrain[~grid.occupied] == 255)
 
 
+def test_maps_split_over_threads_equal_one_thread(monkeypatch, building):
+    """Voxelization (triangles split over threads) and the standable pass (rows split) give
+    the same voxels, terrain and cells as one thread, on the 10 m building's meshes and with
+    three threads even where one would do."""
+    from hyperguider.mapping import threads
+
+    meshes = [m.mesh for m in building.meshes]
+    names = building.terrain_names()
+    terrains = [names.index(m.terrain) for m in building.meshes]
+    spec = GridSpec.covering(*building.bounds(), building.voxel_size)
+    params = Standability(0.15, 0.35, 0.1, 0.2, 0.05)
+    runs = []
+    for split in (1, 3):
+        monkeypatch.setattr(threads, "workers", lambda work, n=split: n)
+        grid = voxelize_meshes(meshes, spec.voxel_size, terrains=terrains, spec=spec)
+        runs.append((grid, standable_cells(grid.occupied, spec, params)))
+    (one, st_one), (three, st_three) = runs
+    assert one.occupied.any() and st_one.any()
+    assert np.array_equal(one.occupied, three.occupied)
+    assert np.array_equal(one.terrain, three.terrain)
+    assert np.array_equal(st_one, st_three)
+
+
 def test_obstacle_count_is_one_byte_and_overflow_is_refused():
     spec = GridSpec((0.0, 0.0, 0.0), 0.1, (6, 6, 6))
     vmap = VoxelMap(VoxelGrid(spec, np.zeros(spec.shape, dtype=bool)))

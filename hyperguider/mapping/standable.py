@@ -17,6 +17,7 @@ from scipy import ndimage
 
 from hyperguider.errors import PlanningError
 from hyperguider.mapping.grid import GridSpec
+from hyperguider.mapping.threads import in_threads, row_chunks
 from hyperguider.mapping.voxels import NO_TERRAIN, Region
 
 _EPS = 1e-9
@@ -80,32 +81,32 @@ def _nearest_below(occ: np.ndarray) -> np.ndarray:
 
 
 @nb.njit(cache=True, nogil=True)
-def _pack_columns(occ: np.ndarray, words: int) -> np.ndarray:
-    """(nx, ny, words) uint64: each column's occupancy as bits along z (bit k%64 of word k//64)."""
-    nx, ny, nz = occ.shape
-    bits = np.zeros((nx, ny, words), np.uint64)
-    for i in range(nx):
+def _pack_columns(occ: np.ndarray, bits: np.ndarray, i0: int, i1: int) -> None:
+    """Rows i0..i1 of `bits` (nx, ny, words) uint64, zeroed: each column's occupancy as bits
+    along z (bit k%64 of word k//64)."""
+    _, ny, nz = occ.shape
+    for i in range(i0, i1):
         for j in range(ny):
             for k in range(nz):
                 if occ[i, j, k]:
                     bits[i, j, k >> 6] |= np.uint64(1) << np.uint64(k & 63)
-    return bits
 
 
 @nb.njit(cache=True, nogil=True)
-def _columns_kernel(occ, offsets, h_lo, h_hi, above_n, use_body, use_rise, rise_n, out):
-    """Standable cells of `occ` into `out`, column by column: the same rules as
-    `_block_numpy`, in one pass over each column with the body disk's neighbourhood taken as
-    the OR of the neighbouring columns' bit-packed occupancy (no dense dilation, no dense
-    int or float temporaries)."""
+def _columns_kernel(
+    occ, bits, offsets, h_lo, h_hi, above_n, use_body, use_rise, rise_n, out, i0, i1
+):  # fmt: skip
+    """Standable cells of `occ` into `out` for rows i0..i1, column by column: the same rules
+    as `_block_numpy`, in one pass over each column with the body disk's neighbourhood taken
+    as the OR of the neighbouring columns' bit-packed occupancy (`bits`, from
+    `_pack_columns`; no dense dilation, no dense int or float temporaries)."""
     nx, ny, nz = occ.shape
-    words = (nz + 63) >> 6
-    bits = _pack_columns(occ, words)
+    words = bits.shape[2]
     near = np.zeros(words, np.uint64)
     cn = np.zeros(nz + 1, np.int32)
     nxt = np.zeros(nz, np.int32)
     big = nz + above_n + 1
-    for i in range(nx):
+    for i in range(i0, i1):
         for j in range(ny):
             any_occ = False
             for w in range(words):
@@ -167,11 +168,19 @@ def _block(occ: np.ndarray, spec: GridSpec, params: Standability) -> np.ndarray:
     r = fp.shape[0] // 2
     offsets = (np.argwhere(fp) - r).astype(np.int64)
     rise_n = 0 if params.rise is None else max(int(math.ceil((params.rise - h / 2) / h - _EPS)), 0)
+    occ = np.ascontiguousarray(occ)
     out = np.empty(occ.shape, dtype=np.bool_)
-    _columns_kernel(
-        np.ascontiguousarray(occ), offsets, params.h_min / h - _EPS, params.h_max / h + _EPS,
-        int(above_n), params.body_radius > 0, params.rise is not None, int(rise_n), out,
+    bits = np.zeros((occ.shape[0], occ.shape[1], (occ.shape[2] + 63) >> 6), np.uint64)
+    rows = row_chunks(occ.shape[0], occ.size)
+    # Each pass is split by rows over threads (the kernels release the GIL); the second
+    # reads the neighbouring rows' bits, so it starts once all of them are packed.
+    in_threads([lambda a=a, b=b: _pack_columns(occ, bits, a, b) for a, b in rows])
+    args = (
+        params.h_min / h - _EPS, params.h_max / h + _EPS, int(above_n), params.body_radius > 0,
+        params.rise is not None, int(rise_n),
     )  # fmt: skip
+    in_threads([lambda a=a, b=b: _columns_kernel(occ, bits, offsets, *args, out, a, b)
+                for a, b in rows])  # fmt: skip
     return out
 
 

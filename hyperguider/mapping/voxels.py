@@ -19,6 +19,7 @@ from scipy import ndimage
 
 from hyperguider.errors import SceneError
 from hyperguider.mapping.grid import GridSpec
+from hyperguider.mapping.threads import in_threads, row_chunks
 
 NO_TERRAIN = 255
 """Terrain id of a voxel that no mesh with a terrain occupies (uint8 maps)."""
@@ -238,8 +239,17 @@ def voxelize_into(
         # Straight into the grid: no block of the mesh's bounding box to allocate and merge,
         # which cost more than the triangles for a floor slab or a building's walls.
         label = np.zeros((1, 1, 1), np.uint8) if terrain is None else terrain
-        _voxelize_labelled(
-            np.ascontiguousarray(g), occupied, label, int(terrain_id), terrain is not None, _HALF
+        g = np.ascontiguousarray(g)
+        labelled = terrain is not None
+        # Triangles split over threads: they write only True and this mesh's id, so two
+        # threads meeting on a voxel agree, and a stale read costs one repeated SAT test.
+        in_threads(
+            [
+                lambda a=a, b=b: _voxelize_labelled(
+                    g[a:b], occupied, label, int(terrain_id), labelled, _HALF
+                )
+                for a, b in row_chunks(len(g), 40 * len(g))
+            ]
         )
         return region
     local = np.zeros(tuple(int(v) for v in hi - lo + 1), dtype=np.bool_)
