@@ -15,10 +15,15 @@ during it (sampled every 5 ms) and the process's high-water mark after it:
               (`_block_numpy`, the code path before issue 13) on the same occupancy
   weights     the terrain prior (support_prior: the cost arrays A* reads); with --peer also
               the dense path before issue 13 (support_terrain + terrain_prior's map)
-  session     the rest of Session(...) before the first plan: obstacle map, collision world
-              (coal BVH), footholds' surface buckets, published standable copy
-  A*          one global plan start -> goal (median of 3, after a warm-up call that also
-              computes the coarse guide's distance field for this goal); with --peer also
+  session     Session(...) until it can plan: all the maps above again (a new spec, so no
+              cache), obstacle map, coarse guide, footholds' surface buckets, published
+              standable copy; the collision BVH (coal, in tiles) builds meanwhile on
+              another thread
+  collision BVH after the session
+              how much longer the BVH took (the first local plan waits for it)
+  A* first    the first global plan for this goal (computes the coarse guide's distance
+              field, which later plans to the same goal reuse)
+  A*          one global plan start -> goal (median of 3 after that); with --peer also
               one exact search without the guide (the code path before issue 13)
   learn       Session.learn until converged (max 10 iterations)
 
@@ -167,15 +172,17 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
     with _Stage(rows, "session"):
         # Builds its own maps again through the same functions (not cached: a new spec
         # object), so this stage is the whole Session setup; the rows above split it.
-        # No per-iteration time budget (default 20 s): a 100 m path across the building
-        # takes longer than that on this machine, and the question here is convergence.
-        params = LocalPlannerParams(time_budget_s=None)
-        session = Session(scene, "go1", autoplan=False, params=params)
+        # The default planner parameters: the 20 s iteration budget scales with the path's
+        # length (`time_budget_ref_m`), which a 117 m path across the building needs.
+        session = Session(scene, "go1", autoplan=False, params=LocalPlannerParams())
     rows["session"]["s_incl_maps"] = rows["session"]["s"]
     world = session.world
+    with _Stage(rows, "collision BVH after the session"):
+        _ = world.collision  # built on a background thread; the first local plan waits
     state = session.snapshot().state
     start, goal = state.start, state.goal
-    world.plan_global(start, goal)  # warm-up (kernel load)
+    with _Stage(rows, "A* first"):
+        world.plan_global(start, goal)  # + the guide's distance field for this goal
     times, cpus, plan = [], [], None
     with _Stage(rows, "A*"):
         for _ in range(3):
@@ -249,7 +256,8 @@ def main() -> None:
         results.append(info)
         print(json.dumps(info), file=sys.stderr)
     stages = ["import", "voxelize", "standable", "standable (numpy peer)", "weights",
-              "weights (dense peer)", "session", "A*", "A* (exact peer)", "learn"]  # fmt: skip
+              "weights (dense peer)", "session", "collision BVH after the session",
+              "A* first", "A*", "A* (exact peer)", "learn"]  # fmt: skip
     print()
     print(
         "| side | triangles | grid (M cells) | standable | " + " | ".join(stages) + " | peak RSS |"

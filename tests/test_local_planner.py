@@ -326,19 +326,19 @@ def test_the_time_budget_grows_with_the_first_global_paths_length():
     from hyperguider.planning.problem import TerminationCondition
 
     term = TerminationCondition(time_budget_s=20.0)
-    term.scale_budget(117.0, 2.0)
-    assert term.time_budget_s == 234.0
+    term.scale_budget(117.0, 10.0)
+    assert term.time_budget_s == pytest.approx(234.0)
     term = TerminationCondition(time_budget_s=20.0)
-    term.scale_budget(3.0, 2.0)  # a room's path keeps the plain budget
+    term.scale_budget(3.0, 10.0)  # a room's path keeps the plain budget
     assert term.time_budget_s == 20.0
     term.scale_budget(500.0, None)
     assert term.time_budget_s == 20.0
-    # In the planner: a budget far too small for stairs10's path stops the iteration, unless
-    # it is given per metre of the path.
+    # In the planner: a budget far too small for stairs10's ~4.8 m path stops the
+    # iteration, unless it is meant for a path of 1 cm and so scales to the real length.
     with Session("stairs10", autoplan=False) as s:
-        tight = dataclasses.replace(s.params, time_budget_s=0.01, time_budget_s_per_m=None)
+        tight = dataclasses.replace(s.params, time_budget_s=0.01, time_budget_ref_m=None)
         res = _run(s, s.world.local_planner(tight), PositionWeights(), ActionWeights())
         assert not res.reached_goal and "time budget" in res.partial_reason
-        scaled = dataclasses.replace(tight, time_budget_s_per_m=60.0)
+        scaled = dataclasses.replace(tight, time_budget_ref_m=0.0005)  # 0.01 s per 0.5 mm
         res = _run(s, s.world.local_planner(scaled), PositionWeights(), ActionWeights())
         assert res.reached_goal, res.partial_reason

@@ -178,6 +178,40 @@ def test_standing_on_flat_ground_is_collision_free(go1, ws):
     assert ws.collides(world, low)
 
 
+def test_a_scene_cut_into_tiles_collides_like_one_bvh(go1, ws, monkeypatch):
+    """Large scenes are one BVH per tile of triangles: every triangle is in exactly one
+    tile, and the robot touches the same links, as deep, as with one BVH."""
+    from hyperguider.robot import _workspace
+
+    ground = trimesh.creation.box(extents=(4, 4, 0.2))
+    ground.apply_translation((0, 0, -0.1))
+    ground = ground.subdivide().subdivide().subdivide()  # 768 triangles
+    rng = np.random.default_rng(11)
+    ground.vertices[:, 2] += rng.uniform(-0.03, 0.03, len(ground.vertices)) * (
+        ground.vertices[:, 2] > -0.05
+    )
+    whole = CollisionWorld(ground)
+    monkeypatch.setattr(_workspace, "TILE_TRIANGLES", 50)
+    tiles = _workspace._tiles(np.asarray(ground.vertices), np.asarray(ground.faces))
+    assert len(tiles) >= 9
+    corners = np.concatenate([v[f].reshape(-1, 9) for v, f in tiles])
+    ref = np.asarray(ground.triangles).reshape(-1, 9)
+    assert len(corners) == len(ref)
+    assert np.array_equal(np.unique(corners, axis=0), np.unique(ref, axis=0))
+    tiled = CollisionWorld(ground)
+    assert len(tiled._snapshot()[1]) == len(tiles)
+    ws2 = go1.workspace()
+    for dz in (0.0, -0.06, -0.12, -0.2):
+        q = np.array(go1.nominal_q)
+        q[2] += dz
+        for feet in (True, False):
+            a = ws.collide(whole, q, ignore_feet=feet)
+            b = ws2.collide(tiled, q, ignore_feet=feet)
+            assert {c.link for c in a} == {c.link for c in b}, (dz, feet)
+            deep = max((c.depth for c in a), default=0.0)
+            assert max((c.depth for c in b), default=0.0) == pytest.approx(deep, abs=1e-9)
+
+
 def _foot_links(robot):
     return {robot.model.frames[leg.foot_frame].name for leg in robot.legs}
 

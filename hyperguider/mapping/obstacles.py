@@ -105,8 +105,10 @@ class VoxelMap:
 
     def __init__(self, base: VoxelGrid) -> None:
         self.spec: GridSpec = base.spec
-        self._base = base.occupied.copy()
-        self._base.setflags(write=False)
+        # A read-only base (the shared maps' own) needs no defensive copy: 134 MB at 50 m.
+        self._base = base.occupied if not base.occupied.flags.writeable else base.occupied.copy()
+        if self._base.flags.writeable:
+            self._base.setflags(write=False)
         self.terrain = base.terrain
         # One byte a cell (int32 was 0.5 GB on a 50 m building): at most 255 boxes may overlap.
         self._count = np.zeros(self.spec.shape, dtype=np.uint8)

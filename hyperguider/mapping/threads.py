@@ -8,6 +8,8 @@ import os
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
+import numpy as np
+
 PARALLEL_MIN_WORK = 4_000_000
 """Below this many cells (or triangle-voxel tests) one thread does it: thread start-up and
 the split cost more than they save on a room-sized grid."""
@@ -27,6 +29,19 @@ def row_chunks(n: int, work: int) -> list[tuple[int, int]]:
     k = max(1, min(workers(work), n))
     edges = [round(n * i / k) for i in range(k + 1)]
     return [(a, b) for a, b in zip(edges, edges[1:], strict=False) if b > a] or [(0, n)]
+
+
+def weighted_chunks(work: np.ndarray) -> list[tuple[int, int]]:
+    """[start, stop) ranges over the items whose costs are `work`, near-equal in total cost
+    (a floor slab is a few huge triangles, furniture many small ones)."""
+    work = np.asarray(work, dtype=np.float64).reshape(-1)
+    total = float(work.sum())
+    k = max(1, min(workers(int(total)), len(work)))
+    if k == 1:
+        return [(0, len(work))]
+    cuts = np.searchsorted(np.cumsum(work), total * np.arange(1, k) / k)
+    edges = [0, *sorted({int(c) + 1 for c in cuts if 0 <= c < len(work) - 1}), len(work)]
+    return [(a, b) for a, b in zip(edges, edges[1:], strict=False) if b > a]
 
 
 def in_threads(jobs: Sequence[Callable[[], object]]) -> None:

@@ -19,7 +19,7 @@ from scipy import ndimage
 
 from hyperguider.errors import SceneError
 from hyperguider.mapping.grid import GridSpec
-from hyperguider.mapping.threads import in_threads, row_chunks
+from hyperguider.mapping.threads import in_threads, weighted_chunks
 
 NO_TERRAIN = 255
 """Terrain id of a voxel that no mesh with a terrain occupies (uint8 maps)."""
@@ -192,6 +192,21 @@ def _voxelize_labelled(
                             label[idx[0], idx[1], idx[2]] = tid
 
 
+@numba.njit(cache=True, nogil=True)
+def _triangle_work(tris: np.ndarray) -> np.ndarray:
+    """About the voxel tests each triangle (voxel units) costs: the columns its box spans
+    across its two widest axes (one or two tests each), plus its own set-up."""
+    work = np.empty(tris.shape[0])
+    for t in range(tris.shape[0]):
+        e = np.empty(3)
+        for a in range(3):
+            lo = min(tris[t, 0, a], min(tris[t, 1, a], tris[t, 2, a]))
+            hi = max(tris[t, 0, a], max(tris[t, 1, a], tris[t, 2, a]))
+            e[a] = hi - lo + 1.0
+        work[t] = 4.0 * e[0] * e[1] * e[2] / min(e[0], min(e[1], e[2])) + 32.0
+    return work
+
+
 def _mesh_triangles(mesh: trimesh.Trimesh) -> np.ndarray:
     if not isinstance(mesh, trimesh.Trimesh):
         raise SceneError(f"expected a trimesh.Trimesh, got {type(mesh).__name__}")
@@ -223,15 +238,22 @@ def voxelize_into(
         raise SceneError(f"terrain must be a uint8 array of shape {spec.shape}")
     if not 0 <= int(terrain_id) <= NO_TERRAIN:
         raise SceneError(f"terrain_id must be in 0..255, got {terrain_id}")
-    tris = _mesh_triangles(mesh)
-    if len(tris) == 0:
+    if not isinstance(mesh, trimesh.Trimesh):
+        raise SceneError(f"expected a trimesh.Trimesh, got {type(mesh).__name__}")
+    faces = np.asarray(mesh.faces, dtype=np.int64).reshape(-1, 3)
+    if len(faces) == 0:
         return None
-    g = (tris - spec.origin_array) / spec.voxel_size
-    flat = g.reshape(-1, 3)
-    lo = np.maximum(np.ceil(flat.min(axis=0) - (_HALF - 0.5)).astype(np.int64) - 1, 0)
-    hi = np.minimum(
-        np.floor(flat.max(axis=0) + (_HALF - 0.5)).astype(np.int64), np.asarray(spec.shape) - 1
-    )
+    vertices = np.asarray(mesh.vertices, dtype=np.float64).reshape(-1, 3)
+    if not np.isfinite(vertices).all():
+        raise SceneError("mesh has non-finite vertex coordinates")
+    # Corners in voxel units, gathered from the (3x fewer) shared vertices.
+    g = ((vertices - spec.origin_array) / spec.voxel_size)[faces]
+    used = g.reshape(-1, 3)
+    # Per column: numpy's axis-0 reduction of an (N, 3) array is ~5x slower.
+    gmin = np.array([used[:, a].min() for a in range(3)])
+    gmax = np.array([used[:, a].max() for a in range(3)])
+    lo = np.maximum(np.ceil(gmin - (_HALF - 0.5)).astype(np.int64) - 1, 0)
+    hi = np.minimum(np.floor(gmax + (_HALF - 0.5)).astype(np.int64), np.asarray(spec.shape) - 1)
     if np.any(lo > hi):
         return None
     region: Region = tuple(slice(int(a), int(b) + 1) for a, b in zip(lo, hi, strict=True))
@@ -239,16 +261,16 @@ def voxelize_into(
         # Straight into the grid: no block of the mesh's bounding box to allocate and merge,
         # which cost more than the triangles for a floor slab or a building's walls.
         label = np.zeros((1, 1, 1), np.uint8) if terrain is None else terrain
-        g = np.ascontiguousarray(g)
         labelled = terrain is not None
-        # Triangles split over threads: they write only True and this mesh's id, so two
-        # threads meeting on a voxel agree, and a stale read costs one repeated SAT test.
+        # Triangles split over threads by the voxels their boxes span: they write only True
+        # and this mesh's id, so two threads meeting on a voxel agree, and a stale read costs
+        # one repeated SAT test.
         in_threads(
             [
                 lambda a=a, b=b: _voxelize_labelled(
                     g[a:b], occupied, label, int(terrain_id), labelled, _HALF
                 )
-                for a, b in row_chunks(len(g), 40 * len(g))
+                for a, b in weighted_chunks(_triangle_work(g))
             ]
         )
         return region

@@ -23,6 +23,7 @@ import numba as nb
 import numpy as np
 
 from ..mapping.actions import ACTION_LENGTHS, ACTIONS
+from ..mapping.threads import in_threads, row_chunks
 from . import _astar_kernel as _k
 
 FACTOR = 4
@@ -46,8 +47,15 @@ def coarse_shape(shape: tuple[int, ...], factor: int = FACTOR) -> tuple[int, int
 def coarse_map(standable: np.ndarray, factor: int = FACTOR) -> np.ndarray:
     """(coarse shape) bool: coarse cells that hold at least one standable cell."""
     coarse = np.zeros(coarse_shape(standable.shape, factor), dtype=np.bool_)
-    lo = np.zeros(3, np.int64)
-    _mark(np.ascontiguousarray(standable), factor, lo, np.array(standable.shape), coarse)
+    fine = np.ascontiguousarray(standable)
+    shape = np.array(fine.shape, np.int64)
+
+    def rows(a: int, b: int) -> None:  # whole coarse rows per thread: no cell shared
+        lo, hi = shape * 0, shape.copy()
+        lo[0], hi[0] = a * factor, min(b * factor, int(shape[0]))
+        _mark(fine, factor, lo, hi, coarse)
+
+    in_threads([lambda a=a, b=b: rows(a, b) for a, b in row_chunks(coarse.shape[0], fine.size)])
     return coarse
 
 

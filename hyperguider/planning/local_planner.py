@@ -355,7 +355,7 @@ class LocalPlanner:
         s0 = self.initial_state(problem.start)
         plan = request(problem.start_cell, 0)
         requests = 1
-        term.scale_budget(_cells_length(plan.cells) * vox, prm.time_budget_s_per_m)
+        term.scale_budget(_cells_length(plan.cells) * vox, prm.time_budget_ref_m)
         states: list[RobotState] = [s0]
         # achieved[m] = (cell, waypoint segment, index into states) of the m-th reached g_i.
         achieved: list[tuple[tuple[int, int, int], int, int]] = [(_cell(problem.start_cell), 0, 0)]

@@ -70,10 +70,10 @@ class LocalPlannerParams:
     """A* budget per request."""
     time_budget_s: float | None = 20.0
     """Wall-clock budget of one iteration; past it the iteration stops as partial."""
-    time_budget_s_per_m: float | None = 2.0
-    """The budget grows to at least this many seconds per metre of the iteration's first
-    global path: a 117 m walk across a 50 m building needs minutes, a room's path seconds
-    (paths up to 10 m keep the plain `time_budget_s`). None: the plain budget only."""
+    time_budget_ref_m: float | None = 10.0
+    """`time_budget_s` is for a first global path up to this long; a longer one scales the
+    budget in proportion (a 117 m walk across a 50 m building gets 234 s, not a room's 20 s).
+    None: the plain budget whatever the length."""
     paper_rules: bool = False
     """Learn exactly as the paper says (positional weights in the heuristic, one weighted
     cell per failure, d stops at g_i's cell border, fixed j, the paper's eq. 6 gains: 5 mm

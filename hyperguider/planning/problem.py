@@ -43,10 +43,10 @@ class TerminationCondition:
     max_requests: int | None = None
     started: float = field(default_factory=time.perf_counter)
 
-    def scale_budget(self, path_length_m: float, seconds_per_m: float | None) -> None:
-        """Let a long path have at least `seconds_per_m` per metre of the time budget."""
-        if self.time_budget_s is not None and seconds_per_m is not None:
-            self.time_budget_s = max(self.time_budget_s, seconds_per_m * float(path_length_m))
+    def scale_budget(self, path_length_m: float, reference_m: float | None) -> None:
+        """Scale the time budget by how much longer than `reference_m` the path is."""
+        if self.time_budget_s is not None and reference_m:
+            self.time_budget_s *= max(1.0, float(path_length_m) / float(reference_m))
 
     def cancelled(self) -> bool:
         return self.cancel is not None and bool(self.cancel[0])

@@ -130,10 +130,13 @@ class PlanningWorld:
         self.scene = scene
         self.robot = robot
         self.voxel_size = float(voxel_size or scene.voxel_size)
-        # The collision BVH and the footholds' buckets need only the mesh: build them on a
-        # second thread while this one voxelizes (the map kernels release the GIL), which
-        # hides most of the BVH's seconds on a large building.
-        geometry = _Background(lambda: _geometry(scene, CollisionWorld))
+        # The footholds' buckets and the collision BVH need only the mesh: build them on
+        # other threads while this one voxelizes (the map kernels release the GIL). The
+        # world is ready once the maps and the surface are: global plans need no more, and
+        # the first local plan waits for the BVH (4 s for a 1M-triangle building, holding
+        # the GIL, so a third thread would not build it sooner).
+        surface = _Background(lambda: _surface(scene))
+        collision = _Background(lambda: CollisionWorld(surface.result()[0]))
         base = _base_maps(scene, robot, self.voxel_size)
         self.spec: GridSpec = base.spec
         self.standability = base.params
@@ -142,7 +145,8 @@ class PlanningWorld:
         self._prior = (base.prior_keys, base.prior_values)
         big = self._standable.size >= GUIDE_MIN_CELLS
         self._guide = CoarseGuide(self._standable) if big else None
-        self.mesh, self.collision, self.surface = geometry.result()
+        self.mesh, self.surface = surface.result()
+        self._collision = collision
         # session obstacle id -> (voxel map id, box)
         self._obstacles: dict[int, tuple[int, BoxObstacle]] = {}
         self.version = 0
@@ -150,6 +154,11 @@ class PlanningWorld:
         _warm_up(robot)
 
     # ------------------------------------------------------------------ state
+    @property
+    def collision(self):
+        """The scene's CollisionWorld (waits while its BVH is still being built)."""
+        return self._collision.result()
+
     @property
     def standable(self) -> np.ndarray:
         """(nx, ny, nz) bool standable cells with the current obstacles (read-only view)."""
@@ -256,9 +265,9 @@ class PlanningWorld:
         )
 
 
-def _geometry(scene, collision_world):
+def _surface(scene):
     mesh = scene.combined_mesh()
-    return mesh, collision_world(mesh), SurfaceQuery(mesh)
+    return mesh, SurfaceQuery(mesh)
 
 
 class _Background:

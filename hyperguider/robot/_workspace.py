@@ -60,7 +60,8 @@ class CollisionWorld:
     ) -> None:
         if mesh is not None:
             vertices, faces = mesh.vertices, mesh.faces
-        self._scene: Any = None
+        self._scene: list[Any] = []
+        """The scene's BVHs, one per tile of triangles (see `_tiles`)."""
         if vertices is not None and faces is not None:
             v = np.ascontiguousarray(vertices, dtype=float)
             f = np.ascontiguousarray(faces, dtype=np.int64)
@@ -71,14 +72,7 @@ class CollisionWorld:
             if len(f) and (f.min() < 0 or f.max() >= len(v)):
                 raise RobotError("scene faces index vertices that do not exist")
             if len(f):
-                # OBB, not OBBRSS: only collision queries run on it (no distances), and it
-                # builds in half the time (~4 s against ~8 s for a 1M-triangle building).
-                bvh = coal.BVHModelOBB()
-                bvh.beginModel(len(f), len(v))
-                bvh.addVertices(v)
-                bvh.addTriangles(f)
-                bvh.endModel()
-                self._scene = bvh
+                self._scene = [_bvh(tv, tf) for tv, tf in _tiles(v, f)]
         self._boxes: dict[str, tuple[Any, pin.SE3, np.ndarray]] = {}
         self._lock = threading.Lock()
         self.version = 0
@@ -139,15 +133,51 @@ class CollisionWorld:
     @property
     def has_scene(self) -> bool:
         """Whether a scene mesh was given."""
-        return self._scene is not None
+        return bool(self._scene)
 
     def _snapshot(self) -> tuple[int, list[tuple[str | None, Any, pin.SE3]]]:
         with self._lock:
             objs: list[tuple[str | None, Any, pin.SE3]] = []
-            if self._scene is not None:
-                objs.append((None, self._scene, pin.SE3.Identity()))
+            objs += [(None, bvh, pin.SE3.Identity()) for bvh in self._scene]
             objs += [(k, g, m) for k, (g, m, _) in self._boxes.items()]
             return self.version, objs
+
+
+TILE_TRIANGLES = 131_072
+"""A scene with more triangles than this is cut into tiles of about as many, each its own
+BVH. coal holds the GIL while it builds one (4 s for a 1M-triangle building), which froze
+every other thread that long; between tiles the others run. A robot shape far from a tile
+costs one bounding-volume test there."""
+
+
+def _tiles(vertices: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(vertices, faces) per tile: the triangles cut by their centroids into strips along x,
+    each cut along y, with about TILE_TRIANGLES each; every triangle in exactly one tile."""
+    n = len(faces)
+    k = -(-n // TILE_TRIANGLES)
+    if k <= 1:
+        return [(vertices, faces)]
+    centre = vertices[faces].mean(axis=1)
+    cols = math.ceil(math.sqrt(k))
+    rows = -(-k // cols)
+    out = []
+    for strip in np.array_split(np.argsort(centre[:, 0], kind="stable"), cols):
+        for part in np.array_split(strip[np.argsort(centre[strip, 1], kind="stable")], rows):
+            if len(part):
+                used, local = np.unique(faces[part], return_inverse=True)
+                out.append((vertices[used], local.reshape(-1, 3).astype(np.int64)))
+    return out
+
+
+def _bvh(vertices: np.ndarray, faces: np.ndarray) -> Any:
+    # OBB, not OBBRSS: only collision queries run on it (no distances), and it builds in
+    # half the time (~4 s against ~8 s for a 1M-triangle building).
+    bvh = coal.BVHModelOBB()
+    bvh.beginModel(len(faces), len(vertices))
+    bvh.addVertices(np.ascontiguousarray(vertices, dtype=float))
+    bvh.addTriangles(np.ascontiguousarray(faces, dtype=np.int64))
+    bvh.endModel()
+    return bvh
 
 
 def _box(

@@ -1,5 +1,5 @@
 """Geometry checks that catch a wrong import before anyone plans on it: upside down, wrong
-units, start or goal over no geometry. Plain numpy over the triangles (no ray tracer to
+units, start or goal over no geometry. Plain passes over the triangles (no ray tracer to
 build), so `load_scene` runs them on every load and `plan` / `serve` print the warnings.
 
 The up-axis evidence, in order of trust:
@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import numba as nb
 import numpy as np
 import trimesh
 
@@ -87,28 +88,48 @@ def up_evidence(meshes: list[trimesh.Trimesh], bin_size: float = 0.05) -> UpEvid
 def columns_at(meshes: list[trimesh.Trimesh], xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """For each (x, y), the lowest and highest z where the meshes cross that vertical line
     (NaN where they do not)."""
-    tri = np.concatenate([np.asarray(m.triangles) for m in meshes])
-    out_lo = np.full(len(xy), np.nan)
-    out_hi = np.full(len(xy), np.nan)
-    tmin, tmax = tri[:, :, :2].min(axis=1), tri[:, :, :2].max(axis=1)
-    for n, (x, y) in enumerate(np.asarray(xy, dtype=float)):
-        near = np.flatnonzero(
-            (tmin[:, 0] <= x) & (tmax[:, 0] >= x) & (tmin[:, 1] <= y) & (tmax[:, 1] >= y)
-        )
-        if not len(near):
-            continue
-        a, b, c = tri[near, 0], tri[near, 1], tri[near, 2]
-        det = (b[:, 1] - c[:, 1]) * (a[:, 0] - c[:, 0]) + (c[:, 0] - b[:, 0]) * (a[:, 1] - c[:, 1])
-        ok = np.abs(det) > 1e-14
-        with np.errstate(divide="ignore", invalid="ignore"):
-            l1 = ((b[:, 1] - c[:, 1]) * (x - c[:, 0]) + (c[:, 0] - b[:, 0]) * (y - c[:, 1])) / det
-            l2 = ((c[:, 1] - a[:, 1]) * (x - c[:, 0]) + (a[:, 0] - c[:, 0]) * (y - c[:, 1])) / det
-        l3 = 1 - l1 - l2
-        hit = ok & (l1 >= -1e-9) & (l2 >= -1e-9) & (l3 >= -1e-9)
-        if hit.any():
-            z = l1[hit] * a[hit, 2] + l2[hit] * b[hit, 2] + l3[hit] * c[hit, 2]
-            out_lo[n], out_hi[n] = z.min(), z.max()
+    xy = np.ascontiguousarray(np.asarray(xy, dtype=float).reshape(-1, 2))
+    out_lo = np.full(len(xy), np.inf)
+    out_hi = np.full(len(xy), -np.inf)
+    for m in meshes:
+        _column_hits(
+            np.ascontiguousarray(m.vertices, dtype=np.float64),
+            np.ascontiguousarray(m.faces, dtype=np.int64),
+            xy, out_lo, out_hi,
+        )  # fmt: skip
+    missed = ~np.isfinite(out_lo)
+    out_lo[missed] = np.nan
+    out_hi[missed] = np.nan
     return out_lo, out_hi
+
+
+@nb.njit(cache=True, nogil=True)
+def _column_hits(vertices, faces, xy, out_lo, out_hi):
+    """Lower out_lo / raise out_hi to the z where each triangle crosses each vertical line
+    (one pass over the triangles, no per-triangle arrays: 1M triangles in milliseconds)."""
+    for t in range(faces.shape[0]):
+        a = vertices[faces[t, 0]]
+        b = vertices[faces[t, 1]]
+        c = vertices[faces[t, 2]]
+        xmin = min(a[0], b[0], c[0])
+        xmax = max(a[0], b[0], c[0])
+        ymin = min(a[1], b[1], c[1])
+        ymax = max(a[1], b[1], c[1])
+        for n in range(xy.shape[0]):
+            x = xy[n, 0]
+            y = xy[n, 1]
+            if x < xmin or x > xmax or y < ymin or y > ymax:
+                continue
+            det = (b[1] - c[1]) * (a[0] - c[0]) + (c[0] - b[0]) * (a[1] - c[1])
+            if abs(det) <= 1e-14:
+                continue
+            l1 = ((b[1] - c[1]) * (x - c[0]) + (c[0] - b[0]) * (y - c[1])) / det
+            l2 = ((c[1] - a[1]) * (x - c[0]) + (a[0] - c[0]) * (y - c[1])) / det
+            l3 = 1.0 - l1 - l2
+            if l1 >= -1e-9 and l2 >= -1e-9 and l3 >= -1e-9:
+                z = l1 * a[2] + l2 * b[2] + l3 * c[2]
+                out_lo[n] = min(out_lo[n], z)
+                out_hi[n] = max(out_hi[n], z)
 
 
 def pose_warnings(meshes: list[trimesh.Trimesh], poses: dict[str, np.ndarray]) -> list[str]:

@@ -45,11 +45,16 @@ def import_mesh(
         )
     if not kept:
         raise ctx.error(f"{path}.include", f"include/exclude leave no part of {file.name}")
-    tris = np.concatenate([p.triangles for p in kept]).reshape(-1, 3)
-    if not np.all(np.isfinite(tris)):
+    offsets = np.cumsum([0] + [len(p.vertices) for p in kept[:-1]])
+    vertices = np.concatenate([p.vertices for p in kept]).reshape(-1, 3)
+    faces = np.concatenate([p.faces + o for p, o in zip(kept, offsets, strict=True)])
+    if len(faces) and (faces.min() < 0 or faces.max() >= len(vertices)):
+        raise ctx.error(f"{path}.file", f"mesh {file} has faces that index missing vertices")
+    if not np.isfinite(vertices).all(axis=1)[faces].all():
         raise ctx.error(f"{path}.file", f"mesh {file} has non-finite vertices")
-    faces = np.arange(len(tris)).reshape(-1, 3)
-    mesh = trimesh.Trimesh(tris, faces, process=True)
+    # Vertices are merged only where it matters: a filled mesh must be closed, which needs
+    # shared vertices; the voxelizer, the collision BVH and footholds read triangles.
+    mesh = trimesh.Trimesh(vertices, faces, process=bool(e["fill"]))
     mesh.update_faces(mesh.nondegenerate_faces())
     if len(mesh.faces) == 0 or not mesh.area > 0:
         raise ctx.error(f"{path}.file", f"mesh {file} is degenerate (zero area)")

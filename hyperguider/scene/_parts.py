@@ -26,8 +26,16 @@ class Part:
     """Its names from the root down, joined by '/': what scene-info lists."""
     names: tuple[str, ...]
     """Every name a pattern may match: node names and ids, then the geometry's."""
-    triangles: np.ndarray
-    """(T, 3, 3) float64 in the file's frame after its scene graph."""
+    vertices: np.ndarray
+    """(V, 3) float64 in the file's frame after its scene graph."""
+    faces: np.ndarray
+    """(T, 3) int64 indices into `vertices` (as the file shares them: a 1M-triangle building
+    then needs no vertex merge, which cost ~3.5 s)."""
+
+    @property
+    def triangles(self) -> np.ndarray:
+        """(T, 3, 3) float64 corners."""
+        return self.vertices[self.faces]
 
 
 @dataclass(frozen=True)
@@ -59,9 +67,10 @@ def load_parts(file: Path) -> list[Part]:
         while parents.get(chain[-1]) not in (None, loaded.graph.base_frame):
             chain.append(parents[chain[-1]])
         chain.reverse()
-        tris = trimesh.transform_points(geom.vertices, matrix)[geom.faces]
+        vertices = trimesh.transform_points(np.asarray(geom.vertices, np.float64), matrix)
         names = tuple(dict.fromkeys([*chain, str(geom_name)]))
-        parts.append(Part("/".join(names), names, tris))
+        faces = np.asarray(geom.faces, np.int64).reshape(-1, 3)
+        parts.append(Part("/".join(names), names, vertices, faces))
     return parts
 
 
@@ -79,17 +88,19 @@ def _collada_parts(file: Path) -> list[Part]:
         if isinstance(node, collada.scene.GeometryNode):
             geom = node.geometry
             gnames = tuple(v for v in (geom.name, geom.id) if v)
-            chunks = []
+            verts, faces, base = [], [], 0
             for prim in geom.primitives:
                 if isinstance(prim, collada.polylist.Polylist | collada.polygons.Polygons):
                     prim = prim.triangleset()
                 if isinstance(prim, collada.triangleset.TriangleSet) and prim.vertex is not None:
-                    chunks.append(np.asarray(prim.vertex)[np.asarray(prim.vertex_index)])
-            if chunks:
-                tris = np.concatenate(chunks).reshape(-1, 3, 3).astype(np.float64)
-                tris = trimesh.transform_points(tris.reshape(-1, 3), matrix).reshape(-1, 3, 3)
+                    v = np.asarray(prim.vertex, np.float64).reshape(-1, 3)
+                    verts.append(v)
+                    faces.append(np.asarray(prim.vertex_index, np.int64).reshape(-1, 3) + base)
+                    base += len(v)
+            if faces:
+                v = trimesh.transform_points(np.concatenate(verts), matrix)
                 allnames = tuple(dict.fromkeys(names + gnames))
-                parts.append(Part("/".join(allnames), allnames, tris))
+                parts.append(Part("/".join(allnames), allnames, v, np.concatenate(faces)))
         elif isinstance(node, collada.scene.NodeNode):
             walk(node.node, matrix, names)
         elif isinstance(node, collada.scene.Node):
