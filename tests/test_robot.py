@@ -181,7 +181,7 @@ def test_standing_on_flat_ground_is_collision_free(go1, ws):
 def test_a_scene_cut_into_tiles_collides_like_one_bvh(go1, ws, monkeypatch):
     """Large scenes are one BVH per tile of triangles: every triangle is in exactly one
     tile, and the robot touches the same links, as deep, as with one BVH."""
-    from hyperguider.robot import _workspace
+    from hyperguider.robot import _collision_world
 
     ground = trimesh.creation.box(extents=(4, 4, 0.2))
     ground.apply_translation((0, 0, -0.1))
@@ -191,8 +191,8 @@ def test_a_scene_cut_into_tiles_collides_like_one_bvh(go1, ws, monkeypatch):
         ground.vertices[:, 2] > -0.05
     )
     whole = CollisionWorld(ground)
-    monkeypatch.setattr(_workspace, "TILE_TRIANGLES", 50)
-    tiles = _workspace._tiles(np.asarray(ground.vertices), np.asarray(ground.faces))
+    monkeypatch.setattr(_collision_world, "TILE_TRIANGLES", 50)
+    tiles = _collision_world._tiles(np.asarray(ground.vertices), np.asarray(ground.faces))
     assert len(tiles) >= 9
     corners = np.concatenate([v[f].reshape(-1, 9) for v, f in tiles])
     ref = np.asarray(ground.triangles).reshape(-1, 9)

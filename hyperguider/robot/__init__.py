@@ -8,8 +8,8 @@ from hyperguider.robot._catalog import DEFAULT_ROBOT as DEFAULT_ROBOT
 from hyperguider.robot._catalog import list_robots as list_robots
 from hyperguider.robot._catalog import package_share_dir as package_share_dir
 from hyperguider.robot._catalog import urdf_path as urdf_path
+from hyperguider.robot._collision_world import CollisionWorld as CollisionWorld
 from hyperguider.robot._model import Quadruped as Quadruped
-from hyperguider.robot._workspace import CollisionWorld as CollisionWorld
 from hyperguider.robot._workspace import Contact as Contact
 from hyperguider.robot._workspace import RobotWorkspace as RobotWorkspace
 from hyperguider.robot.legs import LEG_NAMES as LEG_NAMES

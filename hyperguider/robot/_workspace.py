@@ -1,4 +1,5 @@
-"""Per-thread scratch for one robot (pinocchio Data, collision data) and the collision scene.
+"""Per-thread scratch for one robot (pinocchio Data, collision data) and its contacts with a
+CollisionWorld (`_collision_world`).
 
 Collision runs on coal (hpp-fcl's successor, shipped with pinocchio): `pin.computeCollisions`
 does forward kinematics, shape placement and every robot-vs-scene narrow phase in one C++ call,
@@ -6,21 +7,16 @@ about 6x faster than driving python-fcl object by object (see docs/robots.md).""
 
 from __future__ import annotations
 
-import math
-import threading
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-import coal
 import numpy as np
 import pinocchio as pin
 
-from hyperguider.errors import RobotError
+from hyperguider.robot._collision_world import CollisionWorld
 
 if TYPE_CHECKING:
-    import trimesh
-
     from hyperguider.robot._model import Quadruped
 
 _MAX_CONTACTS = 4  # per robot shape / world object pair
@@ -42,163 +38,6 @@ class Contact:
     """Id of the virtual obstacle box hit, None for the scene mesh."""
     leg: int = -1
     """Index of the leg whose shape is in contact (robot.legs order), -1 for the trunk."""
-
-
-class CollisionWorld:
-    """The scene's triangles (one BVH, built once) plus virtual obstacle boxes by id.
-
-    Boxes can be added, moved and removed without touching the BVH. Edits bump `version`;
-    workspaces rebuild their collision pairs when they see a new version. Safe to edit from one
-    thread while others collide: each collide works on a snapshot."""
-
-    def __init__(
-        self,
-        mesh: trimesh.Trimesh | None = None,
-        *,
-        vertices: np.ndarray | None = None,
-        faces: np.ndarray | None = None,
-    ) -> None:
-        if mesh is not None:
-            vertices, faces = mesh.vertices, mesh.faces
-        self._scene: list[Any] = []
-        """The scene's BVHs, one per tile of triangles (see `_tiles`)."""
-        if vertices is not None and faces is not None:
-            v = np.ascontiguousarray(vertices, dtype=float)
-            f = np.ascontiguousarray(faces, dtype=np.int64)
-            if v.ndim != 2 or v.shape[1] != 3 or f.ndim != 2 or f.shape[1] != 3:
-                raise RobotError(
-                    f"scene needs (n,3) vertices and (m,3) faces, got {v.shape}, {f.shape}"
-                )
-            if len(f) and (f.min() < 0 or f.max() >= len(v)):
-                raise RobotError("scene faces index vertices that do not exist")
-            if len(f):
-                self._scene = [_bvh(tv, tf) for tv, tf in _tiles(v, f)]
-        self._boxes: dict[str, tuple[Any, pin.SE3, np.ndarray]] = {}
-        self._lock = threading.Lock()
-        self.version = 0
-        """Bumped by every obstacle edit."""
-
-    # ------------------------------------------------------------------ obstacle boxes
-    def add_box(
-        self,
-        box_id: str,
-        center: np.ndarray,
-        size: np.ndarray,
-        yaw: float = 0.0,
-        rotation: np.ndarray | None = None,
-    ) -> None:
-        """Add a box of full edge lengths `size` at `center`, turned by `yaw` about world z (or
-        by a 3x3 `rotation`). RobotError if the id is taken."""
-        with self._lock:
-            if box_id in self._boxes:
-                raise RobotError(f"obstacle box {box_id!r} already exists")
-            self._boxes[box_id] = _box(box_id, center, size, yaw, rotation)
-            self.version += 1
-
-    def update_box(
-        self,
-        box_id: str,
-        center: np.ndarray,
-        size: np.ndarray,
-        yaw: float = 0.0,
-        rotation: np.ndarray | None = None,
-    ) -> None:
-        """Move/resize an existing box (same arguments as add_box)."""
-        with self._lock:
-            if box_id not in self._boxes:
-                raise RobotError(f"no obstacle box {box_id!r} to update")
-            self._boxes[box_id] = _box(box_id, center, size, yaw, rotation)
-            self.version += 1
-
-    def remove_box(self, box_id: str) -> None:
-        """Remove a box; RobotError if there is none with that id."""
-        with self._lock:
-            if self._boxes.pop(box_id, None) is None:
-                raise RobotError(f"no obstacle box {box_id!r} to remove")
-            self.version += 1
-
-    def box_ids(self) -> list[str]:
-        """Ids of the current obstacle boxes."""
-        with self._lock:
-            return list(self._boxes)
-
-    def box(self, box_id: str) -> tuple[np.ndarray, np.ndarray]:
-        """(4x4 pose, size) of a box."""
-        with self._lock:
-            if box_id not in self._boxes:
-                raise RobotError(f"no obstacle box {box_id!r}")
-            _, m, size = self._boxes[box_id]
-            return m.homogeneous, size.copy()
-
-    @property
-    def has_scene(self) -> bool:
-        """Whether a scene mesh was given."""
-        return bool(self._scene)
-
-    def _snapshot(self) -> tuple[int, list[tuple[str | None, Any, pin.SE3]]]:
-        with self._lock:
-            objs: list[tuple[str | None, Any, pin.SE3]] = []
-            objs += [(None, bvh, pin.SE3.Identity()) for bvh in self._scene]
-            objs += [(k, g, m) for k, (g, m, _) in self._boxes.items()]
-            return self.version, objs
-
-
-TILE_TRIANGLES = 131_072
-"""A scene with more triangles than this is cut into tiles of about as many, each its own
-BVH. coal holds the GIL while it builds one (4 s for a 1M-triangle building), which froze
-every other thread that long; between tiles the others run. A robot shape far from a tile
-costs one bounding-volume test there."""
-
-
-def _tiles(vertices: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
-    """(vertices, faces) per tile: the triangles cut by their centroids into strips along x,
-    each cut along y, with about TILE_TRIANGLES each; every triangle in exactly one tile."""
-    n = len(faces)
-    k = -(-n // TILE_TRIANGLES)
-    if k <= 1:
-        return [(vertices, faces)]
-    centre = vertices[faces].mean(axis=1)
-    cols = math.ceil(math.sqrt(k))
-    rows = -(-k // cols)
-    out = []
-    for strip in np.array_split(np.argsort(centre[:, 0], kind="stable"), cols):
-        for part in np.array_split(strip[np.argsort(centre[strip, 1], kind="stable")], rows):
-            if len(part):
-                used, local = np.unique(faces[part], return_inverse=True)
-                out.append((vertices[used], local.reshape(-1, 3).astype(np.int64)))
-    return out
-
-
-def _bvh(vertices: np.ndarray, faces: np.ndarray) -> Any:
-    # OBB, not OBBRSS: only collision queries run on it (no distances), and it builds in
-    # half the time (~4 s against ~8 s for a 1M-triangle building).
-    bvh = coal.BVHModelOBB()
-    bvh.beginModel(len(faces), len(vertices))
-    bvh.addVertices(np.ascontiguousarray(vertices, dtype=float))
-    bvh.addTriangles(np.ascontiguousarray(faces, dtype=np.int64))
-    bvh.endModel()
-    return bvh
-
-
-def _box(
-    box_id: str, center: Any, size: Any, yaw: float, rotation: Any
-) -> tuple[Any, pin.SE3, np.ndarray]:
-    c = np.asarray(center, dtype=float).reshape(-1)
-    s = np.asarray(size, dtype=float).reshape(-1)
-    if c.shape != (3,) or s.shape != (3,) or not (np.isfinite(c).all() and np.isfinite(s).all()):
-        raise RobotError(f"box {box_id!r}: center and size need 3 finite numbers, got {c}, {s}")
-    if np.any(s <= 0):
-        raise RobotError(f"box {box_id!r}: sizes must be positive, got {s}")
-    if rotation is None:
-        if not math.isfinite(float(yaw)):
-            raise RobotError(f"box {box_id!r}: yaw must be finite, got {yaw}")
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        R = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    else:
-        R = np.asarray(rotation, dtype=float)
-        if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-6):
-            raise RobotError(f"box {box_id!r}: rotation must be a 3x3 rotation matrix")
-    return coal.Box(*s), pin.SE3(R, c), s
 
 
 class RobotWorkspace:
