@@ -375,3 +375,40 @@ def test_status_text_is_a_pure_function_of_the_snapshot(app):
     stale = replace(busy, progress=replace(busy.progress, version=snap.state.version - 1))
     assert status_text(stale).progress == 0.0
     assert "loading" in status_text(snap, switching=True).text
+
+
+def test_a_dragged_cut_slider_redraws_the_newest_value_only(monkeypatch):
+    """Slider steps that arrive while a (slow) cut is drawn are coalesced: a burst of steps is
+    two redraws, and the cut ends at the last value."""
+    import viser
+    from _app_scenes import indoor_scene
+
+    from hyperguider.app._scene_layer import SceneLayer
+
+    server = viser.ViserServer(host="127.0.0.1", port=free_port(), verbose=False)
+    try:
+        layer = SceneLayer(server)
+        layer.draw(indoor_scene(cut_above=None))
+        drawn, started = [], threading.Event()
+        redraw = layer._redraw
+
+        def slow_redraw():
+            drawn.append(layer.cut_above)
+            started.set()
+            time.sleep(0.3)
+            redraw()
+
+        monkeypatch.setattr(layer, "_redraw", slow_redraw)
+        first = threading.Thread(target=layer.slide_cut, args=(1.0,))
+        first.start()
+        assert started.wait(10)
+        t0 = time.monotonic()
+        for v in (1.1, 1.2, 1.3, 1.4, 1.5):  # each returns at once: a redraw is under way
+            layer.slide_cut(v)
+        assert time.monotonic() - t0 < 0.2
+        first.join(10)
+        assert drawn == [1.0, 1.5] and layer.cut_above == 1.5
+        layer.slide_cut(float("nan"))  # garbage from a client changes nothing
+        assert layer.cut_above == 1.5 and drawn == [1.0, 1.5]
+    finally:
+        server.stop()

@@ -76,6 +76,10 @@ class SceneLayer:
         """Opacity of the cut-away part (0 hides it)."""
         self._scene = None
         self._lock = threading.RLock()
+        self._slide = threading.Lock()
+        self._slide_to: float | None = None
+        """The newest slider value not drawn yet (see `slide_cut`)."""
+        self._sliding = False
 
     def draw(self, scene, cut_above: float | None | str = "scene") -> None:
         """Draw `scene`; the cut is the scene file's `cut_above` unless one is given."""
@@ -105,15 +109,36 @@ class SceneLayer:
             return round(float(lo), 2), top, top if cut is None else min(round(cut, 2), top)
 
     def slide_cut(self, value) -> None:
-        """The slider moved: cut there, or nowhere once it is at the top of the scene."""
+        """The slider moved: cut there, or nowhere once it is at the top of the scene.
+
+        A dragged slider sends a value per step, and one cut of a big mesh takes longer than
+        a step: values that arrive while a redraw runs are coalesced, and the thread already
+        drawing draws only the newest one next (a drag is then one or two redraws, and the
+        last value always wins)."""
         v = float(value)
         if not np.isfinite(v):
             return
-        with self._lock:
-            top = self.slider_range()[1]
-            cut = None if v >= top - 1e-6 else v
-            if cut != self.cut_above:
-                self.set_cut(cut)
+        with self._slide:
+            self._slide_to = v
+            if self._sliding:
+                return
+            self._sliding = True
+        while True:
+            with self._slide:
+                v, self._slide_to = self._slide_to, None
+                if v is None:
+                    self._sliding = False
+                    return
+            try:
+                with self._lock:
+                    top = self.slider_range()[1]
+                    cut = None if v >= top - 1e-6 else v
+                    if cut != self.cut_above:
+                        self.set_cut(cut)
+            except BaseException:
+                with self._slide:
+                    self._sliding = False
+                raise
 
     def _redraw(self) -> None:
         scene = self._scene
