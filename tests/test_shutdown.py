@@ -24,7 +24,9 @@ from hyperguider.session.journal import journal_path, read_journal
 def _goal_on_disk(session, y: float) -> bool:
     """Whether the goal move is in the journal, or already in a snapshot that cleared it."""
     records = read_journal(journal_path(session)).records
-    if records and records[-1].get("what") == "set_goal":
+    # Any record, not only the last: the learning run the commit starts (`serve` learns on
+    # each edit) journals its weights right after it.
+    if any(r.get("what") == "set_goal" for r in records):
         return True
     return session.exists() and abs(read_session_file(session).state.goal.position[1] - y) < 1e-9
 
