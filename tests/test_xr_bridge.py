@@ -203,6 +203,37 @@ def test_a_client_gets_the_scene_and_each_update_carries_the_version(bridge, ses
     assert session.wait(60)
 
 
+def test_a_held_box_previews_its_global_path_and_the_release_commits(bridge, session):
+    """`move_obstacle` with `preview: true` (a headset drag in progress) plans the global path
+    only: a preview frame comes back and the edit state keeps its version; the same message
+    without it commits. A preview flag that is not a bool is refused."""
+    assert session.wait(60)
+    oid = session.add_obstacle((0.5, -0.3, 0.1), (0.2, 0.2, 0.2))
+    assert session.wait(60)
+    v0 = session.state.version
+    with _ws(bridge) as ws:
+        _recv_until(ws, "state")
+        ws.send(json.dumps({"type": "move_obstacle", "obstacle": oid, "center": [0.5, -0.25, 0.1],
+                            "preview": True, "id": 21}))  # fmt: skip
+        ack, _ = _recv_until(ws, "ack")
+        assert ack["ref"] == 21 and ack["version"] == v0
+        preview, arrays = _recv_until(ws, "global_path")  # drawn as the headset's preview
+        assert preview["version"] == v0 and len(arrays["points"]) > 1
+        assert session.state.version == v0
+        assert session.state.obstacle(oid).center[1] == pytest.approx(-0.3)
+        ws.send(json.dumps({"type": "move_obstacle", "obstacle": oid, "center": [0.5, -0.2, 0.1],
+                            "preview": "yes", "id": 22}))  # fmt: skip
+        err, _ = _recv_until(ws, "error")  # undecodable, so it cannot echo the id
+        assert "preview" in err["message"] and session.state.version == v0
+        ws.send(json.dumps({"type": "move_obstacle", "obstacle": oid, "center": [0.5, -0.2, 0.1],
+                            "id": 23}))  # fmt: skip
+        ack, state = _recv_ack_and_state(ws)
+        assert ack["ref"] == 23 and ack["version"] == v0 + 1
+        assert session.state.obstacle(oid).center[1] == pytest.approx(-0.2)
+    session.remove_obstacle(oid)
+    assert session.wait(60)
+
+
 def test_the_bridge_follows_a_session_swap():
     first, second = Session(tiny_scene("one"), autoplan=False), Session(tiny_scene("two"))
     holder = [first]

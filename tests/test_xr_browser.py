@@ -15,7 +15,7 @@ from _app_scenes import tiny_scene
 from _xr_page import aim, button, frames, open_xr, point_and_click, set_controller, wait_js
 
 from hyperguider.app import OperatorApp, free_port
-from hyperguider.session import LearningFinished, Session
+from hyperguider.session import LearningFinished, PreviewReady, Session
 from hyperguider.xr import XRBridge
 
 pytestmark = pytest.mark.browser
@@ -94,15 +94,31 @@ def test_enter_vr_grab_an_obstacle_and_move_it(page, app):
     inside, moved_to = _xr(page, center), _xr(page, center + [0.0, 0.3, 0.0])
     set_controller(page, "right", inside)
     frames(page, 2)
+    v0 = app.session.state.version
+    previews: list = []
+    unsubscribe = app.session.subscribe(
+        lambda ev: previews.append(ev) if isinstance(ev, PreviewReady) else None
+    )
     button(page, "right", "trigger", 1.0)
     frames(page, 2)
     for k in range(1, 6):
         set_controller(page, "right", inside + (moved_to - inside) * k / 5)
         frames(page, 1)
     frames(page, 2)
+    # While held, the box's global path is previewed (no edit, no learning) ...
+    for _ in range(50):
+        if previews:
+            break
+        frames(page, 1)
+        time.sleep(0.1)
+    unsubscribe()
+    assert page.evaluate("() => __hgxr.previews") >= 1 and previews and previews[-1].ok
+    assert app.session.state.version == v0
+    # ... and letting go commits the move.
     button(page, "right", "trigger", 0.0)
     frames(page, 2)
     wait_js(page, f"__hgxr.state.obstacles[0].center[1] > {center[1] + 0.25}", timeout=30)
+    assert app.session.state.version == v0 + 1
     new = np.array(app.session.state.obstacle(oid).center)
     np.testing.assert_allclose(new, center + [0.0, 0.3, 0.0], atol=0.01)
     _synced(page, app)

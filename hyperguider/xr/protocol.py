@@ -62,6 +62,9 @@ class MoveObstacle(_Msg, tag="move_obstacle"):
     obstacle: int = -1
     center: Vec3 = (0.0, 0.0, 0.0)
     yaw: float | None = None
+    preview: bool = False
+    """A drag in progress: plan only the global path with the box there (no edit, no undo
+    entry, no learning); the release sends the same message without it."""
 
 
 class ResizeObstacle(_Msg, tag="resize_obstacle"):
@@ -81,6 +84,8 @@ class AddWaypoint(_Msg, tag="add_waypoint"):
 class MoveWaypoint(_Msg, tag="move_waypoint"):
     waypoint: int = -1
     position: Vec3 = (0.0, 0.0, 0.0)
+    preview: bool = False
+    """As MoveObstacle.preview."""
 
 
 class RemoveWaypoint(_Msg, tag="remove_waypoint"):

@@ -39,6 +39,7 @@ from ..session import (
     LearningFinished,
     LocalProgress,
     PlanningFailed,
+    PreviewReady,
     StatusChanged,
 )
 from . import payloads, protocol
@@ -255,6 +256,9 @@ class XRBridge:
         elif isinstance(ev, GlobalPathReady):
             self._preview = (ev.version, ev.points, ev.request)
             self._dirty.add("preview")
+        elif isinstance(ev, PreviewReady):  # a drag in progress, here or on the desktop
+            self._preview = (ev.version, ev.points if ev.ok else ev.points[:0], 0)
+            self._dirty.add("preview")
         elif isinstance(ev, LocalProgress):
             self._progress = (ev.version, ev.states, ev.requests)
             self._dirty.add("status")
@@ -405,7 +409,7 @@ def _apply(session, msg):
     elif isinstance(msg, P.AddObstacle):
         return session.add_obstacle(msg.center, msg.size, msg.yaw)
     elif isinstance(msg, P.MoveObstacle):
-        session.move_obstacle(msg.obstacle, msg.center, msg.yaw)
+        session.move_obstacle(msg.obstacle, msg.center, msg.yaw, preview=msg.preview)
     elif isinstance(msg, P.ResizeObstacle):
         session.resize_obstacle(msg.obstacle, msg.size)
     elif isinstance(msg, P.RemoveObstacle):
@@ -413,7 +417,7 @@ def _apply(session, msg):
     elif isinstance(msg, P.AddWaypoint):
         return session.add_waypoint(msg.position, msg.index)
     elif isinstance(msg, P.MoveWaypoint):
-        session.move_waypoint(msg.waypoint, msg.position)
+        session.move_waypoint(msg.waypoint, msg.position, preview=msg.preview)
     elif isinstance(msg, P.RemoveWaypoint):
         session.remove_waypoint(msg.waypoint)
     elif isinstance(msg, P.Learn):

@@ -7,6 +7,9 @@ import * as THREE from 'three';
 const BUTTON_DELETE = 4; // xr-standard: A on the right controller, X on the left
 const AXIS_Y = 3; // xr-standard thumbstick y
 
+const PREVIEW_S = 0.1; // a held box or waypoint previews its global path at most this often
+const PREVIEW_MOVE = 0.005; // m: and only once it has moved this far since the last preview
+
 const tmpM = new THREE.Matrix4();
 const tmpV = new THREE.Vector3();
 
@@ -111,6 +114,8 @@ export class Interaction {
         offset: this.inScene(hand.controller).invert().multiply(pose),
         size0: hit.object.scale.clone(),
         start: hit.object.position.clone(),
+        previewed: hit.object.position.clone(), // where the last preview was sent from
+        sincePreview: 0,
       };
       return;
     }
@@ -185,6 +190,24 @@ export class Interaction {
       angle: Math.atan2(r.z - l.z, r.x - l.x) };
   }
 
+  /** While a box or waypoint is held, the global path is previewed where it is now (the
+   * session plans only the global path: no edit, no learning); letting go commits it. */
+  preview(g, dt) {
+    g.sincePreview += dt;
+    const m = g.mesh;
+    if (g.sincePreview < PREVIEW_S || m.position.distanceTo(g.previewed) < PREVIEW_MOVE) return;
+    g.sincePreview = 0;
+    g.previewed.copy(m.position);
+    this.previews = (this.previews || 0) + 1; // tests read it
+    if (g.kind === 'waypoint') {
+      this.app.bridge.send('move_waypoint',
+        { waypoint: g.id, position: m.position.toArray(), preview: true });
+    } else {
+      this.app.bridge.send('move_obstacle',
+        { obstacle: g.id, center: m.position.toArray(), yaw: m.rotation.z, preview: true });
+    }
+  }
+
   send(type, fields) {
     this.lastEdit = { type, ...fields };
     this.app.bridge.send(type, fields);
@@ -215,6 +238,7 @@ export class Interaction {
             this.send('remove_obstacle', { obstacle: g.id });
           }
         }
+        if (hand.grab) this.preview(g, dt);
       }
       hand.buttons = pressed;
     }

@@ -291,6 +291,8 @@ window.__hgxr = {
   get log() { return app.log; },
   get errors() { return app.errors; },
   get lastEdit() { return app.interaction.lastEdit; },
+  get previews() { return app.interaction.previews || 0; },
+  get previewPath() { return app.layers.preview.children.length; },
   get layers() { return Object.fromEntries(Object.entries(app.layers.groups).map(([k, g]) => [k, g.visible])); },
   get robotFrame() { return app.layers.frame; },
   get bodies() { return app.layers.bodies.map((b) => b.position.toArray()); },
