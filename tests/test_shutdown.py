@@ -62,15 +62,19 @@ def test_sigterm_and_sigint_save_and_exit_zero(tmp_path, capsys):
     (tmp_path / "tiny.toml").write_text(TINY_TOML)
     session = tmp_path / "s.hgsession"
     before = signal.getsignal(signal.SIGTERM)  # not always SIG_DFL: e.g. ray.init sets one
-    for sig, y in ((signal.SIGTERM, 0.2), (signal.SIGINT, -0.2)):
+    # SIGINT comes twice, 20 ms apart: Ctrl-C under `timeout` or a supervisor reaches the
+    # server from the terminal and again forwarded; the second must not break the shutdown.
+    for sig, y, times in ((signal.SIGTERM, 0.2, 1), (signal.SIGINT, -0.2, 2)):
         port = free_port()
         edited: list[bool] = []
 
-        def client(port=port, sig=sig, y=y, edited=edited) -> None:
+        def client(port=port, sig=sig, y=y, edited=edited, times=times) -> None:
             try:
                 edited.append(asyncio.run(_drag_goal(f"http://127.0.0.1:{port}", y, session)))
             finally:
-                os.kill(os.getpid(), sig)  # acknowledged or not: stop the server
+                for _ in range(times):  # acknowledged or not: stop the server
+                    os.kill(os.getpid(), sig)
+                    time.sleep(0.02)
 
         helper = threading.Thread(target=client, daemon=True)
         helper.start()

@@ -187,8 +187,10 @@ def serve(
     except KeyboardInterrupt:
         pass
     finally:
-        _restore_signals(previous)
-        saved = _shut_down(app, xr, gate)
+        try:
+            saved = _shut_down(app, xr, gate)  # a duplicate signal meanwhile is ignored
+        finally:
+            _restore_signals(previous)
     print(
         f"stopped; the session is saved in {autosave}"
         if saved
@@ -197,16 +199,32 @@ def serve(
     )
 
 
+DUPLICATE_SIGNAL_S = 1.0
+"""A second signal this soon after the first is the same request delivered twice (Ctrl-C
+under `timeout` or a supervisor reaches the process once from the terminal and once
+forwarded) and is ignored; a later one gets the default action (force quit)."""
+
+
 def _stop_on_signals(stop: threading.Event) -> dict:
     """SIGTERM and SIGINT set `stop` (the main loop then shuts down cleanly); a second signal
-    gets the default action. Only the main thread can install handlers: elsewhere a no-op."""
+    gets the default action, unless it comes within DUPLICATE_SIGNAL_S of the first. Only the
+    main thread can install handlers: elsewhere a no-op."""
     if threading.current_thread() is not threading.main_thread():
         return {}
+    first: list[float] = []
 
     def handler(signum, frame) -> None:
-        log.info("signal %s: shutting down", signal.Signals(signum).name)
-        stop.set()
+        now = time.monotonic()
+        if not first:
+            first.append(now)
+            log.info("signal %s: shutting down", signal.Signals(signum).name)
+            stop.set()
+            return
+        if now - first[0] < DUPLICATE_SIGNAL_S:
+            return
+        print("second signal: quitting without the final save (the journal keeps the edits)")
         _restore_signals(previous)
+        signal.raise_signal(signum)
 
     previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGINT)}
     return previous
