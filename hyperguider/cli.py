@@ -493,7 +493,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--open", action="store_true", help="open a browser on the URL")
     p.add_argument("--xr-port", type=int, default=None, help="XR client port (default port+1)")
     p.add_argument("--token", default=None, help="app + XR access token (random off-loopback)")
-    p.add_argument("--tls-cert", default=None, metavar="PEM", help="serve XR over HTTPS/WSS")
+    p.add_argument(
+        "--tls-cert",
+        default=None,
+        metavar="PEM",
+        help="serve XR, and off loopback the desktop app, over HTTPS/WSS",
+    )
     p.add_argument("--tls-key", default=None, metavar="PEM", help="the --tls-cert's key")
     p.set_defaults(func=_cmd_serve)
 

@@ -132,12 +132,12 @@ class ViserWsClient:
 
     @classmethod
     async def connect(
-        cls, url: str, *, camera: tuple | None = None, timeout: float = 20.0
+        cls, url: str, *, camera: tuple | None = None, timeout: float = 20.0, ssl=None
     ) -> ViserWsClient:
         """Open a connection like the browser (subprotocol, then a camera message) and wait until
-        the server replayed its scene to it."""
+        the server replayed its scene to it. `ssl`: the client TLS context for a wss:// URL."""
         ws_url = url.replace("http://", "ws://").replace("https://", "wss://")
-        if not ws_url.startswith(("ws://127.", "ws://localhost")):
+        if not ws_url.startswith(("ws://127.", "ws://localhost", "wss://127.", "wss://localhost")):
             raise ValueError(f"the load client is for loopback servers only, got {url}")
         ws = await websockets.asyncio.client.connect(
             ws_url,
@@ -145,6 +145,7 @@ class ViserWsClient:
             max_size=None,
             compression=None,
             open_timeout=timeout,
+            ssl=ssl,
         )
         position, look_at = camera or ((0.0, -3.0, 2.0), (0.0, 0.0, 0.0))
         client = cls(ws, (tuple(map(float, position)), tuple(map(float, look_at))))

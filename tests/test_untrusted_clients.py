@@ -91,10 +91,10 @@ def test_raw_client_cannot_pick_what_was_not_offered(app, caplog, capfd):
     assert any("dropdown 'scene'" in line for line in lines)
 
 
-def _get(url: str, headers: dict | None = None) -> tuple[int, bytes, str]:
+def _get(url: str, headers: dict | None = None, context=None) -> tuple[int, bytes, str]:
     req = urllib.request.Request(url, headers=headers or {})
     try:
-        with urllib.request.urlopen(req, timeout=30) as r:
+        with urllib.request.urlopen(req, timeout=30, context=context) as r:
             return r.status, r.read(), r.headers.get("Set-Cookie", "")
     except urllib.error.HTTPError as exc:
         return exc.code, exc.read(), ""
@@ -144,3 +144,38 @@ def test_token_gate(app):
         gate.close()
     with pytest.raises(Exception, match="at least 8"):
         TokenGate("127.0.0.1", free_port(), 1, "short")
+
+
+def test_token_gate_over_tls(app, tmp_path):
+    """With a certificate the gate serves HTTPS and WSS: the token is still required, its
+    cookie is Secure (never sent over plain HTTP), and a plain-HTTP request gets nowhere."""
+    import ssl
+
+    from hyperguider.xr.cert import make_self_signed, server_tls
+
+    cert, key, _ = make_self_signed(tmp_path)
+    gate = TokenGate(
+        "127.0.0.1", free_port(), app.server.get_port(), TOKEN, tls=server_tls(cert, key)
+    )
+    trust = ssl.create_default_context(cafile=str(cert))
+    base = f"https://127.0.0.1:{gate.port}"
+    try:
+        assert _get(base + "/", context=trust)[0] == 403
+        status, body, cookie = _get(base + f"/?token={TOKEN}", context=trust)
+        assert status == 200 and b"<html" in body.lower()
+        assert "HttpOnly" in cookie and "Secure" in cookie
+        with pytest.raises((urllib.error.URLError, ConnectionError)):
+            _get(f"http://127.0.0.1:{gate.port}/?token={TOKEN}")
+
+        async def wss() -> list:
+            client = await ViserWsClient.connect(base + f"/?token={TOKEN}", ssl=trust)
+            try:
+                return sorted(client.gizmos)
+            finally:
+                await client.close()
+
+        assert asyncio.run(wss()) == ["/edit/goal", "/edit/start"]
+    finally:
+        gate.close()
+    with pytest.raises(Exception, match="cannot load TLS"):
+        server_tls(key, key)

@@ -113,10 +113,14 @@ def serve(
     gated = not _is_loopback(host)
     if gated:
         token = token or secrets.token_urlsafe(16)
+        tls_note = (
+            "both serve HTTPS/WSS with the given certificate"
+            if tls is not None
+            else "without --tls-cert/--tls-key the token travels in clear text"
+        )
         print(
             f"serving on {host}: the desktop app and the XR bridge require the access token "
-            "printed in their URLs; there is no TLS on the desktop port. See docs/security.md "
-            "(prefer 127.0.0.1 with an SSH tunnel)."
+            f"printed in their URLs; {tls_note}. See docs/security.md."
         )
     resume = None
     if session_file is not None:
@@ -158,11 +162,13 @@ def serve(
     try:
         url = app.url
         if gated:
-            gate = TokenGate(host, port, app.server.get_port(), token)
-            from ..xr.cert import lan_address
+            from ..xr.cert import lan_address, server_tls
 
+            context = server_tls(*tls) if tls is not None else None
+            gate = TokenGate(host, port, app.server.get_port(), token, tls=context)
             shown = lan_address() if host in ("0.0.0.0", "", "::") else host
-            url = f"http://{shown}:{gate.port}/?token={token}"
+            scheme = "https" if context is not None else "http"
+            url = f"{scheme}://{shown}:{gate.port}/?token={token}"
         elif port and app.server.get_port() != port:
             raise InputError(f"port {port} on {host} was taken while the session loaded")
         from ..xr import XRBridge

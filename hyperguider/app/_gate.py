@@ -21,6 +21,7 @@ from __future__ import annotations
 import asyncio
 import hmac
 import logging
+import ssl
 import time
 import urllib.error
 import urllib.request
@@ -53,10 +54,21 @@ class TokenGate:
     """Listens on `host:port`, checks the token and Origin, relays to viser on
     127.0.0.1:`backend_port`. `close()` stops it."""
 
-    def __init__(self, host: str, port: int, backend_port: int, token: str) -> None:
+    def __init__(
+        self,
+        host: str,
+        port: int,
+        backend_port: int,
+        token: str,
+        *,
+        tls: ssl.SSLContext | None = None,
+    ) -> None:
         if len(token) < 8 or not token.isascii() or not token.isprintable():
             raise GateError("the access token must be at least 8 printable ASCII characters")
         self.host, self.token = host, token
+        self.tls = tls
+        """Server TLS context: HTTPS and WSS on the public port (the token, its cookie and
+        every frame then travel encrypted); None for plain HTTP."""
         self.port = int(port)
         self.backend = f"127.0.0.1:{int(backend_port)}"
         self.refused = 0
@@ -83,6 +95,7 @@ class TokenGate:
             max_size=_MAX_MESSAGE,
             compression=None,
             server_header="HyperGuider",
+            ssl=self.tls,
         ) as server:
             self.port = int(list(server.sockets)[0].getsockname()[1])
             self._thread.ready()
@@ -123,8 +136,9 @@ class TokenGate:
             return None
         response = await asyncio.to_thread(self._fetch, request.path)
         if in_query:
+            secure = "; Secure" if self.tls is not None else ""  # never sent over plain HTTP
             response.headers["Set-Cookie"] = (
-                f"{COOKIE}={self.token}; Path=/; HttpOnly; SameSite=Strict"
+                f"{COOKIE}={self.token}; Path=/; HttpOnly; SameSite=Strict{secure}"
             )
         return response
 

@@ -11,6 +11,7 @@ import datetime
 import ipaddress
 import os
 import socket
+import ssl
 from pathlib import Path
 
 from ..errors import HyperGuiderError
@@ -24,6 +25,17 @@ def lan_address() -> str:
             return s.getsockname()[0]
         except OSError:
             return "127.0.0.1"
+
+
+def server_tls(cert: str | os.PathLike, key: str | os.PathLike) -> ssl.SSLContext:
+    """A server-side TLS context from a PEM certificate and key (the XR bridge's and the
+    desktop token gate's); HyperGuiderError naming the files when they cannot be loaded."""
+    ctx = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
+    try:
+        ctx.load_cert_chain(str(cert), str(key))
+    except (OSError, ssl.SSLError) as exc:
+        raise HyperGuiderError(f"cannot load TLS cert {cert} / key {key}: {exc}") from exc
+    return ctx
 
 
 def make_self_signed(

@@ -18,7 +18,6 @@ import ipaddress
 import logging
 import mimetypes
 import secrets
-import ssl
 import time
 from collections.abc import Callable
 from importlib import resources
@@ -43,7 +42,7 @@ from ..session import (
     StatusChanged,
 )
 from . import payloads, protocol
-from .cert import lan_address
+from .cert import lan_address, server_tls
 
 log = logging.getLogger(__name__)
 
@@ -99,12 +98,10 @@ class XRBridge:
         self.allowed_origins = tuple(o.rstrip("/") for o in allowed_origins)
         self._ssl = None
         if tls is not None:
-            ctx = ssl.SSLContext(ssl.PROTOCOL_TLS_SERVER)
             try:
-                ctx.load_cert_chain(str(tls[0]), str(tls[1]))
-            except (OSError, ssl.SSLError) as exc:
-                raise XRError(f"cannot load TLS cert {tls[0]} / key {tls[1]}: {exc}") from exc
-            self._ssl = ctx
+                self._ssl = server_tls(*tls)
+            except HyperGuiderError as exc:
+                raise XRError(str(exc)) from exc
         self._files = {p.name: p for p in static_dir().glob("*") if p.is_file()}
         self.clients: set[ServerConnection] = set()
         self.errors = 0
