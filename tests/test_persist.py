@@ -461,7 +461,9 @@ def test_kill_9_mid_save_never_leaves_a_broken_file(session, tmp_path):
     t0 = time.monotonic()
     try:
         assert proc.stdout.readline().strip() == "ready"
-        while kills < 30 and time.monotonic() - t0 < 20:
+        # At least 30 kills, and on until 3 of them landed inside a write (how often one
+        # does depends on the machine's speed), within 120 kills and 40 s.
+        while (kills < 30 or mid_save < 3) and kills < 120 and time.monotonic() - t0 < 40:
             proc.stdin.write("spawn\n")
             proc.stdin.flush()
             pid = int(proc.stdout.readline())

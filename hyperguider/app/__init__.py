@@ -194,7 +194,7 @@ def serve(
         pass
     finally:
         try:
-            saved = _shut_down(app, xr, gate)  # a duplicate signal meanwhile is ignored
+            saved = _shut_down(app, xr, gate)  # a second signal meanwhile is only noted
         finally:
             _restore_signals(previous)
     print(
@@ -205,32 +205,28 @@ def serve(
     )
 
 
-DUPLICATE_SIGNAL_S = 1.0
-"""A second signal this soon after the first is the same request delivered twice (Ctrl-C
-under `timeout` or a supervisor reaches the process once from the terminal and once
-forwarded) and is ignored; a later one gets the default action (force quit)."""
-
-
 def _stop_on_signals(stop: threading.Event) -> dict:
-    """SIGTERM and SIGINT set `stop` (the main loop then shuts down cleanly); a second signal
-    gets the default action, unless it comes within DUPLICATE_SIGNAL_S of the first. Only the
-    main thread can install handlers: elsewhere a no-op."""
+    """SIGTERM and SIGINT set `stop` (the main loop then shuts down cleanly). A second signal
+    only says that the shutdown is under way: Ctrl-C under `timeout` or a supervisor reaches
+    the process twice (from the terminal and forwarded), and a handler cannot tell how far
+    apart they came (it runs when the main thread next can, maybe after a join). A third gets
+    the default action: quit without the final save. Only the main thread can install
+    handlers: elsewhere a no-op."""
     if threading.current_thread() is not threading.main_thread():
         return {}
-    first: list[float] = []
+    count = [0]
 
     def handler(signum, frame) -> None:
-        now = time.monotonic()
-        if not first:
-            first.append(now)
+        count[0] += 1
+        if count[0] == 1:
             log.info("signal %s: shutting down", signal.Signals(signum).name)
             stop.set()
-            return
-        if now - first[0] < DUPLICATE_SIGNAL_S:
-            return
-        print("second signal: quitting without the final save (the journal keeps the edits)")
-        _restore_signals(previous)
-        signal.raise_signal(signum)
+        elif count[0] == 2:
+            print("shutting down: saving the session (signal again to quit without saving)")
+        else:
+            print("quitting without the final save (the journal keeps the edits)")
+            _restore_signals(previous)
+            signal.raise_signal(signum)
 
     previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGINT)}
     return previous
