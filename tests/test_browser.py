@@ -85,24 +85,29 @@ def test_dragging_the_goal_gizmo_changes_the_planned_path(browser, app):
     try:
         goal = np.array(app.session.state.goal.position)
         end_before = app.path_layer.global_points[-1].copy()
-        _look(client, goal)
         s = app.edit_layer.scale
         v0 = app.session.state.version
         gizmo = app.edit_layer.gizmos["goal"]
         grabbed = False
         # Grab the gizmo's x arrow (a few spots along it, in case software rendering
-        # hit-tests a pixel off): the app tells when a drag began.
-        for frac in (0.55, 0.7, 0.4):
-            a, b = project(
-                client.camera, np.array([goal + [frac * s, 0, 0], goal + [frac * s + 0.25, 0, 0]])
-            )
-            page.mouse.move(*a)
-            page.mouse.down()
-            page.mouse.move(*(a + (b - a) / 6))
-            if _wait(lambda: "goal" in app.edit_layer.dragging, 20.0):
-                grabbed = True
+        # hit-tests a pixel off): the app tells when a drag began. If none took, the page may
+        # not have drawn the new camera yet (one CI run): set it again and retry once.
+        for offset in ((-0.6, -1.0, 0.8), (-0.5, -1.1, 0.7)):
+            _look(client, goal, offset)
+            for frac in (0.55, 0.7, 0.4, 0.85):
+                a, b = project(
+                    client.camera,
+                    np.array([goal + [frac * s, 0, 0], goal + [frac * s + 0.25, 0, 0]]),
+                )
+                page.mouse.move(*a)
+                page.mouse.down()
+                page.mouse.move(*(a + (b - a) / 6))
+                if _wait(lambda: "goal" in app.edit_layer.dragging, 20.0):
+                    grabbed = True
+                    break
+                page.mouse.up()
+            if grabbed:
                 break
-            page.mouse.up()
         assert grabbed, "no spot along the goal gizmo's x arrow started a drag"
         for k in range(2, 7):
             page.mouse.move(*(a + (b - a) * k / 6))
