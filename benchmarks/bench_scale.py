@@ -102,7 +102,6 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
     """All stages for one building size, in this process."""
     from hyperguider import LocalPlannerParams, Session, load_robot
     from hyperguider.mapping import (
-        GridSpec,
         PositionWeights,
         standable_cells,
         support_prior,
@@ -111,6 +110,7 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
         voxelize_meshes,
     )
     from hyperguider.mapping import standable as standable_mod
+    from hyperguider.planning.world import planning_grid
     from hyperguider.scene import load_scene
     from hyperguider.scene.building import write_building
 
@@ -128,15 +128,7 @@ def run_one(side: float, peer: bool, learn_iters: int) -> dict:
     info["triangles"] = int(sum(len(m.mesh.faces) for m in scene.meshes))
     vs = scene.voxel_size
     params = robot.standability(vs)
-    lo, hi = scene.bounds()
-    # The same grid as PlanningWorld's (_base_maps): room above the top, half a voxel down.
-    hi = hi + np.array([0.0, 0.0, params.h_max + params.clearance + vs])
-    spec = GridSpec.covering(lo, hi, vs)
-    spec = GridSpec(
-        (spec.origin[0], spec.origin[1], spec.origin[2] - vs / 2),
-        vs,
-        (spec.shape[0], spec.shape[1], spec.shape[2] + 1),
-    )
+    spec = planning_grid(scene, params, vs)  # the grid PlanningWorld plans on
     info["grid"] = list(spec.shape)
     info["cells_M"] = float(np.prod(spec.shape)) / 1e6
     names = scene.terrain_names()

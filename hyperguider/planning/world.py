@@ -79,6 +79,22 @@ _BASE_CACHE: dict[tuple, _BaseMaps] = {}
 _BASE_LOCK = threading.Lock()
 
 
+def planning_grid(scene, params: Standability, voxel_size: float) -> GridSpec:
+    """The grid a world plans on: the scene's bounds with room above the highest surface for
+    the trunk and its clearance, shifted half a voxel down so that floors and step tops at
+    multiples of the voxel size lie inside a voxel rather than on a boundary (where a
+    conservative voxelizer would mark the layers on both sides): every surface is then off by
+    at most half a voxel."""
+    lo, hi = scene.bounds()
+    hi = hi + np.array([0.0, 0.0, params.h_max + params.clearance + voxel_size])
+    spec = GridSpec.covering(lo, hi, voxel_size)
+    return GridSpec(
+        (spec.origin[0], spec.origin[1], spec.origin[2] - voxel_size / 2),
+        voxel_size,
+        (spec.shape[0], spec.shape[1], spec.shape[2] + 1),
+    )
+
+
 def _base_maps(scene, robot, voxel_size: float) -> _BaseMaps:
     # Keyed by object identity: the entry holds the scene and robot, so their ids stay theirs,
     # and a second Session on the same loaded scene (tests, the app's switcher) skips the build.
@@ -88,18 +104,7 @@ def _base_maps(scene, robot, voxel_size: float) -> _BaseMaps:
         if hit is not None and hit.scene is scene and hit.robot is robot:
             return hit
     params: Standability = robot.standability(voxel_size)
-    lo, hi = scene.bounds()
-    # Room above the highest surface for the trunk and its clearance.
-    hi = hi + np.array([0.0, 0.0, params.h_max + params.clearance + voxel_size])
-    spec = GridSpec.covering(lo, hi, voxel_size)
-    # Shift the grid half a voxel down so that floors and step tops at multiples of the voxel
-    # size lie inside a voxel rather than on a boundary (where a conservative voxelizer would
-    # mark the layers on both sides): every surface is then off by at most half a voxel.
-    spec = GridSpec(
-        (spec.origin[0], spec.origin[1], spec.origin[2] - voxel_size / 2),
-        voxel_size,
-        (spec.shape[0], spec.shape[1], spec.shape[2] + 1),
-    )
+    spec = planning_grid(scene, params, voxel_size)
     names = scene.terrain_names()
     grid = voxelize_meshes(
         [m.mesh for m in scene.meshes],
