@@ -64,8 +64,10 @@ def _cmd_scene_info(args: argparse.Namespace) -> int:
     from .scene_info import scene_report
 
     path = Path(args.file)
-    bare = path.suffix.lower() != ".toml" and path.is_file()
-    if bare:  # a mesh or point-cloud file alone: its geometry, before writing a scene for it
+    # A mesh or point-cloud file (or a ROS 2 bag folder) alone: its geometry, before writing
+    # a scene for it.
+    bare = path.suffix.lower() != ".toml" and (path.is_file() or (path / "metadata.yaml").is_file())
+    if bare:
         from .scene import file_scene
 
         scene = file_scene(path, {"up_axis": args.up_axis, "scale": _scale_value(args.scale)})

@@ -115,6 +115,8 @@ def _import_lines(m) -> list[str]:
             f"{info['filled']:,} holes filled), "
             f"{info['terrain_voxels']:,} of them {m.terrain}"
         ]
+        if info.get("source"):
+            lines.append(f"  {info['source']}")
         return lines + _guess_lines(m)
     lines_guess = _guess_lines(m)
     kept, left = info["parts"], info["excluded"]

@@ -224,10 +224,11 @@ def file_scene(file: str | os.PathLike, entry: dict | None = None) -> Scene:
     """A scene of one mesh or point-cloud file alone (a `[[mesh]]` or, for point-cloud
     suffixes, a `[[scan]]` entry with `entry`'s keys), for looking at a file before writing
     its scene: scene-info on a bare file. Start and goal are placeholders over the middle."""
-    from hyperguider.scene._scan import SCAN_SUFFIXES
+    from hyperguider.scene._scan_formats import SCAN_SUFFIXES, is_bag_folder
 
     path = Path(file).expanduser().resolve()
-    section = "scan" if path.suffix.lower() in SCAN_SUFFIXES else "mesh"
+    scan = path.suffix.lower() in SCAN_SUFFIXES or is_bag_folder(path)
+    section = "scan" if scan else "mesh"
     ctx = Context(str(path))
     data = {"file": str(path), "name": path.stem, **(entry or {})}
     e = validate(ctx, {"scene": {"start": {"position": [0, 0, 0]}, "goal": {"position": [0, 0, 0]}},

@@ -12,14 +12,17 @@ from hyperguider.scene._placement import placement_matrix
 from hyperguider.scene._schema import Context
 
 
-def resolve_file(ctx: Context, path: str, name: str, base_dir: Path | None, what: str) -> Path:
-    """The entry's file as an existing absolute path, or a SceneError naming the key."""
+def resolve_file(
+    ctx: Context, path: str, name: str, base_dir: Path | None, what: str, *, folder: bool = False
+) -> Path:
+    """The entry's file as an existing absolute path (or folder, with `folder`: a ROS 2 bag),
+    or a SceneError naming the key."""
     file = Path(name).expanduser()
     if not file.is_absolute():
         if base_dir is None:
             raise ctx.error(f"{path}.file", f"relative path {name!r} needs a scene file")
         file = base_dir / file
-    if not file.is_file():
+    if not (file.is_file() or (folder and file.is_dir())):
         raise ctx.error(f"{path}.file", f"no such {what} file: {file}")
     return file
 

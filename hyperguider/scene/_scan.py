@@ -1,14 +1,15 @@
 """`[[scan]]` entries: a point cloud (LiDAR, photogrammetry) straight to occupied voxels, and
 the surface the robot's feet stand on.
 
-Points are read (PLY, XYZ/CSV/TXT through trimesh; LAS/LAZ through laspy with lazrs), placed
-like a mesh (hyperguider.scene._placement), cropped in height, thinned of outliers (a
-statistical filter on the voxels the points fall in: a voxel whose mean distance to its k
-nearest occupied voxels is more than `outlier_std` standard deviations above the scan's mean
-is dropped with its points), optionally splatted
-sideways over `point_radius`, and counted per voxel; a voxel with at least `min_points`
-points is occupied, and small holes in a floor (a free voxel between occupied ones on 3 of
-its 4 sides) are filled, as a foot would otherwise fall through them.
+Points are read (hyperguider.scene._scan_formats: PLY, XYZ-like text, LAS/LAZ, E57, PCD,
+OctoMap, PointCloud2 in ROS 2 bags and MCAP), placed like a mesh
+(hyperguider.scene._placement), cropped in height, thinned of outliers (a statistical filter
+on the voxels the points fall in: a voxel whose mean distance to its k nearest occupied
+voxels is more than `outlier_std` standard deviations above the scan's mean is dropped with
+its points), optionally splatted sideways over `point_radius`, and counted per voxel; a voxel
+with at least `min_points` points is occupied, and small holes in a floor (a free voxel
+between occupied ones on 3 of its 4 sides) are filled, as a foot would otherwise fall
+through them.
 
 Footholds need a surface, and a scan has none: each occupied voxel becomes a box whose top
 face sits at the mean height of its points (so a floor is where the points say, not up to
@@ -23,7 +24,6 @@ voxel boundary finds the floor.)
 
 from __future__ import annotations
 
-import io
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,45 +34,11 @@ from scipy.spatial import cKDTree
 
 from hyperguider.scene._meshfile import resolve_file
 from hyperguider.scene._placement import apply, placement_matrix
+from hyperguider.scene._scan_formats import SCAN_SUFFIXES, is_bag_folder, read_cloud, read_points
 from hyperguider.scene._schema import Context
-
-SCAN_SUFFIXES = (".ply", ".xyz", ".csv", ".txt", ".pts", ".las", ".laz")
 
 _SHRINK = 1e-3
 """Boxes are this many voxels inside their voxel on every side (the voxelizer grows by 1e-6)."""
-
-
-def read_points(file: Path) -> np.ndarray:
-    """(N, 3) float64 points of a point-cloud file (a mesh file's vertices count too)."""
-    suffix = file.suffix.lower()
-    if suffix in (".las", ".laz"):
-        try:
-            import laspy
-        except ImportError as exc:  # the optional `scan` extra
-            raise ImportError(
-                "reading LAS/LAZ needs laspy and lazrs: pip install 'hyperguider[scan]'"
-            ) from exc
-        return np.asarray(laspy.read(file).xyz, dtype=np.float64)
-    if suffix == ".ply":
-        loaded = trimesh.load(file, process=False)
-        return np.asarray(loaded.vertices, dtype=np.float64)
-    # XYZ-like text: skip header lines that are not numbers; trimesh reads the first 3 columns.
-    lines = file.read_bytes().splitlines()
-    start = 0
-    while start < len(lines) and not _numeric(lines[start]):
-        start += 1
-    body = b"\n".join(lines[start:])
-    loaded = trimesh.load(io.BytesIO(body), file_type="xyz", process=False)
-    return np.asarray(loaded.vertices, dtype=np.float64)
-
-
-def _numeric(line: bytes) -> bool:
-    fields = line.replace(b",", b" ").split()
-    try:
-        [float(f) for f in fields[:3]]
-    except ValueError:
-        return False
-    return len(fields) >= 3
 
 
 @dataclass(frozen=True)
@@ -247,15 +213,13 @@ def import_scan(
 ) -> list[tuple[str, trimesh.Trimesh, str, dict]]:
     """The scan's surface meshes, one per terrain class: (name suffix, mesh, terrain, info).
     The default terrain's mesh has suffix "", a region's "/<terrain>"."""
-    file = resolve_file(ctx, path, e["file"], base_dir, "scan")
-    if file.suffix.lower() not in SCAN_SUFFIXES:
+    file = resolve_file(ctx, path, e["file"], base_dir, "scan", folder=True)
+    if file.suffix.lower() not in SCAN_SUFFIXES and not is_bag_folder(file):
         raise ctx.error(
-            f"{path}.file", f"{file.name}: not a point cloud ({', '.join(SCAN_SUFFIXES)})"
+            f"{path}.file",
+            f"{file.name}: not a point cloud ({', '.join(SCAN_SUFFIXES)} or a ROS 2 bag folder)",
         )
-    try:
-        raw = read_points(file)
-    except Exception as exc:  # trimesh and laspy raise many kinds for unreadable files
-        raise ctx.error(f"{path}.file", f"cannot read points from {file}: {exc}") from exc
+    raw, source = read_cloud(ctx, path, file, e, voxel)
     if raw.ndim != 2 or raw.shape[1] != 3 or len(raw) == 0:
         raise ctx.error(f"{path}.file", f"{file} holds no points")
     finite = np.all(np.isfinite(raw), axis=1)
@@ -263,6 +227,7 @@ def import_scan(
     info = {
         "kind": "scan",
         "file": str(file),
+        **source,
         "points": len(raw),
         "non_finite": int((~finite).sum()),
         "up_axis": e["up_axis"],

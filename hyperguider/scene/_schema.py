@@ -284,9 +284,20 @@ SCAN_REGION = {
 }
 
 SCAN = {
-    "file": Field("str", doc="point cloud: .ply, .xyz, .csv, .txt, .las, .laz"),
+    "file": Field(
+        "str",
+        doc="point cloud: .ply, .xyz, .csv, .txt, .pts, .las, .laz, .e57, .pcd, .bt (OctoMap), "
+        ".mcap, .db3 or a ROS 2 bag folder",
+    ),
     "name": _NAME_FIELD,
     **_PLACEMENT,
+    "topic": Field("str", None, doc="ROS 2 bag / MCAP: PointCloud2 topic; default: the only one"),
+    "time": Field(
+        "vec2", None, "nonneg", doc="ROS 2 bag / MCAP: [from, to] s after the recording starts"
+    ),
+    "frame": Field(
+        "str", None, doc="ROS 2 bag / MCAP: frame /tf carries the clouds into; default: tf root"
+    ),
     "crop_z": Field("vec2", None, doc="[zmin, zmax] world heights to keep; absent: all"),
     "outlier_neighbors": Field(
         "int", 8, "nonneg", maximum=100, doc="k of the statistical outlier filter; 0: off"
