@@ -498,3 +498,12 @@ def test_octomap_errors_name_the_file(tmp_path):
         tmp_path,
         'file = "free.bt"',
     )
+
+
+def test_scene_info_reads_a_bare_bag_folder(tmp_path, capsys):
+    from hyperguider.cli import main
+
+    bag = write_bag(tmp_path / "walk", walk_messages(site_points(4000), late_wall=False))
+    assert main(["scene-info", str(bag), "--no-maps"]) == 0
+    out = capsys.readouterr().out
+    assert "from 4,000 points of" in out and "3 PointCloud2 on /points, in frame 'map'" in out
