@@ -115,7 +115,7 @@ def test_e57_survey_of_two_scans_each_placed_by_its_pose_is_planned(tmp_path):
     plans_round_the_crate(scene)
 
 
-def test_e57_errors_name_the_file_and_the_key(tmp_path, monkeypatch):
+def test_e57_errors_name_the_file_and_the_key(tmp_path):
     write_e57(tmp_path / "good.e57", [(site_points(500), 0.0, np.zeros(3))])
     data = (tmp_path / "good.e57").read_bytes()
     (tmp_path / "cut.e57").write_bytes(data[: len(data) // 2])
@@ -135,14 +135,27 @@ def test_e57_errors_name_the_file_and_the_key(tmp_path, monkeypatch):
         tmp_path,
         'file = "good.e57"\ntopic = "/points"',
     )
-    monkeypatch.setitem(sys.modules, "pye57", None)  # as if the `scan` extra were missing
-    one_line_error(
-        r"scan\[0\]\.file: reading E57 needs the optional package 'pye57': "
-        r"pip install 'hyperguider\[scan\]'",
-        scene_with,
-        tmp_path,
-        'file = "good.e57"',
+
+
+@pytest.mark.parametrize(
+    ("suffix", "module", "what"),
+    [
+        (".e57", "pye57", "E57"),
+        (".pcd", "pypcd4", "PCD"),
+        (".bt", "pyoctomap", "OctoMap"),
+        (".mcap", "rosbags", "a ROS 2 bag or MCAP file"),
+    ],
+)
+def test_a_missing_extra_is_named_in_a_one_line_error(tmp_path, monkeypatch, suffix, module, what):
+    (tmp_path / f"site{suffix}").write_bytes(b"anything")
+    for name in [m for m in sys.modules if m == module or m.startswith(module + ".")]:
+        monkeypatch.delitem(sys.modules, name)
+    monkeypatch.setitem(sys.modules, module, None)  # as if the `scan` extra were not installed
+    match = (
+        rf"scan\[0\]\.file: reading {what} needs the optional package '{module}': "
+        r"pip install 'hyperguider\[scan\]'"
     )
+    one_line_error(match, scene_with, tmp_path, f'file = "site{suffix}"')
 
 
 # --- PCD -------------------------------------------------------------------------------------

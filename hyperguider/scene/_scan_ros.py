@@ -101,8 +101,8 @@ def _read(ctx: Context, path: str, file: Path, e: dict, reader, store) -> tuple[
     tf_conns = [c for c in reader.connections if c.topic in TF_TOPICS and c.msgtype == TF]
     for c, _, raw in reader.messages(tf_conns):
         tf.add(store.deserialize_cdr(raw, c.msgtype), static=c.topic == "/tf_static")
-    target = e["frame"]
-    if target is not None and tf and target not in tf.frames():
+    target, known = e["frame"], set(tf.frames())
+    if target is not None and tf and target not in known:
         raise ctx.error(
             f"{path}.frame", f"no frame {target!r} in the /tf of {file.name} ({_list(tf)})"
         )
@@ -118,7 +118,7 @@ def _read(ctx: Context, path: str, file: Path, e: dict, reader, store) -> tuple[
         frame = msg.header.frame_id.lstrip("/")
         frames.add(frame)
         if tf:
-            if frame not in tf.frames() and frame != target:
+            if frame not in known and frame != target:
                 raise ctx.error(
                     f"{path}.frame",
                     f"{file.name}: {at} is in frame {frame!r}, which its /tf does not name "
