@@ -7,6 +7,7 @@ give one-line errors naming the file and the key."""
 from __future__ import annotations
 
 import math
+import re
 import sys
 
 import numpy as np
@@ -152,8 +153,8 @@ def test_a_missing_extra_is_named_in_a_one_line_error(tmp_path, monkeypatch, suf
         monkeypatch.delitem(sys.modules, name)
     monkeypatch.setitem(sys.modules, module, None)  # as if the `scan` extra were not installed
     match = (
-        rf"scan\[0\]\.file: reading {what} needs the optional package '{module}': "
-        r"pip install 'hyperguider\[scan\]'"
+        rf"scan\[0\]\.file: site{re.escape(suffix)}: reading {what} needs the optional "
+        rf"package '{module}': pip install 'hyperguider\[scan\]'"
     )
     one_line_error(match, scene_with, tmp_path, f'file = "site{suffix}"')
 

@@ -19,7 +19,7 @@ from hyperguider.scene._schema import Context
 
 def read(ctx: Context, path: str, file: Path, e: dict, voxel: float) -> tuple[np.ndarray, dict]:
     """All scans' points in the survey frame, and per scan its name, points and pose."""
-    pye57 = optional(ctx, path, "pye57", "E57")
+    pye57 = optional(ctx, path, file, "pye57", "E57")
     key = f"{path}.file"
     try:
         survey = pye57.E57(str(file))

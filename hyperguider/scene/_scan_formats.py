@@ -43,16 +43,17 @@ def is_bag_folder(file: Path) -> bool:
     return file.is_dir() and (file / "metadata.yaml").is_file()
 
 
-def optional(ctx: Context, path: str, module: str, what: str) -> ModuleType:
+def optional(ctx: Context, path: str, file: Path, module: str, what: str) -> ModuleType:
     """Import a package of the optional `scan` extra, or raise a one-line SceneError that
-    names the file's key, the package and how to install it."""
+    names the key, the file, the package and how to install it."""
     try:
         return importlib.import_module(module)
     except ImportError:
         name = module.split(".")[0]
         raise ctx.error(
             f"{path}.file",
-            f"reading {what} needs the optional package {name!r}: pip install 'hyperguider[scan]'",
+            f"{file.name}: reading {what} needs the optional package {name!r}: "
+            "pip install 'hyperguider[scan]'",
         ) from None
 
 
@@ -78,7 +79,7 @@ def read_cloud(
     try:
         return read_points(file), {"format": file.suffix.lower().lstrip(".")}
     except ImportError as exc:
-        raise ctx.error(f"{path}.file", str(exc)) from None
+        raise ctx.error(f"{path}.file", f"{file.name}: {exc}") from None
     except Exception as exc:  # trimesh and laspy raise many kinds for unreadable files
         raise ctx.error(f"{path}.file", f"cannot read points from {file}: {one_line(exc)}") from exc
 

@@ -24,7 +24,7 @@ coarser scene voxel."""
 
 def read(ctx: Context, path: str, file: Path, e: dict, voxel: float) -> tuple[np.ndarray, dict]:
     """Points filling the occupied leaves at the scene's voxel spacing."""
-    pyoctomap = optional(ctx, path, "pyoctomap", "OctoMap")
+    pyoctomap = optional(ctx, path, file, "pyoctomap", "OctoMap")
     key = f"{path}.file"
     tree = pyoctomap.OcTree(0.1)  # the file sets its resolution
     if not tree.readBinary(str(file)):

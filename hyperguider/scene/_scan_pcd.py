@@ -20,7 +20,7 @@ _IDENTITY = (0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0)
 
 def read(ctx: Context, path: str, file: Path, e: dict, voxel: float) -> tuple[np.ndarray, dict]:
     """The x, y, z fields of every point, through the file's viewpoint."""
-    pypcd4 = optional(ctx, path, "pypcd4", "PCD")
+    pypcd4 = optional(ctx, path, file, "pypcd4", "PCD")
     key = f"{path}.file"
     try:
         cloud = pypcd4.PointCloud.from_path(file)

@@ -69,8 +69,8 @@ def cloud_xyz(msg) -> np.ndarray:
 
 def read(ctx: Context, path: str, file: Path, e: dict, voxel: float) -> tuple[np.ndarray, dict]:
     """The clouds of `topic` in the time window, in `frame`."""
-    rosbag2 = optional(ctx, path, "rosbags.rosbag2", "a ROS 2 bag or MCAP file")
-    typesys = optional(ctx, path, "rosbags.typesys", "a ROS 2 bag or MCAP file")
+    rosbag2 = optional(ctx, path, file, "rosbags.rosbag2", "a ROS 2 bag or MCAP file")
+    typesys = optional(ctx, path, file, "rosbags.typesys", "a ROS 2 bag or MCAP file")
     store = typesys.get_typestore(typesys.Stores.ROS2_HUMBLE)
     try:
         reader = rosbag2.Reader(file)
