@@ -53,9 +53,10 @@ def test_e57_survey_of_two_scans_each_placed_by_its_pose_is_planned(tmp_path):
             (pts[~left], math.radians(-130), np.array([1.6, 0.5, 1.4])),
         ],
     )
-    # The survey frame is 2 m off the scene's; the entry's position puts it back.
-    shifted = pts + [2.0, 0.0, 0.0]
-    write_e57(tmp_path / "shifted.e57", [(shifted, 0.3, np.array([2.0, 0.0, 1.0]))])
+    # A georeferenced survey: the set-up's pose in a national grid (a UTM northing of 5.4e6 m,
+    # past the 1e6 m other keys may hold), its points small around it; position brings it back.
+    grid = np.array([512300.0, 5401200.0, 231.5])
+    write_e57(tmp_path / "shifted.e57", [(pts + grid, 0.3, grid + [0.5, 0.0, 1.0])])
     scene = scene_with(tmp_path, 'file = "survey.e57"')
     info = scene.meshes[0].info
     assert [s["name"] for s in info["scans"]] == ["setup 0", "setup 1"]
@@ -63,8 +64,14 @@ def test_e57_survey_of_two_scans_each_placed_by_its_pose_is_planned(tmp_path):
     got, _ = read_cloud(Context("t"), "scan[0]", tmp_path / "survey.e57", {}, 0.05)
     np.testing.assert_allclose(got, np.vstack([pts[left], pts[~left]]), atol=1e-6)  # float32
     np.testing.assert_allclose(scene.bounds(), BOUNDS, atol=0.06)
-    moved = scene_with(tmp_path, 'file = "shifted.e57"\nposition = [-2.0, 0.0, 0.0]')
+    moved = scene_with(tmp_path, 'file = "shifted.e57"\nposition = [-512300, -5401200, -231.5]')
     np.testing.assert_allclose(moved.bounds(), scene.bounds(), atol=1e-6)
+    one_line_error(
+        r"scan\[0\]\.position\[1\]: must be at most 1e\+08",
+        scene_with,
+        tmp_path,
+        'file = "shifted.e57"\nposition = [0, -2e8, 0]',
+    )
     plans_round_the_crate(scene)
 
 

@@ -22,6 +22,10 @@ REQUIRED = object()
 MAX_MAGNITUDE = 1e6
 """No number in a scene file may exceed this in magnitude (1000 km: surely a unit mistake)."""
 
+SURVEY_MAGNITUDE = 1e8
+"""A scan's `position` may reach this: georeferenced surveys (E57, LAS) sit in national grids
+whose northings reach 1e7 m, and the position brings them to the scene's origin."""
+
 MIN_LENGTH = 1e-4
 """Smallest size, length or voxel edge (0.1 mm): below it geometry degenerates."""
 
@@ -104,10 +108,14 @@ def _number(
     return int(value) if integer else float(value)
 
 
-def _vector(ctx: Context, path: str, value: Any, n: int, check: str | None) -> tuple[float, ...]:
+def _vector(
+    ctx: Context, path: str, value: Any, n: int, check: str | None, maximum: float = MAX_MAGNITUDE
+) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) != n:
         raise ctx.error(path, f"must be an array of {n} numbers, got {_describe(value)}")
-    return tuple(_number(ctx, f"{path}[{i}]", v, check, False) for i, v in enumerate(value))
+    return tuple(
+        _number(ctx, f"{path}[{i}]", v, check, False, maximum) for i, v in enumerate(value)
+    )
 
 
 def _color(ctx: Context, path: str, value: Any) -> tuple[int, int, int]:
@@ -167,9 +175,9 @@ def validate_value(ctx: Context, path: str, value: Any, spec: Field) -> Any:
     if kind in ("float", "int"):
         return _number(ctx, path, value, spec.check, kind == "int", spec.maximum)
     if kind == "vec2":
-        return _vector(ctx, path, value, 2, spec.check)
+        return _vector(ctx, path, value, 2, spec.check, spec.maximum)
     if kind == "vec3":
-        return _vector(ctx, path, value, 3, spec.check)
+        return _vector(ctx, path, value, 3, spec.check, spec.maximum)
     if kind == "scale":
         # A scalar (uniform) or 3 numbers, one per axis.
         if isinstance(value, list):
@@ -291,6 +299,12 @@ SCAN = {
     ),
     "name": _NAME_FIELD,
     **_PLACEMENT,
+    "position": Field(
+        "vec3",
+        (0.0, 0.0, 0.0),
+        maximum=SURVEY_MAGNITUDE,
+        doc="translation, metres (up to 1e8: from a survey's national grid to the scene)",
+    ),
     "topic": Field("str", None, doc="ROS 2 bag / MCAP: PointCloud2 topic; default: the only one"),
     "time": Field(
         "vec2", None, "nonneg", doc="ROS 2 bag / MCAP: [from, to] s after the recording starts"
