@@ -29,16 +29,19 @@ from hyperguider.scene._schema import Context
 # --- E57 -------------------------------------------------------------------------------------
 
 
-def write_e57(file, clouds: list[tuple[np.ndarray, float, np.ndarray]]) -> None:
+def write_e57(file, clouds: list[tuple[np.ndarray, float, np.ndarray]], invalid: int = 0) -> None:
     """One scan per (world points, scanner yaw, scanner position): each is written in its
-    scanner's frame with that pose, as a terrestrial scanner's set-ups are."""
+    scanner's frame with that pose, as a terrestrial scanner's set-ups are. Each scan also
+    gets `invalid` points in the air flagged in cartesianInvalidState (no return)."""
     import pye57
 
     out = pye57.E57(str(file), mode="w")
     for i, (pts, yaw, where) in enumerate(clouds):
         rot = trimesh.transformations.rotation_matrix(yaw, [0, 0, 1])[:3, :3]
-        local = (pts - where) @ rot  # scanner <- world
+        air = np.random.default_rng(i).uniform([0, -0.4, 0.6], [1.4, 0.4, 1.0], (invalid, 3))
+        local = (np.vstack([pts, air]) - where) @ rot  # scanner <- world
         data = {f"cartesian{a}": local[:, k] for k, a in enumerate("XYZ")}
+        data["cartesianInvalidState"] = np.r_[np.zeros(len(pts)), np.ones(invalid)].astype(np.int8)
         out.write_scan_raw(data, name=f"setup {i}", rotation=quat_wxyz(yaw), translation=where)
     out.close()
 
@@ -52,6 +55,7 @@ def test_e57_survey_of_two_scans_each_placed_by_its_pose_is_planned(tmp_path):
             (pts[left], math.radians(75), np.array([0.0, -0.4, 1.5])),
             (pts[~left], math.radians(-130), np.array([1.6, 0.5, 1.4])),
         ],
+        invalid=200,  # left out, or the air above the floor would be full of obstacles
     )
     # A georeferenced survey: the set-up's pose in a national grid (a UTM northing of 5.4e6 m,
     # past the 1e6 m other keys may hold), its points small around it; position brings it back.
