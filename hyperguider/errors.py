@@ -61,3 +61,7 @@ def type_name(value: object, *, mapping: str = "an object") -> str:
 
 class ExportError(HyperGuiderError, ValueError):
     """A plan cannot be exported (no plan yet, unknown format, a missing optional package)."""
+
+
+class SimulationError(HyperGuiderError):
+    """A physics replay cannot run: the `sim` extra is missing, or the model cannot be built."""

@@ -24,10 +24,11 @@ from hyperguider.export import (
     read_path_document,
     time_axis,
 )
-from hyperguider.export._plan import MIN_STEP_S, footholds, require
+from hyperguider.export._plan import footholds, require
 
-SPEED = 0.5
-"""Not the default, so a writer that ignores `speed` fails the timing checks."""
+SPEED = 0.05
+"""Not the default, and slow enough that the trunk's speed bound sets most states' durations
+(not the gait's phases), so a writer that ignores `speed` fails the timing checks."""
 START_NS = 1_700_000_000_000_000_000
 BOX = ((-0.4, 0.7, 0.3), (0.2, 0.2, 0.2), 0.3)
 """A box beside the start, off the path: the exports must carry it."""
@@ -76,7 +77,7 @@ def test_path_json_round_trips_the_plans_states(session, plan, tmp_path):
     assert doc.header["format"] == "hyperguider-path" and doc.header["version"] == 1
     assert doc.header["legs"] == [leg.name for leg in robot.legs]
     assert doc.header["joint_names"] == [list(leg.joint_names) for leg in robot.legs]
-    np.testing.assert_allclose(doc.times, time_axis(states, SPEED))
+    np.testing.assert_allclose(doc.times, time_axis(session.robot, states, SPEED))
     np.testing.assert_allclose(doc.states[0].position, session.state.start.position)
     np.testing.assert_allclose(doc.states[-1].position, session.state.goal.position)
     assert [o["center"] for o in doc.header["obstacles"]] == [list(BOX[0])]
@@ -166,7 +167,7 @@ def test_rosbag_holds_the_plan(plan, tmp_path, storage):
     assert urdf.data == plan.robot.urdf_path.read_text()
 
 
-def test_rosbag_time_axis_follows_the_speed(plan, tmp_path):
+def test_rosbag_time_axis_follows_the_time_law(plan, tmp_path):
     out = export_plan(plan, tmp_path / "timed.bag", speed=SPEED, start_ns=START_NS)
     _, _, msgs = _read_bag(out)
     log_times = np.array([t for t, _ in msgs["/tf"]])
@@ -180,9 +181,11 @@ def test_rosbag_time_axis_follows_the_speed(plan, tmp_path):
     assert np.all(np.diff(stamps) > 0)
     p = np.array([s.position for s in plan.states])
     step = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    moving = step / SPEED > MIN_STEP_S
-    assert moving.mean() > 0.9
-    np.testing.assert_allclose(np.diff(stamps)[moving] * 1e-9 * SPEED, step[moving], atol=2e-9)
+    law = time_axis(plan.robot, plan.states, SPEED)
+    np.testing.assert_allclose(np.diff(stamps) * 1e-9, np.diff(law), atol=2e-9)
+    assert np.all(np.diff(stamps) * 1e-9 * SPEED >= step - 2e-9)  # never above the speed
+    at_speed = np.isclose(np.diff(stamps) * 1e-9 * SPEED, step, atol=2e-9) & (step > 0)
+    assert at_speed.mean() > 0.5  # at 0.05 m/s the speed bound sets most states' durations
     ((_, traj),) = msgs["/joint_trajectory"]
     last = traj.points[-1].time_from_start
     total = last.sec + last.nanosec * 1e-9

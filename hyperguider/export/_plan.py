@@ -1,6 +1,7 @@
 """What every export writes, as plain data: one consistent snapshot of a session's latest plan
 (states, global path, obstacles, weights, learning metrics), plus the time axis that turns the
-states into a walk at a nominal gait speed. The writers take a `PlanExport`, never a Session."""
+states into a timed walk (planning.timing's time law). The writers take a `PlanExport`, never
+a Session."""
 
 from __future__ import annotations
 
@@ -15,14 +16,10 @@ from ..errors import ExportError
 from ..mapping.obstacles import BoxObstacle
 from ..planning.learning import IterationStats
 from ..planning.local_planner import RobotState
+from ..planning.timing import DEFAULT_SPEED as DEFAULT_SPEED
+from ..planning.timing import MIN_STEP_S as MIN_STEP_S
+from ..planning.timing import GaitTiming, state_times
 from ..pose import Pose
-
-DEFAULT_SPEED = 0.3
-"""Nominal trunk speed (m/s) of the exported walk when none is given: a slow walking gait."""
-
-MIN_STEP_S = 1e-3
-"""Every state lasts at least this long, so timestamps increase strictly even where the trunk
-stands still (a state that only lifts a foot)."""
 
 FRAME = "map"
 """The world frame every export uses."""
@@ -106,15 +103,10 @@ def check_speed(speed: float) -> float:
     return v
 
 
-def time_axis(states, speed: float = DEFAULT_SPEED) -> np.ndarray:
-    """Seconds from the first state to each state: trunk distance walked / speed, each state
-    lasting at least MIN_STEP_S."""
-    v = check_speed(speed)
-    if len(states) == 0:
-        return np.zeros(0)
-    p = np.array([s.position for s in states], dtype=float)
-    dt = np.maximum(np.linalg.norm(np.diff(p, axis=0), axis=1) / v, MIN_STEP_S)
-    return np.concatenate([[0.0], np.cumsum(dt)])
+def time_axis(robot, states, speed: float = DEFAULT_SPEED) -> np.ndarray:
+    """Seconds from the first state to each state by the time law (planning.timing), `speed`
+    the upper bound on the trunk's speed."""
+    return state_times(robot, states, GaitTiming(max_speed=check_speed(speed)))
 
 
 def start_time_ns(start_ns: int | None = None) -> int:

@@ -259,7 +259,7 @@ def write_mcap(
     fc = require("foxglove.channels", "MCAP")
     out = Path(path)
     out.parent.mkdir(parents=True, exist_ok=True)
-    times = time_axis(plan.states, speed)
+    times = time_axis(plan.robot, plan.states, speed)
     t0 = start_time_ns(start_ns)
     stamps = [t0 + int(round(t * 1e9)) for t in times]
     tree = link_tree(plan.robot)

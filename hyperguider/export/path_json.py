@@ -34,7 +34,7 @@ def _wxyz(rotation: np.ndarray) -> list[float]:
 
 def path_document(plan: PlanExport, speed: float = DEFAULT_SPEED) -> dict:
     """The plan as plain JSON-able data (see docs/formats.md for every field)."""
-    times = time_axis(plan.states, speed)
+    times = time_axis(plan.robot, plan.states, speed)
     states = [
         {
             "position": _floats(s.position),

@@ -1,5 +1,5 @@
 """The plan as a ROS 2 bag (written with `rosbags`, no ROS install needed): paths, the joint
-trajectory timed at a nominal gait speed, footholds, obstacles, tf for the trunk, joint
+trajectory timed by the time law (planning.timing), footholds, obstacles, tf for the trunk, joint
 states and the URDF, so `ros2 bag play` + robot_state_publisher + RViz replay the walk.
 Topics: docs/formats.md."""
 
@@ -208,7 +208,7 @@ def write_rosbag(
     if out.exists():
         raise ExportError(f"{out} already exists; a ROS 2 bag is a new folder")
     out.parent.mkdir(parents=True, exist_ok=True)
-    times = time_axis(plan.states, speed)
+    times = time_axis(plan.robot, plan.states, speed)
     t0 = start_time_ns(start_ns)
     stamps = [t0 + int(round(t * 1e9)) for t in times]
     ts = typesys.get_typestore(getattr(typesys.Stores, TYPESTORE))

@@ -1,0 +1,279 @@
+"""The physics replay: the robot starts standing at the plan's first state, its 12 joint
+servos track the timed joint trajectory (linear between states, as a JointTrajectory
+controller does, with the segment's velocity as feed-forward), torques clipped to the URDF's
+effort limits, and nothing else acts on it: no forces on the trunk, no resets. What the trunk
+and the feet do is measured against the plan."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation, Slerp
+
+from ..errors import SimulationError
+from ._model import SimModel, build_model, require_mujoco
+
+GOAL_TOLERANCE_M = 0.15
+"""`reached`: the trunk ends this close to the goal."""
+FALL_TILT_DEG = 30.0
+"""`fell`: the trunk's up axis leaves the plan's by more than this."""
+SETTLE_S = 1.0
+"""The robot holds the last state this long before the trunk's end position is taken."""
+CHECK_EVERY = 10
+"""Physics steps between checks of tilt, contacts and feet (10 ms)."""
+VIDEO_FPS = 30
+
+
+@dataclass(frozen=True)
+class SimReport:
+    """What one replay showed (`to_dict` gives the JSON document's keys)."""
+
+    reached: bool
+    """The trunk ended within GOAL_TOLERANCE_M of the goal."""
+    fell: bool
+    """Tilt off the plan beyond FALL_TILT_DEG, or a non-foot body touched the scene."""
+    goal_error_m: float
+    max_tilt_error_deg: float
+    max_foot_slip_m: float
+    """Largest horizontal drift of a foot while it kept touching the scene."""
+    sim_time_s: float
+    """Simulated seconds (the replay stops at a fall)."""
+    wall_time_s: float
+    simulator: dict
+    """{name, version}."""
+    fall_reason: str | None = None
+    fell_at_s: float | None = None
+    plan_time_s: float = 0.0
+    """Length of the timed trajectory."""
+    trunk_trace: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    """(N, 3) simulated trunk positions, one per check."""
+    notes: tuple[str, ...] = ()
+    """One line each: what could not be done (no video renderer) or how the scene went in."""
+
+    def to_dict(self) -> dict:
+        return {
+            "simulator": self.simulator,
+            "reached": self.reached,
+            "fell": self.fell,
+            "fall_reason": self.fall_reason,
+            "fell_at_s": self.fell_at_s,
+            "goal_error_m": self.goal_error_m,
+            "max_tilt_error_deg": self.max_tilt_error_deg,
+            "max_foot_slip_m": self.max_foot_slip_m,
+            "sim_time_s": self.sim_time_s,
+            "plan_time_s": self.plan_time_s,
+            "wall_time_s": self.wall_time_s,
+            "notes": list(self.notes),
+            "trunk_trace": self.trunk_trace.round(4).tolist(),
+        }
+
+
+class _Video:
+    """Offscreen frames to an MP4, or a note saying why there are none."""
+
+    def __init__(self, mujoco, model, path) -> None:
+        self.path, self.frames, self.renderer, self.note = path, [], None, None
+        try:
+            import imageio.v2 as imageio
+
+            self.imageio = imageio
+            self.renderer = mujoco.Renderer(model, height=480, width=640)
+        except Exception as exc:  # no EGL/OSMesa/GLFW context, no imageio
+            self.note = f"no video: no offscreen renderer here ({type(exc).__name__}: {exc})"
+            self.note = self.note.splitlines()[0]
+        self.camera = mujoco.MjvCamera()
+        self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+        self.camera.distance, self.camera.elevation, self.camera.azimuth = 2.0, -20.0, 120.0
+
+    def grab(self, data, trunk_body: int) -> None:
+        if self.renderer is None:
+            return
+        self.camera.trackbodyid = trunk_body
+        self.renderer.update_scene(data, camera=self.camera)
+        self.frames.append(self.renderer.render().copy())
+
+    def close(self) -> str | None:
+        if self.renderer is None:
+            return self.note
+        self.renderer.close()
+        try:
+            self.imageio.mimwrite(self.path, self.frames, fps=VIDEO_FPS)
+        except Exception as exc:  # no ffmpeg plugin
+            return f"no video: cannot write {self.path} ({type(exc).__name__}: {exc})".splitlines()[
+                0
+            ]
+        return None
+
+
+def _check_trajectory(states, times) -> tuple[np.ndarray, np.ndarray]:
+    t = np.asarray(times, dtype=float).reshape(-1)
+    if len(states) < 1 or len(t) != len(states):
+        raise SimulationError(f"need one time per state, got {len(t)} for {len(states)} states")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise SimulationError("the states' times must be finite and strictly increasing")
+    q = np.array([np.asarray(s.joints, dtype=float).reshape(12) for s in states])
+    return t - t[0], q
+
+
+def simulate(
+    robot,
+    scene,
+    states,
+    times,
+    *,
+    goal: np.ndarray | None = None,
+    obstacles=(),
+    pitch: float | None = None,
+    max_sim_s: float | None = None,
+    settle_s: float = SETTLE_S,
+    video: str | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> SimReport:
+    """Replay `states` at `times` (seconds) in MuJoCo and measure it against the plan.
+    `goal` defaults to the last state's trunk position; `max_sim_s` stops early (tests);
+    `progress(fraction)` is called about every 0.1 simulated seconds."""
+    mujoco = require_mujoco()
+    t_plan, q_plan = _check_trajectory(states, times)
+    sm: SimModel = build_model(robot, scene, pitch=pitch, obstacles=obstacles)
+    m = sm.model
+    d = mujoco.MjData(m)
+    first = states[0]
+    d.qpos[:3] = first.position
+    x, y, z, w = Rotation.from_matrix(first.rotation).as_quat()
+    d.qpos[3:7] = [w, x, y, z]
+    d.qpos[sm.joint_qpos] = q_plan[0]
+    mujoco.mj_forward(m, d)
+    kp, kv = sm.gains
+    slerp = (
+        Slerp(t_plan, Rotation.from_matrix([s.rotation for s in states]))
+        if len(t_plan) > 1
+        else None
+    )
+    goal_p = np.asarray(states[-1].position if goal is None else goal, dtype=float)
+    end = t_plan[-1] + float(settle_s)
+    if max_sim_s is not None:
+        end = min(end, float(max_sim_s))
+    n_steps = int(math.ceil(end / m.opt.timestep))
+    dq = (
+        np.diff(q_plan, axis=0) / np.diff(t_plan)[:, None] if len(t_plan) > 1 else np.zeros((0, 12))
+    )
+    cam = _Video(mujoco, m, video) if video else None
+    next_frame = 0.0
+
+    max_tilt, max_slip = 0.0, 0.0
+    anchor: list[np.ndarray | None] = [None] * 4
+    fell_reason, fell_at = None, None
+    trace = []
+    next_progress = 0.0
+    t0 = time.perf_counter()
+    for step in range(n_steps):
+        t = d.time
+        k = int(np.searchsorted(t_plan, t, side="right")) - 1
+        if k >= len(t_plan) - 1:
+            q_ref, v_ref = q_plan[-1], np.zeros(12)
+        else:
+            a = (t - t_plan[k]) / (t_plan[k + 1] - t_plan[k])
+            q_ref, v_ref = q_plan[k] + a * (q_plan[k + 1] - q_plan[k]), dq[k]
+        d.ctrl[:] = q_ref + (kv / kp) * v_ref  # kp(q_ref - q) + kv(v_ref - v)
+        mujoco.mj_step(m, d)
+        if cam is not None and d.time >= next_frame:
+            cam.grab(d, sm.trunk_body)
+            next_frame += 1.0 / VIDEO_FPS
+        if step % CHECK_EVERY:
+            continue
+        trace.append(d.xpos[sm.trunk_body].copy())
+        up_sim = d.xmat[sm.trunk_body].reshape(3, 3)[:, 2]
+        plan_R = slerp([min(d.time, t_plan[-1])]).as_matrix()[0] if slerp else first.rotation
+        tilt = math.degrees(math.acos(float(np.clip(up_sim @ plan_R[:, 2], -1.0, 1.0))))
+        max_tilt = max(max_tilt, tilt)
+        touching, bad = _contacts(m, d, sm)
+        for leg in range(4):
+            foot = d.site_xpos[sm.foot_sites[leg]][:2].copy()
+            if not touching[leg]:
+                anchor[leg] = None
+            elif anchor[leg] is None:
+                anchor[leg] = foot
+            else:
+                max_slip = max(max_slip, float(np.linalg.norm(foot - anchor[leg])))
+        if tilt > FALL_TILT_DEG:
+            fell_reason = f"trunk tilted {tilt:.0f}° off the plan"
+        elif bad is not None:
+            fell_reason = f"{bad} touched the scene"
+        if fell_reason is not None:
+            fell_at = float(d.time)
+            break
+        if progress is not None and d.time >= next_progress:
+            progress(min(d.time / end, 1.0))
+            next_progress += 0.1
+    wall = time.perf_counter() - t0
+    notes = [f"scene {k}: {v}" for k, v in sm.scene_parts.items()]
+    if cam is not None:
+        note = cam.close()
+        if note:
+            notes.append(note)
+    if progress is not None:
+        progress(1.0)
+    trunk_end = d.xpos[sm.trunk_body].copy()
+    err = float(np.linalg.norm(trunk_end - goal_p))
+    return SimReport(
+        reached=err <= GOAL_TOLERANCE_M,
+        fell=fell_reason is not None,
+        goal_error_m=round(err, 4),
+        max_tilt_error_deg=round(max_tilt, 2),
+        max_foot_slip_m=round(max_slip, 4),
+        sim_time_s=round(float(d.time), 3),
+        wall_time_s=round(wall, 3),
+        simulator={"name": "mujoco", "version": mujoco.__version__},
+        fall_reason=fell_reason,
+        fell_at_s=fell_at,
+        plan_time_s=round(float(t_plan[-1]), 3),
+        trunk_trace=np.array(trace).reshape(-1, 3),
+        notes=tuple(notes),
+    )
+
+
+def _contacts(m, d, sm: SimModel) -> tuple[np.ndarray, str | None]:
+    """(which feet touch the scene, the name of a non-foot shape touching it or None). A
+    last-link shape's contact inside its foot's contact ball is the foot, as in the planner."""
+    touching = np.zeros(4, dtype=bool)
+    bad = None
+    for c in d.contact[: d.ncon]:
+        g1, g2 = int(c.geom1), int(c.geom2)
+        g = g1 if sm.geom_shape[g1] >= 0 else g2
+        shape = int(sm.geom_shape[g])
+        if shape < 0:
+            continue
+        leg = int(sm.robot_leg[shape])
+        if sm.robot_is_foot[shape]:
+            touching[leg] = True
+            continue
+        if leg >= 0 and sm.robot_last_link[shape]:
+            ball = d.site_xpos[sm.ball_sites[leg]]
+            if np.linalg.norm(np.asarray(c.pos) - ball) <= sm.ball_radius[leg]:
+                touching[leg] = True
+                continue
+        if bad is None:
+            bad = sm.shape_names[shape]
+    return touching, bad
+
+
+def simulate_plan(plan, *, speed: float | None = None, **kwargs) -> SimReport:
+    """Replay an export's plan (`PlanExport`) timed by the time law at `speed` (the trunk's
+    bound, default the exports'), its virtual boxes in the scene; see `simulate`."""
+    from ..export import DEFAULT_SPEED, time_axis
+
+    times = time_axis(plan.robot, plan.states, DEFAULT_SPEED if speed is None else speed)
+    boxes = [(b.center, b.size, b.yaw) for _, b in plan.obstacles]
+    return simulate(
+        plan.robot,
+        plan.scene,
+        plan.states,
+        times,
+        goal=np.asarray(plan.goal.position),
+        obstacles=boxes,
+        **kwargs,
+    )
