@@ -527,6 +527,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_render_view(p)
     p.set_defaults(func=_cmd_render)
     _add_experiment(sub)
+    from .simulate_cmd import add_simulate
+
+    add_simulate(sub)
     return parser
 
 

@@ -204,6 +204,15 @@ class Session(JournaledEdits):
 
         return export_session(self, path, **kwargs)
 
+    def simulate(self, **kwargs: Any):
+        """Replay the latest completed plan in MuJoCo physics (the `sim` extra) and return its
+        `SimReport`; options as `hyperguider.sim.simulate_plan` (speed, video, progress). Runs
+        in the caller's thread: front ends call it off their event loop."""
+        from ..export import plan_export
+        from ..sim import simulate_plan
+
+        return simulate_plan(plan_export(self), **kwargs)
+
     # ================================================================== edits
     def _apply(self, what: str, make: Callable[[EditState], EditState]) -> EditState:
         """Build the next edit state from the current one, journal it, publish it, replan."""

@@ -12,6 +12,7 @@ from ._replay import FALL_TILT_DEG as FALL_TILT_DEG
 from ._replay import GOAL_TOLERANCE_M as GOAL_TOLERANCE_M
 from ._replay import SimReport as SimReport
 from ._replay import simulate as simulate
+from ._replay import simulate_document as simulate_document
 from ._replay import simulate_plan as simulate_plan
 
 __all__ = [
@@ -23,5 +24,6 @@ __all__ = [
     "build_model",
     "require_mujoco",
     "simulate",
+    "simulate_document",
     "simulate_plan",
 ]

@@ -4,6 +4,9 @@ replay needs (joint addresses, which robot geom is which shape)."""
 
 from __future__ import annotations
 
+import ctypes.util
+import os
+import sys
 from dataclasses import dataclass
 from xml.etree import ElementTree as ET
 
@@ -20,7 +23,12 @@ TIMESTEP = 0.001
 
 
 def require_mujoco():
-    """The `mujoco` module, or a one-line SimulationError naming the extra."""
+    """The `mujoco` module, or a one-line SimulationError naming the extra. Without a display
+    MuJoCo's offscreen renderer needs EGL: chosen here (MuJoCo reads MUJOCO_GL once, at
+    import) when the library exists and the user has not picked one."""
+    if "mujoco" not in sys.modules and not os.environ.get("MUJOCO_GL"):
+        if not os.environ.get("DISPLAY") and ctypes.util.find_library("EGL"):
+            os.environ["MUJOCO_GL"] = "egl"
     try:
         import mujoco
     except ImportError:

@@ -16,16 +16,16 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from ..errors import SimulationError
 from ._model import SimModel, build_model, require_mujoco
+from ._video import VIDEO_FPS, Video
 
 GOAL_TOLERANCE_M = 0.15
 """`reached`: the trunk ends this close to the goal."""
 FALL_TILT_DEG = 30.0
 """`fell`: the trunk's up axis leaves the plan's by more than this."""
-SETTLE_S = 1.0
+SETTLE_S = 0.5
 """The robot holds the last state this long before the trunk's end position is taken."""
 CHECK_EVERY = 10
 """Physics steps between checks of tilt, contacts and feet (10 ms)."""
-VIDEO_FPS = 30
 
 
 @dataclass(frozen=True)
@@ -70,43 +70,6 @@ class SimReport:
             "notes": list(self.notes),
             "trunk_trace": self.trunk_trace.round(4).tolist(),
         }
-
-
-class _Video:
-    """Offscreen frames to an MP4, or a note saying why there are none."""
-
-    def __init__(self, mujoco, model, path) -> None:
-        self.path, self.frames, self.renderer, self.note = path, [], None, None
-        try:
-            import imageio.v2 as imageio
-
-            self.imageio = imageio
-            self.renderer = mujoco.Renderer(model, height=480, width=640)
-        except Exception as exc:  # no EGL/OSMesa/GLFW context, no imageio
-            self.note = f"no video: no offscreen renderer here ({type(exc).__name__}: {exc})"
-            self.note = self.note.splitlines()[0]
-        self.camera = mujoco.MjvCamera()
-        self.camera.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-        self.camera.distance, self.camera.elevation, self.camera.azimuth = 2.0, -20.0, 120.0
-
-    def grab(self, data, trunk_body: int) -> None:
-        if self.renderer is None:
-            return
-        self.camera.trackbodyid = trunk_body
-        self.renderer.update_scene(data, camera=self.camera)
-        self.frames.append(self.renderer.render().copy())
-
-    def close(self) -> str | None:
-        if self.renderer is None:
-            return self.note
-        self.renderer.close()
-        try:
-            self.imageio.mimwrite(self.path, self.frames, fps=VIDEO_FPS)
-        except Exception as exc:  # no ffmpeg plugin
-            return f"no video: cannot write {self.path} ({type(exc).__name__}: {exc})".splitlines()[
-                0
-            ]
-        return None
 
 
 def _check_trajectory(states, times) -> tuple[np.ndarray, np.ndarray]:
@@ -161,7 +124,7 @@ def simulate(
     dq = (
         np.diff(q_plan, axis=0) / np.diff(t_plan)[:, None] if len(t_plan) > 1 else np.zeros((0, 12))
     )
-    cam = _Video(mujoco, m, video) if video else None
+    cam = Video(mujoco, m, video) if video else None
     next_frame = 0.0
 
     max_tilt, max_slip = 0.0, 0.0
@@ -274,6 +237,36 @@ def simulate_plan(plan, *, speed: float | None = None, **kwargs) -> SimReport:
         plan.states,
         times,
         goal=np.asarray(plan.goal.position),
+        obstacles=boxes,
+        **kwargs,
+    )
+
+
+def simulate_document(doc, scene, robot, **kwargs) -> SimReport:
+    """Replay a read `hyperguider-path` document (`PathDocument`) for `robot` in `scene`: at
+    its own times when they increase strictly, else timed by the time law at its speed."""
+    from ..planning.timing import DEFAULT_SPEED, GaitTiming, state_times
+
+    header = doc.header
+    if header.get("robot") not in (None, robot.name):
+        raise SimulationError(f"the path was planned for {header['robot']!r}, not {robot.name!r}")
+    names = [list(leg.joint_names) for leg in robot.legs]
+    if header.get("joint_names") not in (None, names):
+        raise SimulationError(f"the path's joint names are not {robot.name}'s: {names}")
+    times = np.asarray(doc.times, dtype=float)
+    if not (np.all(np.isfinite(times)) and np.all(np.diff(times) > 0)):
+        speed = float(header.get("speed", DEFAULT_SPEED))
+        times = state_times(robot, doc.states, GaitTiming(max_speed=speed))
+    boxes = [
+        (o["center"], o["size"], float(o.get("yaw", 0.0))) for o in header.get("obstacles", [])
+    ]
+    goal = header.get("goal", {}).get("position")
+    return simulate(
+        robot,
+        scene,
+        doc.states,
+        times,
+        goal=None if goal is None else np.asarray(goal),
         obstacles=boxes,
         **kwargs,
     )

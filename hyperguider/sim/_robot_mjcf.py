@@ -19,6 +19,7 @@ from ..errors import SimulationError
 ROBOT_GROUP = 1
 """contype of the robot's geoms; the scene's conaffinity. Robot pairs never collide (no
 self-collision: the planner does not check it yet either), the robot and the scene do."""
+ROBOT_RGBA = "0.25 0.35 0.6 1"
 HOLD_ERROR_RAD = 0.03
 """The joint PD's stiffness: the error at which it gives the torque that holds a quarter of
 the robot's weight at its standing height (a stiffer servo than this is not what the URDF's
@@ -139,6 +140,7 @@ def robot_mjcf(robot, assets: ET.Element) -> RobotMjcf:
         el = _geom(go, name, assets)
         el.set("contype", str(ROBOT_GROUP))
         el.set("conaffinity", "0")
+        el.set("rgba", ROBOT_RGBA)
         bodies[go.parentJoint].append(el)
         geom_names.append(name)
     foot_sites, ball_sites = [], []

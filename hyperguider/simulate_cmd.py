@@ -1,0 +1,89 @@
+"""`hyperguider simulate`: plan as `plan` does (or read an exported path document) and replay
+the plan in MuJoCo physics (hyperguider.sim). Wiring only; kept out of cli.py so the command
+is one file."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def add_simulate(sub) -> None:
+    """The `simulate` subcommand's arguments."""
+    p = sub.add_parser("simulate", help="replay a plan in MuJoCo physics (the `sim` extra)")
+    p.add_argument("--scene", default="stairs10", help="built-in scene name or a .toml path")
+    p.add_argument("--robot", default=None, help="robot name or URDF path (default: the scene's)")
+    p.add_argument("--voxel-size", type=float, default=None, help="metres (default: the scene's)")
+    p.add_argument("--max-iterations", type=int, default=10, help="learning iterations")
+    p.add_argument(
+        "--path", default=None, metavar="FILE", help="replay this hyperguider-path JSON, no plan"
+    )
+    p.add_argument("--json", default=None, metavar="OUT", help="write the report as JSON")
+    p.add_argument("--video", default=None, metavar="OUT.mp4", help="offscreen video, if possible")
+    p.add_argument(
+        "--speed",
+        type=float,
+        default=0.3,
+        metavar="M_S",
+        help="upper bound on the trunk's speed when timing a plan (default 0.3 m/s)",
+    )
+    p.set_defaults(func=run_simulate)
+
+
+def _progress(fraction: float) -> None:
+    print(f"\rsimulating {fraction * 100:5.1f} %", end="", file=sys.stderr, flush=True)
+
+
+def run_simulate(args: argparse.Namespace) -> int:
+    from .preflight import check_output_file
+    from .sim import require_mujoco
+
+    require_mujoco()  # before any planning is spent
+    json_out = check_output_file(args.json, (".json",)) if args.json else None
+    video = str(check_output_file(args.video, (".mp4",))) if args.video else None
+    from .export._plan import check_speed
+
+    check_speed(args.speed)
+    quiet = not sys.stderr.isatty()
+    progress = None if quiet else _progress
+    if args.path:
+        from .export import read_path_document
+        from .robot import load_robot
+        from .scene import load_scene
+        from .sim import simulate_document
+
+        doc = read_path_document(args.path)
+        scene = load_scene(args.scene)
+        robot = load_robot(args.robot or doc.header.get("robot") or scene.robot)
+        report = simulate_document(doc, scene, robot, video=video, progress=progress)
+        names = (scene.name, robot.name)
+    else:
+        from .session import Session
+
+        with Session(args.scene, args.robot, voxel_size=args.voxel_size, autoplan=False) as s:
+            result = s.learn(args.max_iterations)
+            print(result.table())
+            if not result.iterations or not s.snapshot().result:
+                print("no plan to simulate", file=sys.stderr)
+                return 1
+            report = s.simulate(speed=args.speed, video=video, progress=progress)
+            names = (s.scene.name, s.robot.name)
+    if progress is not None:
+        print(file=sys.stderr)
+    for note in report.notes:
+        print(f"note: {note}")
+    r = report
+    print(
+        f"{names[1]} on {names[0]}: {'reached' if r.reached else 'did not reach'} the goal"
+        f" (error {r.goal_error_m:.3f} m), {'FELL: ' + r.fall_reason if r.fell else 'did not fall'}"
+        f"; tilt error ≤ {r.max_tilt_error_deg:.1f}°, foot slip ≤ {r.max_foot_slip_m * 100:.1f} cm,"
+        f" {r.sim_time_s:.1f} s of {r.plan_time_s:.1f} s simulated in {r.wall_time_s:.1f} s"
+        f" ({r.simulator['name']} {r.simulator['version']})"
+    )
+    if json_out is not None:
+        json_out.parent.mkdir(parents=True, exist_ok=True)
+        doc = {"scene": names[0], "robot": names[1], **report.to_dict()}
+        json_out.write_text(json.dumps(doc, indent=1) + "\n")
+        print(f"wrote {json_out}")
+    return 0 if r.reached and not r.fell else 1

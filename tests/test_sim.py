@@ -1,0 +1,147 @@
+"""The MuJoCo replay (hyperguider.sim): the model is the planner's robot in the scene, a robot
+standing still stays up, a tipped plan is reported as a fall, a path document replays through
+the CLI with every report key, and a missing `mujoco` is one line naming the extra. Every
+replay here is a few hundred physics steps."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+pytest.importorskip("mujoco")
+
+from hyperguider.cli import main  # noqa: E402
+from hyperguider.errors import SimulationError  # noqa: E402
+from hyperguider.export import PlanExport, write_path_document  # noqa: E402
+from hyperguider.planning.local_types import RobotState  # noqa: E402
+from hyperguider.pose import Pose  # noqa: E402
+from hyperguider.robot import load_robot  # noqa: E402
+from hyperguider.scene import load_scene  # noqa: E402
+from hyperguider.sim import build_model, require_mujoco, simulate  # noqa: E402
+
+REPORT_KEYS = {
+    "simulator",
+    "reached",
+    "fell",
+    "goal_error_m",
+    "max_tilt_error_deg",
+    "max_foot_slip_m",
+    "sim_time_s",
+    "wall_time_s",
+}
+
+
+@pytest.fixture(scope="module")
+def stairs():
+    return load_scene("stairs10")
+
+
+def _standing(robot, x: float = -1.0, rotation=None) -> RobotState:
+    """The robot's nominal stance on stairs10's ground (top at z = 0)."""
+    joints = np.asarray(robot.nominal_joints, dtype=float).reshape(4, 3)
+    feet = robot.feet_in_trunk(joints) + [x, 0.0, robot.standing_height]
+    return RobotState(
+        position=np.array([x, 0.0, robot.standing_height]),
+        rotation=np.eye(3) if rotation is None else rotation,
+        joints=joints,
+        feet=feet,
+        on_surface=np.ones(4, dtype=bool),
+        swing=-1,
+    )
+
+
+@pytest.mark.parametrize("name", ["go1", "solo12"])
+def test_the_model_is_the_planners_robot_in_the_scene(name, stairs):
+    mujoco = require_mujoco()
+    robot = load_robot(name)
+    sm = build_model(robot, stairs)
+    m = sm.model
+    assert m.nu == 12 and m.nq == robot.model.nq
+    pin_mass = sum(float(i.mass) for i in robot.model.inertias)
+    assert float(m.body_mass.sum()) == pytest.approx(pin_mass, rel=1e-3)
+    assert int((sm.geom_shape >= 0).sum()) == len(robot.geometry.geometryObjects)
+    # servos clipped to the URDF's efforts, in the planner's joint order
+    effort = [robot.model.effortLimit[v] for leg in robot.legs for v in leg.v_index]
+    np.testing.assert_allclose(m.actuator_forcerange[:, 1], effort)
+    # the staircase is split into boxes whose tops are the treads (not one convex hull)
+    scene = sm.geom_shape < 0
+    boxes = scene & (m.geom_type == mujoco.mjtGeom.mjGEOM_BOX)
+    tops = np.round(m.geom_pos[boxes, 2] + m.geom_size[boxes, 2], 4)
+    assert set(np.round(np.arange(1, 11) * 0.1, 4)) <= set(tops.tolist())
+    assert m.geom_friction[scene, 0] == pytest.approx(0.8)
+
+
+@pytest.mark.parametrize("name", ["go1", "solo12"])
+def test_a_robot_standing_still_at_its_first_state_does_not_fall(name, stairs):
+    robot = load_robot(name)
+    state = _standing(robot)
+    rep = simulate(robot, stairs, [state, state], [0.0, 0.05], max_sim_s=0.3)
+    assert not rep.fell, rep.fall_reason
+    assert rep.reached and rep.goal_error_m < 0.03
+    assert rep.max_tilt_error_deg < 3.0 and rep.max_foot_slip_m < 0.01
+    assert rep.sim_time_s == pytest.approx(0.3, abs=0.002)
+    assert len(rep.trunk_trace) >= 25
+
+
+def test_a_plan_the_trunk_cannot_follow_is_a_fall(stairs):
+    robot = load_robot("go1")
+    tipped = _standing(robot, rotation=Rotation.from_euler("x", 50, degrees=True).as_matrix())
+    rep = simulate(robot, stairs, [_standing(robot), tipped], [0.0, 0.1], max_sim_s=0.3)
+    assert rep.fell and "tilted" in rep.fall_reason
+    assert rep.max_tilt_error_deg > 30 and rep.fell_at_s <= 0.3
+
+
+def test_a_far_goal_is_not_reached(stairs):
+    robot = load_robot("go1")
+    s = _standing(robot)
+    rep = simulate(robot, stairs, [s, s], [0.0, 0.05], goal=s.position + [1.0, 0, 0], max_sim_s=0.1)
+    assert not rep.reached and rep.goal_error_m == pytest.approx(1.0, abs=0.03)
+
+
+def test_a_path_document_replays_and_the_json_has_every_key(stairs, tmp_path, capsys):
+    robot = load_robot("go1")
+    a = _standing(robot)
+    b = _standing(robot, x=-0.995)
+    plan = PlanExport(
+        scene=stairs,
+        robot=robot,
+        states=(a, b),
+        global_path=np.zeros((0, 3)),
+        start=Pose(tuple(a.position), 0.0),
+        goal=Pose(tuple(b.position), 0.0),
+    )
+    doc = write_path_document(plan, tmp_path / "path.json")
+    out = tmp_path / "sim.json"
+    rc = main(["simulate", "--scene", "stairs10", "--robot", "go1", "--path", str(doc),
+               "--json", str(out)])  # fmt: skip
+    assert rc == 0, capsys.readouterr()
+    report = json.loads(out.read_text())
+    assert REPORT_KEYS <= set(report)
+    assert report["simulator"]["name"] == "mujoco" and report["simulator"]["version"]
+    assert report["reached"] is True and report["fell"] is False
+    assert report["sim_time_s"] < 1.0  # the plan's few tenths plus the settle, no more
+    assert "reached the goal" in capsys.readouterr().out
+
+
+def test_a_path_for_another_robot_is_refused(stairs, tmp_path, capsys):
+    robot = load_robot("go1")
+    a = _standing(robot)
+    plan = PlanExport(
+        stairs, robot, (a, a), np.zeros((0, 3)), Pose((0, 0, 0), 0), Pose((0, 0, 0), 0)
+    )
+    doc = write_path_document(plan, tmp_path / "path.json")
+    assert main(["simulate", "--robot", "solo12", "--path", str(doc)]) == 2
+    assert "planned for 'go1'" in capsys.readouterr().err
+
+
+def test_without_mujoco_the_error_is_one_line_naming_the_extra(monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "mujoco", None)  # import mujoco now raises ImportError
+    with pytest.raises(SimulationError, match=r"hyperguider\[sim\]"):
+        require_mujoco()
+    assert main(["simulate", "--scene", "stairs10"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "pip install 'hyperguider[sim]'" in err
