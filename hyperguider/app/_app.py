@@ -50,6 +50,7 @@ from ._preview_layer import PreviewLayer
 from ._redraw import DrawScheduler, Redraw
 from ._robot_layer import RobotLayer
 from ._scene_layer import SceneLayer
+from ._simulate import Simulation
 from ._switch import SessionSwitching
 
 log = logging.getLogger(__name__)
@@ -58,7 +59,7 @@ Notice = tuple[str, str, str, "viser.ClientHandle | None"]
 """(title, body, colour, client or None for everyone)."""
 
 
-class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
+class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
     """The viser front end of one Session. `close()` stops it (also on `with`)."""
 
     def __init__(
