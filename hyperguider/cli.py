@@ -456,7 +456,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=0.3,
         metavar="M_S",
-        help="nominal gait speed that times the exported walk (default 0.3 m/s)",
+        help="upper bound on the exported walk's trunk speed (default 0.3 m/s; docs/formats.md)",
     )
     p.add_argument(
         "--storage",

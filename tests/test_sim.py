@@ -75,6 +75,29 @@ def test_the_model_is_the_planners_robot_in_the_scene(name, stairs):
     assert m.geom_friction[scene, 0] == pytest.approx(0.8)
 
 
+@pytest.mark.parametrize("name", ["go1", "solo12", "anymal_c"])
+def test_the_models_kinematics_are_pinocchios(name, stairs):
+    """Joint order, axes and placements: MuJoCo's feet are where the planner's FK puts them."""
+    import pinocchio as pin
+
+    mujoco = require_mujoco()
+    robot = load_robot(name)
+    sm = build_model(robot, stairs)
+    d = mujoco.MjData(sm.model)
+    rng = np.random.default_rng(1)
+    for _ in range(3):
+        joints = np.asarray(robot.nominal_joints).reshape(12) + rng.normal(0.0, 0.4, 12)
+        T = np.eye(4)
+        T[:3, :3] = pin.rpy.rpyToMatrix(*rng.normal(0.0, 0.3, 3))
+        T[:3, 3] = rng.normal(0.0, 1.0, 3)
+        q = robot.configuration(T, joints)
+        d.qpos[:7] = q[[0, 1, 2, 6, 3, 4, 5]]  # pinocchio's xyz + quat xyzw → MuJoCo's wxyz
+        d.qpos[sm.joint_qpos] = joints
+        mujoco.mj_kinematics(sm.model, d)
+        want = robot.feet_in_trunk(joints) @ T[:3, :3].T + T[:3, 3]
+        np.testing.assert_allclose(d.site_xpos[sm.foot_sites], want, atol=1e-9)
+
+
 @pytest.mark.parametrize("name", ["go1", "solo12"])
 def test_a_robot_standing_still_at_its_first_state_does_not_fall(name, stairs):
     robot = load_robot(name)
