@@ -11,11 +11,17 @@ import sys
 
 def add_simulate(sub) -> None:
     """The `simulate` subcommand's arguments."""
+    from .cli import _int_range, _voxel_size
+
     p = sub.add_parser("simulate", help="replay a plan in MuJoCo physics (the `sim` extra)")
-    p.add_argument("--scene", default="stairs10", help="built-in scene name or a .toml path")
+    p.add_argument(
+        "--scene", default=None, help="scene name or .toml (default: the --path's, else stairs10)"
+    )
     p.add_argument("--robot", default=None, help="robot name or URDF path (default: the scene's)")
-    p.add_argument("--voxel-size", type=float, default=None, help="metres (default: the scene's)")
-    p.add_argument("--max-iterations", type=int, default=10, help="learning iterations")
+    p.add_argument(
+        "--voxel-size", type=_voxel_size, default=None, help="0.005..1 m (default: the scene's)"
+    )
+    p.add_argument("--max-iterations", type=_int_range(1, 1000, "max iterations"), default=10)
     p.add_argument(
         "--path", default=None, metavar="FILE", help="replay this hyperguider-path JSON, no plan"
     )
@@ -54,14 +60,19 @@ def run_simulate(args: argparse.Namespace) -> int:
         from .sim import simulate_document
 
         doc = read_path_document(args.path)
-        scene = load_scene(args.scene)
+        planned_in = doc.header.get("scene")
+        scene = load_scene(args.scene or planned_in or "stairs10")
+        if planned_in and scene.name != planned_in:
+            print(f"note: the path was planned in {planned_in!r}, replayed in {scene.name!r}")
         robot = load_robot(args.robot or doc.header.get("robot") or scene.robot)
         report = simulate_document(doc, scene, robot, video=video, progress=progress)
         names = (scene.name, robot.name)
     else:
         from .session import Session
 
-        with Session(args.scene, args.robot, voxel_size=args.voxel_size, autoplan=False) as s:
+        with Session(
+            args.scene or "stairs10", args.robot, voxel_size=args.voxel_size, autoplan=False
+        ) as s:
             result = s.learn(args.max_iterations)
             print(result.table())
             if not result.iterations or not s.snapshot().result:

@@ -110,6 +110,22 @@ def test_a_robot_standing_still_at_its_first_state_does_not_fall(name, stairs):
     assert len(rep.trunk_trace) >= 25
 
 
+def test_a_body_shift_on_four_feet_moves_the_trunk_as_planned(stairs):
+    """The servos, the feet's friction and the trunk's freedom together: a trunk shift the
+    legs can do (IK with the feet kept) is done, feet planted."""
+    robot = load_robot("go1")
+    ws = robot.workspace()
+    start = _standing(robot)
+    T = np.eye(4)
+    T[:3, 3] = start.position + [0.03, 0.01, -0.01]
+    q, ok = ws.full_ik(T, start.feet, start.joints.reshape(12))
+    assert ok.all()
+    moved = RobotState(T[:3, 3], np.eye(3), q.reshape(4, 3), start.feet, start.on_surface, -1)
+    rep = simulate(robot, stairs, [start, moved], [0.0, 0.3], max_sim_s=0.5)
+    assert not rep.fell and rep.goal_error_m < 0.01
+    assert rep.max_foot_slip_m < 0.005 and rep.max_tilt_error_deg < 2.0
+
+
 def test_a_plan_the_trunk_cannot_follow_is_a_fall(stairs):
     robot = load_robot("go1")
     tipped = _standing(robot, rotation=Rotation.from_euler("x", 50, degrees=True).as_matrix())

@@ -20,7 +20,7 @@ ROBOT_GROUP = 1
 """contype of the robot's geoms; the scene's conaffinity. Robot pairs never collide (no
 self-collision: the planner does not check it yet either), the robot and the scene do."""
 ROBOT_RGBA = "0.25 0.35 0.6 1"
-HOLD_ERROR_RAD = 0.03
+HOLD_ERROR_RAD = 0.01
 """The joint PD's stiffness: the error at which it gives the torque that holds a quarter of
 the robot's weight at its standing height (a stiffer servo than this is not what the URDF's
 masses call for, a softer one sags)."""
