@@ -78,6 +78,10 @@ def test_path_json_round_trips_the_plans_states(session, plan, tmp_path):
     assert doc.header["legs"] == [leg.name for leg in robot.legs]
     assert doc.header["joint_names"] == [list(leg.joint_names) for leg in robot.legs]
     np.testing.assert_allclose(doc.times, time_axis(session.robot, states, SPEED))
+    law = doc.header["time_law"]
+    assert law["max_speed"] == SPEED and law["swing_s"] == pytest.approx(
+        2 * (robot.standing_height / 9.81) ** 0.5
+    )
     np.testing.assert_allclose(doc.states[0].position, session.state.start.position)
     np.testing.assert_allclose(doc.states[-1].position, session.state.goal.position)
     assert [o["center"] for o in doc.header["obstacles"]] == [list(BOX[0])]

@@ -32,6 +32,21 @@ def _wxyz(rotation: np.ndarray) -> list[float]:
     return [float(w), float(x), float(y), float(z)]
 
 
+def _time_law(plan: PlanExport, speed: float) -> dict:
+    """The bounds the time law timed `time_s` with (docs/formats.md, *Time axis*)."""
+    from ..planning.timing import GaitTiming
+
+    timing = GaitTiming(max_speed=float(speed))
+    swing, shift = timing.phases(plan.robot.standing_height)
+    return {
+        "max_speed": timing.max_speed,
+        "max_turn_rate": timing.max_turn_rate,
+        "swing_s": swing,
+        "shift_s": shift,
+        "joint_velocity_limits": "urdf",
+    }
+
+
 def path_document(plan: PlanExport, speed: float = DEFAULT_SPEED) -> dict:
     """The plan as plain JSON-able data (see docs/formats.md for every field)."""
     times = time_axis(plan.robot, plan.states, speed)
@@ -59,6 +74,7 @@ def path_document(plan: PlanExport, speed: float = DEFAULT_SPEED) -> dict:
         "edit_version": plan.edit_version,
         "voxel_size": plan.voxel_size,
         "speed": float(speed),
+        "time_law": _time_law(plan, speed),
         "legs": [leg.name for leg in plan.robot.legs],
         "joint_names": [list(leg.joint_names) for leg in plan.robot.legs],
         "start": {"position": list(plan.start.position), "yaw": plan.start.yaw},
