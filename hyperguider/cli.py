@@ -458,7 +458,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=0.3,
         metavar="M_S",
-        help="nominal gait speed that times the exported walk (default 0.3 m/s)",
+        help="upper bound on the exported walk's trunk speed (default 0.3 m/s; docs/formats.md)",
     )
     p.add_argument(
         "--storage",
@@ -529,6 +529,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_render_view(p)
     p.set_defaults(func=_cmd_render)
     _add_experiment(sub)
+    from .simulate_cmd import add_simulate
+
+    add_simulate(sub)
     return parser
 
 
