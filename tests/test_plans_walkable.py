@@ -1,49 +1,52 @@
 """Plans a real robot could walk: every built-in robot up stairs10, go1 through a doorway, and
-a real-mesh floor of double-sided and downward-facing triangles, each path replayed by the
-independent validator (no non-foot shape more than 5 mm in the scene, >= 3 feet down)."""
+a real-mesh floor of double-sided and downward-facing triangles. Each plan is exported as a
+`hyperguider-path` document and replayed by the independent validator (tests/path_validator.py:
+its own kinematics and its own copy of the scene), which must find no failure of the rules the
+planner is held to today (`ENFORCED_RULES`; the validator measures all of `RULES`)."""
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 import pytest
 import trimesh
-from path_validator import PathValidator, states_document
+from path_validator import ENFORCED_RULES, RULES, validate_path
 
 from hyperguider import Session
-from hyperguider.robot import list_robots, package_share_dir
+from hyperguider.robot import list_robots
 
 
-def _validate(session):
-    mesh = session.world.mesh
-    v = PathValidator(
-        str(session.robot.urdf_path), [str(package_share_dir())], mesh.vertices, mesh.faces
-    )
-    docs, names = states_document(session.robot, session.result.states)
-    return v.check(docs, names)
+def _validate(session, tmp_path):
+    """The session's plan exported, read back and checked against every rule."""
+    out = session.export(tmp_path / "path.json")
+    return validate_path(json.loads(out.read_text()), scene=session.scene.path, rules=RULES)
 
 
-def _assert_walkable(session, result):
+def _assert_walkable(session, result, tmp_path):
     its = result.iterations
     assert result.converged and its[-1].reached_goal, (
         [it.requests for it in its],
         its[-1].partial_reason,
     )
-    report = _validate(session)
-    assert not report.failures, [(f.index, f.worst_shape, f.penetration) for f in report.failures]
+    report = _validate(session, tmp_path)
+    broken = report.only(ENFORCED_RULES)
+    assert not broken, [str(f) for f in broken[:10]] + [report.summary()]
     assert report.min_support >= 3
+    return report
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("robot", [name for name, _ in list_robots()])
-def test_every_builtin_robot_climbs_stairs10_soundly(robot):
+def test_every_builtin_robot_climbs_stairs10_soundly(robot, tmp_path):
     with Session("stairs10", robot, autoplan=False) as s:
-        _assert_walkable(s, s.learn(10))
+        _assert_walkable(s, s.learn(10), tmp_path)
 
 
-def test_go1_passes_a_045_m_doorway():
+def test_go1_passes_a_045_m_doorway(tmp_path):
     with Session("doorway", autoplan=False) as s:
         result = s.learn(10)
-        _assert_walkable(s, result)
+        _assert_walkable(s, result, tmp_path)
         # It went through the doorway (y in [0.375, 0.825] at x = 0), not round the wall.
         trunk = np.array([st.position for st in s.result.states])
         at_wall = trunk[np.argmin(np.abs(trunk[:, 0]))]
@@ -94,20 +97,21 @@ fill = false
     )
     with Session(str(tmp_path / "s.toml"), autoplan=False) as s:
         result = s.learn(10)
-        _assert_walkable(s, result)
+        report = _assert_walkable(s, result, tmp_path)
         # The feet stood on the platform's downward-facing triangles at the end.
         assert np.allclose(s.result.states[-1].feet[:, 2], 0.1 + s.robot.sole_offset, atol=1e-6)
+        # ... and the validator, from its own kinematics and its own copy of that floor, agrees.
+        assert report.states[-1].supporting == 4
+        assert np.allclose(report.states[-1].feet, s.result.states[-1].feet, atol=1e-6)
 
 
-def test_exported_path_document_passes_the_validator(tmp_path):
+def test_exported_path_document_passes_the_validator(tmp_path, capsys):
     """`hyperguider plan --path` writes the states; the validator replays the file itself
     (legs in the document's order, joints by the document's joint names), with the operator's
-    box as a solid box in its own copy of the scene."""
-    import json
+    box as a solid box in its own copy of the scene, as a library call and on the command line."""
+    from path_validator import main as validator_main
 
     from hyperguider.cli import main
-    from hyperguider.robot import urdf_path
-    from hyperguider.scene import load_scene
 
     out = tmp_path / "path.json"
     rc = main(["plan", "--scene", "stairs10", "--obstacle=-0.5,0.3,0.15,0.3,0.3,0.3",
@@ -115,12 +119,18 @@ def test_exported_path_document_passes_the_validator(tmp_path):
     assert rc in (0, None)
     doc = json.loads(out.read_text())
     assert doc["format"] == "hyperguider-path" and doc["legs"] == ["FL", "FR", "RL", "RR"]
-    mesh = load_scene("stairs10").combined_mesh()
-    boxes = [(b["center"], b["size"], b.get("yaw", 0.0)) for b in doc["obstacles"]]
-    assert len(boxes) == 1
-    v = PathValidator(
-        str(urdf_path(doc["robot"])), [str(package_share_dir())], mesh.vertices, mesh.faces, boxes
-    )
-    report = v.check(doc["states"], doc["joint_names"])
+    assert len(doc["obstacles"]) == 1
+    report = validate_path(doc)
     assert len(report.states) == len(doc["states"]) > 100
-    assert not report.failures and report.min_support >= 3
+    assert not report.only(ENFORCED_RULES) and report.min_support >= 3
+    # Its feet are its own: pinocchio's forward kinematics meet the planner's foot points.
+    feet = np.array([s["feet"] for s in doc["states"]])
+    standing = np.array([st.standing for st in report.states])
+    own = np.array([st.feet for st in report.states])
+    assert np.abs(own - feet)[standing].max() < 1e-6
+    capsys.readouterr()
+    rc = validator_main([str(out)])
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-1] == report.summary()
+    assert lines[:-1] == [str(f) for f in report.failures]
+    assert rc == (1 if report.failures else 0)
