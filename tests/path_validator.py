@@ -44,7 +44,12 @@ import pinocchio as pin
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from validator_kinematics import ValidatorRobot  # noqa: E402
-from validator_scene import ValidatorScene, scene_from_toml, scene_from_triangles  # noqa: E402
+from validator_scene import (  # noqa: E402
+    ValidatorScene,
+    add_boxes,
+    scene_from_toml,
+    scene_from_triangles,
+)
 
 RULES = (
     "collision",
@@ -346,7 +351,8 @@ def validate_path(
     limits: Limits = Limits(),
 ) -> Report:
     """Check a `hyperguider-path` document (a dict or a file) against `rules`. The scene is
-    built from `scene` (a TOML file) or the document's built-in scene, plus its virtual boxes;
+    built from `scene` (a TOML file, or a ValidatorScene built once for many documents) or the
+    document's built-in scene, plus the document's virtual boxes;
     the robot from `urdf` or the document's built-in robot."""
     if not isinstance(doc, dict):
         doc = json.loads(Path(doc).read_text())
@@ -354,8 +360,12 @@ def validate_path(
         raise ValueError("not a hyperguider-path document")
     from hyperguider.robot import package_share_dir, urdf_path  # locating files only
 
+    boxes = doc.get("obstacles", [])
     if not isinstance(scene, ValidatorScene):
-        scene = scene_from_toml(scene or _builtin_scene(doc["scene"]), doc.get("obstacles", []))
+        scene = scene_from_toml(scene or _builtin_scene(doc["scene"]), boxes)
+    elif boxes:
+        scene = ValidatorScene(list(scene.solids), list(scene.meshes), scene.max_slope_deg)
+        add_boxes(scene, boxes)
     urdf = urdf or urdf_path(doc["robot"])
     v = PathValidator(str(urdf), [str(package_share_dir())], scene=scene, limits=limits)
     legs = doc.get("legs", ("FL", "FR", "RL", "RR"))

@@ -64,6 +64,7 @@ class ValidatorRobot:
         if missing:
             raise ValueError(f"{urdf}: no joints named {', '.join(missing)}")
         self.idx_q = np.array([[model.joints[j].idx_q for j in js] for js in ids])
+        self.idx_v = np.array([[model.joints[j].idx_v for j in js] for js in ids])
         self.lower = model.lowerPositionLimit[self.idx_q]
         self.upper = model.upperPositionLimit[self.idx_q]
         self.foot_frames = []
