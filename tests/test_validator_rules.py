@@ -10,9 +10,9 @@ import copy
 import json
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from path_validator import _builtin_scene, _robot, support_margin, validate_path
+from validator_ik import foot_ik, state_dict
 from validator_scene import scene_from_toml
 
 from hyperguider.robot import package_share_dir, urdf_path
@@ -73,29 +73,6 @@ def _failures(planned, doc, rule: str) -> dict[int, str]:
     return {f.state + lo: f.detail for f in report.failures if f.rule == rule}
 
 
-def _ik(robot, q: np.ndarray, leg: int, target: np.ndarray) -> np.ndarray:
-    """q with `leg`'s joints moved so that its foot point is at `target` (damped Newton, no
-    joint limits: a tamper may leave them)."""
-    m, d, fid = robot.model, robot.data, robot.foot_frames[leg]
-    q = q.copy()
-    for _ in range(100):
-        pin.forwardKinematics(m, d, q)
-        pin.updateFramePlacements(m, d)
-        err = target - d.oMf[fid].translation
-        if np.linalg.norm(err) < 1e-10:
-            break
-        J = pin.computeFrameJacobian(m, d, q, fid, pin.LOCAL_WORLD_ALIGNED)[:3, robot.idx_v[leg]]
-        q[robot.idx_q[leg]] += np.linalg.solve(J.T @ J + 1e-9 * np.eye(3), J.T @ err)
-    assert np.linalg.norm(err) < 1e-8, "foot target out of reach"
-    return q
-
-
-def _state(robot, q: np.ndarray, swing: int) -> dict:
-    x, y, z, w = q[3:7]
-    return {"position": q[:3].tolist(), "wxyz": [w, x, y, z],
-            "joints": q[robot.idx_q].tolist(), "swing": swing}  # fmt: skip
-
-
 def _clean(planned, k: int) -> bool:
     """States k-1..k+1 of the untampered path break no rule but balance (which today's planner
     breaks in every other state)."""
@@ -134,9 +111,9 @@ def test_com_shifted_out_of_the_support_triangle_breaks_balance(planned, go1):
     q = go1.configuration(doc["states"][k])
     q[:2] += normal * (c.com_margin + 0.03) / 0.8
     for leg in standing:
-        q = _ik(go1, q, leg, c.feet[leg])
+        q = foot_ik(go1, q, leg, c.feet[leg])
     t = copy.deepcopy(doc)
-    t["states"][k] = _state(go1, q, doc["states"][k]["swing"])
+    t["states"][k] = state_dict(go1, q, doc["states"][k]["swing"])
     assert _new(planned, t) == {("balance", k)}
     assert "outside the support polygon" in _failures(planned, t, "balance")[k]
 
@@ -149,10 +126,10 @@ def test_knee_flip_of_a_standing_leg_breaks_continuity(planned, go1):
     q = go1.configuration(doc["states"][k])
     hip, thigh, knee = q[go1.idx_q[leg]]
     q[go1.idx_q[leg]] = [hip, thigh + knee, -knee]  # seed on the other knee branch
-    q = _ik(go1, q, leg, c.feet[leg])
+    q = foot_ik(go1, q, leg, c.feet[leg])
     assert np.sign(q[go1.idx_q[leg][2]]) != np.sign(knee)
     t = copy.deepcopy(doc)
-    t["states"][k] = _state(go1, q, doc["states"][k]["swing"])
+    t["states"][k] = state_dict(go1, q, doc["states"][k]["swing"])
     # go1's knee cannot bend the other way at all, so the flipped knee leaves its limits too.
     expected = {("joint_jump", k), ("joint_jump", k + 1), ("joint_limit", k)}
     assert _new(planned, t, ignore=("balance",)) == expected
@@ -163,9 +140,9 @@ def test_sliding_planted_foot_breaks_slip(planned, go1):
     k = _flat(planned)[0]
     leg = next(leg for leg in range(4) if all(s.standing[leg] for s in base.states[k - 1 : k + 2]))
     q = go1.configuration(doc["states"][k])
-    q = _ik(go1, q, leg, base.states[k].feet[leg] + [0.03, 0.0, 0.0])
+    q = foot_ik(go1, q, leg, base.states[k].feet[leg] + [0.03, 0.0, 0.0])
     t = copy.deepcopy(doc)
-    t["states"][k] = _state(go1, q, doc["states"][k]["swing"])
+    t["states"][k] = state_dict(go1, q, doc["states"][k]["swing"])
     assert _new(planned, t, ignore=("balance",)) == {("slip", k), ("slip", k + 1)}
 
 
@@ -174,9 +151,9 @@ def test_lifted_standing_foot_breaks_support(planned, go1):
     k = _flat(planned)[0]
     c = base.states[k]
     leg = next(leg for leg in range(4) if c.standing[leg])
-    q = _ik(go1, go1.configuration(doc["states"][k]), leg, c.feet[leg] + [0.0, 0.0, 0.05])
+    q = foot_ik(go1, go1.configuration(doc["states"][k]), leg, c.feet[leg] + [0.0, 0.0, 0.05])
     t = copy.deepcopy(doc)
-    t["states"][k] = _state(go1, q, doc["states"][k]["swing"])
+    t["states"][k] = state_dict(go1, q, doc["states"][k]["swing"])
     assert _new(planned, t, ignore=("balance",)) == {("support", k)}
     # Two feet down can never hold the COM 1 cm inside their hull: balance goes with it.
     assert k in _failures(planned, t, "balance")
@@ -225,8 +202,8 @@ def test_foot_pushed_into_a_riser_breaks_strict_feet(planned, go1):
     target[0] = (np.floor(foot[0] / 0.3) + 1) * 0.3 - 0.02 + 0.01
     t = copy.deepcopy(doc)
     for n in run:
-        q = _ik(go1, go1.configuration(doc["states"][n]), leg, target)
-        t["states"][n] = _state(go1, q, doc["states"][n]["swing"])
+        q = foot_ik(go1, go1.configuration(doc["states"][n]), leg, target)
+        t["states"][n] = state_dict(go1, q, doc["states"][n]["swing"])
     assert _new(planned, t, ignore=("balance",)) == {("foot_in_wall", n) for n in run}
     assert all("riser" in d for d in _failures(planned, t, "foot_in_wall").values())
 
