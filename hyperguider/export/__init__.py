@@ -40,12 +40,17 @@ def guess_format(path: str | os.PathLike[str]) -> str:
 
 
 def check_export(
-    path: str | os.PathLike[str], *, format: str | None = None, speed: float = DEFAULT_SPEED
+    path: str | os.PathLike[str],
+    *,
+    format: str | None = None,
+    speed: float = DEFAULT_SPEED,
+    frame_prefix: str = "",
 ) -> str:
     """Refuse a bad target before any planning is spent on it: an unknown format or extension,
-    a bad speed, a ROS 2 bag folder that exists already. Returns the format."""
-    from ._plan import check_speed
+    a bad speed or frame prefix, a ROS 2 bag folder that exists already. Returns the format."""
+    from ._plan import check_prefix, check_speed
 
+    check_prefix(frame_prefix)
     fmt = guess_format(path) if format is None else format
     if fmt not in FORMATS:
         raise ExportError(f"unknown export format {fmt!r}; formats are: {', '.join(FORMATS)}")
@@ -63,21 +68,28 @@ def export_plan(
     speed: float = DEFAULT_SPEED,
     storage: str = "sqlite3",
     start_ns: int | None = None,
+    frame_prefix: str = "",
 ) -> Path:
     """Write `plan` to `path` in `format` (default: from the extension, see guess_format);
     `speed` (m/s) times the walk, `storage` picks the bag's storage plugin, `start_ns` the
-    first timestamp (default: now). Returns the written file or folder."""
+    first timestamp (default: now), `frame_prefix` ('plan/') goes before the robot's frames
+    and the topics of a bag or MCAP (not /tf, /tf_static, nor the world frame `map`), so the
+    plan can be shown beside a running robot. Returns the written file or folder."""
     fmt = guess_format(path) if format is None else format
     if fmt == "json":
+        if frame_prefix:
+            raise ExportError("--frame-prefix is for ROS 2 bags and MCAP files, not the JSON")
         return write_path_document(plan, path, speed=speed)
     if fmt == "mcap":
         from .foxglove_mcap import write_mcap
 
-        return write_mcap(plan, path, speed=speed, start_ns=start_ns)
+        return write_mcap(plan, path, speed=speed, start_ns=start_ns, frame_prefix=frame_prefix)
     if fmt == "rosbag2":
         from .rosbag import write_rosbag
 
-        return write_rosbag(plan, path, speed=speed, storage=storage, start_ns=start_ns)
+        return write_rosbag(
+            plan, path, speed=speed, storage=storage, start_ns=start_ns, frame_prefix=frame_prefix
+        )
     raise ExportError(f"unknown export format {fmt!r}; formats are: {', '.join(FORMATS)}")
 
 

@@ -19,6 +19,9 @@ class LinkTree:
     """Child links, in pinocchio's frame order."""
     parents: tuple[str, ...]
     """Parent link of each of `links`."""
+    fixed: tuple[bool, ...]
+    """Whether each of `links` hangs from its parent by a fixed joint (its transform never
+    changes: what ROS publishes once on /tf_static)."""
     _root_id: int
     _ids: tuple[int, ...]
     _parent_ids: tuple[int, ...]
@@ -44,6 +47,11 @@ def link_tree(robot) -> LinkTree:
         root=names[root],
         links=tuple(names[i] for i in ids),
         parents=tuple(names[i] for i in parent_ids),
+        # Same moving joint above both: pinocchio folded a fixed URDF joint between them.
+        fixed=tuple(
+            model.frames[c].parentJoint == model.frames[p].parentJoint
+            for c, p in zip(ids, parent_ids, strict=True)
+        ),
         _root_id=root,
         _ids=tuple(ids),
         _parent_ids=tuple(parent_ids),

@@ -5,6 +5,7 @@ states into a walk at a nominal gait speed. The writers take a `PlanExport`, nev
 from __future__ import annotations
 
 import math
+import re
 import time
 from dataclasses import dataclass, field
 
@@ -25,7 +26,14 @@ MIN_STEP_S = 1e-3
 stands still (a state that only lifts a foot)."""
 
 FRAME = "map"
-"""The world frame every export uses."""
+"""The world frame every export uses. A frame prefix never applies to it, so a prefixed plan
+overlays the robot's own map."""
+
+UNPREFIXED_TOPICS = ("/tf", "/tf_static")
+"""Topics a prefix leaves alone: tf is one shared bus, where prefixed frame names keep the
+plan's robot apart from the real one."""
+
+_PREFIX = re.compile(r"[A-Za-z][A-Za-z0-9_]*(/[A-Za-z][A-Za-z0-9_]*)*/?")
 
 
 @dataclass(frozen=True)
@@ -96,6 +104,29 @@ def plan_export(session) -> PlanExport:
     )
 
 
+def check_prefix(prefix: str | None) -> str:
+    """A frame/topic prefix as given to --frame-prefix (`plan` or `plan/`), normalised to end
+    in '/'; '' for none. Refuses names ROS would not accept as a namespace."""
+    if not prefix:
+        return ""
+    if not isinstance(prefix, str) or not _PREFIX.fullmatch(prefix):
+        raise ExportError(
+            f"frame prefix {prefix!r} is not a ROS name: letters, digits and '_', parts "
+            "separated by '/', each starting with a letter (e.g. 'plan/')"
+        )
+    return prefix if prefix.endswith("/") else prefix + "/"
+
+
+def prefixed_frame(prefix: str, frame: str) -> str:
+    """A robot frame's name under `prefix` (the world frame keeps its name)."""
+    return frame if frame == FRAME else prefix + frame
+
+
+def prefixed_topic(prefix: str, topic: str) -> str:
+    """A topic's name under `prefix`: '/plan/global_path'; /tf and /tf_static stay."""
+    return topic if topic in UNPREFIXED_TOPICS or not prefix else "/" + prefix + topic[1:]
+
+
 def check_speed(speed: float) -> float:
     try:
         v = float(speed)
@@ -115,6 +146,16 @@ def time_axis(states, speed: float = DEFAULT_SPEED) -> np.ndarray:
     p = np.array([s.position for s in states], dtype=float)
     dt = np.maximum(np.linalg.norm(np.diff(p, axis=0), axis=1) / v, MIN_STEP_S)
     return np.concatenate([[0.0], np.cumsum(dt)])
+
+
+def state_stamps(
+    states, speed: float = DEFAULT_SPEED, start_ns: int | None = None
+) -> tuple[int, list[int], np.ndarray]:
+    """(first timestamp, each state's timestamp in ns, seconds from the first state): the one
+    place every timed export (bag, MCAP, live view) takes its per-state stamps from."""
+    times = time_axis(states, speed)
+    t0 = start_time_ns(start_ns)
+    return t0, [t0 + int(round(t * 1e9)) for t in times], times
 
 
 def start_time_ns(start_ns: int | None = None) -> int:

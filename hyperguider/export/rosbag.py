@@ -1,7 +1,9 @@
 """The plan as a ROS 2 bag (written with `rosbags`, no ROS install needed): paths, the joint
-trajectory timed at a nominal gait speed, footholds, obstacles, tf for the trunk, joint
-states and the URDF, so `ros2 bag play` + robot_state_publisher + RViz replay the walk.
-Topics: docs/formats.md."""
+trajectory timed at a nominal gait speed, footholds, obstacles, joint states, the URDF, and
+every link's transform — moving joints on /tf once per state, fixed joints once on /tf_static —
+so `ros2 bag play` + RViz replay the walking robot without a robot_state_publisher (which on
+Humble and Jazzy takes the URDF only as a parameter, not from a topic). Topics and the replay
+steps: docs/formats.md."""
 
 from __future__ import annotations
 
@@ -11,16 +13,19 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ExportError
+from ._links import link_transforms, link_tree
 from ._plan import (
     DEFAULT_SPEED,
     FRAME,
     PlanExport,
+    check_prefix,
     footholds,
     path_yaws,
+    prefixed_frame,
+    prefixed_topic,
     quat_xyzw,
     require,
-    start_time_ns,
-    time_axis,
+    state_stamps,
     yaw_quat_xyzw,
 )
 
@@ -32,7 +37,11 @@ TYPESTORE = "ROS2_HUMBLE"
 unchanged in Jazzy)."""
 
 BAG_VERSION = 8
-"""rosbag2 metadata version (what Iron and Jazzy write)."""
+"""rosbag2 metadata version. Humble writes 5, Iron 7, Jazzy and Kilted 9; each reads every
+version up to its own, and 8 is the newest that Humble's and Iron's readers still parse:
+from 9 on, `offered_qos_profiles` is a YAML list where they expect a YAML string of the
+profiles. rosbags writes 8 or 9, so 8 is the one bag that all of Humble, Iron, Jazzy and
+Kilted read."""
 
 TOPICS = {
     "/robot_description": "std_msgs/msg/String",
@@ -42,9 +51,10 @@ TOPICS = {
     "/footholds": "geometry_msgs/msg/PoseArray",
     "/obstacles": "visualization_msgs/msg/MarkerArray",
     "/tf": "tf2_msgs/msg/TFMessage",
+    "/tf_static": "tf2_msgs/msg/TFMessage",
     "/joint_states": "sensor_msgs/msg/JointState",
 }
-"""Every topic the bag holds and its message type."""
+"""Every topic the bag holds and its message type (unprefixed names)."""
 
 LATCHED = (
     "/robot_description",
@@ -53,6 +63,7 @@ LATCHED = (
     "/joint_trajectory",
     "/footholds",
     "/obstacles",
+    "/tf_static",
 )
 """Topics written once at the start, offered transient-local (late subscribers get them)."""
 
@@ -118,6 +129,20 @@ class _Msgs:
             for t, p, q in zip(stamps, points, quats, strict=True)
         ]
         return T["nav_msgs/msg/Path"](header=self.header(stamp), poses=poses)
+
+    def transform(self, ns: int, parent: str, child: str, M: np.ndarray):
+        """A TransformStamped from a 4x4 matrix."""
+        T = self.T
+        x, y, z = (float(v) for v in M[:3, 3])
+        qx, qy, qz, qw = (float(v) for v in quat_xyzw(M[:3, :3]))
+        return T["geometry_msgs/msg/TransformStamped"](
+            header=self.header(ns, parent),
+            child_frame_id=child,
+            transform=T["geometry_msgs/msg/Transform"](
+                translation=T["geometry_msgs/msg/Vector3"](x=x, y=y, z=z),
+                rotation=T["geometry_msgs/msg/Quaternion"](x=qx, y=qy, z=qz, w=qw),
+            ),
+        )
 
     def color(self, r: float, g: float, b: float, a: float = 1.0):
         return self.T["std_msgs/msg/ColorRGBA"](r=r, g=g, b=b, a=a)
@@ -198,37 +223,43 @@ def write_rosbag(
     speed: float = DEFAULT_SPEED,
     storage: str = "sqlite3",
     start_ns: int | None = None,
+    frame_prefix: str = "",
 ) -> Path:
-    """Write the plan as a ROS 2 bag folder at `path` (which must not exist yet)."""
+    """Write the plan as a ROS 2 bag folder at `path` (which must not exist yet);
+    `frame_prefix` ('plan/') goes before every robot frame and every topic but /tf and
+    /tf_static, so the bag can play beside a running robot."""
     rosbag2 = require("rosbags.rosbag2", "ROS 2 bag")
     typesys = require("rosbags.typesys", "ROS 2 bag")
     if storage not in STORAGES:
         raise ExportError(f"bag storage must be one of {', '.join(STORAGES)}, got {storage!r}")
+    prefix = check_prefix(frame_prefix)
     out = Path(path)
     if out.exists():
         raise ExportError(f"{out} already exists; a ROS 2 bag is a new folder")
     out.parent.mkdir(parents=True, exist_ok=True)
-    times = time_axis(plan.states, speed)
-    t0 = start_time_ns(start_ns)
-    stamps = [t0 + int(round(t * 1e9)) for t in times]
+    t0, stamps, times = state_stamps(plan.states, speed, start_ns)
     ts = typesys.get_typestore(getattr(typesys.Stores, TYPESTORE))
     m = _Msgs(ts)
     T = m.T
     plugin = getattr(rosbag2.StoragePlugin, storage.upper())
-    trunk = plan.trunk_frame
+    frame = lambda name: prefixed_frame(prefix, name)  # noqa: E731
     names = plan.joint_names
     positions = np.array([s.position for s in plan.states], dtype=float)
     quats = [quat_xyzw(s.rotation) for s in plan.states]
     joints = [np.asarray(s.joints, dtype=float).reshape(12) for s in plan.states]
     gp = plan.global_path.reshape(-1, 3)
     g_quats = [yaw_quat_xyzw(y) for y in path_yaws(gp, plan.start.yaw)]
+    tree = link_tree(plan.robot)
+    roots, rels = link_transforms(plan.robot, tree, plan.states)
+    moving = [i for i, f in enumerate(tree.fixed) if not f]
+    fixed = [i for i, f in enumerate(tree.fixed) if f]
 
     latched = {
         "/robot_description": T["std_msgs/msg/String"](data=Path(plan.robot.urdf_path).read_text()),
         "/global_path": m.path(t0, [t0] * len(gp), gp, g_quats),
         "/local_path": m.path(t0, stamps, positions, quats),
         "/joint_trajectory": T["trajectory_msgs/msg/JointTrajectory"](
-            header=m.header(t0, trunk),
+            header=m.header(t0, frame(tree.root)),
             joint_names=names,
             points=[
                 T["trajectory_msgs/msg/JointTrajectoryPoint"](
@@ -246,30 +277,36 @@ def write_rosbag(
             poses=[m.pose(p, (0, 0, 0, 1)) for _, _, p in footholds(plan.states)],
         ),
         "/obstacles": _obstacle_markers(m, plan, t0),
+        "/tf_static": T["tf2_msgs/msg/TFMessage"](
+            transforms=[
+                m.transform(t0, frame(tree.parents[i]), frame(tree.links[i]), rels[0, i])
+                for i in fixed
+            ]
+        ),
     }
     try:
         with rosbag2.Writer(out, version=BAG_VERSION, storage_plugin=plugin) as writer:
             conns = {
                 topic: writer.add_connection(
-                    topic, msgtype, typestore=ts, offered_qos_profiles=[_qos(topic in LATCHED)]
+                    prefixed_topic(prefix, topic),
+                    msgtype,
+                    typestore=ts,
+                    offered_qos_profiles=[_qos(topic in LATCHED)],
                 )
                 for topic, msgtype in TOPICS.items()
             }
             for topic, msg in latched.items():
                 writer.write(conns[topic], t0, ts.serialize_cdr(msg, TOPICS[topic]))
-            for stamp, p, q, j in zip(stamps, positions, quats, joints, strict=True):
-                tf = T["geometry_msgs/msg/TransformStamped"](
-                    header=m.header(stamp),
-                    child_frame_id=trunk,
-                    transform=T["geometry_msgs/msg/Transform"](
-                        translation=T["geometry_msgs/msg/Vector3"](x=p[0], y=p[1], z=p[2]),
-                        rotation=T["geometry_msgs/msg/Quaternion"](x=q[0], y=q[1], z=q[2], w=q[3]),
-                    ),
-                )
+            for k, (stamp, j) in enumerate(zip(stamps, joints, strict=True)):
+                tfs = [m.transform(stamp, FRAME, frame(tree.root), roots[k])]
+                tfs += [
+                    m.transform(stamp, frame(tree.parents[i]), frame(tree.links[i]), rels[k, i])
+                    for i in moving
+                ]
                 writer.write(
                     conns["/tf"],
                     stamp,
-                    ts.serialize_cdr(T["tf2_msgs/msg/TFMessage"](transforms=[tf]), TOPICS["/tf"]),
+                    ts.serialize_cdr(T["tf2_msgs/msg/TFMessage"](transforms=tfs), TOPICS["/tf"]),
                 )
                 js = T["sensor_msgs/msg/JointState"](
                     header=m.header(stamp, ""),
