@@ -77,11 +77,12 @@ def _pose(fm, xyz, xyzw):
 _IDENTITY = ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))
 
 
-def scene_update(fm, plan: PlanExport, t0: int):
+def scene_update(fm, scene, t0: int):
+    """The scene's meshes, one triangle list each in its terrain's colour."""
     stamp = _ts(fm, t0)
     tris = []
-    for sm in plan.scene.meshes:
-        terrain = plan.scene.terrains.get(sm.terrain)
+    for sm in scene.meshes:
+        terrain = scene.terrains.get(sm.terrain)
         r, g, b = (c / 255 for c in terrain.color) if terrain else (0.7, 0.7, 0.7)
         v = np.asarray(sm.mesh.vertices, dtype=float)
         tris.append(
@@ -261,36 +262,42 @@ def _transform(fm, stamp, parent: str, child: str, T: np.ndarray):
     )
 
 
+def frame_transforms(fm, stamp_ns: int, tree, root: np.ndarray, rel: np.ndarray, prefix=""):
+    """One state's FrameTransforms: map → trunk (`root`), and every link relative to its
+    parent (`rel`, as `_links.link_transforms` gives them)."""
+    stamp = _ts(fm, stamp_ns)
+    tfs = [_transform(fm, stamp, FRAME, prefixed_frame(prefix, tree.root), root)]
+    tfs += [
+        _transform(fm, stamp, prefixed_frame(prefix, p), prefixed_frame(prefix, c), T)
+        for p, c, T in zip(tree.parents, tree.links, rel, strict=True)
+    ]
+    return fm.FrameTransforms(transforms=tfs)
+
+
 def walk_transforms(fm, plan: PlanExport, stamps, prefix: str = "") -> list:
-    """One FrameTransforms per state: map → trunk, and every link relative to its parent."""
+    """One FrameTransforms per state, stamped `stamps`."""
     tree = link_tree(plan.robot)
     roots, rels = link_transforms(plan.robot, tree, plan.states)
-    root = prefixed_frame(prefix, tree.root)
-    parents = [prefixed_frame(prefix, p) for p in tree.parents]
-    children = [prefixed_frame(prefix, c) for c in tree.links]
-    out = []
-    for stamp_ns, T_root, rel in zip(stamps, roots, rels, strict=True):
-        stamp = _ts(fm, stamp_ns)
-        tfs = [_transform(fm, stamp, FRAME, root, T_root)]
-        tfs += [
-            _transform(fm, stamp, p, c, T) for p, c, T in zip(parents, children, rel, strict=True)
-        ]
-        out.append(fm.FrameTransforms(transforms=tfs))
-    return out
+    return [
+        frame_transforms(fm, t, tree, root, rel, prefix)
+        for t, root, rel in zip(stamps, roots, rels, strict=True)
+    ]
+
+
+def joint_state(fm, names, stamp_ns: int, state):
+    """One state's 12 joint angles."""
+    joints = np.asarray(state.joints, dtype=float).reshape(12)
+    return fm.JointStates(
+        timestamp=_ts(fm, stamp_ns),
+        joints=[
+            fm.JointState(name=n, position=float(v)) for n, v in zip(names, joints, strict=True)
+        ],
+    )
 
 
 def joint_states(fm, plan: PlanExport, stamps) -> list:
     names = plan.joint_names
-    return [
-        fm.JointStates(
-            timestamp=_ts(fm, stamp_ns),
-            joints=[
-                fm.JointState(name=n, position=float(v))
-                for n, v in zip(names, np.asarray(s.joints, dtype=float).reshape(12), strict=True)
-            ],
-        )
-        for stamp_ns, s in zip(stamps, plan.states, strict=True)
-    ]
+    return [joint_state(fm, names, t, s) for t, s in zip(stamps, plan.states, strict=True)]
 
 
 def plan_layer_messages(fm, plan: PlanExport, t0: int, glbs: dict[str, bytes], prefix: str = ""):
@@ -300,7 +307,7 @@ def plan_layer_messages(fm, plan: PlanExport, t0: int, glbs: dict[str, bytes], p
     gp = plan.global_path.reshape(-1, 3)
     g_quats = [yaw_quat_xyzw(y) for y in path_yaws(gp, plan.start.yaw)]
     return {
-        "/scene": scene_update(fm, plan, t0),
+        "/scene": scene_update(fm, plan.scene, t0),
         "/obstacles": obstacles_update(fm, plan.obstacles, t0),
         "/footholds": footholds_update(fm, plan.states, t0),
         "/robot": robot_update(fm, glbs, t0, prefix),
