@@ -107,11 +107,26 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.export:  # a bad target fails now, not after the plan
         from .export import check_export
 
-        check_export(args.export, format=args.format, speed=args.speed)
-    if args.global_only and (args.path or args.export):
+        check_export(
+            args.export, format=args.format, speed=args.speed, frame_prefix=args.frame_prefix
+        )
+    nav2_out = check_output_file(args.nav2, (".yaml", ".yml")) if args.nav2 else None
+    if nav2_out is not None:
+        from .export.nav2 import check_spacing
+
+        check_spacing(args.nav2_spacing)
+    if args.waypoints_yaml:  # a bad route fails now, not after the maps are built
+        from .export.nav2 import read_nav2_waypoints
+
+        read_nav2_waypoints(args.waypoints_yaml)
+    if args.global_only and (args.path or args.export or args.nav2):
         from .errors import ExportError
 
-        raise ExportError("--path and --export write the local path: drop --global-only")
+        raise ExportError("--path, --export and --nav2 write the local path: drop --global-only")
+    if args.frame_prefix and not args.export:
+        from .errors import ExportError
+
+        raise ExportError("--frame-prefix names the frames of an --export bag or MCAP: add one")
     from .session import Session
 
     t0 = time.perf_counter()
@@ -120,6 +135,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         from .session import OperatorNotice
 
         _print_warnings(load_warnings(session.world))
+
         def note(ev) -> None:
             if isinstance(ev, OperatorNotice):
                 print(f"note: {ev.message}", flush=True)
@@ -127,11 +143,13 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         session.subscribe(note)
         for center, size, yaw in args.obstacle or []:
             session.add_obstacle(center, size, yaw)
+        if args.waypoints_yaml:
+            n = session.import_waypoints(args.waypoints_yaml)
+            print(f"route from {args.waypoints_yaml}: {n} waypoints, then the goal", flush=True)
         setup = time.perf_counter() - t0
         spec = session.world.spec
         header = (
-            f"scene {session.scene.name}  robot {session.robot.name}  "
-            f"voxel {spec.voxel_size:g} m"
+            f"scene {session.scene.name}  robot {session.robot.name}  voxel {spec.voxel_size:g} m"
         )
         if args.global_only:
             t1 = time.perf_counter()
@@ -164,8 +182,20 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             print(f"wrote {json_out}")
         for target, fmt in ((path_out, "json"), (args.export, args.format)):
             if target:
-                out = session.export(target, format=fmt, speed=args.speed, storage=args.storage)
+                out = session.export(
+                    target,
+                    format=fmt,
+                    speed=args.speed,
+                    storage=args.storage,
+                    frame_prefix="" if fmt == "json" else args.frame_prefix,
+                )
                 print(f"wrote {out}")
+        if nav2_out is not None:
+            from .export import plan_export
+            from .export.nav2 import write_nav2_waypoints
+
+            out = write_nav2_waypoints(plan_export(session), nav2_out, spacing=args.nav2_spacing)
+            print(f"wrote {out}")
         return 0 if result.iterations and result.iterations[-1].reached_goal else 1
 
 
@@ -177,6 +207,8 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         check_port(args.host, args.port)
     if args.session is not None:
         check_session_target(args.session)
+    if args.foxglove is not None:
+        check_port("127.0.0.1", args.foxglove)
     from .app import serve
 
     if (args.tls_cert is None) != (args.tls_key is None):
@@ -193,6 +225,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         xr_port=args.xr_port,
         token=args.token,
         tls=(args.tls_cert, args.tls_key) if args.tls_cert else None,
+        foxglove_port=args.foxglove,
     )
     return 0
 
@@ -464,6 +497,33 @@ def build_parser() -> argparse.ArgumentParser:
         default="sqlite3",
         help="storage of an exported ROS 2 bag (default sqlite3, .db3)",
     )
+    p.add_argument(
+        "--frame-prefix",
+        default="",
+        metavar="PREFIX",
+        help="put PREFIX (e.g. plan/) before the robot's frames and the topics of an exported "
+        "bag or MCAP (not /tf, /tf_static or map), to show the plan beside a running robot",
+    )
+    p.add_argument(
+        "--nav2",
+        default=None,
+        metavar="FILE.yaml",
+        help="also write the followed path as Nav2 waypoints (a FollowWaypoints goal)",
+    )
+    p.add_argument(
+        "--nav2-spacing",
+        type=float,
+        default=0.5,
+        metavar="M",
+        help="metres of path between two Nav2 waypoints (default 0.5)",
+    )
+    p.add_argument(
+        "--waypoints-yaml",
+        default=None,
+        metavar="FILE",
+        help="plan the route of a Nav2 waypoint YAML: its last pose is the goal, the others "
+        "waypoints",
+    )
     p.set_defaults(func=_cmd_plan)
 
     p = sub.add_parser("serve", help="run the operator app (prints the URL)")
@@ -500,6 +560,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="serve XR, and off loopback the desktop app, over HTTPS/WSS",
     )
     p.add_argument("--tls-key", default=None, metavar="PEM", help="the --tls-cert's key")
+    p.add_argument(
+        "--foxglove",
+        type=_int_range(1, 65535, "Foxglove port"),
+        nargs="?",
+        const=8765,
+        default=None,
+        metavar="PORT",
+        help="also stream the session live to Foxglove (WebSocket on 127.0.0.1, default port "
+        "8765; loopback only, see docs/foxglove.md)",
+    )
     p.set_defaults(func=_cmd_serve)
 
     p = sub.add_parser("cert", help="make a self-signed TLS pair for the XR client on the LAN")

@@ -95,9 +95,11 @@ def serve(
     token: str | None = None,
     tls: tuple[str, str] | None = None,
     learn_on_edit: int = 10,
+    foxglove_port: int | None = None,
 ) -> None:
     """Run the operator app and the XR bridge (docs/xr.md: on `xr_port`, default the desktop
-    port + 1; `token`, `tls` = (cert, key)) until SIGINT (Ctrl-C) or SIGTERM; prints both URLs.
+    port + 1; `token`, `tls` = (cert, key)) and, with `foxglove_port`, the live Foxglove view
+    on loopback (docs/foxglove.md) until SIGINT (Ctrl-C) or SIGTERM; prints both URLs.
     Either signal stops it cleanly: edits are refused, the session is saved, the planner
     thread stops, clients are disconnected, and `serve` returns.
 
@@ -158,7 +160,7 @@ def serve(
         raise
     stop = threading.Event()
     previous = _stop_on_signals(stop)
-    xr = gate = None
+    xr = gate = live = None
     try:
         url = app.url
         if gated:
@@ -180,6 +182,11 @@ def serve(
             flush=True,
         )
         print(f"XR: {xr.url}", flush=True)
+        if foxglove_port is not None:
+            from ..export.foxglove_live import FoxgloveLive
+
+            live = FoxgloveLive(lambda: app.session, port=foxglove_port)
+            print(f"Foxglove: {live.url} (Open connection → Foxglove WebSocket)", flush=True)
         if resume is not None:
             print(f"resumed {resume}; autosaving to it", flush=True)
         elif session_file is not None:
@@ -194,7 +201,7 @@ def serve(
         pass
     finally:
         try:
-            saved = _shut_down(app, xr, gate)  # a second signal meanwhile is only noted
+            saved = _shut_down(app, xr, gate, live)  # a second signal meanwhile is only noted
         finally:
             _restore_signals(previous)
     print(
@@ -240,14 +247,14 @@ def _restore_signals(previous: dict) -> None:
             pass
 
 
-def _shut_down(app: OperatorApp, xr, gate) -> bool:
+def _shut_down(app: OperatorApp, xr, gate, live=None) -> bool:
     """Stop accepting edits, then the bridges, then the app (final save, planner thread, viser
     and its clients); True when the session file holds the last edit."""
     try:
         app.session.refuse_edits("the server is shutting down")
     except Exception:  # a session being swapped: closing it below still saves
         log.debug("could not close edits before shutdown", exc_info=True)
-    for part in (gate, xr):
+    for part in (gate, xr, live):
         if part is not None:
             part.close()
     return app.close()

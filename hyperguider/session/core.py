@@ -335,6 +335,29 @@ class Session(JournaledEdits):
     def clear_waypoints(self) -> None:
         self._apply("clear_waypoints", lambda s: replace(s, waypoints=()))
 
+    def import_waypoints(self, path: str | os.PathLike[str]) -> int:
+        """Take the route from a Nav2 waypoint YAML (docs/formats.md): its last pose becomes
+        the goal, the others the waypoints, in order, in one undoable edit; returns the number
+        of waypoints. A bad file or a pose in geometry changes nothing."""
+        from ..export.nav2 import read_nav2_waypoints
+
+        poses = read_nav2_waypoints(path)
+        route = [make_pose(p.position, 0.0, what="waypoint") for p in poses[:-1]]
+        goal = make_pose(poses[-1].position, poses[-1].yaw, what="goal")
+        state = self.state
+        for i, pose in enumerate(route):
+            check_free(self.world, pose, f"waypoint {i + 1} of {path}", state)
+        check_free(self.world, goal, f"goal (last pose) of {path}", state)
+
+        def make(s: EditState) -> EditState:
+            new = replace(s, waypoints=(), goal=goal)
+            for pose in route:
+                new, _ = new.with_waypoint(pose)
+            return new
+
+        self._apply("import_waypoints", make)
+        return len(route)
+
     def undo(self) -> bool:
         """Go back one edit; False when there is nothing to undo."""
         return self._step("undo")
