@@ -238,3 +238,43 @@ def test_a_bad_frame_prefix_is_a_one_line_error(plan, tmp_path):
         assert "\n" not in str(err.value)
     with pytest.raises(ExportError, match="JSON"):
         export_plan(plan, tmp_path / "x.json", frame_prefix="plan/")
+
+
+def test_the_layout_is_in_the_apps_import_format_with_every_3d_channel_shown():
+    """The shape foxglove/studio's layout browser exports and imports (LayoutData): panel ids
+    `Type!id` in `configById`, the split tree in `layout` naming only those ids."""
+    from hyperguider.export._foxglove_msgs import CHANNELS
+    from hyperguider.export.foxglove_layout import foxglove_layout
+
+    for prefix in ("", "plan/"):
+        layout = foxglove_layout(prefix)
+        assert set(layout) == {
+            "configById",
+            "globalVariables",
+            "userNodes",
+            "linkedGlobalVariables",
+            "playbackConfig",
+            "layout",
+        }
+        assert "version" not in layout and "content" not in layout  # not the SDK's format
+
+        def ids(node):
+            if isinstance(node, str):
+                return [node]
+            assert node["direction"] in ("row", "column")
+            return ids(node["first"]) + ids(node["second"])
+
+        panels = ids(layout["layout"])
+        assert sorted(panels) == sorted(layout["configById"])
+        assert {p.split("!")[0] for p in panels} == {"3D", "Plot"}
+        (three_d,) = [c for p, c in layout["configById"].items() if p.startswith("3D!")]
+        drawn = {
+            t
+            for t, s in CHANNELS.items()
+            if s.split(".")[1] in ("SceneUpdate", "PointCloud", "PosesInFrame")
+        }
+        named = {("/" + prefix + t[1:]) if prefix else t for t in drawn}
+        assert set(three_d["topics"]) == named
+        assert all(three_d["topics"][t]["visible"] is True for t in named)
+        plots = json.dumps([c for p, c in layout["configById"].items() if p.startswith("Plot!")])
+        assert f"/{prefix}hyperguider/iterations.requests" in plots

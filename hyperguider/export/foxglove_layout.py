@@ -1,87 +1,98 @@
-"""A Foxglove layout for the MCAP export, built with the SDK's layout classes (so its JSON is
-what Foxglove imports): a 3D panel showing the scene, obstacles, footholds, weights, both paths
-and the robot walking, a Plot of the learning metrics per iteration and a Plot of the joint
-angles over the walk. docs/foxglove-layout.json is this layout; docs/foxglove.md explains it."""
+"""A Foxglove layout for the MCAP export and the live view, in the form the app itself
+exports and *Layouts → Import from file* reads back: `configById` (panel id → config),
+`globalVariables`, `userNodes`, `linkedGlobalVariables`, `playbackConfig` and `layout`, the
+split tree of panel ids (`first`, `second`, `direction`, `splitPercentage`). Checked against
+foxglove/studio's sources: the layout browser's import (`JSON.parse` of the file taken as the
+layout data, components/LayoutBrowser/index.tsx), the default layout
+(providers/CurrentLayoutProvider/defaultLayout.ts) and the 3D panel's `RendererConfig`
+(panels/ThreeDeeRender/Renderer.ts), where a topic is subscribed only once its `visible` is
+set, so every channel is listed here with `visible: true` (SceneUpdate and PosesInFrame topics
+otherwise start hidden). docs/foxglove-layout.json is this layout; docs/foxglove.md explains it."""
 
 from __future__ import annotations
 
-import json
+from ._plan import FRAME, check_prefix, prefixed_topic
 
-from ._plan import FRAME, require
+THREE_D = "3D!hyperguider"
+METRICS = "Plot!iterations"
+JOINTS = "Plot!joints"
 
 
-def foxglove_layout() -> dict:
-    """The layout as a JSON-able dict (Foxglove: Layouts → Import from file)."""
-    fl = require("foxglove.layouts", "The Foxglove layout")
-    three_d = fl.ThreeDeePanel(
-        title="walk",
-        config=fl.ThreeDeeConfig(
-            follow_tf=FRAME,
-            follow_mode="follow-none",
-            scene=fl.BaseRendererSceneSettings(
-                transforms=fl.BaseRendererTransforms(show_label=False, axis_size=0.0)
-            ),
-            topics={
-                "/scene": fl.BaseRendererSceneUpdateTopicSettings(visible=True),
-                "/obstacles": fl.BaseRendererSceneUpdateTopicSettings(visible=True),
-                "/footholds": fl.BaseRendererSceneUpdateTopicSettings(visible=True),
-                "/robot": fl.BaseRendererSceneUpdateTopicSettings(visible=True),
-                "/weights": fl.BaseRendererPointCloudTopicSettings(
-                    visible=True, color_mode="rgba-fields", point_shape="cube", cube_size=0.05
-                ),
-                "/global_path": fl.BaseRendererPosesTopicSettings(
-                    visible=True, type="line", line_width=0.02, gradient=("#3070ff", "#3070ff")
-                ),
-                "/local_path": fl.BaseRendererPosesTopicSettings(
-                    visible=True, type="line", line_width=0.01, gradient=("#ff3030", "#ff3030")
-                ),
+def foxglove_layout(frame_prefix: str = "") -> dict:
+    """The layout as a JSON-able dict; `frame_prefix` as given to the export or live view."""
+    prefix = check_prefix(frame_prefix)
+
+    def t(topic: str) -> str:
+        return prefixed_topic(prefix, topic)
+
+    line = {"visible": True, "type": "line", "lineWidth": 0.02}
+    three_d = {
+        "followTf": FRAME,
+        "followMode": "follow-none",
+        "scene": {"transforms": {"showLabel": False, "editable": False}},
+        "transforms": {},
+        "topics": {
+            t("/scene"): {"visible": True},
+            t("/obstacles"): {"visible": True},
+            t("/footholds"): {"visible": True},
+            t("/robot"): {"visible": True},
+            t("/weights"): {
+                "visible": True,
+                "colorMode": "rgba-fields",
+                "pointShape": "cube",
+                "cubeSize": 0.05,
             },
-        ),
-    )
-    metrics = fl.PlotPanel(
-        title="learning per iteration",
-        config=fl.PlotConfig(
-            x_axis_val="custom",
-            x_axis_path=fl.PlotXAxisPath(value="/hyperguider/iterations.index", enabled=True),
-            x_axis_label="iteration",
-            paths=[
-                fl.PlotSeries(
-                    value="/hyperguider/iterations.requests", label="requests", enabled=True
-                ),
-                fl.PlotSeries(value="/hyperguider/iterations.time_s", label="time s", enabled=True),
-                fl.PlotSeries(
-                    value="/hyperguider/iterations.position_weights",
-                    label="positional weights",
-                    enabled=True,
-                ),
-            ],
-            show_legend=True,
-        ),
-    )
-    joints = fl.PlotPanel(
-        title="joint angles (rad)",
-        config=fl.PlotConfig(
-            x_axis_val="timestamp",
-            paths=[
-                fl.PlotSeries(value=f"/joint_states.joints[{i}].position", enabled=True)
-                for i in range(3)
-            ],
-            show_legend=True,
-        ),
-    )
-    layout = fl.Layout(
-        content=fl.SplitContainer(
-            direction="row",
-            items=[
-                fl.SplitItem(proportion=2, content=three_d),
-                fl.SplitItem(
-                    proportion=1,
-                    content=fl.SplitContainer(
-                        direction="column",
-                        items=[fl.SplitItem(content=metrics), fl.SplitItem(content=joints)],
-                    ),
-                ),
-            ],
-        )
-    )
-    return json.loads(layout.to_json())
+            t("/global_path"): {**line, "gradient": ["#3070ff", "#3070ff"]},
+            t("/local_path"): {**line, "lineWidth": 0.01, "gradient": ["#ff3030", "#ff3030"]},
+        },
+        "layers": {},
+    }
+    iterations = t("/hyperguider/iterations")
+    metrics = {
+        "title": "learning per iteration",
+        "paths": [
+            {"value": f"{iterations}.{field}", "enabled": True, "label": label}
+            for field, label in (
+                ("requests", "requests"),
+                ("time_s", "time s"),
+                ("position_weights", "positional weights"),
+            )
+        ],
+        "xAxisVal": "custom",
+        "xAxisPath": {"value": f"{iterations}.index", "enabled": True},
+        "showLegend": True,
+        "legendDisplay": "floating",
+        "showXAxisLabels": True,
+        "showYAxisLabels": True,
+        "isSynced": False,
+    }
+    joints = {
+        "title": "joint angles (rad)",
+        "paths": [
+            {
+                "value": f"{t('/joint_states')}.joints[{i}].position",
+                "enabled": True,
+                "timestampMethod": "receiveTime",
+            }
+            for i in range(3)
+        ],
+        "xAxisVal": "timestamp",
+        "showLegend": True,
+        "legendDisplay": "floating",
+        "showXAxisLabels": True,
+        "showYAxisLabels": True,
+        "isSynced": True,
+    }
+    return {
+        "configById": {THREE_D: three_d, METRICS: metrics, JOINTS: joints},
+        "globalVariables": {},
+        "userNodes": {},
+        "linkedGlobalVariables": [],
+        "playbackConfig": {"speed": 1},
+        "layout": {
+            "first": THREE_D,
+            "second": {"first": METRICS, "second": JOINTS, "direction": "column"},
+            "direction": "row",
+            "splitPercentage": 66,
+        },
+    }
