@@ -11,7 +11,9 @@ import time
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
+from _plan_files import matrix as _matrix
+from _plan_files import read_bag as _read_bag
+from _plan_files import read_mcap as _read_mcap
 
 from hyperguider import Session
 from hyperguider.cli import main
@@ -45,13 +47,6 @@ def session():
 @pytest.fixture(scope="module")
 def plan(session):
     return plan_export(session)
-
-
-def _matrix(t, q) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
-    T[:3, 3] = [t.x, t.y, t.z]
-    return T
 
 
 # ---------------------------------------------------------------------- hyperguider-path JSON
@@ -95,20 +90,6 @@ def test_path_json_reader_refuses_other_documents(tmp_path):
 
 
 # ---------------------------------------------------------------------------------- ROS 2 bag
-def _read_bag(path):
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
-
-    ts = get_typestore(Stores.ROS2_HUMBLE)
-    msgs: dict[str, list] = {}
-    with Reader(path) as reader:
-        counts = {c.topic: c.msgcount for c in reader.connections}
-        types = {c.topic: c.msgtype for c in reader.connections}
-        for conn, t, raw in reader.messages():
-            msgs.setdefault(conn.topic, []).append((t, ts.deserialize_cdr(raw, conn.msgtype)))
-    return counts, types, msgs
-
-
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
 def test_rosbag_holds_the_plan(plan, tmp_path, storage):
     out = export_plan(plan, tmp_path / "plan", speed=SPEED, storage=storage, start_ns=START_NS)
@@ -197,29 +178,6 @@ def test_rosbag_refuses_to_overwrite(plan, tmp_path):
 
 
 # ------------------------------------------------------------------------------ Foxglove MCAP
-def _read_mcap(path):
-    from mcap.reader import make_reader
-    from mcap_protobuf.decoder import DecoderFactory
-
-    msgs: dict[str, list] = {}
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        protobuf = DecoderFactory()
-        summary = reader.get_summary()
-        schemas = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
-        counts = {
-            c.topic: summary.statistics.channel_message_counts[c.id]
-            for c in summary.channels.values()
-        }
-        for schema, channel, message in reader.iter_messages():
-            if channel.message_encoding == "json":
-                decoded = json.loads(message.data)
-            else:
-                decoded = protobuf.decoder_for(channel.message_encoding, schema)(message.data)
-            msgs.setdefault(channel.topic, []).append((message.log_time, decoded))
-    return schemas, counts, msgs
-
-
 def test_mcap_plays_the_robot_walking_in_foxglove(session, plan, tmp_path):
     from hyperguider.export._links import link_tree
 

@@ -12,6 +12,8 @@ import struct
 import numpy as np
 import pytest
 import yaml
+from _plan_files import matrix as _matrix
+from _plan_files import read_bag, read_mcap
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
@@ -29,13 +31,6 @@ def plan():
     with Session("stairs10", autoplan=False) as s:
         s.iterate()
         yield plan_export(s)
-
-
-def _matrix(t, q) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
-    T[:3, 3] = [t.x, t.y, t.z]
-    return T
 
 
 def _glb_vertices(data: bytes) -> np.ndarray:
@@ -88,22 +83,6 @@ def _glb_vertices(data: bytes) -> np.ndarray:
     return np.concatenate(out)
 
 
-def _read_mcap(path):
-    from mcap.reader import make_reader
-    from mcap_protobuf.decoder import DecoderFactory
-
-    msgs: dict[str, list] = {}
-    with open(path, "rb") as f:
-        protobuf = DecoderFactory()
-        for schema, channel, message in make_reader(f).iter_messages():
-            if channel.message_encoding == "json":
-                decoded = json.loads(message.data)
-            else:
-                decoded = protobuf.decoder_for(channel.message_encoding, schema)(message.data)
-            msgs.setdefault(channel.topic, []).append((message.log_time, decoded))
-    return msgs
-
-
 def _world(local: dict, parent: dict, frame: str) -> np.ndarray:
     if parent[frame] == FRAME:
         return local[frame]
@@ -125,7 +104,7 @@ def _fk_links(plan, k: int) -> dict[str, np.ndarray]:
 def test_foxglove_draws_the_glb_link_meshes_upright_on_the_plan(plan, tmp_path):
     from hyperguider.robot.visuals import link_meshes
 
-    msgs = _read_mcap(export_plan(plan, tmp_path / "p.mcap", start_ns=START_NS))
+    _, _, msgs = read_mcap(export_plan(plan, tmp_path / "p.mcap", start_ns=START_NS))
     ((_, robot),) = msgs["/robot"]
     meshes = link_meshes(plan.robot.urdf_path)
     decoded = {e.frame_id: _glb_vertices(e.models[0].data) for e in robot.entities}
@@ -155,18 +134,6 @@ def test_foxglove_draws_the_glb_link_meshes_upright_on_the_plan(plan, tmp_path):
             assert np.linalg.norm(centre - plan.states[k].feet[i]) < 5e-3, (foot, k)
 
 
-def _read_bag(path):
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
-
-    ts = get_typestore(Stores.ROS2_HUMBLE)
-    msgs: dict[str, list] = {}
-    with Reader(path) as reader:
-        for conn, t, raw in reader.messages():
-            msgs.setdefault(conn.topic, []).append((t, ts.deserialize_cdr(raw, conn.msgtype)))
-    return msgs
-
-
 @pytest.mark.parametrize("prefix", ["", "plan/"])
 def test_bag_tf_and_tf_static_pose_every_link_for_rviz(plan, tmp_path, prefix):
     out = export_plan(plan, tmp_path / "bag", start_ns=START_NS, frame_prefix=prefix)
@@ -188,7 +155,7 @@ def test_bag_tf_and_tf_static_pose_every_link_for_rviz(plan, tmp_path, prefix):
         *(named(t) for t in ("/joint_trajectory", "/footholds", "/obstacles", "/joint_states")),
     }
 
-    msgs = _read_bag(out)
+    _, _, msgs = read_bag(out)
     ((_, static),) = msgs["/tf_static"]
     S = len(plan.states)
     assert len(msgs["/tf"]) == S
@@ -217,7 +184,7 @@ def test_bag_tf_and_tf_static_pose_every_link_for_rviz(plan, tmp_path, prefix):
 
 
 def test_mcap_frame_prefix_renames_robot_frames_and_topics(plan, tmp_path):
-    msgs = _read_mcap(
+    _, _, msgs = read_mcap(
         export_plan(plan, tmp_path / "p.mcap", start_ns=START_NS, frame_prefix="plan")
     )
     assert "/tf" in msgs and "/plan/robot" in msgs and "/plan/local_path" in msgs

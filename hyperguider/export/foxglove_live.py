@@ -170,9 +170,14 @@ class FoxgloveLive:
         """A new subscriber gets the channel's latest messages (the live view's latching)."""
         topic = self._by_topic.get(channel_topic)
         if topic is not None:
-            with self._cond:
-                self._resend.add(topic)
-                self._cond.notify_all()
+            self._wake(resend={topic})
+
+    def _wake(self, flags=frozenset(), resend=frozenset()) -> None:
+        """Hand work to the worker thread and wake it."""
+        with self._cond:
+            self._flags |= flags
+            self._resend |= resend
+            self._cond.notify_all()
 
     # ------------------------------------------------------------------ session events
     def _follow(self) -> None:
@@ -184,8 +189,7 @@ class FoxgloveLive:
             self._unsubscribe()
         self._session = current
         self._unsubscribe = current.subscribe(self._on_event)
-        with self._cond:
-            self._flags |= {"scene", "plan", "edit"}
+        self._wake({"scene", "plan", "edit"})
 
     def _on_event(self, ev) -> None:
         from ..session import EditApplied, GlobalPathReady, IterationFinished, LearningFinished
@@ -199,9 +203,7 @@ class FoxgloveLive:
         elif isinstance(ev, IterationFinished | LearningFinished):
             flag = "plan"
         if flag is not None:
-            with self._cond:
-                self._flags.add(flag)
-                self._cond.notify_all()
+            self._wake({flag})
 
     # ------------------------------------------------------------------ worker
     def _run(self) -> None:
