@@ -152,3 +152,52 @@ def test_the_live_view_refuses_off_loopback():
     assert check_live_host("::1") == "::1" and check_live_host("localhost") == "localhost"
     with pytest.raises(ExportError, match="loopback only"):
         FoxgloveLive(object(), host="0.0.0.0")  # refused before anything starts
+
+
+def test_serve_foxglove_streams_the_apps_session(tmp_path):
+    import signal
+    import subprocess
+    import sys
+
+    from hyperguider.app import free_port
+
+    port, fox = free_port(), free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "hyperguider.cli", "serve", "--scene", "stairs10"]
+        + ["--port", str(port), "--xr-port", str(free_port()), "--foxglove", str(fox)]
+        + ["--export-dir", str(tmp_path), "--session", str(tmp_path / "s.hgsession")],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        lines: list[str] = []
+        end = time.monotonic() + WAIT_S
+        while time.monotonic() < end and not any(x.startswith("Foxglove: ") for x in lines):
+            line = proc.stdout.readline()
+            if not line:
+                break
+            lines.append(line.rstrip("\n"))
+        shown = next((x for x in lines if x.startswith("Foxglove: ")), None)
+        assert shown is not None, lines
+        assert shown.startswith(f"Foxglove: ws://127.0.0.1:{fox} ")
+        client = Client(f"ws://127.0.0.1:{fox}")
+        try:  # the app plans its session on start: the plan reaches Foxglove
+            client.wait(lambda: "/scene" in client.got and "/local_path" in client.got)
+        finally:
+            client.close()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(60)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+def test_serve_foxglove_flag_takes_an_optional_port():
+    from hyperguider.cli import build_parser
+
+    parser = build_parser()
+    assert parser.parse_args(["serve", "--foxglove"]).foxglove == 8765
+    assert parser.parse_args(["serve", "--foxglove", "9001"]).foxglove == 9001
+    assert parser.parse_args(["serve"]).foxglove is None
