@@ -33,6 +33,7 @@ class Client:
         self.ws = connect(url, subprotocols=[SUBPROTOCOL], max_size=None)
         assert self.ws.subprotocol == SUBPROTOCOL
         self.channels: dict[int, dict] = {}
+        self.info: dict = {}
         self.got: dict[str, list] = {}
         self._subs: dict[int, int] = {}
         self._decoders: dict[int, object] = {}
@@ -78,6 +79,8 @@ class Client:
                 continue
             if isinstance(frame, str):
                 msg = json.loads(frame)
+                if msg["op"] == "serverInfo":
+                    self.info = msg
                 if msg["op"] == "advertise":
                     self.channels.update({c["id"]: c for c in msg["channels"]})
                 continue
@@ -96,6 +99,7 @@ def test_the_live_view_streams_edits_and_iterations():
         assert live.url.startswith("ws://127.0.0.1:")
         client = Client(live.url)
         try:
+            assert client.info["capabilities"] == []  # read-only: no publish, params, services
             topics = {c["topic"]: c["schemaName"] for c in client.channels.values()}
             assert topics["/tf"] == "foxglove.FrameTransforms"
             assert topics["/robot"] == topics["/scene"] == "foxglove.SceneUpdate"
