@@ -1,7 +1,8 @@
-"""Plans out of the tool: the `hyperguider-path` JSON (lossless), ROS 2 bags and Foxglove
-MCAP, one module each, all written from a `PlanExport` (plain data from one session
-snapshot). Used by the CLI, the app's export button and `Session.export`. No UI imports.
-Formats: docs/formats.md."""
+"""Plans out of the tool: the `hyperguider-path` JSON (lossless), ROS 2 bags, Foxglove MCAP
+and Nav2 waypoints, one module each, all written from a `PlanExport` (plain data from one
+session snapshot), and the live Foxglove view of a session (`foxglove_live`). Used by the CLI,
+the app's export button and `Session.export`. No UI imports. Formats: docs/formats.md;
+Foxglove: docs/foxglove.md."""
 
 from __future__ import annotations
 
@@ -14,6 +15,8 @@ from ._plan import FRAME as FRAME
 from ._plan import PlanExport as PlanExport
 from ._plan import plan_export as plan_export
 from ._plan import time_axis as time_axis
+from .nav2 import read_nav2_waypoints as read_nav2_waypoints
+from .nav2 import write_nav2_waypoints as write_nav2_waypoints
 from .path_json import PathDocument as PathDocument
 from .path_json import path_document as path_document
 from .path_json import read_path_document as read_path_document
@@ -110,7 +113,9 @@ __all__ = [
     "guess_format",
     "path_document",
     "plan_export",
+    "read_nav2_waypoints",
     "read_path_document",
     "time_axis",
+    "write_nav2_waypoints",
     "write_path_document",
 ]
