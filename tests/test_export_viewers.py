@@ -245,3 +245,22 @@ def test_the_layout_is_in_the_apps_import_format_with_every_3d_channel_shown():
         assert all(three_d["topics"][t]["visible"] is True for t in named)
         plots = json.dumps([c for p, c in layout["configById"].items() if p.startswith("Plot!")])
         assert f"/{prefix}hyperguider/iterations.requests" in plots
+
+
+def test_the_shipped_rviz_config_subscribes_the_bags_latched_topics_transient_local():
+    from pathlib import Path
+
+    from hyperguider.export.rosbag import LATCHED
+
+    doc = yaml.safe_load(
+        (Path(__file__).resolve().parents[1] / "docs" / "hyperguider.rviz").read_text()
+    )
+    manager = doc["Visualization Manager"]
+    assert manager["Global Options"]["Fixed Frame"] == FRAME
+    topics = {}
+    for d in manager["Displays"]:
+        sub = d.get("Topic") or d.get("Description Topic")
+        if sub:
+            topics[sub["Value"]] = sub["Durability Policy"]
+    assert set(topics) == set(LATCHED) - {"/joint_trajectory", "/tf_static"}
+    assert set(topics.values()) == {"Transient Local"}
