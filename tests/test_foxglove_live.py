@@ -137,6 +137,15 @@ def test_the_live_view_streams_edits_and_iterations():
             R = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
             np.testing.assert_allclose(R, result.states[k].rotation, atol=1e-9)
             assert len(tf) > 12  # every link, not only the trunk
+
+            s.iterate()  # the next plan: new paths and one new metrics row, the meshes not again
+            # rows are sent after the plan's other channels, in the same update
+            client.wait(lambda: len(client.got["/hyperguider/iterations"]) >= 2)
+            rows = client.got["/hyperguider/iterations"]
+            last = s.snapshot().history[-1]
+            assert len(rows) == 2 and rows[-1]["time_s"] == last.time_s
+            assert len(client.got["/robot"]) == 1
+            result = s.snapshot().result
         finally:
             client.close()
 

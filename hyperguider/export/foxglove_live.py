@@ -117,6 +117,8 @@ class FoxgloveLive:
         self._closed = False
         self._walk: _Walk | None = None
         self._glbs: dict[str, dict[str, bytes]] = {}
+        self._robot_sent: str | None = None
+        self._rows_sent: list[dict] = []
         self._session = None
         self._unsubscribe: Callable[[], None] | None = None
         ws = require("foxglove.websocket", "The live Foxglove view")
@@ -267,12 +269,21 @@ class FoxgloveLive:
             return False
         t0 = self._now()
         glbs = self._robot_glbs(plan.robot)
+        robot = str(plan.robot.urdf_path)
         for topic, msg in plan_layer_messages(self._fm, plan, t0, glbs, self._prefix).items():
+            if topic == "/robot" and robot == self._robot_sent:
+                continue  # megabytes of meshes: once per robot (and to each new subscriber)
             self._publish(topic, msg)
+        self._robot_sent = robot
         rows = iteration_rows(plan)
         self._latest["/hyperguider/iterations"] = rows
-        for row in rows:
+        # Subscribers have the rows sent before: only new ones go (a new learning run, whose
+        # rows do not continue the last ones, goes whole).
+        sent = self._rows_sent
+        fresh = rows[len(sent) :] if rows[: len(sent)] == sent else rows
+        for row in fresh:
             self._ch["/hyperguider/iterations"].log(row, log_time=t0)
+        self._rows_sent = rows
         self._walk = _Walk(plan, self._speed)
         return True
 
