@@ -18,7 +18,7 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from hyperguider.app import OperatorApp, free_port
+from hyperguider.app import OperatorApp
 from hyperguider.app._export import CHROMIUM_ARGS, default_camera, wait_for_client
 from hyperguider.browser import render_ready
 
@@ -64,7 +64,7 @@ def app_and_page(
     """(app, page, client): the app on `scene` with one Chromium page connected."""
     from playwright.sync_api import sync_playwright
 
-    app = OperatorApp(scene, port=free_port(), **app_kw)
+    app = OperatorApp(scene, port=0, **app_kw)
     try:
         assert app.wait_drawn(600), "the first plan did not finish"
         with sync_playwright() as pw:
@@ -72,7 +72,8 @@ def app_and_page(
             try:
                 page = browser.new_page(viewport={"width": width, "height": height})
                 page.add_init_script(FRAME_COUNTER)
-                page.goto(app.url + "/?fixedDpr=1")
+                sep = "&" if "?" in app.url else "?"  # the URL carries the gate's token
+                page.goto(f"{app.url}{sep}fixedDpr=1")
                 client = wait_for_client(app.server, timeout=120)
                 yield app, page, client
             finally:

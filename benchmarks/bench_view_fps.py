@@ -22,8 +22,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _browser_view import app_and_page, load1, machine, measure_fps, settle  # noqa: E402
 
-from hyperguider.app._colormap import colormap  # noqa: E402
 from hyperguider.mapping import ACTIONS, ActionWeights, PositionWeights  # noqa: E402
+from hyperguider.view import colormap  # noqa: E402
 
 
 def fake_action_weights(standable: np.ndarray, n: int, seed: int = 0) -> ActionWeights:

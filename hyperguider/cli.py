@@ -177,7 +177,7 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         check_port(args.host, args.port)
     if args.session is not None:
         check_session_target(args.session)
-    from .app import serve
+    from .serve import serve
 
     if (args.tls_cert is None) != (args.tls_key is None):
         raise HyperGuiderError("--tls-cert and --tls-key go together")
@@ -192,7 +192,9 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         open_browser=args.open,
         xr_port=args.xr_port,
         token=args.token,
+        no_token=args.no_token,
         tls=(args.tls_cert, args.tls_key) if args.tls_cert else None,
+        origins=tuple(args.allow_origin),
     )
     return 0
 
@@ -472,8 +474,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--host",
         default="127.0.0.1",
-        help="address to bind (default 127.0.0.1; anything else exposes an unauthenticated "
-        "server, see docs/security.md)",
+        help="address to bind (default 127.0.0.1; another one lets other machines in with "
+        "the token, see docs/security.md)",
     )
     p.add_argument(
         "--port",
@@ -492,12 +494,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--export-dir", default="hyperguider-exports", help="screenshots, saves")
     p.add_argument("--open", action="store_true", help="open a browser on the URL")
     p.add_argument("--xr-port", type=int, default=None, help="XR client port (default port+1)")
-    p.add_argument("--token", default=None, help="app + XR access token (random off-loopback)")
+    p.add_argument(
+        "--token", default=None, help="app + XR access token (default: a random one per start)"
+    )
+    p.add_argument(
+        "--no-token",
+        action="store_true",
+        help="no access token (loopback only; the Origin is still checked)",
+    )
+    p.add_argument(
+        "--allow-origin",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="also accept browser pages from this origin (scheme://host[:port]; repeatable)",
+    )
     p.add_argument(
         "--tls-cert",
         default=None,
         metavar="PEM",
-        help="serve XR, and off loopback the desktop app, over HTTPS/WSS",
+        help="serve the desktop app and XR over HTTPS/WSS",
     )
     p.add_argument("--tls-key", default=None, metavar="PEM", help="the --tls-cert's key")
     p.set_defaults(func=_cmd_serve)

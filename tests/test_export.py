@@ -24,7 +24,8 @@ from hyperguider.export import (
     read_path_document,
     time_axis,
 )
-from hyperguider.export._plan import MIN_STEP_S, footholds, require
+from hyperguider.export._plan import MIN_STEP_S, require
+from hyperguider.view import footholds
 
 SPEED = 0.5
 """Not the default, so a writer that ignores `speed` fails the timing checks."""

@@ -20,6 +20,8 @@ from hyperguider.cli import main
 from hyperguider.session import read_session_file
 from hyperguider.session.journal import journal_path, read_journal
 
+TOKEN = "shutdown-test-token"
+
 
 def _goal_on_disk(session, y: float) -> bool:
     """Whether the goal move is in the journal, or already in a snapshot that cleared it."""
@@ -70,7 +72,8 @@ def test_sigterm_and_sigint_save_and_exit_zero(tmp_path, capsys):
 
         def client(port=port, sig=sig, y=y, edited=edited, times=times) -> None:
             try:
-                edited.append(asyncio.run(_drag_goal(f"http://127.0.0.1:{port}", y, session)))
+                url = f"http://127.0.0.1:{port}/?token={TOKEN}"  # through the gate
+                edited.append(asyncio.run(_drag_goal(url, y, session)))
             finally:
                 for _ in range(times):  # acknowledged or not: stop the server
                     os.kill(os.getpid(), sig)
@@ -81,7 +84,7 @@ def test_sigterm_and_sigint_save_and_exit_zero(tmp_path, capsys):
         rc = main(
             [
                 "serve", "--scene", str(tmp_path / "tiny.toml"), "--robot", "solo12",
-                "--port", str(port), "--xr-port", str(free_port()),
+                "--port", str(port), "--xr-port", str(free_port()), "--token", TOKEN,
                 "--session", str(session), "--export-dir", str(tmp_path / "out"),
             ]
         )  # fmt: skip

@@ -4,6 +4,7 @@ must each get an `error` answer while the server stays up and the session stays 
 
 from __future__ import annotations
 
+import http.client
 import json
 import math
 import ssl
@@ -18,10 +19,10 @@ from hypothesis import strategies as st
 from websockets.exceptions import InvalidStatus
 from websockets.sync.client import connect
 
+from hyperguider.access import is_loopback
 from hyperguider.app import free_port
 from hyperguider.session import Session
 from hyperguider.xr import XRBridge, XRError, make_self_signed, protocol
-from hyperguider.xr.server import is_loopback
 
 
 @pytest.fixture(scope="module")
@@ -37,6 +38,19 @@ def bridge(session):
     b = XRBridge(lambda: session, port=free_port())
     yield b
     b.close()
+
+
+def http_status(port: int, path: str, headers: dict) -> int:
+    """The status of one GET with exactly these headers (Host included)."""
+    conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+    try:
+        conn.putrequest("GET", path, skip_host="Host" in headers)
+        for k, v in headers.items():
+            conn.putheader(k, v)
+        conn.endheaders()
+        return conn.getresponse().status
+    finally:
+        conn.close()
 
 
 def _ws(bridge, path="/xr/ws", **kw):
@@ -132,11 +146,25 @@ def test_static_files_and_unknown_paths(bridge):
 
 
 def test_origin_check(bridge):
-    with pytest.raises(InvalidStatus) as e:
-        _ws(bridge, origin="http://evil.example")
-    assert e.value.response.status_code == 403
-    with _ws(bridge, origin=f"http://127.0.0.1:{bridge.port}") as ws:
-        assert json.loads(ws.recv(timeout=30))["type"] == "hello"
+    """Same-origin means the bridge's own scheme://host:port, not whatever the Host header
+    says: a hostile name re-bound to 127.0.0.1 (DNS rebinding) sends a matching Host and
+    Origin, and is refused all the same; so are another site's page requests."""
+    port = bridge.port
+    for origin in ("http://evil.example", f"https://127.0.0.1:{port}"):  # wrong scheme too
+        with pytest.raises(InvalidStatus) as e:
+            _ws(bridge, origin=origin)
+        assert e.value.response.status_code == 403
+    rebound = {"Host": f"evil.example:{port}", "Origin": f"http://evil.example:{port}"}
+    for path in ("/xr/ws", "/xr/"):
+        assert http_status(port, path, rebound) == 403
+        assert http_status(port, path, {"Origin": "http://evil.example"}) == 403
+    assert http_status(port, "/xr/", {"Host": f"localhost:{port}"}) == 200
+    for origin in (f"http://127.0.0.1:{port}", f"http://localhost:{port}"):
+        with _ws(bridge, origin=origin) as ws:
+            assert json.loads(ws.recv(timeout=30))["type"] == "hello"
+    with XRBridge(bridge._source, port=0, allowed_origins=("https://ops.example",)) as other:
+        with _ws(other, origin="https://ops.example") as ws:  # one the operator named
+            assert json.loads(ws.recv(timeout=30))["type"] == "hello"
 
 
 def test_access_token(session):

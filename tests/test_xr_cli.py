@@ -29,6 +29,8 @@ def test_serve_prints_the_xr_url_next_to_the_desktop_url(tmp_path):
             str(port + 1),
             "--export-dir",
             str(tmp_path),
+            "--token",
+            "xr-cli-test-token",
         ],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
@@ -43,9 +45,10 @@ def test_serve_prints_the_xr_url_next_to_the_desktop_url(tmp_path):
                 break
             lines.append(line.rstrip("\n"))
         desktop = next(x for x in lines if x.startswith("HyperGuider: "))
-        assert desktop.endswith(f"http://127.0.0.1:{port}")
+        # loopback too: the gate wants the token, which both URLs carry
+        assert desktop.endswith(f"http://127.0.0.1:{port}/?token=xr-cli-test-token")
         xr = next(x for x in lines if x.startswith("XR: "))
-        assert xr == f"XR: http://127.0.0.1:{port + 1}/xr/"  # loopback: no token needed
+        assert xr == f"XR: http://127.0.0.1:{port + 1}/xr/?token=xr-cli-test-token"
         assert lines.index(xr) == lines.index(desktop) + 1
         with urllib.request.urlopen(xr[4:], timeout=10) as r:
             assert b"hgxr.js" in r.read()

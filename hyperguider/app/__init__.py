@@ -1,38 +1,24 @@
-"""The viser operator app: `serve` runs it for browsers, `render_png` makes a screenshot headless.
-
-viser has no authentication, no TLS and no Origin check: serve on 127.0.0.1 (the default) and
-read docs/security.md before binding another address."""
+"""The viser operator app: `OperatorApp` shows one Session to browsers (behind its gate, see
+`_gate.py` and docs/security.md), `render_png` makes a screenshot headless. `hyperguider.serve`
+runs it as a process, beside the XR bridge."""
 
 from __future__ import annotations
 
-import ipaddress
 import logging
 import math
-import secrets
-import signal
 import socket
 import tempfile
-import threading
 import time
-import webbrowser
 from pathlib import Path
 
 import numpy as np
 
 from ..browser import BrowserNotFound, render_ready
-from ..preflight import (
-    DEFAULT_PORT,
-    InputError,
-    check_output_file,
-    check_port,
-    check_session_target,
-    pick_port,
-)
-from ..session import Session, load_session
+from ..preflight import check_output_file
 from ._app import OperatorApp as OperatorApp
 from ._export import CAMERA_FOV, write_png
 from ._export import RenderError as RenderError
-from ._gate import TokenGate
+from ._gate import GateError as GateError
 from ._render import LOOKS
 from ._render import RenderContext as RenderContext
 from ._scene_layer import GHOST_OPACITY
@@ -48,11 +34,10 @@ __all__ = [
     "RenderContext",
     "RenderError",
     "ViewError",
-    "default_autosave_path",
+    "GateError",
     "free_port",
     "render_app",
     "render_png",
-    "serve",
 ]
 
 
@@ -61,196 +46,6 @@ def free_port(host: str = "127.0.0.1") -> int:
     with socket.socket() as s:
         s.bind((host, 0))
         return int(s.getsockname()[1])
-
-
-def _is_loopback(host: str) -> bool:
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
-
-
-def default_autosave_path(scene: str) -> Path:
-    """Where `serve` autosaves when no --session file is named: the user's data folder
-    (platformdirs), never the current folder (which may be someone's git checkout)."""
-    import platformdirs
-
-    stem = Path(str(scene)).stem or "session"
-    return platformdirs.user_data_path("hyperguider") / "autosave" / f"{stem}.hgsession"
-
-
-def serve(
-    scene: str = "stairs10",
-    robot: str | None = None,
-    *,
-    host: str = "127.0.0.1",
-    port: int | None = None,
-    session_file: str | Path | None = None,
-    export_dir: Path = Path("hyperguider-exports"),
-    open_browser: bool = False,
-    autosave: Path | None = None,
-    xr_port: int | None = None,
-    token: str | None = None,
-    tls: tuple[str, str] | None = None,
-    learn_on_edit: int = 10,
-) -> None:
-    """Run the operator app and the XR bridge (docs/xr.md: on `xr_port`, default the desktop
-    port + 1; `token`, `tls` = (cert, key)) until SIGINT (Ctrl-C) or SIGTERM; prints both URLs.
-    Either signal stops it cleanly: edits are refused, the session is saved, the planner
-    thread stops, clients are disconnected, and `serve` returns.
-
-    On a non-loopback `host` both the desktop app (behind `TokenGate`) and the XR bridge
-    require an access token (`token`, else a random one), printed inside the URLs.
-
-    The session is built (or resumed from `session_file`, which brings its own scene, robot
-    and voxel size, see docs/sessions.md) before the server starts, so a bad scene or robot
-    fails before any URL is printed. `port`: None tries 8080 and the next free ones (and says
-    so); an explicit port that is busy is an error. The session is autosaved after every edit
-    and learning iteration, atomically, to `session_file` when one is named, else to
-    `autosave` (default: `default_autosave_path(scene)`); the path is printed."""
-    gated = not _is_loopback(host)
-    if gated:
-        token = token or secrets.token_urlsafe(16)
-        tls_note = (
-            "both serve HTTPS/WSS with the given certificate"
-            if tls is not None
-            else "without --tls-cert/--tls-key the token travels in clear text"
-        )
-        print(
-            f"serving on {host}: the desktop app and the XR bridge require the access token "
-            f"printed in their URLs; {tls_note}. See docs/security.md."
-        )
-    resume = None
-    if session_file is not None:
-        target, exists = check_session_target(session_file)
-        resume = target if exists else None
-        autosave = target
-    if autosave is None:
-        autosave = default_autosave_path(scene)
-    if port is None:
-        port = pick_port(host, DEFAULT_PORT)
-        if port != DEFAULT_PORT:
-            print(f"port {DEFAULT_PORT} is busy; using {port}", flush=True)
-    else:
-        check_port(host, port)
-    if resume is not None:
-        session = load_session(resume, autoplan=True)
-    else:
-        session = Session(scene, robot)
-    from ..scene_info import load_warnings
-
-    for line in load_warnings(session.world):
-        print(f"warning: {line}", flush=True)
-    try:
-        autosave.parent.mkdir(parents=True, exist_ok=True)
-        app = OperatorApp(
-            session=session,
-            host="127.0.0.1" if gated else host,
-            port=free_port() if gated else port,
-            export_dir=export_dir,
-            autosave=autosave,
-            learn_on_edit=learn_on_edit,  # the operator's app learns on every commit
-        )
-    except BaseException:
-        session.close()
-        raise
-    stop = threading.Event()
-    previous = _stop_on_signals(stop)
-    xr = gate = None
-    try:
-        url = app.url
-        if gated:
-            from ..xr.cert import lan_address, server_tls
-
-            context = server_tls(*tls) if tls is not None else None
-            gate = TokenGate(host, port, app.server.get_port(), token, tls=context)
-            shown = lan_address() if host in ("0.0.0.0", "", "::") else host
-            scheme = "https" if context is not None else "http"
-            url = f"{scheme}://{shown}:{gate.port}/?token={token}"
-        elif port and app.server.get_port() != port:
-            raise InputError(f"port {port} on {host} was taken while the session loaded")
-        from ..xr import XRBridge
-
-        xr_port = port + 1 if xr_port is None else xr_port
-        xr = XRBridge(lambda: app.session, host=host, port=xr_port, token=token, tls=tls)
-        print(
-            f"HyperGuider: {app.session.scene.name} with {app.session.robot.name} at {url}",
-            flush=True,
-        )
-        print(f"XR: {xr.url}", flush=True)
-        if resume is not None:
-            print(f"resumed {resume}; autosaving to it", flush=True)
-        elif session_file is not None:
-            print(f"new session, will save to {autosave}", flush=True)
-        else:
-            print(f"autosaving the session to {autosave} (resume with --session)", flush=True)
-        if open_browser:
-            webbrowser.open(url)
-        while not stop.wait(0.5):
-            pass
-    except KeyboardInterrupt:
-        pass
-    finally:
-        try:
-            saved = _shut_down(app, xr, gate)  # a second signal meanwhile is only noted
-        finally:
-            _restore_signals(previous)
-    print(
-        f"stopped; the session is saved in {autosave}"
-        if saved
-        else f"stopped; WARNING: the last save of {autosave} failed, its journal keeps the edits",
-        flush=True,
-    )
-
-
-def _stop_on_signals(stop: threading.Event) -> dict:
-    """SIGTERM and SIGINT set `stop` (the main loop then shuts down cleanly). A second signal
-    only says that the shutdown is under way: Ctrl-C under `timeout` or a supervisor reaches
-    the process twice (from the terminal and forwarded), and a handler cannot tell how far
-    apart they came (it runs when the main thread next can, maybe after a join). A third gets
-    the default action: quit without the final save. Only the main thread can install
-    handlers: elsewhere a no-op."""
-    if threading.current_thread() is not threading.main_thread():
-        return {}
-    count = [0]
-
-    def handler(signum, frame) -> None:
-        count[0] += 1
-        if count[0] == 1:
-            log.info("signal %s: shutting down", signal.Signals(signum).name)
-            stop.set()
-        elif count[0] == 2:
-            print("shutting down: saving the session (signal again to quit without saving)")
-        else:
-            print("quitting without the final save (the journal keeps the edits)")
-            _restore_signals(previous)
-            signal.raise_signal(signum)
-
-    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGINT)}
-    return previous
-
-
-def _restore_signals(previous: dict) -> None:
-    for sig, old in previous.items():
-        try:
-            signal.signal(sig, old)
-        except (ValueError, TypeError):  # not the main thread, or an unset handler
-            pass
-
-
-def _shut_down(app: OperatorApp, xr, gate) -> bool:
-    """Stop accepting edits, then the bridges, then the app (final save, planner thread, viser
-    and its clients); True when the session file holds the last edit."""
-    try:
-        app.session.refuse_edits("the server is shutting down")
-    except Exception:  # a session being swapped: closing it below still saves
-        log.debug("could not close edits before shutdown", exc_info=True)
-    for part in (gate, xr):
-        if part is not None:
-            part.close()
-    return app.close()
 
 
 SCENE_CUT = "scene"
@@ -303,7 +98,7 @@ def render_png(
             scene,
             robot,
             host="127.0.0.1",
-            port=free_port(),
+            port=0,  # the gate takes a free port; its URL carries the token
             session_file=session_file,
             export_dir=Path(tmp),
             look=look,

@@ -10,8 +10,11 @@ call session edits. The rooms: `_redraw.py` (flags, draw thread), `_painter.py` 
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import logging
+import secrets
+import ssl
 import threading
 import time
 from collections.abc import Callable
@@ -19,8 +22,10 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import rich
 import viser
 
+from ..access import new_token
 from ..errors import HyperGuiderError
 from ..session import (
     EditApplied,
@@ -43,6 +48,7 @@ from ._controls import Controls
 from ._edit_layer import EditLayer
 from ._files import SESSION_SUFFIX as SESSION_SUFFIX
 from ._files import SaveAndExport
+from ._gate import TokenGate, admit_gate_only
 from ._map_layer import MapLayer
 from ._painter import Painter
 from ._path_layer import PathLayer
@@ -59,7 +65,8 @@ Notice = tuple[str, str, str, "viser.ClientHandle | None"]
 
 
 class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
-    """The viser front end of one Session. `close()` stops it (also on `with`)."""
+    """The viser front end of one Session, behind its gate on `host:port` (`url` opens it).
+    `close()` stops it (also on `with`)."""
 
     def __init__(
         self,
@@ -75,8 +82,17 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
         autosave: str | Path | None = None,
         look: str = "app",
         learn_on_edit: int = 0,
+        token: str | None = None,
+        no_token: bool = False,
+        tls: ssl.SSLContext | None = None,
+        origins: tuple[str, ...] = (),
     ) -> None:
-        """look: "app", or "report" for a headless render (see `_render.py`)."""
+        """look: "app", or "report" for a headless render (see `_render.py`).
+
+        Access (`_gate.py`, docs/security.md): viser listens on 127.0.0.1 at a port of its own
+        and answers only the gate, which listens on `host:port` and wants `token` (None: a
+        random one; `no_token`: none, loopback only) and a same-origin browser (`origins`:
+        more Origins to allow); `tls` makes it serve HTTPS/WSS."""
         self.export_dir = Path(export_dir)
         self.look = look
         self.learn_on_edit = int(learn_on_edit)
@@ -99,7 +115,25 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
         self.redraws = DrawScheduler(self.painter.draw)
 
         _wslog.install()
-        self.server = viser.ViserServer(host=host, port=port, label="HyperGuider", verbose=False)
+        with _quiet_rich():  # viser's banner names its inner port, which refuses browsers
+            self.server = viser.ViserServer(
+                host="127.0.0.1", port=0, label="HyperGuider", verbose=False
+            )
+        secret = secrets.token_urlsafe(24)
+        admit_gate_only(self.server, secret)
+        try:
+            self.gate = TokenGate(
+                host,
+                port,
+                self.server.get_port(),
+                None if no_token else (token or new_token()),
+                secret=secret,
+                tls=tls,
+                origins=origins,
+            )
+        except BaseException:
+            self.server.stop()
+            raise
         self.server.scene.set_up_direction("+z")
         self.scene_layer = SceneLayer(self.server)
         self.map_layer = MapLayer(self.server)
@@ -129,6 +163,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
             if session_file:
                 resume_into(session, session_file, history=True)
         except BaseException:
+            self.gate.close()
             self.server.stop()
             raise
         self.redraws.start()
@@ -141,9 +176,8 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
 
     @property
     def url(self) -> str:
-        host = self.server.get_host()
-        host = "127.0.0.1" if host in ("0.0.0.0", "") else host
-        return f"http://{host}:{self.server.get_port()}"
+        """The gate's URL with the token inside: the one link an operator needs."""
+        return self.gate.url
 
     @property
     def draws(self) -> int:
@@ -163,6 +197,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
             self._unsubscribe()
         saved = self._autosaver.close() if self._autosaver is not None else True
         self.session.close()
+        self.gate.close()
         self.server.stop()
         return saved
 
@@ -334,3 +369,14 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
 
     def _player_frame(self, k: int) -> None:
         self.controls.frame.value = int(k)
+
+
+@contextlib.contextmanager
+def _quiet_rich():
+    """Silence rich's console (only viser prints through it) for a moment."""
+    console = rich.get_console()
+    before, console.quiet = console.quiet, True
+    try:
+        yield
+    finally:
+        console.quiet = before

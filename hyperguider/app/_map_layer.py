@@ -9,8 +9,8 @@ import numpy as np
 import trimesh
 import viser
 
-from ..mapping import ACTIONS, NO_TERRAIN, GridSpec, box_voxels
-from ._colormap import colormap, legend_html
+from ..mapping import ACTIONS, GridSpec, box_voxels
+from ..view import colormap, legend_html, surface_cells, voxel_colors
 from ._layer import HandleLayer
 
 MAX_INSTANCES = 400_000
@@ -67,18 +67,6 @@ def _cone() -> tuple[np.ndarray, np.ndarray]:
         np.asarray(cone.vertices, np.float32) - np.float32([0, 0, 0.5]),
         np.asarray(cone.faces, np.uint32),
     )
-
-
-def surface_cells(occupied: np.ndarray) -> np.ndarray:
-    """(N, 3) indices of occupied cells with at least one free face neighbour (the visible ones)."""
-    occ = np.asarray(occupied, dtype=bool)
-    pad = np.pad(occ, 1, constant_values=False)
-    inner = np.ones_like(occ)
-    c = pad[1:-1, 1:-1, 1:-1]
-    for axis in range(3):
-        for shift in (-1, 1):
-            inner &= np.roll(pad, shift, axis=axis)[1:-1, 1:-1, 1:-1]
-    return np.argwhere(c & ~inner)
 
 
 MAX_BOXES = 50_000
@@ -142,14 +130,7 @@ class MapLayer(HandleLayer):
         spec = world.spec
         cells = surface_cells(world.voxels.base)
         cells = cells[_thin(len(cells))]
-        names = scene.terrain_names()
-        palette = np.array(
-            [scene.terrains[n].color for n in names] + [(150, 150, 150)] * (256 - len(names)),
-            dtype=np.uint8,
-        )
-        terrain = world.voxels.terrain
-        ids = terrain[tuple(cells.T)] if terrain is not None else np.full(len(cells), NO_TERRAIN)
-        colors = palette[ids] if len(cells) else np.zeros((0, 3), np.uint8)
+        colors = voxel_colors(scene, world.voxels.terrain, cells)
         self.counts["voxels"] = len(cells)
         s = spec.voxel_size * 0.92
         if len(cells) > MAX_BOXES:

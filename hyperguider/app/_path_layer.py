@@ -8,6 +8,7 @@ import numpy as np
 import viser
 import viser.transforms as vtf
 
+from ..view import foothold_points
 from ._layer import HandleLayer
 
 GLOBAL_COLOR = (40, 110, 230)
@@ -40,26 +41,6 @@ def followed_segments(pieces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         segs.append(seg)
         which.append(np.full(len(seg), k, np.int64))
     return np.vstack(parts), np.concatenate(segs), np.concatenate(which)
-
-
-def footholds(states) -> tuple[np.ndarray, np.ndarray]:
-    """Distinct foot contact points of a local path (to the millimetre) and their leg index."""
-    if not states:
-        return np.zeros((0, 3)), np.zeros(0, np.int64)
-    feet = np.concatenate([np.asarray(s.feet, dtype=float).reshape(4, 3) for s in states])
-    on = np.concatenate(
-        [
-            np.asarray(getattr(s, "on_surface", np.ones(4, bool)), dtype=bool).reshape(4)
-            for s in states
-        ]
-    )
-    legs = np.tile(np.arange(4), len(states))
-    key = np.round(feet, 3)
-    keep = on & np.all(np.isfinite(key), axis=1)
-    key, legs, feet = key[keep], legs[keep], feet[keep]
-    _, first = np.unique(np.column_stack([key, legs]), axis=0, return_index=True)
-    first.sort()
-    return feet[first], legs[first]
 
 
 class PathLayer(HandleLayer):
@@ -161,7 +142,7 @@ class PathLayer(HandleLayer):
             )
         else:
             self._put("local_poses", None)
-        feet, legs = footholds(states)
+        feet, legs = foothold_points(states)
         self._put(
             "footholds",
             self.server.scene.add_point_cloud(

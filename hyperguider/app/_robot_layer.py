@@ -14,17 +14,9 @@ import viser.transforms as vtf
 from ..robot.visuals import DISPLAY_CELL as DISPLAY_CELL
 from ..robot.visuals import load_urdf as load_urdf
 from ..robot.visuals import simplify_for_display as simplify_for_display
+from ..view import joint_permutation
 
 log = logging.getLogger(__name__)
-
-
-def joint_permutation(robot, urdf_joint_names) -> np.ndarray:
-    """perm such that cfg = joints.reshape(12)[perm] is in the URDF's actuated-joint order
-    (entries -1: a joint the legs don't drive, held at 0)."""
-    flat = {
-        jn: 3 * i + j for i, leg in enumerate(robot.legs) for j, jn in enumerate(leg.joint_names)
-    }
-    return np.array([flat.get(n, -1) for n in urdf_joint_names], dtype=np.int64)
 
 
 class RobotLayer:

@@ -161,20 +161,3 @@ def require(module: str, what: str):
             f"{what} export needs the optional package {module.split('.')[0]!r}: "
             "pip install 'hyperguider[export]'"
         ) from None
-
-
-def footholds(states) -> list[tuple[int, int, np.ndarray]]:
-    """(leg, state index, world point) of every foothold: where a standing foot is first seen
-    at a new place (the start stance included), in path order."""
-    out: list[tuple[int, int, np.ndarray]] = []
-    last: list[np.ndarray | None] = [None] * 4
-    for k, s in enumerate(states):
-        feet = np.asarray(s.feet, dtype=float).reshape(4, 3)
-        support = np.asarray(s.on_surface, dtype=bool).reshape(4)
-        for leg in range(4):
-            if leg == s.swing or not support[leg]:
-                continue
-            if last[leg] is None or float(np.linalg.norm(feet[leg] - last[leg])) > 1e-3:
-                last[leg] = feet[leg].copy()
-                out.append((leg, k, feet[leg].copy()))
-    return out

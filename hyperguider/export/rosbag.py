@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ExportError
+from ..view.footholds import footholds
 from ._plan import (
     DEFAULT_SPEED,
     FRAME,
     PlanExport,
-    footholds,
     path_yaws,
     quat_xyzw,
     require,

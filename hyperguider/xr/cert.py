@@ -10,21 +10,11 @@ from __future__ import annotations
 import datetime
 import ipaddress
 import os
-import socket
 import ssl
 from pathlib import Path
 
+from ..access import lan_address as lan_address
 from ..errors import HyperGuiderError
-
-
-def lan_address() -> str:
-    """The address other machines on the LAN reach this one by (no packet is sent)."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        try:
-            s.connect(("10.255.255.255", 1))
-            return s.getsockname()[0]
-        except OSError:
-            return "127.0.0.1"
 
 
 def server_tls(cert: str | os.PathLike, key: str | os.PathLike) -> ssl.SSLContext:

@@ -8,12 +8,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..app._colormap import _STOPS, colormap
-from ..app._map_layer import surface_cells
-from ..app._path_layer import footholds
-from ..mapping import ACTIONS, NO_TERRAIN
+from ..mapping import ACTIONS
+from ..view import STOPS, colormap, foothold_points, robot_meshes, surface_cells, voxel_colors
 from . import protocol
-from .robot_mesh import robot_meshes
 
 MAX_VOXELS = 200_000
 """Scene voxels beyond this are thinned evenly (the client draws them instanced)."""
@@ -38,15 +35,8 @@ def scene_frame(session) -> bytes:
     cells = surface_cells(world.voxels.base)
     if len(cells) > MAX_VOXELS:
         cells = cells[np.linspace(0, len(cells) - 1, MAX_VOXELS).astype(np.int64)]
-    names = scene.terrain_names()
-    palette = np.array(
-        [scene.terrains[n].color for n in names] + [(150, 150, 150)] * (256 - len(names)),
-        dtype=np.uint8,
-    )
-    terrain = world.voxels.terrain
-    ids = terrain[tuple(cells.T)] if terrain is not None else np.full(len(cells), NO_TERRAIN)
     arrays["voxels"] = spec.index_to_world(cells).astype(np.float32).reshape(-1, 3)
-    arrays["voxel_colors"] = palette[ids].reshape(-1, 3) if len(cells) else np.zeros((0, 3), "u1")
+    arrays["voxel_colors"] = voxel_colors(scene, world.voxels.terrain, cells)
     stand = np.argwhere(np.asarray(world.standable))
     arrays["standable"] = spec.index_to_world(stand).astype(np.float32).reshape(-1, 3)
     rm = robot_meshes(session.robot)
@@ -75,7 +65,7 @@ def scene_frame(session) -> bytes:
         meshes=meshes,
         bodies=bodies,
         terrains=legend,
-        colormap=[[int(c) for c in row] for row in _STOPS],
+        colormap=[[int(c) for c in row] for row in STOPS],
     )
 
 
@@ -152,7 +142,7 @@ def result_frame(session, result) -> bytes:
     gpts = spec.index_to_world(cells) if len(cells) else np.zeros((0, 3))
     states = result.states
     trunk = np.array([s.position for s in states], float) if states else np.zeros((0, 3))
-    feet, legs = footholds(states)
+    feet, legs = foothold_points(states)
     rm = robot_meshes(session.robot)
     return protocol.binary(
         "result",

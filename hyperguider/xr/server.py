@@ -13,11 +13,8 @@ order per client. Heavy frames (scene, result poses) are built off the loop.
 from __future__ import annotations
 
 import asyncio
-import hmac
-import ipaddress
 import logging
 import mimetypes
-import secrets
 import time
 from collections.abc import Callable
 from importlib import resources
@@ -29,6 +26,7 @@ from websockets.datastructures import Headers
 from websockets.exceptions import ConnectionClosed
 from websockets.http11 import Request, Response
 
+from ..access import OriginPolicy, check_token, is_loopback, new_token, shown_host, token_matches
 from ..errors import HyperGuiderError
 from ..loop_thread import LoopThread
 from ..session import (
@@ -42,7 +40,7 @@ from ..session import (
     StatusChanged,
 )
 from . import payloads, protocol
-from .cert import lan_address, server_tls
+from .cert import server_tls
 
 log = logging.getLogger(__name__)
 
@@ -56,15 +54,6 @@ class XRError(HyperGuiderError):
     """The XR bridge cannot start (port taken, unreadable TLS files, bad token)."""
 
 
-def is_loopback(host: str) -> bool:
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
-
-
 def static_dir() -> Path:
     """The built client bundle shipped in the package (hyperguider/xr/static)."""
     return Path(str(resources.files("hyperguider.xr") / "static"))
@@ -76,6 +65,8 @@ class XRBridge:
     session_source: returns the Session on show (the viser app swaps sessions on a scene
     change); the bridge follows it. token: required in the websocket URL when set (always set
     with a non-loopback host unless `token` is given). tls: (cert file, key file) for HTTPS/WSS.
+    allowed_origins: Origins accepted besides the bridge's own scheme://host:port
+    (`access.OriginPolicy`).
     """
 
     def __init__(
@@ -91,11 +82,13 @@ class XRBridge:
         self._source = session_source
         self.host = host
         if token is None and not is_loopback(host):
-            token = secrets.token_urlsafe(16)
-        if token is not None and (len(token) < 8 or not token.isascii() or not token.isprintable()):
-            raise XRError("--token must be at least 8 printable ASCII characters")
-        self.token = token
-        self.allowed_origins = tuple(o.rstrip("/") for o in allowed_origins)
+            token = new_token()
+        try:
+            self.token = None if token is None else check_token(token)
+        except HyperGuiderError as exc:
+            raise XRError(str(exc)) from None
+        self.allowed_origins = tuple(allowed_origins)
+        self._policy: OriginPolicy | None = None
         self._ssl = None
         if tls is not None:
             try:
@@ -118,6 +111,8 @@ class XRBridge:
         self.port = self._port_arg
         self._thread = LoopThread("hyperguider-xr", self._main)
         error = self._thread.start()
+        if isinstance(error, HyperGuiderError):
+            raise XRError(str(error)) from None
         if error is not None:
             raise XRError(f"XR bridge cannot listen on {host}:{port}: {error}")
 
@@ -127,11 +122,8 @@ class XRBridge:
         """The page's URL (with the access token when there is one)."""
         scheme = "https" if self._ssl else "http"
         # Bound to every interface: print the address a headset on the LAN reaches.
-        host = lan_address() if self.host in ("0.0.0.0", "", "::") else self.host
-        if ":" in host:
-            host = f"[{host}]"
         query = f"?token={self.token}" if self.token else ""
-        return f"{scheme}://{host}:{self.port}{PATH}{query}"
+        return f"{scheme}://{shown_host(self.host)}:{self.port}{PATH}{query}"
 
     def close(self) -> None:
         self._thread.close()
@@ -158,6 +150,8 @@ class XRBridge:
             server_header="HyperGuider",
         ) as server:
             self.port = int(list(server.sockets)[0].getsockname()[1])
+            scheme = "https" if self._ssl else "http"
+            self._policy = OriginPolicy(scheme, self.host, self.port, self.allowed_origins)
             self._follow_session()
             self._thread.ready()
             pump = asyncio.create_task(self._pump())
@@ -169,14 +163,16 @@ class XRBridge:
     # ================================================================== HTTP, origin, token
     def _process_request(self, connection: ServerConnection, request: Request):
         url = urlsplit(request.path)
+        policy = self._policy
+        assert policy is not None  # set before the bridge reports ready
+        why = policy.refusal(request.headers)
+        if why is not None:
+            log.warning("XR: refused a request (%s)", why)
+            return connection.respond(403, f"{why}\n")
         if url.path == WS_PATH:
-            origin = request.headers.get("Origin")
-            if origin is not None and not self._origin_ok(origin, request.headers.get("Host")):
-                log.warning("XR: refused a websocket from origin %s", origin)
-                return connection.respond(403, "origin not allowed\n")
             if self.token is not None:
                 given = parse_qs(url.query).get("token", [""])[0]
-                if not hmac.compare_digest(given.encode(), self.token.encode()):
+                if not token_matches(given, self.token):
                     log.warning("XR: refused a websocket with a wrong or missing token")
                     return connection.respond(403, "access token missing or wrong\n")
             return None
@@ -207,13 +203,6 @@ class XRBridge:
             ]
         )
         return Response(200, "OK", headers, path.read_bytes())
-
-    def _origin_ok(self, origin: str, host: str | None) -> bool:
-        origin = origin.rstrip("/")
-        if origin in self.allowed_origins:
-            return True
-        netloc = urlsplit(origin).netloc
-        return host is not None and netloc.lower() == host.lower()
 
     # ================================================================== session following
     def _follow_session(self) -> bool:

@@ -1,4 +1,5 @@
-"""The robot for the headset: one merged, decimated mesh per moving body and its poses per state.
+"""The robot as one merged, decimated mesh per moving body, and its poses per state (the
+headset draws it so; `joint_permutation` maps the legs' joints onto a URDF's order for any view).
 
 A headset renders at 72–90 fps, so the URDF's ~40 visual meshes (go1: 65k triangles after the
 desktop's clustering) become one mesh per body that a joint moves (links joined by fixed
@@ -13,11 +14,19 @@ import threading
 import numpy as np
 import trimesh
 
-from ..app._robot_layer import joint_permutation
 from ..robot.visuals import load_urdf, simplify_for_display
 
 XR_CELL = 0.008
 """Vertex-clustering cell (m) for the headset's robot meshes."""
+
+def joint_permutation(robot, urdf_joint_names) -> np.ndarray:
+    """perm such that cfg = joints.reshape(12)[perm] is in the URDF's actuated-joint order
+    (entries -1: a joint the legs don't drive, held at 0)."""
+    flat = {
+        jn: 3 * i + j for i, leg in enumerate(robot.legs) for j, jn in enumerate(leg.joint_names)
+    }
+    return np.array([flat.get(n, -1) for n in urdf_joint_names], dtype=np.int64)
+
 
 _CACHE: dict[str, RobotMeshes] = {}
 _CACHE_LOCK = threading.Lock()

@@ -1,11 +1,11 @@
-"""Colour scales for the weight layers: one perceptual map (viridis-like) and its CSS legend."""
+"""Colour scales for the weight layers: one perceptual map (viridis-like) and its CSS legend.
+The desktop app and the XR client (which gets `STOPS` in its scene frame) draw with the same."""
 
 from __future__ import annotations
 
 import numpy as np
 
-# Control points of matplotlib's viridis (sampled), enough for a smooth linear interpolation.
-_STOPS = np.array(
+STOPS = np.array(
     [
         (68, 1, 84),
         (72, 40, 120),
@@ -20,6 +20,7 @@ _STOPS = np.array(
     ],
     dtype=float,
 )
+"""Control points of matplotlib's viridis (sampled), enough for a smooth linear interpolation."""
 
 
 def colormap(values: np.ndarray, lo: float | None = None, hi: float | None = None) -> np.ndarray:
@@ -34,16 +35,16 @@ def colormap(values: np.ndarray, lo: float | None = None, hi: float | None = Non
     hi = float(finite.max()) if hi is None and len(finite) else float(hi or 1.0)
     span = hi - lo if hi > lo else 1.0
     t = np.nan_to_num((v - lo) / span, nan=0.0, posinf=1.0, neginf=0.0).clip(0.0, 1.0)
-    x = t * (len(_STOPS) - 1)
-    i = np.minimum(x.astype(int), len(_STOPS) - 2)
+    x = t * (len(STOPS) - 1)
+    i = np.minimum(x.astype(int), len(STOPS) - 2)
     f = (x - i)[:, None]
-    rgb = _STOPS[i] * (1 - f) + _STOPS[i + 1] * f
+    rgb = STOPS[i] * (1 - f) + STOPS[i + 1] * f
     return rgb.round().astype(np.uint8)
 
 
 def legend_html(title: str, lo: float, hi: float, unit: str = "") -> str:
     """A small gradient bar with its end values, for gui.add_html."""
-    stops = ", ".join(f"rgb({r:.0f},{g:.0f},{b:.0f})" for r, g, b in _STOPS)
+    stops = ", ".join(f"rgb({r:.0f},{g:.0f},{b:.0f})" for r, g, b in STOPS)
     return (
         f'<div style="font-size:0.8em;padding:2px 0">{title}'
         f'<div style="height:10px;border-radius:3px;background:linear-gradient(to right, {stops})">'
