@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import hmac
 import ipaddress
+import re
 import secrets
 import socket
 from collections.abc import Iterable
@@ -62,10 +63,16 @@ def new_token() -> str:
     return secrets.token_urlsafe(16)
 
 
+_TOKEN = re.compile(r"[A-Za-z0-9._~-]{8,}")
+
+
 def check_token(token: str) -> str:
-    """`token` when it can be an access token (it travels in URLs and cookies)."""
-    if len(token) < 8 or not token.isascii() or not token.isprintable() or ";" in token:
-        raise AccessError("the access token must be at least 8 printable ASCII characters")
+    """`token` when it can be an access token: it travels unescaped in URLs and cookies, so
+    only the characters a URL needs no escape for."""
+    if not _TOKEN.fullmatch(token):
+        raise AccessError(
+            "the access token must be at least 8 characters, each a letter, digit or - . _ ~"
+        )
     return token
 
 
@@ -92,7 +99,7 @@ class OriginPolicy:
 
     def __init__(self, scheme: str, host: str, port: int, origins: Iterable[str] = ()) -> None:
         if host in WILDCARD_HOSTS:
-            names = {*LOOPBACK_NAMES, lan_address(), socket.gethostname(), socket.getfqdn()}
+            names = {*LOOPBACK_NAMES, lan_address(), socket.gethostname()}
         elif is_loopback(host):
             names = {*LOOPBACK_NAMES, host}
         else:

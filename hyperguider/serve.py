@@ -28,6 +28,9 @@ log = logging.getLogger(__name__)
 class Part(Protocol):
     """Anything `serve` runs beside the app until shutdown."""
 
+    banner: str
+    """The line `serve` prints for it once everything started ("" for none)."""
+
     def close(self) -> None: ...
 
 
@@ -160,9 +163,8 @@ def serve(
             flush=True,
         )
         for part in parts:
-            line = getattr(part, "banner", None)
-            if line:
-                print(line, flush=True)
+            if part.banner:
+                print(part.banner, flush=True)
         if resume is not None:
             print(f"resumed {resume}; autosaving to it", flush=True)
         elif session_file is not None:
@@ -224,8 +226,9 @@ class _XRPart:
 
 
 def _start_parts(app: OperatorApp, host: str, xr_port: int, access: Access) -> list[Part]:
-    """Start what runs beside the app (today the XR bridge); on a failure close those started
-    and raise. The caller closes them at shutdown."""
+    """Start what runs beside the app (today the XR bridge), in order; on a failure close
+    those started and raise. The caller closes them at shutdown, in the reverse order. A new
+    part is one more `started.append(...)` here and its option in `serve`."""
     started: list[Part] = []
     try:
         started.append(_XRPart(app, host, xr_port, access))
