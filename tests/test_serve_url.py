@@ -1,7 +1,7 @@
 """The README's first command prints a URL that opens the app in one click: `hyperguider
 serve` on loopback prints the gate's URL with the token inside, a browser loads it, gets the
 HttpOnly cookie, and the page's own websocket (which carries no query string) connects
-through the gate with it: the panel appears. The same URL without the token gets a 403."""
+through the gate with it: the panel arrives. The same URL without the token gets a 403."""
 
 from __future__ import annotations
 
@@ -76,10 +76,10 @@ def test_the_printed_url_opens_the_app_in_one_click(browser, tmp_path):
         page = browser.new_page(viewport={"width": 1000, "height": 700})
         try:
             page.goto(url)
-            # The panel is drawn from the websocket: it appears only once the gate let the
-            # page's socket in on the cookie alone.
+            # The panel comes over the websocket: its button exists only once the gate let
+            # the page's socket in on the cookie alone (it may sit in a folded section).
             button = page.get_by_text("Load scene / robot / voxel size")
-            button.first.wait_for(state="visible", timeout=180_000)
+            button.first.wait_for(state="attached", timeout=180_000)
             cookies = page.context.cookies()
             assert [c["httpOnly"] for c in cookies if c["name"] == f"hyperguider_token_{port}"]
             assert all(c["httpOnly"] for c in cookies if c["name"].startswith("hyperguider"))

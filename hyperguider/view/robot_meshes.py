@@ -19,6 +19,7 @@ from ..robot.visuals import load_urdf, simplify_for_display
 XR_CELL = 0.008
 """Vertex-clustering cell (m) for the headset's robot meshes."""
 
+
 def joint_permutation(robot, urdf_joint_names) -> np.ndarray:
     """perm such that cfg = joints.reshape(12)[perm] is in the URDF's actuated-joint order
     (entries -1: a joint the legs don't drive, held at 0)."""
