@@ -64,8 +64,10 @@ def _cmd_scene_info(args: argparse.Namespace) -> int:
     from .scene_info import scene_report
 
     path = Path(args.file)
-    bare = path.suffix.lower() != ".toml" and path.is_file()
-    if bare:  # a mesh or point-cloud file alone: its geometry, before writing a scene for it
+    # A mesh or point-cloud file (or a ROS 2 bag folder) alone: its geometry, before writing
+    # a scene for it.
+    bare = path.suffix.lower() != ".toml" and (path.is_file() or (path / "metadata.yaml").is_file())
+    if bare:
         from .scene import file_scene
 
         scene = file_scene(path, {"up_axis": args.up_axis, "scale": _scale_value(args.scale)})
@@ -458,7 +460,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=0.3,
         metavar="M_S",
-        help="nominal gait speed that times the exported walk (default 0.3 m/s)",
+        help="upper bound on the exported walk's trunk speed (default 0.3 m/s; docs/formats.md)",
     )
     p.add_argument(
         "--storage",
@@ -543,6 +545,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_render_view(p)
     p.set_defaults(func=_cmd_render)
     _add_experiment(sub)
+    from .simulate_cmd import add_simulate
+
+    add_simulate(sub)
     return parser
 
 

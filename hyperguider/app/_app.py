@@ -56,6 +56,7 @@ from ._preview_layer import PreviewLayer
 from ._redraw import DrawScheduler, Redraw
 from ._robot_layer import RobotLayer
 from ._scene_layer import SceneLayer
+from ._simulate import Simulation
 from ._switch import SessionSwitching
 
 log = logging.getLogger(__name__)
@@ -64,7 +65,7 @@ Notice = tuple[str, str, str, "viser.ClientHandle | None"]
 """(title, body, colour, client or None for everyone)."""
 
 
-class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching):
+class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
     """The viser front end of one Session, behind its gate on `host:port` (`url` opens it).
     `close()` stops it (also on `with`)."""
 
