@@ -26,7 +26,8 @@ from hyperguider.export import (
     read_path_document,
     time_axis,
 )
-from hyperguider.export._plan import footholds, require
+from hyperguider.export._plan import require
+from hyperguider.view import footholds
 
 SPEED = 0.05
 """Not the default, and slow enough that the trunk's speed bound sets most states' durations

@@ -15,11 +15,11 @@ import dataclasses
 
 import numpy as np
 
+from ..view.footholds import footholds
 from ._links import link_transforms, link_tree
 from ._plan import (
     FRAME,
     PlanExport,
-    footholds,
     path_yaws,
     prefixed_frame,
     prefixed_topic,

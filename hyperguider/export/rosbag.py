@@ -13,13 +13,13 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ExportError
+from ..view.footholds import footholds
 from ._links import link_transforms, link_tree
 from ._plan import (
     DEFAULT_SPEED,
     FRAME,
     PlanExport,
     check_prefix,
-    footholds,
     path_yaws,
     prefixed_frame,
     prefixed_topic,
