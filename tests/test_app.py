@@ -389,23 +389,28 @@ def test_a_dragged_cut_slider_redraws_the_newest_value_only(monkeypatch):
     try:
         layer = SceneLayer(server)
         layer.draw(indoor_scene(cut_above=None))
-        drawn, started = [], threading.Event()
+        drawn, started, release = [], threading.Event(), threading.Event()
         redraw = layer._redraw
 
-        def slow_redraw():
+        def held_redraw():  # a redraw that lasts until the test lets it go on
             drawn.append(layer.cut_above)
             started.set()
-            time.sleep(0.3)
+            assert release.wait(30)
             redraw()
 
-        monkeypatch.setattr(layer, "_redraw", slow_redraw)
+        monkeypatch.setattr(layer, "_redraw", held_redraw)
         first = threading.Thread(target=layer.slide_cut, args=(1.0,))
         first.start()
         assert started.wait(10)
-        t0 = time.monotonic()
-        for v in (1.1, 1.2, 1.3, 1.4, 1.5):  # each returns at once: a redraw is under way
-            layer.slide_cut(v)
-        assert time.monotonic() - t0 < 0.2
+        # Each later value returns without waiting for the redraw under way: all five are
+        # done while that redraw is still held.
+        later = threading.Thread(
+            target=lambda: [layer.slide_cut(v) for v in (1.1, 1.2, 1.3, 1.4, 1.5)]
+        )
+        later.start()
+        later.join(10)
+        assert not later.is_alive() and drawn == [1.0]
+        release.set()
         first.join(10)
         assert drawn == [1.0, 1.5] and layer.cut_above == 1.5
         layer.slide_cut(float("nan"))  # garbage from a client changes nothing

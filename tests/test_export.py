@@ -7,7 +7,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import sys
-import time
 
 import numpy as np
 import pytest
@@ -343,16 +342,20 @@ def test_cli_writes_path_json_and_mcap(tmp_path, capsys):
     assert counts["/tf"] == len(doc.states)
 
 
-def test_cli_refuses_a_bad_export_target_before_planning(tmp_path, capsys):
+def test_cli_refuses_a_bad_export_target_before_planning(tmp_path, capsys, monkeypatch):
+    import hyperguider.session
+
+    def no_session(*args, **kwargs):
+        raise AssertionError("a Session was built (maps, a plan) before the target was checked")
+
+    monkeypatch.setattr(hyperguider.session, "Session", no_session)
     (tmp_path / "taken").mkdir()
     for argv in (
         ["--export", str(tmp_path / "plan.txt")],
         ["--export", str(tmp_path / "taken")],
         ["--export", str(tmp_path / "p.mcap"), "--speed", "-1"],
     ):
-        t0 = time.perf_counter()
         assert main(["plan", "--scene", "stairs10", *argv]) == 2
-        assert time.perf_counter() - t0 < 1.0  # no maps were built, nothing was planned
         err = capsys.readouterr().err.strip()
         assert err.startswith("hyperguider: error:") and "\n" not in err
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 
 import numpy as np
 import pinocchio as pin
@@ -301,11 +302,14 @@ def test_start_the_robot_cannot_stand_on_is_reported(stairs):
 
 
 def test_iteration_budget_returns_the_partial_path_reported_as_partial():
-    with Session("stairs10", autoplan=False, params=LocalPlannerParams(time_budget_s=0.3)) as s:
+    # A count budget (40 propagated states, far fewer than stairs10's path needs): the same
+    # verdict on any machine, where a wall-clock budget passes on a slow one only.
+    params = LocalPlannerParams(max_states=40, time_budget_s=None)
+    with Session("stairs10", autoplan=False, params=params) as s:
         result = s.learn(1)
         it = result.iterations[0]
         assert not it.reached_goal
-        assert "time budget" in it.partial_reason
+        assert "max_states" in it.partial_reason
         # The best path so far is kept and shown, and the session says it is partial.
         assert 1 < it.path_states == len(s.result.states)
         assert s.status[0] == "error" and "goal not reached" in s.status[1]
@@ -322,7 +326,8 @@ def test_turning_on_the_spot_is_a_one_cell_plan_that_reaches_the_goal_yaw():
         assert len(s.result.global_plan.cells) == 1
 
 
-def test_the_time_budget_grows_with_the_first_global_paths_length():
+def test_the_time_budget_grows_with_the_first_global_paths_length(monkeypatch):
+    from hyperguider.planning import problem
     from hyperguider.planning.problem import TerminationCondition
 
     term = TerminationCondition(time_budget_s=20.0)
@@ -333,12 +338,25 @@ def test_the_time_budget_grows_with_the_first_global_paths_length():
     assert term.time_budget_s == 20.0
     term.scale_budget(500.0, None)
     assert term.time_budget_s == 20.0
-    # In the planner: a budget far too small for stairs10's ~4.8 m path stops the
-    # iteration, unless it is meant for a path of 1 cm and so scales to the real length.
+    # In the planner, on a clock that moves one second per reading (so no machine is fast
+    # enough to beat it): a 0.01 s budget stops stairs10's ~4.8 m path at the first check,
+    # unless it is meant for a path of 0.1 um and so scales to ~5 days.
+    monkeypatch.setattr(problem, "time", _TickingClock(step_s=1.0))
     with Session("stairs10", autoplan=False) as s:
         tight = dataclasses.replace(s.params, time_budget_s=0.01, time_budget_ref_m=None)
         res = _run(s, s.world.local_planner(tight), PositionWeights(), ActionWeights())
         assert not res.reached_goal and "time budget" in res.partial_reason
-        scaled = dataclasses.replace(tight, time_budget_ref_m=0.0005)  # 0.01 s per 0.5 mm
+        scaled = dataclasses.replace(tight, time_budget_ref_m=1e-7)
         res = _run(s, s.world.local_planner(scaled), PositionWeights(), ActionWeights())
         assert res.reached_goal, res.partial_reason
+
+
+class _TickingClock:
+    """A stand-in for the `time` module whose perf_counter advances `step_s` per call."""
+
+    def __init__(self, step_s: float) -> None:
+        self.now, self.step_s = time.perf_counter(), step_s
+
+    def perf_counter(self) -> float:
+        self.now += self.step_s
+        return self.now
