@@ -157,6 +157,8 @@ def run_kills(
 ) -> KillReport:
     """`n` rounds of: fork a child, stream edits, SIGKILL it at a random time in `window`
     seconds; then a last child only resumes. Each resume is compared with the reference."""
+    from _proc import Lines, popen
+
     from hyperguider.session import Session
     from hyperguider.session.journal import frame, journal_path
 
@@ -169,15 +171,15 @@ def run_kills(
     listener.bind(str(work / "driver.sock"))
     listener.listen(4)
     listener.settimeout(120)
-    zyg = subprocess.Popen(
-        [sys.executable, __file__, "--zygote", str(work), *(["--plan"] if plan else [])],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        text=True,
+    # -P and the tests' own hyperguider on PYTHONPATH (tests/_proc.py): the zygote imports
+    # the package the tests import, not whatever the script's folder offers.
+    zyg = popen(
+        [__file__, "--zygote", str(work), *(["--plan"] if plan else [])], stdin=subprocess.PIPE
     )
+    zyg_out = Lines(zyg.stdout)
     ref = Session(str(work / "tiny.toml"), autoplan=False)
     try:
-        if zyg.stdout.readline().strip() != "warm":
+        if zyg_out.next(120) != "warm":
             raise RuntimeError("the zygote did not start")
         expected = [state_doc(ref)]  # expected[k]: after edits 1..k
         done = last_acked = last_sent = 0  # edits the last resume held; acked; sent
@@ -185,8 +187,9 @@ def run_kills(
         for round_no in range(n + 1):
             zyg.stdin.write("go\n")
             zyg.stdin.flush()
-            pid = int(zyg.stdout.readline())
+            pid = int(zyg_out.next(30))
             conn, _ = listener.accept()
+            conn.settimeout(60)  # a child that never says it is ready fails the round
             f = conn.makefile("rwb", buffering=0)
             f.write((json.dumps({"seed": seed}) + "\n").encode())
             ready = json.loads(f.readline())["ready"]
@@ -276,5 +279,4 @@ def _wait_gone(pid: int, timeout: float = 10.0) -> None:
 
 if __name__ == "__main__":
     if len(sys.argv) >= 3 and sys.argv[1] == "--zygote":
-        sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
         zygote(Path(sys.argv[2]), "--plan" in sys.argv)

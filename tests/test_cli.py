@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 
 import pytest
+from _proc import child_env, python
 
 from hyperguider.cli import main
 
@@ -91,8 +91,10 @@ def test_malformed_scene_file_names_file_and_key(tmp_path, capsys):
 
 def test_bad_obstacle_argument_is_rejected_by_the_parser():
     proc = subprocess.run(
-        [sys.executable, "-m", "hyperguider.cli", "plan", "--obstacle", "1,2,nan,1,1,1"],
+        python("-m", "hyperguider.cli", "plan", "--obstacle", "1,2,nan,1,1,1"),
+        env=child_env(),
         capture_output=True,
         text=True,
+        timeout=120,
     )
     assert proc.returncode == 2 and "obstacle" in proc.stderr

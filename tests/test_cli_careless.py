@@ -8,10 +8,10 @@ import signal
 import socket
 import stat
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from _proc import Lines, child_env, popen, stop
 
 from hyperguider import browser
 from hyperguider.cli import main
@@ -154,24 +154,19 @@ def test_render_without_a_browser_says_so_before_any_work(tmp_path, monkeypatch,
 # ------------------------------------------------------------------ serve, for real
 def _serve_until_ready(argv: list[str], cwd: Path, env: dict) -> tuple[int, str]:
     """Start `hyperguider serve`, read until it said where it saves, then Ctrl-C it."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hyperguider.cli", "serve", *argv],
+    proc = popen(
+        ["-m", "hyperguider.cli", "serve", *argv],
         cwd=cwd,
-        env=env,
-        stdout=subprocess.PIPE,
+        env=child_env(env),
         stderr=subprocess.STDOUT,
-        text=True,
     )
-    lines = []
+    out = Lines(proc.stdout)
     try:
-        for line in proc.stdout:  # bounded: the process prints these lines, or exits
-            lines.append(line)
-            if "save" in line:
-                break
+        out.until(lambda line: "save" in line, 120)
     finally:
-        proc.send_signal(signal.SIGINT)
-        rest, _ = proc.communicate(timeout=60)
-    return proc.returncode, "".join(lines) + rest
+        code = stop(proc, signal.SIGINT, 60)
+        out.rest(30)
+    return code, "\n".join(out.seen)
 
 
 @pytest.mark.slow

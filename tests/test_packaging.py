@@ -27,3 +27,22 @@ def test_builtin_scenes_ship_inside_the_package():
     names = [name for name, _ in list_scenes()]
     assert "stairs10" in names
     assert load_scene("stairs10").path is not None
+
+
+def test_child_processes_import_the_package_the_tests_import():
+    """A child started from the checkout (cwd) imports what the tests import: under .ci/run
+    the installed package, not the checkout that `python -c` would put first on sys.path."""
+    import subprocess
+
+    from _proc import child_env, python
+
+    proc = subprocess.run(
+        python("-c", "import hyperguider; print(hyperguider.__file__)"),
+        cwd=CHECKOUT,
+        env=child_env(),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert Path(proc.stdout.strip()).resolve() == Path(hyperguider.__file__).resolve()

@@ -8,7 +8,6 @@ import os
 import random
 import signal
 import subprocess
-import sys
 import textwrap
 import threading
 import time
@@ -17,8 +16,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _proc import Lines, popen
 
-import hyperguider
 from hyperguider import Session, SessionError
 from hyperguider.atomic import atomic_write, temp_files
 from hyperguider.mapping import ActionWeights, PositionWeights
@@ -448,30 +447,23 @@ def test_kill_9_mid_save_never_leaves_a_broken_file(session, tmp_path):
         action_weights=ActionWeights(),
         meta={"counter": 0},
     )
-    env = dict(os.environ, PYTHONPATH=str(Path(hyperguider.__file__).resolve().parents[1]))
-    proc = subprocess.Popen(
-        [sys.executable, "-c", _WRITER, str(path)],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
+    proc = popen(["-c", _WRITER, str(path)], stdin=subprocess.PIPE)
+    out = Lines(proc.stdout)
     rng = random.Random(1234)
     kills, mid_save, last = 0, 0, 0
-    t0 = time.monotonic()
     try:
-        assert proc.stdout.readline().strip() == "ready"
+        assert out.next(60) == "ready"
         # At least 30 kills, and on until 3 of them landed inside a write (how often one
-        # does depends on the machine's speed), within 120 kills and 40 s.
-        while (kills < 30 or mid_save < 3) and kills < 120 and time.monotonic() - t0 < 40:
+        # does depends on the machine's speed), within 120 kills.
+        while (kills < 30 or mid_save < 3) and kills < 120:
             proc.stdin.write("spawn\n")
             proc.stdin.flush()
-            pid = int(proc.stdout.readline())
+            pid = int(out.next(30))
             time.sleep(rng.uniform(0.02, 0.12))
             os.kill(pid, signal.SIGKILL)
             proc.stdin.write(f"reap {pid}\n")
             proc.stdin.flush()
-            assert proc.stdout.readline().startswith("reaped")
+            assert out.next(30).startswith("reaped")
             kills += 1
             temps = temp_files(path)
             assert len(temps) <= 1, temps

@@ -7,12 +7,11 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import textwrap
-import time
 
 import numpy as np
 import pytest
+from _proc import Lines, popen
 
 from hyperguider.app import OperatorApp, free_port
 from hyperguider.session import read_session_file
@@ -48,20 +47,9 @@ SERVER = textwrap.dedent(
 @pytest.mark.slow
 def test_kill_9_then_resume_replans_the_same_path(tmp_path):
     path = tmp_path / "work.hgsession"
-    proc = subprocess.Popen(
-        [sys.executable, "-c", SERVER, str(path)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.DEVNULL,
-        text=True,
-    )
+    proc = popen(["-c", SERVER, str(path)], stderr=subprocess.DEVNULL)
     try:
-        line = ""
-        deadline = time.monotonic() + 240
-        while time.monotonic() < deadline and not line.startswith("{"):
-            line = proc.stdout.readline()
-            if not line and proc.poll() is not None:
-                break
-        assert line.startswith("{"), "the server did not report its plan"
+        line = Lines(proc.stdout).until(lambda x: x.startswith("{"), 240)
         shown = json.loads(line)
         assert shown["converged"]
     finally:
