@@ -11,6 +11,7 @@ import subprocess
 from pathlib import Path
 
 import pytest
+from _kill_harness import TINY_TOML
 from _proc import Lines, child_env, popen, stop
 
 from hyperguider import browser
@@ -175,13 +176,17 @@ def test_serve_autosaves_into_the_user_data_folder_or_the_named_session(tmp_path
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = str(s.getsockname()[1])
-    code, out = _serve_until_ready(["--scene", "stairs10", "--port", port], tmp_path, env)
-    target = tmp_path / "data" / "hyperguider" / "autosave" / "stairs10.hgsession"
+    # A small scene (solo12, a few cells): what is checked is where serve saves.
+    scene = tmp_path / "scenes" / "tiny.toml"
+    scene.parent.mkdir()
+    scene.write_text(TINY_TOML)
+    code, out = _serve_until_ready(["--scene", str(scene), "--port", port], tmp_path, env)
+    target = tmp_path / "data" / "hyperguider" / "autosave" / "tiny.hgsession"
     assert code == 0 and f"autosaving the session to {target}" in out, out
     assert f"http://127.0.0.1:{port}" in out
     assert target.is_file() and list(tmp_path.glob("*.hgsession")) == []  # not into the cwd
     code, out = _serve_until_ready(
-        ["--scene", "stairs10", "--port", port, "--session", "mine.hgsession"], tmp_path, env
+        ["--scene", str(scene), "--port", port, "--session", "mine.hgsession"], tmp_path, env
     )
     assert code == 0 and "new session, will save to mine.hgsession" in out, out
     assert (tmp_path / "mine.hgsession").is_file()
