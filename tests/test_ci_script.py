@@ -47,7 +47,7 @@ pytestmark = pytest.mark.skipif(shutil.which("bash") is None, reason="needs bash
 def test_all_steps_pass_and_pytest_reports_the_slowest_tests(tmp_path):
     code, calls = _run(tmp_path)
     assert code == 0
-    assert calls[0] == 'pip install .[test]'
+    assert calls[0] == "pip install .[test]"
     pytest_call = next(c for c in calls if "pytest" in c)
     assert pytest_call.startswith("python -P -m pytest") and "--durations=25" in pytest_call
     assert calls[-1] == "ruff check ."

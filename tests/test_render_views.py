@@ -64,3 +64,28 @@ def test_top_view_cut_above_one_metre_shows_the_path_indoors(tmp_path):
         assert app.scene_layer.cut_above == 1.0
     finally:
         app.close()
+
+
+def test_render_out_writes_a_png_of_the_scene(tmp_path, capsys):
+    """`hyperguider render --out` end to end, as the README shows it (on a small scene)."""
+    from _kill_harness import TINY_TOML
+
+    from hyperguider.cli import main
+
+    try:
+        render_ready()
+    except BrowserNotFound as exc:
+        if os.environ.get("CI"):
+            pytest.fail(str(exc))
+        pytest.skip(str(exc))
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(TINY_TOML)
+    out = tmp_path / "shot.png"
+    argv = ["render", "--scene", str(scene), "--out", str(out), "--width", "320", "--height", "240"]
+    assert main(argv) == 0
+    assert f"wrote {out}" in capsys.readouterr().out
+    rgb = np.asarray(Image.open(out).convert("RGB"), dtype=int)
+    assert rgb.shape == (240, 320, 3)
+    # Not one flat colour: the floor, the step and the path are in it.
+    assert rgb.std() > 10 and len(np.unique(rgb.reshape(-1, 3), axis=0)) > 50
+    assert len(_path_pixels(out)) > 20
