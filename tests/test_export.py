@@ -342,6 +342,30 @@ def test_cli_writes_path_json_and_mcap(tmp_path, capsys):
     assert counts["/tf"] == len(doc.states)
 
 
+def test_cli_writes_a_ros2_bag_folder_that_rosbags_reads(tmp_path, capsys):
+    """`hyperguider plan --export DIR` (the README's ROS 2 bag line), on a small scene; the
+    bag is read back with rosbags and matches the path JSON written beside it."""
+    from _kill_harness import TINY_TOML
+
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(TINY_TOML)
+    bag, path_file = tmp_path / "run_bag", tmp_path / "path.json"
+    argv = ["plan", "--scene", str(scene), "--max-iterations", "1", "--speed", "0.4"]
+    assert main([*argv, "--path", str(path_file), "--export", str(bag)]) == 0
+    assert f"wrote {bag}" in capsys.readouterr().out
+    assert (bag / "metadata.yaml").is_file() and any(p.suffix == ".db3" for p in bag.iterdir())
+    doc = read_path_document(path_file)
+    counts, types, msgs = _read_bag(bag)
+    S = len(doc.states)
+    assert S > 10 and counts["/tf"] == counts["/joint_states"] == S
+    assert types["/local_path"] == "nav_msgs/msg/Path"
+    ((_, traj),) = msgs["/joint_trajectory"]
+    assert len(traj.points) == S
+    # Timed at 0.4 m/s: the walk's last stamp is the path JSON's last time.
+    last = traj.points[-1].time_from_start
+    assert last.sec + last.nanosec * 1e-9 == pytest.approx(doc.times[-1] - doc.times[0], abs=1e-6)
+
+
 def test_cli_refuses_a_bad_export_target_before_planning(tmp_path, capsys, monkeypatch):
     import hyperguider.session
 
