@@ -115,6 +115,7 @@ def _by_name(doc: dict) -> dict[str, dict]:
     return {t["name"]: t for t in doc["trials"]}
 
 
+@pytest.mark.timeout(600)
 def test_study_local_resume_and_ray_agree(tiny, tmp_path):
     local = study(tiny, None, None, 4, 3, _opts(tmp_path / "local"))
     doc = _results(local)
@@ -136,16 +137,20 @@ def test_study_local_resume_and_ray_agree(tiny, tmp_path):
     assert log.read_text().count("\n") == lines
     assert _results(local)["summary"] == doc["summary"]
 
+    # The same study from the command line on Ray (`--executor ray` starts a local Ray, as
+    # the README says), then a trial that crashes on it.
     import ray
 
-    t0 = time.perf_counter()
-    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    remote = tmp_path / "ray"
+    argv = ["experiment", "study", "--scene", tiny, "--trials", "4", "--seed", "3"]
+    argv += ["--out", str(remote), "--executor", "ray", "--quiet", "--no-shots"]
+    argv += ["--max-iterations", "2", "--param", "max_requests=30", "--timeout", "300"]
     try:
-        remote = study(tiny, None, None, 4, 3, _opts(tmp_path / "ray", executor="ray"))
+        assert main(argv) == 0
+        assert ray.is_initialized()
         crashed = list(RayExecutor().run([TrialSpec("bad", "no-such-scene").to_dict()]))
     finally:
         ray.shutdown()
-    print(f"ray part took {time.perf_counter() - t0:.1f} s")
     on_ray = _by_name(_results(remote))
     assert {t["executor"] for t in on_ray.values()} == {"ray"}
     assert {t["executor"] for t in trials.values()} == {"local"}
