@@ -562,6 +562,7 @@ def check_thousands(scene, n: int = 2000, seed: int = 3) -> dict[str, float]:
     return {"add_s": add_s, "plan_s": plan_s}
 
 
+@pytest.mark.timeout(900)  # planning with 2000 boxes may take up to 600 s (s.wait below)
 def test_thousands_of_obstacles(fuzz_session):
     """2000 small boxes are accepted and planning still returns (a result or a clear error);
     how long it takes is measured in benchmarks/soak_fuzz.py, not asserted here."""

@@ -26,6 +26,7 @@ def _tool(name: str) -> str:
     return exe
 
 
+@pytest.mark.timeout(900)  # npm ci (up to 600 s) and the build (up to 300 s), bounded below
 def test_shipped_bundle_matches_a_clean_build_from_the_lockfile(tmp_path):
     npm, node = _tool("npm"), _tool("node")
     work = tmp_path / "web"
