@@ -1,6 +1,7 @@
 """The operator app in a real headless Chromium (Playwright, software WebGL): the scene loads,
-dragging the goal gizmo replans, the GUI's Add box reaches the session, a second page sees the
-first page's edit, and a screenshot is not blank."""
+dragging the goal's gizmo or a virtual box's replans, the GUI's Add box reaches the session, a
+second page sees the first page's edit, and a screenshot (a render, the Screenshot button) is
+not blank."""
 
 from __future__ import annotations
 
@@ -33,9 +34,9 @@ def app(tmp_path_factory):
     a.close()
 
 
-def _open(browser, app):
+def _open(browser, app, view: dict = VIEW):
     known = set(app.server.get_clients())
-    page = browser.new_page(viewport=VIEW)
+    page = browser.new_page(viewport=view)
     page.goto(app.url)
     client = wait_for_client(app.server, timeout=60, known=known)
     return page, client
@@ -78,43 +79,50 @@ def test_scene_loads_and_a_screenshot_is_not_blank(browser, app):
         page.close()
 
 
+def _pull_gizmo_x(page, client, app, key: str, center) -> None:
+    """Grab gizmo `key`'s x arrow in the page and pull it about 0.25 m along +x, until the
+    app holds the pulled pose; then release. Every wait is on the app's state (the drag
+    began, the gizmo moved, the drag ended), never on time, so a loaded machine only makes
+    it slower."""
+    center = np.asarray(center, float)
+    s = app.edit_layer.scale
+    gizmo = app.edit_layer.gizmos[key]
+    grabbed = False
+    # Grab the gizmo's x arrow (a few spots along it, in case software rendering hit-tests a
+    # pixel off): the app tells when a drag began. If none took, the page may not have drawn
+    # the new camera yet (one CI run): set it again and retry once.
+    for offset in ((-0.6, -1.0, 0.8), (-0.5, -1.1, 0.7)):
+        _look(client, center, offset)
+        for frac in (0.55, 0.7, 0.4, 0.85):
+            a, b = project(
+                client.camera,
+                np.array([center + [frac * s, 0, 0], center + [frac * s + 0.25, 0, 0]]),
+            )
+            page.mouse.move(*a)
+            page.mouse.down()
+            page.mouse.move(*(a + (b - a) / 6))
+            if _wait(lambda: key in app.edit_layer.dragging, 20.0):
+                grabbed = True
+                break
+            page.mouse.up()
+        if grabbed:
+            break
+    assert grabbed, f"no spot along the {key} gizmo's x arrow started a drag"
+    for k in range(2, 7):
+        page.mouse.move(*(a + (b - a) * k / 6))
+    # The browser throttles gizmo updates; release once the app holds the pulled pose.
+    assert _wait(lambda: gizmo.position[0] > center[0] + 0.1, 60.0)
+    page.mouse.up()
+    assert _wait(lambda: key not in app.edit_layer.dragging, 60.0)
+
+
 def test_dragging_the_goal_gizmo_changes_the_planned_path(browser, app):
-    """Every wait here is on the app's state (the drag began, the gizmo moved, the edit came),
-    never on time, so a loaded machine only makes it slower."""
     page, client = _open(browser, app)
     try:
         goal = np.array(app.session.state.goal.position)
         end_before = app.path_layer.global_points[-1].copy()
-        s = app.edit_layer.scale
         v0 = app.session.state.version
-        gizmo = app.edit_layer.gizmos["goal"]
-        grabbed = False
-        # Grab the gizmo's x arrow (a few spots along it, in case software rendering
-        # hit-tests a pixel off): the app tells when a drag began. If none took, the page may
-        # not have drawn the new camera yet (one CI run): set it again and retry once.
-        for offset in ((-0.6, -1.0, 0.8), (-0.5, -1.1, 0.7)):
-            _look(client, goal, offset)
-            for frac in (0.55, 0.7, 0.4, 0.85):
-                a, b = project(
-                    client.camera,
-                    np.array([goal + [frac * s, 0, 0], goal + [frac * s + 0.25, 0, 0]]),
-                )
-                page.mouse.move(*a)
-                page.mouse.down()
-                page.mouse.move(*(a + (b - a) / 6))
-                if _wait(lambda: "goal" in app.edit_layer.dragging, 20.0):
-                    grabbed = True
-                    break
-                page.mouse.up()
-            if grabbed:
-                break
-        assert grabbed, "no spot along the goal gizmo's x arrow started a drag"
-        for k in range(2, 7):
-            page.mouse.move(*(a + (b - a) * k / 6))
-        # The browser throttles gizmo updates; release once the app holds the pulled pose.
-        assert _wait(lambda: gizmo.position[0] > goal[0] + 0.1, 60.0)
-        page.mouse.up()
-        assert _wait(lambda: "goal" not in app.edit_layer.dragging, 60.0)
+        _pull_gizmo_x(page, client, app, "goal", goal)
         assert _wait(lambda: app.session.state.goal.position[0] > goal[0] + 0.1, 60.0)
         assert app.wait_drawn(300)
         assert app.session.state.version > v0
@@ -125,6 +133,35 @@ def test_dragging_the_goal_gizmo_changes_the_planned_path(browser, app):
         assert app.path_layer.drawn_version == app.session.state.version
     finally:
         page.close()
+
+
+def _box(app, oid: int):
+    return dict(app.session.state.obstacles)[oid]
+
+
+def test_dragging_a_virtual_box_moves_it_in_the_session_and_replans(browser, app):
+    """The operator's box edit, end to end: a box's gizmo pulled in the page moves the box in
+    the session, and the plan drawn is the one for its new place."""
+    app.controls.toggles["robot"].value = False  # software WebGL: go1's meshes slow each frame
+    app.set_layer("robot", False)
+    oid = app.session.add_obstacle((0.3, -0.45, 0.1), (0.2, 0.2, 0.2))
+    assert app.wait_drawn(300) and f"obstacle:{oid}" in app.edit_layer.gizmos
+    page, client = _open(browser, app)
+    try:
+        box = _box(app, oid)
+        v0 = app.session.state.version
+        _pull_gizmo_x(page, client, app, f"obstacle:{oid}", box.center)
+        assert _wait(lambda: _box(app, oid).center[0] > box.center[0] + 0.1, 60.0)
+        assert app.wait_drawn(300)
+        after = _box(app, oid)
+        assert after.size == box.size and after.center[1:] == pytest.approx(box.center[1:])
+        assert app.session.state.version > v0
+        assert app.path_layer.drawn_version == app.session.state.version
+        assert app.session.snapshot().state.obstacles == app.session.state.obstacles
+    finally:
+        page.close()
+        app.remove_obstacle(oid)
+        assert app.wait_drawn(300)
 
 
 def test_add_box_button_reaches_the_session_and_a_second_page_sees_it(browser, app):
@@ -156,3 +193,27 @@ def test_add_box_button_reaches_the_session_and_a_second_page_sees_it(browser, a
     finally:
         page1.close()
         page2.close()
+
+
+def test_the_screenshot_button_writes_a_png_of_the_page_and_offers_it(browser, app):
+    from PIL import Image
+
+    app.controls.toggles["robot"].value = False  # software WebGL: go1's meshes slow each frame
+    app.set_layer("robot", False)
+    before = set(app.export_dir.glob("screenshot-*.png"))
+    # A small page: the button renders the client's whole view, slow in software WebGL.
+    page, _ = _open(browser, app, {"width": 640, "height": 480})
+    try:
+        page.set_default_timeout(180_000)  # software WebGL on a loaded machine is slow to answer
+        button = page.get_by_role("button", name="Screenshot (PNG)")
+        page.get_by_text("Session", exact=True).first.click()  # open the collapsed folder
+        button.wait_for()
+        with page.expect_download(timeout=120_000) as download:
+            button.click()
+        assert download.value.suggested_filename.startswith("screenshot-")
+        (shot,) = set(app.export_dir.glob("screenshot-*.png")) - before
+        img = np.asarray(Image.open(shot).convert("RGBA"))
+        assert img.shape[0] > 50 and img.shape[1] > 50
+        assert _busy(img) > 0.1 and img[:, :, :3].std() > 10  # the scene, not a blank frame
+    finally:
+        page.close()
