@@ -170,29 +170,20 @@ def test_the_live_view_refuses_off_loopback():
 def test_serve_foxglove_streams_the_apps_session(tmp_path):
     import signal
     import subprocess
-    import sys
+
+    from _proc import Lines, popen, stop
 
     from hyperguider.app import free_port
 
     port, fox = free_port(), free_port()
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hyperguider.cli", "serve", "--scene", "stairs10"]
+    proc = popen(
+        ["-m", "hyperguider.cli", "serve", "--scene", "stairs10"]
         + ["--port", str(port), "--xr-port", str(free_port()), "--foxglove", str(fox)]
         + ["--export-dir", str(tmp_path), "--session", str(tmp_path / "s.hgsession")],
-        stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
-        text=True,
     )
     try:
-        lines: list[str] = []
-        end = time.monotonic() + WAIT_S
-        while time.monotonic() < end and not any(x.startswith("Foxglove: ") for x in lines):
-            line = proc.stdout.readline()
-            if not line:
-                break
-            lines.append(line.rstrip("\n"))
-        shown = next((x for x in lines if x.startswith("Foxglove: ")), None)
-        assert shown is not None, lines
+        shown = Lines(proc.stdout).until(lambda x: x.startswith("Foxglove: "), WAIT_S)
         assert shown.startswith(f"Foxglove: ws://127.0.0.1:{fox} ")
         client = Client(f"ws://127.0.0.1:{fox}")
         try:  # the app plans its session on start: the plan reaches Foxglove
@@ -200,11 +191,7 @@ def test_serve_foxglove_streams_the_apps_session(tmp_path):
         finally:
             client.close()
     finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(60)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        stop(proc, signal.SIGINT, 60)
 
 
 def test_serve_foxglove_flag_takes_an_optional_port():
