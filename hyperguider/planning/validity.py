@@ -30,7 +30,9 @@ class Verdict:
     joints: np.ndarray | None
     """(12,) joint angles when valid, else None."""
     reason: str = ""
-    """'' when valid, else 'support', 'reach', 'knee', 'hip', 'collision' or 'swing'."""
+    """'' when valid, else 'support', 'reach', 'knee', 'hip', 'collision', 'swing', 'foot'
+    (only feet touch the scene, outside their foot patch: a riser, a wall, a nosing edge)
+    or 'self_collision' (`RobotWorkspace.self_collisions`)."""
     push: np.ndarray = field(default_factory=lambda: np.zeros(3))
     """Unit direction (or zero) the trunk should move to get out of the failure."""
     contacts: tuple[Contact, ...] = ()
@@ -142,21 +144,29 @@ class StateValidityChecker:
             return failure
         T = self.trunk_pose(position, rotation)
         robot = self.robot
-        contacts = self.ws.collide(self.world, robot.configuration(T, joints))
+        contacts = self.ws.collide(self.world, robot.configuration(T, joints), standing=on_surface)
         if contacts:
             legs = {c.leg for c in contacts if c.leg >= 0}
             if legs and any(self._flip[i] for i in legs):
                 flipped = self._flip_knee(T, feet, joints, legs)
                 if not np.array_equal(flipped, joints):
-                    again = self.ws.collide(self.world, robot.configuration(T, flipped))
+                    again = self.ws.collide(
+                        self.world, robot.configuration(T, flipped), standing=on_surface
+                    )
                     if not again:
                         joints, contacts = flipped, []
                     elif len(again) < len(contacts):
                         contacts = again
         if contacts:
-            return Verdict(
-                None, "collision", self._collision_push(position, contacts), tuple(contacts)
-            )
+            # Strict feet (issue 20): a foot against a riser or wall is its own reason.
+            feet_only = all(c.foot and c.obstacle is None for c in contacts)
+            reason = "foot" if feet_only else "collision"
+            return Verdict(None, reason, self._collision_push(position, contacts), tuple(contacts))
+        # Self-collision (issue 20): legs against legs and the trunk, less the SRDF's pairs.
+        mine = self.ws.self_collisions(robot.configuration(T, joints))
+        if mine:
+            legs = tuple(sorted({i for c in mine for i in c.legs if i >= 0}))
+            return Verdict(None, "self_collision", np.zeros(3), (), legs)
         if swing >= 0 and swing_path is not None and len(swing_path):
             bad = self._check_swing(T, joints, swing, swing_path)
             if bad is not None:
@@ -182,6 +192,8 @@ class StateValidityChecker:
             if contacts:
                 push = self._collision_push(T[:3, 3], contacts)
                 return Verdict(None, "swing", push, tuple(contacts), (leg,))
+            if self.ws.self_collisions(robot.configuration(T, j)):  # issue 20
+                return Verdict(None, "self_collision", np.zeros(3), (), (leg,))
         return None
 
 

@@ -19,6 +19,8 @@ from hyperguider.robot import _kinematics as kin
 from hyperguider.robot._workspace import RobotWorkspace
 from hyperguider.robot.geometry import collision_geometry, local_corners, support_points
 from hyperguider.robot.legs import Leg, find_legs, frozen, trunk_frame
+from hyperguider.robot.self_collision import SelfCollisionPairs
+from hyperguider.robot.sole import checked_shapes
 from hyperguider.robot.stance import max_step, scan_band, srdf_standing, translation
 
 _IK_TOL = 1e-6  # metres
@@ -61,18 +63,38 @@ class Quadruped:
         self.geometry_leg = geo.leg
         """(G,) leg index per shape, -1 for the trunk."""
         self.geometry_is_foot = geo.contact_element
-        """(G,) bool: the shape is a foot's contact element (never collision-checked)."""
+        """(G,) bool: the shape is a foot's contact element (see `robot.sole` for what it may
+        touch)."""
         self.geometry_on_last_link = geo.on_last_link
         """(G,) bool: the shape moves with its leg's last joint."""
         self.foot_balls = frozen(geo.foot_balls)
-        """(4, 4): each foot's contact ball (centre in the last joint frame, radius); contacts
-        of last-link shapes inside it are the foot standing, not a collision."""
-        self._corners = np.stack(
-            [local_corners(g.geometry) for g in self.geometry.geometryObjects]
+        """(4, 4): each foot's contact ball (centre in the last joint frame, radius): the
+        foot patch in which a standing foot's sole may touch the ground (`robot.sole`)."""
+        self.checked = checked_shapes(
+            geo.model,
+            geo.links,
+            geo.leg,
+            geo.contact_element,
+            geo.on_last_link,
+            self.foot_balls,
+            np.stack([leg.foot_offset for leg in self.legs]),
         )
+        """The shapes collided against the world: `geometry` with each shank that reaches
+        into its foot's contact ball cut in two, the tip joining the foot's sole
+        (`robot.sole`)."""
+        self._corners = np.stack([local_corners(g.geometry) for g in self.geometry.geometryObjects])
         self._support = support_points(self.geometry)
         self._support_in_ball = self._points_in_foot_balls()
         self._build_stance()
+        self.self_pairs = SelfCollisionPairs(
+            self.model,
+            self.geometry,
+            geo.links,
+            geo.leg,
+            path,
+            [self.nominal_q, pin.neutral(self.model)],
+        )
+        """The shape pairs checked for self-collision (`robot.self_collision`)."""
 
     # ----------------------------------------------------------------- configuration vectors
     def configuration(self, trunk_pose: np.ndarray, joints: np.ndarray) -> np.ndarray:
@@ -290,4 +312,3 @@ class Quadruped:
             s = np.vstack([seeds[3 * i : 3 * i + 3], self._fallback_seeds[i]])
             joints[3 * i : 3 * i + 3], ok[i] = self._ik(i, target, s)
         return joints, ok
-

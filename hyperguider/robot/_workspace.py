@@ -8,6 +8,7 @@ about 6x faster than driving python-fcl object by object (see docs/robots.md).""
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -15,11 +16,14 @@ import numpy as np
 import pinocchio as pin
 
 from hyperguider.robot._collision_world import CollisionWorld
+from hyperguider.robot.self_collision import SelfCollision
+from hyperguider.robot.sole import standing_contact
 
 if TYPE_CHECKING:
     from hyperguider.robot._model import Quadruped
 
-_MAX_CONTACTS = 4  # per robot shape / world object pair
+_MAX_CONTACTS = 4  # per robot shape / world object pair, where none is forgiven
+_ALL_CONTACTS = 1000  # where contacts are forgiven: all of them (see _PairModel)
 
 
 @dataclass(frozen=True, eq=False)
@@ -38,6 +42,9 @@ class Contact:
     """Id of the virtual obstacle box hit, None for the scene mesh."""
     leg: int = -1
     """Index of the leg whose shape is in contact (robot.legs order), -1 for the trunk."""
+    foot: bool = False
+    """The shape is part of its leg's sole (contact element or shank tip, `robot.sole`): a
+    foot against a riser, a wall, a nosing edge or a box, or a foot in the air touching."""
 
 
 class RobotWorkspace:
@@ -52,13 +59,15 @@ class RobotWorkspace:
         self._seed = [np.empty((len(robot._seeds(i)) + 1, 3)) for i in range(4)]
         self._world: CollisionWorld | None = None
         self._world_version = -1
-        self._gmodel: pin.GeometryModel | None = None
-        self._gdata: pin.GeometryData | None = None
-        self._pair_info: list[tuple[str, str | None, int]] = []
-        self._foot_pairs: list[int] = []
-        self._pair_leg: list[int] = []
-        self._any_forgivable = False
-        self._feet_active = True
+        self._every: tuple[_PairModel, _PairModel] | None = None
+        self._self_data = robot.self_pairs.data()
+        self._self_broad_data = robot.self_pairs.data()  # the manager keeps a pointer to it
+        self._self_broad = pin.BroadPhaseManager_NaiveCollisionManager(
+            robot.model, robot.self_pairs.model, self._self_broad_data
+        )
+        self._last_joint = [int(leg.joint_ids[2]) for leg in robot.legs]
+        self._ball_centres = [np.array(b[:3]) for b in robot.foot_balls]
+        self._leg_models: list[tuple[_PairModel, _PairModel]] = []
 
     # -------------------------------------------------------------------------- kinematics
     def leg_ik(
@@ -105,157 +114,189 @@ class RobotWorkspace:
         return out
 
     # --------------------------------------------------------------------------- collision
+    def self_collisions(self, q_full: np.ndarray) -> tuple[SelfCollision, ...]:
+        """The robot's own shapes touching each other at pinocchio configuration q_full: legs
+        against legs and against the trunk, less the pairs its SRDF disables
+        (`robot.self_collision`). Empty when clear."""
+        robot = self.robot
+        pairs, gd = robot.self_pairs, self._self_data
+        q = np.asarray(q_full, dtype=float)
+        # The broad phase (bounding boxes first, in C++) says whether any pair touches, ~10x
+        # faster than the narrow phase on every pair; only then is every pair collided.
+        if not pin.computeCollisions(robot.model, self.data, self._self_broad, q, True):
+            return ()
+        pin.computeCollisions(robot.model, self.data, pairs.model, gd, q, False)
+        return pairs.collisions(gd)
+
     def collide(
-        self, world: CollisionWorld, q_full: np.ndarray, *, ignore_feet: bool = True
+        self,
+        world: CollisionWorld,
+        q_full: np.ndarray,
+        *,
+        ignore_feet: bool = True,
+        standing: np.ndarray | None = None,
     ) -> list[Contact]:
         """Contacts between the robot at pinocchio configuration q_full and the world.
 
-        With `ignore_feet` (the default) the feet's contact elements are not checked and a
-        contact of a last-link shape inside its foot's contact ball is the foot standing, not
-        a collision (see `robot.geometry`); every other shape is checked."""
-        gmodel, gdata = self._sync(world, ignore_feet)
-        if not gmodel.collisionPairs:
-            return []
-        q = np.asarray(q_full, dtype=float)
-        if not pin.computeCollisions(self.robot.model, self.data, gmodel, gdata, q, False):
-            return []
-        balls = self._foot_ball_centres() if ignore_feet else None
-        return self._every.contacts(balls)
+        With `ignore_feet` (the default) a contact of a standing foot's sole inside its foot
+        patch with a normal near up is the foot standing, not a collision (`robot.sole`);
+        every other contact is reported, the feet's against risers, walls and virtual boxes
+        included. `standing`: (4,) bool, the feet that stand (default all); a foot in the air
+        may touch nothing. Without `ignore_feet` every contact is reported."""
+        models = self._sync(world)
+        return self._run(models, q_full, self._patches(standing) if ignore_feet else None)
 
     def collides(
         self, world: CollisionWorld, q_full: np.ndarray, *, ignore_feet: bool = True
     ) -> bool:
         """Whether the robot touches the world anywhere `collide` would report."""
-        gmodel, gdata = self._sync(world, ignore_feet)
-        if not gmodel.collisionPairs:
-            return False
-        if ignore_feet and self._any_forgivable:
-            return bool(self.collide(world, q_full, ignore_feet=True))
-        q = np.asarray(q_full, dtype=float)
-        return bool(pin.computeCollisions(self.robot.model, self.data, gmodel, gdata, q, True))
-
-    def _foot_ball_centres(self) -> np.ndarray:
-        """(4, 4) world centres and radii of the foot contact balls (after an FK)."""
-        robot = self.robot
-        out = np.empty((4, 4))
-        omi = self.data.oMi
-        for i, leg in enumerate(robot.legs):
-            m = omi[leg.joint_ids[2]]
-            out[i, :3] = m.rotation @ robot.foot_balls[i, :3] + m.translation
-            out[i, 3] = robot.foot_balls[i, 3]
-        return out
-
-    def _sync(
-        self, world: CollisionWorld, ignore_feet: bool
-    ) -> tuple[pin.GeometryModel, pin.GeometryData]:
-        if world is not self._world or world.version != self._world_version:
-            self._rebuild(world)
-        assert self._gmodel is not None and self._gdata is not None
-        if self._feet_active == ignore_feet:  # state differs from what is wanted
-            for k in self._foot_pairs:
-                if ignore_feet:
-                    self._gdata.deactivateCollisionPair(k)
-                else:
-                    self._gdata.activateCollisionPair(k)
-            self._feet_active = not ignore_feet
-        return self._gmodel, self._gdata
-
-    def _rebuild(self, world: CollisionWorld) -> None:
-        robot = self.robot
-        version, objs = world._snapshot()
-        every = _PairModel(robot, range(robot.geometry.ngeoms), objs, forgive=True)
-        self._every = every
-        self._gmodel, self._gdata = every.model, every.data
-        self._pair_info, self._foot_pairs = every.info, every.feet
-        self._pair_leg = every.pair_leg
-        self._any_forgivable = any(v >= 0 for v in every.pair_leg)
-        # Per leg: its shapes with the contact element, for swings (a foot in the air may
-        # touch nothing), and without it, forgiving the foot ball, for a leg standing.
-        self._leg_models = [
-            _PairModel(robot, np.flatnonzero(robot.geometry_leg == i), objs, forgive=False)
-            for i in range(4)
-        ]
-        self._stance_models = [
-            _PairModel(
-                robot,
-                np.flatnonzero((robot.geometry_leg == i) & ~robot.geometry_is_foot),
-                objs,
-                forgive=True,
-            )
-            for i in range(4)
-        ]
-        self._feet_active = True
-        self._world, self._world_version = world, version
+        if ignore_feet:
+            return bool(self.collide(world, q_full))
+        models = self._sync(world)
+        pin.forwardKinematics(self.robot.model, self.data, np.asarray(q_full, dtype=float))
+        return any(pm.touches(self.robot.model, self.data) for pm in models)
 
     def collide_leg(
         self, world: CollisionWorld, q_full: np.ndarray, leg: int, *, standing: bool = False
     ) -> list[Contact]:
-        """Contacts of one leg's shapes with the world. A swing leg (`standing=False`) is
-        checked with its foot's contact element, since a foot in the air may touch nothing;
-        a standing leg as `collide` checks it."""
-        self._sync(world, True)
-        pm = (self._stance_models if standing else self._leg_models)[leg]
-        if not pm.model.collisionPairs:
-            return []
-        q = np.asarray(q_full, dtype=float)
-        if not pin.computeCollisions(self.robot.model, self.data, pm.model, pm.data, q, False):
-            return []
-        return pm.contacts(self._foot_ball_centres() if standing else None)
+        """Contacts of one leg's shapes with the world. A swing leg (`standing=False`) may
+        touch nothing; a standing leg's sole may touch the ground in its foot patch, as in
+        `collide`."""
+        self._sync(world)
+        mask = np.zeros(4, dtype=bool)
+        mask[leg] = standing
+        return self._run(self._leg_models[leg], q_full, mask)
+
+    def _run(
+        self, models: tuple[_PairModel, _PairModel], q_full: np.ndarray, standing: np.ndarray | None
+    ) -> list[Contact]:
+        """Contacts of the strict pairs, then of the soles' (patches forgiven unless
+        `standing` is None). Two models, so that the common case, soles touching the ground
+        and nothing else, loops over the few sole pairs only."""
+        model, data = self.robot.model, self.data
+        pin.forwardKinematics(model, data, np.asarray(q_full, dtype=float))
+        strict, soles = models
+        out = strict.contacts(None) if strict.touches(model, data) else []
+        if soles.touches(model, data):
+            out += soles.contacts(None if standing is None else self._patch(standing))
+        return out
+
+    @staticmethod
+    def _patches(standing: np.ndarray | None) -> np.ndarray:
+        if standing is None:
+            return np.ones(4, dtype=bool)
+        return np.asarray(standing, dtype=bool).reshape(4)
+
+    def _patch(self, standing: np.ndarray):
+        """leg -> (world centre, squared radius) of its foot patch (its contact ball, after an
+        FK), None for a foot not standing; computed for the legs asked about only."""
+        omi = self.data.oMi
+        balls = self.robot.foot_balls
+        cache: dict[int, tuple[np.ndarray, float] | None] = {}
+
+        def patch(leg: int) -> tuple[np.ndarray, float] | None:
+            if leg not in cache:
+                cache[leg] = (
+                    (omi[self._last_joint[leg]].act(self._ball_centres[leg]), balls[leg, 3] ** 2)
+                    if standing[leg]
+                    else None
+                )
+            return cache[leg]
+
+        return patch
+
+    def _sync(self, world: CollisionWorld) -> tuple[_PairModel, _PairModel]:
+        if world is not self._world or world.version != self._world_version:
+            self._rebuild(world)
+        assert self._every is not None
+        return self._every
+
+    def _rebuild(self, world: CollisionWorld) -> None:
+        robot = self.robot
+        version, objs = world._snapshot()
+        shapes = robot.checked
+
+        def models(ids) -> tuple[_PairModel, _PairModel]:
+            return _PairModel(robot, ids, objs, soles=False), _PairModel(
+                robot, ids, objs, soles=True
+            )
+
+        self._every = models(range(shapes.model.ngeoms))
+        # Per leg its own shapes, for a swing or a candidate foothold checked alone.
+        self._leg_models = [models(np.flatnonzero(shapes.leg == i)) for i in range(4)]
+        self._world, self._world_version = world, version
 
 
 class _PairModel:
-    """A coal geometry model of some robot shapes against every world object."""
+    """A coal geometry model of some of the robot's checked shapes against the world: with
+    `soles`, the soles against the scene, whose contacts a foot patch may forgive and which
+    report every contact (coal's default is a few per pair, in traversal order, and forgiven
+    ground contacts must not hide a riser's); else every other pair (a few contacts each)."""
 
-    def __init__(self, robot: Quadruped, shapes, objs, *, forgive: bool) -> None:
+    def __init__(self, robot: Quadruped, shapes, objs, *, soles: bool) -> None:
+        checked = robot.checked
         gm = pin.GeometryModel()
         ids = [int(g) for g in shapes]
         for g in ids:
-            gm.addGeometryObject(robot.geometry.geometryObjects[g])
+            gm.addGeometryObject(checked.model.geometryObjects[g])
         world_ids = []
         for k, (name, shape, placement) in enumerate(objs):
             label = "scene" if name is None else f"box:{name}"
             go = pin.GeometryObject(f"world/{k}/{label}", 0, 0, placement, shape)
             world_ids.append(gm.addGeometryObject(go))
-        self.info: list[tuple[str, str | None, int]] = []
-        self.pair_leg: list[int] = []
-        self.feet: list[int] = []
+        self.info: list[tuple[str, str | None, int, bool]] = []
+        self.sole_leg: list[int] = []
+        """Per pair: the leg whose foot patch may forgive its contacts, -1 for none (a shape
+        that is no sole, or a sole against a virtual obstacle)."""
         for local, g in enumerate(ids):
+            leg, sole = int(checked.leg[g]), bool(checked.sole[g])
             for w, (name, _, _) in zip(world_ids, objs, strict=True):
+                if (sole and name is None) != soles:
+                    continue
                 gm.addCollisionPair(pin.CollisionPair(local, w))
-                # A stance foot touches the scene by design, but never a virtual obstacle.
-                if forgive and robot.geometry_is_foot[g] and name is None:
-                    self.feet.append(len(self.info))
-                self.info.append((robot.geometry_links[g], name, int(robot.geometry_leg[g])))
-                # Contacts of a last-link shape near the foot may be forgiven (see collide).
-                on_last = bool(robot.geometry_on_last_link[g]) and not robot.geometry_is_foot[g]
-                self.pair_leg.append(int(robot.geometry_leg[g]) if forgive and on_last else -1)
+                self.info.append((checked.links[g], name, leg, sole))
+                self.sole_leg.append(leg if soles else -1)
         gd = pin.GeometryData(gm)
         with warnings.catch_warnings():
             # Deprecated in coal, but the only switch that makes contacts repeatable: a
             # warm-started GJK makes contact points depend on earlier queries, and plans must
             # be reproducible (a resumed session replans exactly what it showed).
             warnings.simplefilter("ignore", DeprecationWarning)
-            for req in gd.collisionRequests:
-                req.num_max_contacts = _MAX_CONTACTS
+            for k, req in enumerate(gd.collisionRequests):
+                forgiving = self.sole_leg[k] >= 0
+                req.num_max_contacts = _ALL_CONTACTS if forgiving else _MAX_CONTACTS
                 req.enable_contact = True
                 req.enable_cached_gjk_guess = False
         self.model, self.data = gm, gd
 
-    def contacts(self, balls: np.ndarray | None) -> list[Contact]:
-        """The contacts of the last computeCollisions on this model, less those inside the
-        foot contact balls `balls` ((4, 4) world centres and radii) where forgiven."""
+    def touches(self, model: pin.Model, data: pin.Data) -> bool:
+        """Collide at the joint placements in `data` (after an FK): whether anything touches."""
+        if not self.info:
+            return False
+        pin.updateGeometryPlacements(model, data, self.model, self.data)
+        return bool(pin.computeCollisions(self.model, self.data, False))
+
+    def contacts(
+        self, patches: Callable[[int], tuple[np.ndarray, float] | None] | None
+    ) -> list[Contact]:
+        """The contacts of the last computeCollisions on this model, less a standing foot's
+        sole contacts in its foot patch (`patches(leg)`: world centre and squared radius, None
+        for a foot in the air; see `robot.sole.standing_contact`); None reports every one."""
         out: list[Contact] = []
-        for k, res in enumerate(self.data.collisionResults):
+        results = self.data.collisionResults  # index it: iterating copies every result
+        for k in range(len(self.info)):
+            res = results[k]
             if not res.isCollision():
                 continue
-            link, obstacle, shape_leg = self.info[k]
-            leg = self.pair_leg[k]
-            for c in res.getContacts():
-                point = np.array(c.pos, dtype=float)
-                if balls is not None and leg >= 0:
-                    if np.linalg.norm(point - balls[leg, :3]) <= balls[leg, 3]:
-                        continue
-                n = -np.asarray(c.normal, dtype=float)  # coal: from o1 (robot) to o2 (world)
+            link, obstacle, shape_leg, sole = self.info[k]
+            leg = self.sole_leg[k]
+            patch = None if patches is None or leg < 0 else patches(leg)
+            for j in range(res.numContacts()):  # iterating getContacts() is slow
+                c = res.getContact(j)
+                point = c.pos  # a fresh (3,) array
+                n = -c.normal  # coal: from o1 (robot) to o2 (world)
+                if patch is not None and standing_contact(point, n, *patch):
+                    continue
                 norm = float(np.linalg.norm(n))
                 if norm > 0:
                     n = n / norm
@@ -267,6 +308,7 @@ class _PairModel:
                         link=link,
                         obstacle=obstacle,
                         leg=shape_leg,
+                        foot=sole,
                     )
                 )
         return out

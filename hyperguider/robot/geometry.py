@@ -155,14 +155,12 @@ def support_points(geometry: pin.GeometryModel) -> tuple[np.ndarray, np.ndarray,
     return np.concatenate(pts), np.concatenate(owner), np.concatenate(rad)
 
 
-
 def local_corners(shape: Any) -> np.ndarray:
     shape.computeLocalAABB()
     lo, hi = np.asarray(shape.aabb_local.min_), np.asarray(shape.aabb_local.max_)
     return np.array(
         [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
     )
-
 
 
 def _convex(shape: Any) -> Any:
@@ -174,6 +172,13 @@ def _convex(shape: Any) -> Any:
         c = local_corners(shape)
         lo, hi = c.min(axis=0), c.max(axis=0)
         return coal.Box(*np.maximum(hi - lo, 1e-4)), (lo + hi) / 2
+    return convex_from_points(pts, hull), None
+
+
+def convex_from_points(pts: np.ndarray, hull: ConvexHull | None = None) -> Any:
+    """A coal convex shape: the convex hull of points (QhullError for a flat set)."""
+    pts = np.ascontiguousarray(pts, dtype=float)
+    hull = ConvexHull(pts) if hull is None else hull
     keep = hull.vertices
     remap = np.full(len(pts), -1, dtype=np.int64)
     remap[keep] = np.arange(len(keep))
@@ -183,4 +188,4 @@ def _convex(shape: Any) -> Any:
     bvh.addTriangles(remap[hull.simplices])
     bvh.endModel()
     bvh.buildConvexRepresentation(False)
-    return bvh.convex, None
+    return bvh.convex
