@@ -35,6 +35,9 @@ class CollisionWorld:
             vertices, faces = mesh.vertices, mesh.faces
         self._scene: list[Any] = []
         """The scene's BVHs, one per tile of triangles (see `_tiles`)."""
+        self._normals: list[np.ndarray] = []
+        """Per tile, (m, 3) unit face normals of its triangles (zero for a degenerate one):
+        what a foot's contact with the scene is judged by (`robot.sole`)."""
         if vertices is not None and faces is not None:
             v = np.ascontiguousarray(vertices, dtype=float)
             f = np.ascontiguousarray(faces, dtype=np.int64)
@@ -45,7 +48,9 @@ class CollisionWorld:
             if len(f) and (f.min() < 0 or f.max() >= len(v)):
                 raise RobotError("scene faces index vertices that do not exist")
             if len(f):
-                self._scene = [_bvh(tv, tf) for tv, tf in _tiles(v, f)]
+                tiles = _tiles(v, f)
+                self._scene = [_bvh(tv, tf) for tv, tf in tiles]
+                self._normals = [_face_normals(tv, tf) for tv, tf in tiles]
         self._boxes: dict[str, tuple[Any, pin.SE3, np.ndarray]] = {}
         self._lock = threading.Lock()
         self.version = 0
@@ -108,6 +113,11 @@ class CollisionWorld:
         """Whether a scene mesh was given."""
         return bool(self._scene)
 
+    def scene_normals(self) -> list[np.ndarray]:
+        """Per scene BVH (the first entries of a snapshot, in order), its triangles' unit
+        normals, indexed as coal numbers the triangles in a contact."""
+        return self._normals
+
     def _snapshot(self) -> tuple[int, list[tuple[str | None, Any, pin.SE3]]]:
         with self._lock:
             objs: list[tuple[str | None, Any, pin.SE3]] = []
@@ -140,6 +150,13 @@ def _tiles(vertices: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, np
                 used, local = np.unique(faces[part], return_inverse=True)
                 out.append((vertices[used], local.reshape(-1, 3).astype(np.int64)))
     return out
+
+
+def _face_normals(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
+    tri = vertices[faces]
+    n = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
 
 
 def _bvh(vertices: np.ndarray, faces: np.ndarray) -> Any:

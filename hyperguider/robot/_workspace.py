@@ -139,7 +139,7 @@ class RobotWorkspace:
         """Contacts between the robot at pinocchio configuration q_full and the world.
 
         With `ignore_feet` (the default) a contact of a standing foot's sole inside its foot
-        patch with a normal near up is the foot standing, not a collision (`robot.sole`);
+        patch, on a scene triangle near level, is the foot standing, not a collision (`robot.sole`);
         every other contact is reported, the feet's against risers, walls and virtual boxes
         included. `standing`: (4,) bool, the feet that stand (default all); a foot in the air
         may touch nothing. Without `ignore_feet` every contact is reported."""
@@ -214,12 +214,12 @@ class RobotWorkspace:
     def _rebuild(self, world: CollisionWorld) -> None:
         robot = self.robot
         version, objs = world._snapshot()
+        normals = world.scene_normals()
         shapes = robot.checked
 
         def models(ids) -> tuple[_PairModel, _PairModel]:
-            return _PairModel(robot, ids, objs, soles=False), _PairModel(
-                robot, ids, objs, soles=True
-            )
+            strict = _PairModel(robot, ids, objs, normals, soles=False)
+            return strict, _PairModel(robot, ids, objs, normals, soles=True)
 
         self._every = models(range(shapes.model.ngeoms))
         # Per leg its own shapes, for a swing or a candidate foothold checked alone.
@@ -233,7 +233,7 @@ class _PairModel:
     report every contact (coal's default is a few per pair, in traversal order, and forgiven
     ground contacts must not hide a riser's); else every other pair (a few contacts each)."""
 
-    def __init__(self, robot: Quadruped, shapes, objs, *, soles: bool) -> None:
+    def __init__(self, robot: Quadruped, shapes, objs, normals, *, soles: bool) -> None:
         checked = robot.checked
         gm = pin.GeometryModel()
         ids = [int(g) for g in shapes]
@@ -245,17 +245,20 @@ class _PairModel:
             go = pin.GeometryObject(f"world/{k}/{label}", 0, 0, placement, shape)
             world_ids.append(gm.addGeometryObject(go))
         self.info: list[tuple[str, str | None, int, bool]] = []
+        self.normals: list[np.ndarray | None] = []
+        """Per pair, the scene triangles' normals where its contacts may be forgiven."""
         self.sole_leg: list[int] = []
         """Per pair: the leg whose foot patch may forgive its contacts, -1 for none (a shape
         that is no sole, or a sole against a virtual obstacle)."""
         for local, g in enumerate(ids):
             leg, sole = int(checked.leg[g]), bool(checked.sole[g])
-            for w, (name, _, _) in zip(world_ids, objs, strict=True):
+            for k, (w, (name, _, _)) in enumerate(zip(world_ids, objs, strict=True)):
                 if (sole and name is None) != soles:
                     continue
                 gm.addCollisionPair(pin.CollisionPair(local, w))
                 self.info.append((checked.links[g], name, leg, sole))
                 self.sole_leg.append(leg if soles else -1)
+                self.normals.append(normals[k] if soles else None)
         gd = pin.GeometryData(gm)
         with warnings.catch_warnings():
             # Deprecated in coal, but the only switch that makes contacts repeatable: a
@@ -291,12 +294,13 @@ class _PairModel:
             link, obstacle, shape_leg, sole = self.info[k]
             leg = self.sole_leg[k]
             patch = None if patches is None or leg < 0 else patches(leg)
+            faces = self.normals[k]
             for j in range(res.numContacts()):  # iterating getContacts() is slow
                 c = res.getContact(j)
                 point = c.pos  # a fresh (3,) array
-                n = -c.normal  # coal: from o1 (robot) to o2 (world)
-                if patch is not None and standing_contact(point, n, *patch):
+                if patch is not None and standing_contact(point, faces[c.b2], *patch):
                     continue
+                n = -c.normal  # coal: from o1 (robot) to o2 (world)
                 norm = float(np.linalg.norm(n))
                 if norm > 0:
                     n = n / norm

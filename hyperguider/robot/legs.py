@@ -24,6 +24,7 @@ _UNIT_AXES = {
 LEG_NAMES = ("FL", "FR", "RL", "RR")
 """Leg order everywhere (front-left, front-right, rear-left, rear-right)."""
 
+
 def frozen(a: Any) -> np.ndarray:
     arr = np.array(a, dtype=float)
     arr.setflags(write=False)
@@ -62,7 +63,6 @@ class Leg:
     """(3,) the foot point in the last joint's frame."""
     reach: float
     """Upper bound on the hip-to-foot distance (sum of link offsets)."""
-
 
 
 def _joint_axis(joint: Any) -> np.ndarray:
@@ -167,4 +167,3 @@ def trunk_frame(model: pin.Model) -> int:
         if f.parentJoint == 1 and f.type == pin.FrameType.BODY:
             return fid
     return int(model.getFrameId(model.names[1]))
-

@@ -11,9 +11,11 @@ mesh, forgiven contacts near the foot filled coal's 4-contact quota and hid that
 A sole contact is the foot standing when the foot stands (not in swing), the contact is with
 the scene (never a virtual obstacle), it lies inside the foot patch (the contact ball around
 the planned foothold: IK puts the foot point on the foothold, and the ball is fixed to the foot
-point) and its normal is within `MAX_STANDING_TILT_DEG` of up. A foot against a riser or a
-wall (normal near horizontal), on a nosing edge (normal diagonal) or touching anything with
-some other part is a collision."""
+point) and the scene triangle touched is within `MAX_STANDING_TILT_DEG` of level. The
+triangle's own normal is used, not coal's contact normal: a sphere a few millimetres into a
+finely tessellated floor touches the neighbouring triangles at their edges, where the contact
+normal leans far from up although the surface is flat. A foot against a riser or a wall, over
+a nosing (touching the riser's triangle too), or touching a virtual box is a collision."""
 
 from __future__ import annotations
 
@@ -28,9 +30,9 @@ import pinocchio as pin
 from hyperguider.robot.geometry import convex_from_points, local_corners
 
 MAX_STANDING_TILT_DEG = 30.0
-"""A sole contact whose normal leans more than this from up is not the foot standing: on a
-surface that steep a foot slips (a friction cone of μ ≈ 0.58), and a riser, a wall or a
-stair's edge all give normals well past it."""
+"""A scene triangle leaning more than this from level is not what a foot stands on: on a
+surface that steep a foot slips (a friction cone of μ ≈ 0.58), and risers and walls are near
+90°."""
 COS_STANDING_TILT = math.cos(math.radians(MAX_STANDING_TILT_DEG))
 
 _RING = 32  # sides of the polygon standing in for a round shape's cross section
@@ -152,11 +154,15 @@ def _solid(pts: np.ndarray | None) -> np.ndarray | None:
     return pts
 
 
-def standing_contact(point: np.ndarray, normal: np.ndarray, centre: np.ndarray, r2: float) -> bool:
-    """Whether a sole contact (world point, unit normal from the scene toward the robot) is the
-    foot standing: inside the foot's contact ball (world centre, squared radius) with the
-    normal within MAX_STANDING_TILT_DEG of up."""
-    if normal[2] < COS_STANDING_TILT:
+def standing_contact(
+    point: np.ndarray, face_normal: np.ndarray, centre: np.ndarray, r2: float
+) -> bool:
+    """Whether a sole contact with a scene triangle is the foot standing: the contact point
+    (world) inside the foot's contact ball (world centre, squared radius) and the triangle's
+    unit normal within MAX_STANDING_TILT_DEG of vertical, either way up (scenes come with
+    double-sided and downward-facing floors). A degenerate triangle (zero normal) adds no
+    surface of its own: its contacts are those of the triangles it lies on."""
+    if abs(float(face_normal[2])) < COS_STANDING_TILT and face_normal.any():
         return False
     d = point - centre
     return float(d @ d) <= r2

@@ -18,6 +18,7 @@ from hyperguider.robot.legs import Leg
 if TYPE_CHECKING:
     from hyperguider.robot._model import Quadruped
 
+
 def translation(x: float, y: float, z: float) -> np.ndarray:
     T = np.eye(4)
     T[:3, 3] = (x, y, z)
@@ -96,7 +97,6 @@ def max_step(robot: Quadruped, h: float) -> float:
     return float(min(best))
 
 
-
 def srdf_standing(path: Path, model: pin.Model, legs: tuple[Leg, ...]) -> np.ndarray | None:
     """12 joint angles from a 'standing' group_state in an SRDF shipped beside the URDF."""
     names = [n for leg in legs for n in leg.joint_names]
@@ -119,4 +119,3 @@ def srdf_standing(path: Path, model: pin.Model, legs: tuple[Leg, ...]) -> np.nda
                 if np.all(joints >= lo - 1e-9) and np.all(joints <= hi + 1e-9):
                     return joints
     return None
-
