@@ -216,3 +216,34 @@ def test_crossed_legs_are_a_self_collision():
     hits = ws.self_collisions(go1.configuration(T, joints))
     assert hits and any(set(c.legs) == {0, 1} for c in hits)
     assert all(c.depth >= 0 and c.point.shape == (3,) for c in hits)
+
+
+def _steep_part(mesh: trimesh.Trimesh) -> CollisionWorld:
+    """Only the scene's risers and walls (triangles more than 30° from level), as a world."""
+    steep = np.abs(mesh.face_normals[:, 2]) < np.cos(np.radians(MAX_STANDING_TILT_DEG))
+    return CollisionWorld(vertices=mesh.vertices, faces=mesh.faces[steep])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NAMES)
+def test_stairs10_paths_keep_feet_out_of_risers_and_legs_apart(name):
+    """Every robot's converged stairs10 path: no state collides with itself, and no foot's
+    sole is more than 5 mm inside a riser (checked against the risers alone, feet not
+    forgiven)."""
+    from hyperguider import Session
+
+    with Session("stairs10", name, autoplan=False) as s:
+        result = s.learn(10)
+        assert result.converged and result.iterations[-1].reached_goal
+        robot = s.robot
+        ws = robot.workspace()
+        risers = _steep_part(s.world.mesh)
+        worst = 0.0
+        for st in s.result.states:
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = st.rotation, st.position
+            q = robot.configuration(T, np.asarray(st.joints).reshape(-1))
+            assert ws.self_collisions(q) == ()
+            feet = [c.depth for c in ws.collide(risers, q, ignore_feet=False) if c.foot]
+            worst = max([worst, *feet])
+        assert worst <= 0.005

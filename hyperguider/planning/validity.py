@@ -4,9 +4,10 @@ A state is valid when (paper IV.B) at least three feet stand on a surface, every
 resolves within the joint limits, and nothing collides — here made strict enough for plans
 that go to a robot:
 
-- every collision shape of the robot is checked except the feet's contact elements, and a
-  contact of a last-link shape counts as the foot's own only inside the foot's contact ball
-  (`robot.geometry`), whatever link the shape hangs on;
+- every collision shape of the robot is checked; a standing foot's sole may touch only the
+  level ground in its foot patch, so a foot in a riser or a wall fails as 'foot'
+  (`robot.sole`);
+- no leg may touch another leg or the trunk ('self_collision', `robot.self_collision`);
 - the swing leg is checked along its whole swing (lift-off → apex → touch-down), not only
   where the state shows it;
 - where the joint limits allow the other knee branch, a leg that collides tries it.

@@ -2,7 +2,8 @@
 
 `load_robot(name)` builds a `Quadruped` once (cached); each thread makes its own
 `RobotWorkspace` with `robot.workspace()` for IK, forward kinematics and collisions against a
-`CollisionWorld` (scene triangles + virtual obstacle boxes)."""
+`CollisionWorld` (scene triangles + virtual obstacle boxes): what a foot may touch is in
+`sole`, which of its own shapes may not touch in `self_collision`."""
 
 from hyperguider.robot._catalog import DEFAULT_ROBOT as DEFAULT_ROBOT
 from hyperguider.robot._catalog import list_robots as list_robots
@@ -15,6 +16,7 @@ from hyperguider.robot._workspace import RobotWorkspace as RobotWorkspace
 from hyperguider.robot.legs import LEG_NAMES as LEG_NAMES
 from hyperguider.robot.legs import Leg as Leg
 from hyperguider.robot.loader import load_robot as load_robot
+from hyperguider.robot.self_collision import SelfCollision as SelfCollision
 
 __all__ = [
     "DEFAULT_ROBOT",
@@ -24,6 +26,7 @@ __all__ = [
     "Leg",
     "Quadruped",
     "RobotWorkspace",
+    "SelfCollision",
     "list_robots",
     "load_robot",
     "package_share_dir",

@@ -4,10 +4,9 @@ part of each foot is the contact element that is allowed to touch the ground.
 Which shapes may touch the scene is decided by *where* they are, not by which link they hang
 on: ANYmal's foot link carries the lower shank cylinder as well as the foot sphere, and a
 shank hitting a stair nosing is a collision whatever link owns it. A leg's contact element is
-the set of last-link shapes lying wholly within `CONTACT_ELEMENT_RADIUS` of the foot point;
-they are never checked (a stance foot touches the ground by design). Every other shape is
-checked, and a contact of a last-link shape is forgiven only where it lies inside the foot's
-contact ball (the contact element's bounding sphere, plus a few millimetres)."""
+the set of last-link shapes lying wholly within `CONTACT_ELEMENT_RADIUS` of the foot point; its
+contact ball is the element's bounding sphere plus a few millimetres. `robot.sole` says what
+the element (and the tip of a shank reaching into the ball) may touch."""
 
 from __future__ import annotations
 
@@ -44,7 +43,7 @@ class CollisionGeometry:
     leg: np.ndarray
     """(G,) leg index per shape, -1 for the trunk."""
     contact_element: np.ndarray
-    """(G,) bool: the shape is (part of) a foot's contact element and is never checked."""
+    """(G,) bool: the shape is (part of) a foot's contact element."""
     on_last_link: np.ndarray
     """(G,) bool: the shape moves with a leg's last joint (its contacts near the foot are the
     foot's)."""
