@@ -148,6 +148,29 @@ def test_shanks_are_cut_at_the_foot_and_dense_meshes_hide_nothing():
 
 
 @pytest.mark.parametrize("name", NAMES)
+def test_each_shank_reaching_the_foot_is_cut_into_tip_and_shank(name):
+    """One shank per leg reaches into the foot's contact ball on every built-in robot; its two
+    pieces fill the shape exactly (volumes add up), the tip is the foot's, the rest is not."""
+    from scipy.spatial import ConvexHull
+
+    from hyperguider.robot.sole import polytope_points
+
+    robot = load_robot(name)
+    names = [go.name for go in robot.checked.model.geometryObjects]
+    cut = [go for go in robot.geometry.geometryObjects if go.name + "/tip" in names]
+    assert len(cut) == 4
+    for go in cut:
+        tip, shank = names.index(go.name + "/tip"), names.index(go.name + "/shank")
+        assert robot.checked.sole[tip] and not robot.checked.sole[shank]
+        whole = ConvexHull(polytope_points(go.geometry)).volume
+        parts = [
+            ConvexHull(np.asarray(robot.checked.model.geometryObjects[k].geometry.points())).volume
+            for k in (tip, shank)
+        ]
+        assert sum(parts) == pytest.approx(whole, rel=1e-6) and min(parts) > 0
+
+
+@pytest.mark.parametrize("name", NAMES)
 def test_standing_is_free_of_self_collision_and_srdf_pairs_are_disabled(name):
     """No robot collides with itself standing, and every pair its SRDF disables is absent
     from the checked pairs (laikago, without an SRDF: its adjacent links)."""

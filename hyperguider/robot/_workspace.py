@@ -139,12 +139,12 @@ class RobotWorkspace:
         """Contacts between the robot at pinocchio configuration q_full and the world.
 
         With `ignore_feet` (the default) a contact of a standing foot's sole inside its foot
-        patch, on a scene triangle near level, is the foot standing, not a collision (`robot.sole`);
-        every other contact is reported, the feet's against risers, walls and virtual boxes
-        included. `standing`: (4,) bool, the feet that stand (default all); a foot in the air
-        may touch nothing. Without `ignore_feet` every contact is reported."""
+        patch, on a scene triangle near level, is the foot standing, not a collision
+        (`robot.sole`); every other contact is reported, the feet's against risers, walls and
+        virtual boxes included. `standing`: (4,) bool, the feet that stand (default all); a
+        foot in the air may touch nothing. Without `ignore_feet` every contact is reported."""
         models = self._sync(world)
-        return self._run(models, q_full, self._patches(standing) if ignore_feet else None)
+        return self._run(models, q_full, self._standing_mask(standing) if ignore_feet else None)
 
     def collides(
         self, world: CollisionWorld, q_full: np.ndarray, *, ignore_feet: bool = True
@@ -182,7 +182,7 @@ class RobotWorkspace:
         return out
 
     @staticmethod
-    def _patches(standing: np.ndarray | None) -> np.ndarray:
+    def _standing_mask(standing: np.ndarray | None) -> np.ndarray:
         if standing is None:
             return np.ones(4, dtype=bool)
         return np.asarray(standing, dtype=bool).reshape(4)
