@@ -270,3 +270,21 @@ def test_stairs10_paths_keep_feet_out_of_risers_and_legs_apart(name):
             feet = [c.depth for c in ws.collide(risers, q, ignore_feet=False) if c.foot]
             worst = max([worst, *feet])
         assert worst <= 0.005
+
+
+def test_an_unreadable_srdf_is_a_clear_error(tmp_path):
+    """A URDF with a broken SRDF beside it: one RobotError naming the file."""
+    import shutil
+
+    from hyperguider.errors import RobotError
+    from hyperguider.robot import urdf_path
+    from hyperguider.robot.self_collision import SelfCollisionPairs
+
+    go1 = load_robot("go1")
+    (tmp_path / "urdf").mkdir()
+    (tmp_path / "srdf").mkdir()
+    urdf = tmp_path / "urdf" / "go1.urdf"
+    shutil.copy(urdf_path("go1"), urdf)
+    (tmp_path / "srdf" / "go1.srdf").write_text("<robot")
+    with pytest.raises(RobotError, match=r"cannot read the SRDF .*go1\.srdf"):
+        SelfCollisionPairs(go1.model, go1.geometry, go1.geometry_links, go1.geometry_leg, urdf, [])

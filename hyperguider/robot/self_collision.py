@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from hyperguider.errors import RobotError
+
 
 @dataclass(frozen=True)
 class SelfCollision:
@@ -73,7 +75,10 @@ class SelfCollisionPairs:
         self.srdf = srdf_file(urdf)
         """The SRDF whose disabled pairs were removed, None where there is none."""
         if self.srdf is not None:
-            pin.removeCollisionPairs(model, gm, str(self.srdf), False)
+            try:
+                pin.removeCollisionPairs(model, gm, str(self.srdf), False)
+            except (RuntimeError, ValueError) as exc:  # malformed XML
+                raise RobotError(f"cannot read the SRDF {self.srdf}: {exc}") from exc
         else:
             parents = model.parents
             for a, b in itertools.combinations(range(gm.ngeoms), 2):
