@@ -4,10 +4,9 @@ part of each foot is the contact element that is allowed to touch the ground.
 Which shapes may touch the scene is decided by *where* they are, not by which link they hang
 on: ANYmal's foot link carries the lower shank cylinder as well as the foot sphere, and a
 shank hitting a stair nosing is a collision whatever link owns it. A leg's contact element is
-the set of last-link shapes lying wholly within `CONTACT_ELEMENT_RADIUS` of the foot point;
-they are never checked (a stance foot touches the ground by design). Every other shape is
-checked, and a contact of a last-link shape is forgiven only where it lies inside the foot's
-contact ball (the contact element's bounding sphere, plus a few millimetres)."""
+the set of last-link shapes lying wholly within `CONTACT_ELEMENT_RADIUS` of the foot point; its
+contact ball is the element's bounding sphere plus a few millimetres. `robot.sole` says what
+the element (and the tip of a shank reaching into the ball) may touch."""
 
 from __future__ import annotations
 
@@ -44,7 +43,7 @@ class CollisionGeometry:
     leg: np.ndarray
     """(G,) leg index per shape, -1 for the trunk."""
     contact_element: np.ndarray
-    """(G,) bool: the shape is (part of) a foot's contact element and is never checked."""
+    """(G,) bool: the shape is (part of) a foot's contact element."""
     on_last_link: np.ndarray
     """(G,) bool: the shape moves with a leg's last joint (its contacts near the foot are the
     foot's)."""
@@ -155,14 +154,12 @@ def support_points(geometry: pin.GeometryModel) -> tuple[np.ndarray, np.ndarray,
     return np.concatenate(pts), np.concatenate(owner), np.concatenate(rad)
 
 
-
 def local_corners(shape: Any) -> np.ndarray:
     shape.computeLocalAABB()
     lo, hi = np.asarray(shape.aabb_local.min_), np.asarray(shape.aabb_local.max_)
     return np.array(
         [[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]
     )
-
 
 
 def _convex(shape: Any) -> Any:
@@ -174,6 +171,13 @@ def _convex(shape: Any) -> Any:
         c = local_corners(shape)
         lo, hi = c.min(axis=0), c.max(axis=0)
         return coal.Box(*np.maximum(hi - lo, 1e-4)), (lo + hi) / 2
+    return convex_from_points(pts, hull), None
+
+
+def convex_from_points(pts: np.ndarray, hull: ConvexHull | None = None) -> Any:
+    """A coal convex shape: the convex hull of points (QhullError for a flat set)."""
+    pts = np.ascontiguousarray(pts, dtype=float)
+    hull = ConvexHull(pts) if hull is None else hull
     keep = hull.vertices
     remap = np.full(len(pts), -1, dtype=np.int64)
     remap[keep] = np.arange(len(keep))
@@ -183,4 +187,4 @@ def _convex(shape: Any) -> Any:
     bvh.addTriangles(remap[hull.simplices])
     bvh.endModel()
     bvh.buildConvexRepresentation(False)
-    return bvh.convex, None
+    return bvh.convex
