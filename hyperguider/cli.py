@@ -136,7 +136,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         from .scene_info import load_warnings
         from .session import OperatorNotice
 
-        _print_warnings(load_warnings(session.world))
+        _print_warnings(load_warnings(session.model, session.snapshot().standable.cells))
 
         def note(ev) -> None:
             if isinstance(ev, OperatorNotice):
@@ -149,7 +149,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             n = session.import_waypoints(args.waypoints_yaml)
             print(f"route from {args.waypoints_yaml}: {n} waypoints, then the goal", flush=True)
         setup = time.perf_counter() - t0
-        spec = session.world.spec
+        spec = session.model.spec
         header = (
             f"scene {session.scene.name}  robot {session.robot.name}  voxel {spec.voxel_size:g} m"
         )

@@ -15,6 +15,7 @@ import numpy as np
 
 from .errors import InvalidPoseError
 from .planning.components import Components, components, where
+from .planning.global_planner import snap_to_standable
 from .scene import Scene, UpEvidence, units_guess, up_axis_guess, up_evidence
 
 LEVEL_SHARE = 0.05
@@ -220,37 +221,40 @@ def scene_report(scene: Scene, robot=None, voxel_size: float | None = None) -> S
     report.region_areas = [float(comp.areas[i]) for i in comp.by_size()]
     report.start_region = _region_rank(comp, world, scene.start)
     report.goal_region = _region_rank(comp, world, scene.goal)
-    report.warnings += region_warnings(world, comp)
+    report.warnings += region_warnings(world.model, world.standable, comp)
     return report
 
 
-def region_warnings(world, comp: Components | None = None) -> list[str]:
-    """Warnings about the scene's default start and goal on a world's standable map: a pose
-    where the robot cannot stand, or start and goal in regions no path joins."""
-    scene = world.scene
+def region_warnings(model, standable: np.ndarray, comp: Components | None = None) -> list[str]:
+    """Warnings about the scene's default start and goal on a standable map (the model's
+    grid, `standable` cells on it): a pose where the robot cannot stand, or start and goal in
+    regions no path joins."""
+    scene, spec = model.scene, model.spec
     cells, out = {}, []
     for name in ("start", "goal"):
         try:
-            cells[name] = world.snap(world.seat(getattr(scene, name)), name)
+            pose = model.seat(getattr(scene, name))
+            cells[name] = snap_to_standable(standable, spec, pose.xyz, what=name)
         except InvalidPoseError as exc:
             out.append(str(exc))
     if len(cells) < 2:
         return out
-    comp = comp or components(np.asarray(world.standable), world.spec)
+    comp = comp or components(np.asarray(standable), spec)
     a, b = comp.at(cells["start"]), comp.at(cells["goal"])
     if a != b:
         out.append(
-            f"start at {where(world.spec, cells['start'])} and goal at "
-            f"{where(world.spec, cells['goal'])} stand in separate regions "
+            f"start at {where(spec, cells['start'])} and goal at "
+            f"{where(spec, cells['goal'])} stand in separate regions "
             f"({comp.areas[a]:.2f} m² and {comp.areas[b]:.2f} m²): no path can join them"
         )
     return out
 
 
-def load_warnings(world) -> list[str]:
+def load_warnings(model, standable: np.ndarray) -> list[str]:
     """What `plan` and `serve` print at load: the scene's own warnings, then the region
-    check on the session's world."""
-    return list(world.scene.warnings) + region_warnings(world)
+    check on a session's model and the standable cells of one of its snapshots (never the
+    planner's live maps, which its thread may be rewriting)."""
+    return list(model.scene.warnings) + region_warnings(model, standable)
 
 
 __all__ = ["Level", "SceneReport", "load_warnings", "region_warnings", "scene_report"]

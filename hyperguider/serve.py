@@ -135,7 +135,8 @@ def serve(
     session = load_session(resume, autoplan=True) if resume is not None else Session(scene, robot)
     from .scene_info import load_warnings
 
-    for line in load_warnings(session.world):
+    snap = session.snapshot()
+    for line in load_warnings(session.model, snap.standable.cells):
         print(f"warning: {line}", flush=True)
     try:
         autosave.parent.mkdir(parents=True, exist_ok=True)

@@ -297,7 +297,7 @@ def test_large_voxel_maps_are_drawn_as_a_point_cloud(app, monkeypatch):
     from hyperguider.app import _map_layer
 
     layer = app.map_layer
-    world, scene = app.session.world, app.session.scene
+    world, scene = app.session.model, app.session.scene
     layer.draw_voxels(world, scene)
     assert isinstance(layer.handles["voxels"], viser.BatchedMeshHandle)
     # Past MAX_BOXES voxels the layer switches to one sprite per voxel, same count and colours.

@@ -231,6 +231,57 @@ def test_a_client_gets_the_scene_and_each_update_carries_the_version(bridge, ses
     assert session.wait(60)
 
 
+def _edit_and_standable(ws, message: dict, timeout=60.0) -> tuple[dict, np.ndarray]:
+    """Send an edit; its ack and the points of the first `standable` frame for its version
+    (which may come before or after the ack)."""
+    ws.send(json.dumps(message))
+    ack, frames = None, []
+    while True:
+        m = ws.recv(timeout=timeout)
+        if isinstance(m, bytes):
+            header, arrays = protocol.decode_binary(m)
+            if header["type"] == "standable":
+                frames.append((header["version"], arrays["points"]))
+        elif json.loads(m)["type"] == "ack" and json.loads(m)["ref"] == message["id"]:
+            ack = json.loads(m)
+        if ack is not None:
+            for version, points in frames:
+                if version >= ack["version"]:
+                    return ack, points
+
+
+def test_the_standable_layer_follows_the_boxes(bridge, session):
+    """The standable cells come from each snapshot's copy, not from a frame cached per
+    session: a box added makes a standable frame without the cells it covers; removed, they
+    are back."""
+    assert session.wait(60)
+    box = np.array([0.0, 0.0, 0.1]), np.array([0.3, 0.3, 0.3])
+    with _ws(bridge) as ws:
+        scene, arrays = _recv_until(ws, "scene")
+        assert "standable" not in arrays  # the scene frame holds what never changes
+        header, arrays = _recv_until(ws, "standable")
+        assert header["version"] == session.snapshot().standable.version
+        before = arrays["points"]
+        under = np.all(np.abs(before[:, :2] - box[0][:2]) < box[1][:2] / 2, axis=1)
+        assert under.sum() > 10
+        ack, with_box = _edit_and_standable(ws, {"type": "add_obstacle", "id": 31,
+                                                 "center": box[0].tolist(),
+                                                 "size": box[1].tolist()})  # fmt: skip
+        inside = np.all(np.abs(with_box[:, :2] - box[0][:2]) < box[1][:2] / 2, axis=1)
+        # The floor under the box is gone (its top may be standable: cells lie higher there).
+        assert len(with_box) < len(before)
+        assert with_box[inside, 2].min(initial=np.inf) > before[under, 2].min()
+        snap = session.snapshot()
+        assert snap.standable.version == ack["version"]
+        cells = np.argwhere(snap.standable.cells)
+        np.testing.assert_allclose(with_box, session.model.spec.index_to_world(cells), atol=1e-6)
+        _, again = _edit_and_standable(
+            ws, {"type": "remove_obstacle", "obstacle": ack["result"], "id": 32}
+        )
+        np.testing.assert_array_equal(np.sort(again, axis=0), np.sort(before, axis=0))
+    assert session.wait(60)
+
+
 def test_a_held_box_previews_its_global_path_and_the_release_commits(bridge, session):
     """`move_obstacle` with `preview: true` (a headset drag in progress) plans the global path
     only: a preview frame comes back and the edit state keeps its version; the same message

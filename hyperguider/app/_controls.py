@@ -231,7 +231,7 @@ class Controls:
         self.scene_pick.value = session.scene.name
         if session.robot.name in self.robot_pick.options:
             self.robot_pick.value = session.robot.name
-        self.voxel.value = float(session.world.voxel_size)
+        self.voxel.value = float(session.model.voxel_size)
         self.cut.min, self.cut.max, self.cut.value = self.app.scene_layer.slider_range()
 
     def set_frames(self, n: int) -> None:

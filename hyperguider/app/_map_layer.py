@@ -125,12 +125,13 @@ class MapLayer(HandleLayer):
         self._obstacles_drawn = None
 
     # ------------------------------------------------------------------ layers
-    def draw_voxels(self, world, scene) -> None:
-        """Scene voxels coloured by terrain; done once per world (the base map never changes)."""
-        spec = world.spec
-        cells = surface_cells(world.voxels.base)
+    def draw_voxels(self, model, scene) -> None:
+        """Scene voxels coloured by terrain; done once per world (the base map never changes).
+        `model`: the session's `WorldModel`."""
+        spec = model.spec
+        cells = surface_cells(model.grid.occupied)
         cells = cells[_thin(len(cells))]
-        colors = voxel_colors(scene, world.voxels.terrain, cells)
+        colors = voxel_colors(scene, model.grid.terrain, cells)
         self.counts["voxels"] = len(cells)
         s = spec.voxel_size * 0.92
         if len(cells) > MAX_BOXES:

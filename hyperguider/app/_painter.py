@@ -38,7 +38,7 @@ class Painter:
     def _draw(self, dirty: Redraw) -> None:
         app = self.app
         session = app.session
-        world = session.world
+        model = session.model
         snap = session.snapshot()
         if Redraw.SCENE in dirty:
             app.path_layer.clear()
@@ -52,10 +52,10 @@ class Painter:
             self._draw_lazy_maps(snap)
             dirty |= Redraw.ALL & ~Redraw.SCENE
         if Redraw.STATE in dirty:
-            app.edit_layer.sync(snap.state, world.voxel_size)
+            app.edit_layer.sync(snap.state, model.voxel_size)
             app.controls.show_state(snap.state)
             if app.map_layer.show["voxels"]:
-                app.map_layer.draw_obstacle_voxels(world, snap.state.obstacles)
+                app.map_layer.draw_obstacle_voxels(model, snap.state.obstacles)
         if Redraw.LAYERS in dirty:
             self._draw_lazy_maps(snap)
         if Redraw.RESULT in dirty:
@@ -64,17 +64,17 @@ class Painter:
             preview = app.preview()
             busy = snap.status in (Status.PLANNING, Status.LEARNING)
             if preview is not None and preview[0] == snap.state.version and busy:
-                app.path_layer.draw_preview(preview[1], world.voxel_size)
+                app.path_layer.draw_preview(preview[1], model.voxel_size)
             self._draw_drag_preview(snap)
         if Redraw.WEIGHTS in dirty:
             app.controls.weight_legend.content = app.map_layer.draw_weights(
-                world, snap.position_weights
+                model, snap.position_weights
             )
             app.controls.action_legend.content = app.map_layer.draw_actions(
-                world, snap.action_weights
+                model, snap.action_weights
             )
         if Redraw.STANDABLE in dirty and app.map_layer.show["standable"]:
-            app.map_layer.draw_standable(world.spec, snap.standable.cells)
+            app.map_layer.draw_standable(model.spec, snap.standable.cells)
         if Redraw.PLOTS in dirty:
             app.controls.plots.update(snap.history)
         if dirty & (Redraw.STATUS | Redraw.PROGRESS | Redraw.RESULT):
@@ -101,18 +101,18 @@ class Painter:
             return  # a late preview of a drag already committed
         if drawn is not None and drawn > preview.version and not app.edit_layer.dragging:
             return
-        app.preview_layer.draw(preview, app.session.world.voxel_size)
+        app.preview_layer.draw(preview, app.session.model.voxel_size)
 
     def _draw_lazy_maps(self, snap: SessionSnapshot) -> None:
         """Voxels and standable cells are drawn only once the operator turns them on."""
         app = self.app
-        world = app.session.world
+        model = app.session.model
         if app.map_layer.show["voxels"]:
             if "voxels" not in app.map_layer.handles:
-                app.map_layer.draw_voxels(world, world.scene)
-            app.map_layer.draw_obstacle_voxels(world, snap.state.obstacles)
+                app.map_layer.draw_voxels(model, model.scene)
+            app.map_layer.draw_obstacle_voxels(model, snap.state.obstacles)
         if app.map_layer.show["standable"] and "standable" not in app.map_layer.handles:
-            app.map_layer.draw_standable(world.spec, snap.standable.cells)
+            app.map_layer.draw_standable(model.spec, snap.standable.cells)
 
     def draw_result(self, snap: SessionSnapshot) -> None:
         """The snapshot's result, when it belongs to the edit state on show and is new."""
@@ -122,7 +122,7 @@ class Painter:
         if result is None or result.version != snap.state.version or result is self.drawn_result:
             return
         with app.server.atomic():
-            app.path_layer.draw_result(result, app.session.world.spec)
+            app.path_layer.draw_result(result, app.session.model.spec)
             app.robot_layer.set_states(result.states)
             app.controls.set_frames(len(result.states))
         self.drawn_result = result

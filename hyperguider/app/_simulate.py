@@ -82,7 +82,7 @@ class Simulation:
         seg = polyline(points)
         with self.painter.lock:
             if len(seg):
-                thickness = float(self.session.world.spec.voxel_size) * 0.3
+                thickness = float(self.session.model.voxel_size) * 0.3
                 self.server.scene.add_line_segments(
                     TRACE_NODE, seg, TRACE_COLOR, thickness=thickness
                 )

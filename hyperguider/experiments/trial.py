@@ -146,7 +146,7 @@ def run_trial(spec_dict: dict) -> dict:
         autoplan=False,
     ) as session:
         out["setup_s"] = time.perf_counter() - t0
-        out["voxel_size"] = session.world.spec.voxel_size
+        out["voxel_size"] = session.model.spec.voxel_size
         out["standing_height"] = float(robot.standing_height)
         out["start"] = [float(v) for v in session.state.start.xyz]
         out["goal"] = [float(v) for v in session.state.goal.xyz]
@@ -191,8 +191,8 @@ def run_trial(spec_dict: dict) -> dict:
             position_weights=int(last["position_weights"]) if last else 0,
             action_weights=int(last["action_weights"]) if last else 0,
             weights={
-                "position": _weights_doc(session.position_weights, session.world.spec),
-                "action": _weights_doc(session.action_weights, session.world.spec),
+                "position": _weights_doc(session.position_weights, session.model.spec),
+                "action": _weights_doc(session.action_weights, session.model.spec),
             },
         )
         out["learned_weights"] = out["position_weights"] + out["action_weights"]

@@ -78,7 +78,7 @@ def plan_export(session) -> PlanExport:
     result = snap.result
     if result is None or not result.states:
         raise ExportError("no completed plan to export yet (plan or learn first)")
-    spec = session.world.spec
+    spec = session.model.spec
     keys, values = snap.position_weights
     cells = result.global_cells()  # the whole followed path, not the last replan's piece
     return PlanExport(

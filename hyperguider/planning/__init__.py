@@ -12,3 +12,5 @@ from hyperguider.planning.local_planner import LocalPlannerParams as LocalPlanne
 from hyperguider.planning.local_planner import LocalResult as LocalResult
 from hyperguider.planning.local_planner import RobotState as RobotState
 from hyperguider.planning.world import PlanningWorld as PlanningWorld
+from hyperguider.planning.world import WorldData as WorldData
+from hyperguider.planning.world_model import WorldModel as WorldModel

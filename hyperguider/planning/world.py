@@ -1,14 +1,19 @@
 """Everything the planners need to know about one scene for one robot, kept in sync with the
-virtual obstacles: the voxel map, standable cells, terrain priors, collision world, surfaces.
+virtual obstacles, split the way pinocchio splits Model and Data:
 
-A PlanningWorld is mutable and not thread-safe: the session's planner thread owns it and
-brings it up to date with `sync_obstacles` before each plan.
+- `WorldModel` (world_model.py): scene, robot, grid, obstacle-free voxels, terrain prior and
+  surface query; frozen after build, so any thread may read it;
+- `WorldData` (here): what the virtual obstacles change (occupancy, standable cells, the
+  collision boxes, the coarse guide, the version); mutable and not thread-safe: the session's
+  planner thread owns it and brings it up to date with `sync_obstacles` before each plan.
+
+A `PlanningWorld` is the pair, with the planner-side helpers (snap, global and local
+planners). Front ends never hold one: they read the model and the session's snapshot.
 """
 
 from __future__ import annotations
 
 import threading
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -20,153 +25,43 @@ from ..mapping import (
     VoxelMap,
     affected_region,
     standable_cells,
-    support_prior,
     union_region,
-    voxelize_meshes,
 )
 from ..pose import Pose
-from .footholds import SurfaceQuery
 from .global_planner import GlobalPlanner, snap_to_standable
 from .guide import CoarseGuide
 from .local_planner import LocalPlanner, LocalPlannerParams
+from .world_model import CombinedPositionWeights, WorldModel, planning_grid, scene_surface
 
 GUIDE_MIN_CELLS = 16_000_000
 """Grids with at least this many cells (a ~20 m building at 5 cm) plan with the coarse guide
 of `planning.guide`; smaller ones keep the exact A*, whose cost there is a few ms."""
 
 
-class CombinedPositionWeights:
-    """Terrain prior + learned positional weights as one ĥ for A*; `add` goes to the learned map.
+class WorldData:
+    """What the virtual obstacles change, on one `WorldModel`: owned by the planner thread."""
 
-    The prior is fixed per world, so its arrays are computed once.
-    """
-
-    def __init__(self, prior_keys: np.ndarray, prior_values: np.ndarray, learned: PositionWeights):
-        self._pk = prior_keys
-        self._pv = prior_values
-        self.learned = learned
-
-    def add(self, key, w: float) -> None:
-        self.learned.add(key, w)
-
-    def __len__(self) -> int:
-        return len(self.learned)
-
-    def to_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """Prior and learned entries side by side; A* adds up duplicate keys."""
-        lk, lv = self.learned.to_arrays()
-        if len(lk) == 0:
-            return self._pk, self._pv
-        return np.concatenate([self._pk, lk]), np.concatenate([self._pv, lv])
-
-
-@dataclass(frozen=True)
-class _BaseMaps:
-    """The obstacle-free maps of one (scene, robot, voxel size), shared by the worlds on them."""
-
-    spec: GridSpec
-    grid: object  # VoxelGrid
-    standable: np.ndarray
-    prior_keys: np.ndarray
-    prior_values: np.ndarray
-    params: Standability
-    scene: object
-    """The Scene these maps were built from (held, so that its id cannot be reused)."""
-    robot: object
-
-
-_BASE_CACHE: dict[tuple, _BaseMaps] = {}
-_BASE_LOCK = threading.Lock()
-
-
-def planning_grid(scene, params: Standability, voxel_size: float) -> GridSpec:
-    """The grid a world plans on: the scene's bounds with room above the highest surface for
-    the trunk and its clearance, shifted half a voxel down so that floors and step tops at
-    multiples of the voxel size lie inside a voxel rather than on a boundary (where a
-    conservative voxelizer would mark the layers on both sides): every surface is then off by
-    at most half a voxel."""
-    lo, hi = scene.bounds()
-    hi = hi + np.array([0.0, 0.0, params.h_max + params.clearance + voxel_size])
-    spec = GridSpec.covering(lo, hi, voxel_size)
-    return GridSpec(
-        (spec.origin[0], spec.origin[1], spec.origin[2] - voxel_size / 2),
-        voxel_size,
-        (spec.shape[0], spec.shape[1], spec.shape[2] + 1),
-    )
-
-
-def _base_maps(scene, robot, voxel_size: float) -> _BaseMaps:
-    # Keyed by object identity: the entry holds the scene and robot, so their ids stay theirs,
-    # and a second Session on the same loaded scene (tests, the app's switcher) skips the build.
-    key = (id(scene), id(robot), round(float(voxel_size), 9))
-    with _BASE_LOCK:
-        hit = _BASE_CACHE.get(key)
-        if hit is not None and hit.scene is scene and hit.robot is robot:
-            return hit
-    params: Standability = robot.standability(voxel_size)
-    spec = planning_grid(scene, params, voxel_size)
-    names = scene.terrain_names()
-    grid = voxelize_meshes(
-        [m.mesh for m in scene.meshes],
-        voxel_size,
-        terrains=[names.index(m.terrain) for m in scene.meshes],
-        fill=[m.fill for m in scene.meshes],
-        spec=spec,
-    )
-    standable = standable_cells(grid.occupied, spec, params)
-    costs = np.array([scene.terrains[n].cost for n in names], dtype=float)
-    pk, pv = support_prior(grid.occupied, grid.terrain, standable, costs)
-    for arr in (standable, pk, pv, grid.occupied):
-        arr.setflags(write=False)
-    base = _BaseMaps(spec, grid, standable, pk, pv, params, scene, robot)
-    with _BASE_LOCK:
-        if len(_BASE_CACHE) > 8:
-            _BASE_CACHE.clear()
-        _BASE_CACHE[key] = base
-    return base
-
-
-class PlanningWorld:
-    """One scene + one robot + the current virtual obstacles, ready to plan on."""
-
-    def __init__(self, scene, robot, voxel_size: float | None = None) -> None:
-        from ..robot import CollisionWorld
-
-        self.scene = scene
-        self.robot = robot
-        self.voxel_size = float(voxel_size or scene.voxel_size)
-        # The footholds' buckets and the collision BVH need only the mesh: build them on
-        # other threads while this one voxelizes (the map kernels release the GIL). The
-        # world is ready once the maps and the surface are: global plans need no more, and
-        # the first local plan waits for the BVH (4 s for a 1M-triangle building, holding
-        # the GIL, so a third thread would not build it sooner).
-        surface = _Background(lambda: _surface(scene))
-        collision = _Background(lambda: CollisionWorld(surface.result()[0]))
-        base = _base_maps(scene, robot, self.voxel_size)
-        self.spec: GridSpec = base.spec
-        self.standability = base.params
-        self.voxels = VoxelMap(base.grid)
-        self._standable = base.standable.copy()
-        self._prior = (base.prior_keys, base.prior_values)
+    def __init__(self, model: WorldModel, collision) -> None:
+        self.model = model
+        self.voxels = VoxelMap(model.grid)
+        self._standable = model.standable.copy()
         big = self._standable.size >= GUIDE_MIN_CELLS
-        self._guide = CoarseGuide(self._standable) if big else None
-        self.mesh, self.surface = surface.result()
+        self.guide = CoarseGuide(self._standable) if big else None
         self._collision = collision
         # session obstacle id -> (voxel map id, box)
         self._obstacles: dict[int, tuple[int, BoxObstacle]] = {}
         self.version = 0
         """Bumped whenever the occupancy or standable cells change."""
-        _warm_up(robot)
 
-    # ------------------------------------------------------------------ state
     @property
     def collision(self):
-        """The scene's CollisionWorld (waits while its BVH is still being built)."""
+        """The scene's CollisionWorld with the boxes (waits while its BVH is being built)."""
         return self._collision.result()
 
     @property
     def standable(self) -> np.ndarray:
-        """(nx, ny, nz) bool standable cells with the current obstacles (read-only view)."""
+        """(nx, ny, nz) bool standable cells with the current obstacles (read-only view of the
+        array `sync_obstacles` rewrites in place: planner thread only)."""
         view = self._standable.view()
         view.setflags(write=False)
         return view
@@ -175,13 +70,6 @@ class PlanningWorld:
     def occupied(self) -> np.ndarray:
         return self.voxels.occupied
 
-    def weights_for_search(self, learned: PositionWeights) -> CombinedPositionWeights:
-        return CombinedPositionWeights(self._prior[0], self._prior[1], learned)
-
-    def prior_count(self) -> int:
-        return len(self._prior[0])
-
-    # ------------------------------------------------------------------ obstacles
     def sync_obstacles(self, obstacles: dict[int, BoxObstacle]) -> bool:
         """Make the maps hold exactly `obstacles` (session id → box), touching only what changed."""
         regions = []
@@ -218,15 +106,16 @@ class PlanningWorld:
 
     def _update_standable(self, region) -> None:
         if region is not None:
+            model = self.model
             standable_cells(
                 self.voxels.occupied,
-                self.spec,
-                self.standability,
+                model.spec,
+                model.standability,
                 region=region,
                 out=self._standable,
             )
-            if self._guide is not None:
-                self._guide.invalidate(affected_region(region, self.spec, self.standability))
+            if self.guide is not None:
+                self.guide.invalidate(affected_region(region, model.spec, model.standability))
 
     def obstacle_containing(self, point: np.ndarray) -> int | None:
         """Session id of a synced obstacle box that contains `point`, if any."""
@@ -235,21 +124,99 @@ class PlanningWorld:
                 return oid
         return None
 
+
+class PlanningWorld:
+    """One scene + one robot + the current virtual obstacles, ready to plan on: a `WorldModel`
+    (`model`) and the `WorldData` (`data`) on it, with the planner-side helpers."""
+
+    def __init__(self, scene, robot, voxel_size: float | None = None) -> None:
+        from ..robot import CollisionWorld
+
+        # The footholds' buckets and the collision BVH need only the mesh: build them on
+        # other threads while this one voxelizes (the map kernels release the GIL). The
+        # world is ready once the maps and the surface are: global plans need no more, and
+        # the first local plan waits for the BVH (4 s for a 1M-triangle building, holding
+        # the GIL, so a third thread would not build it sooner).
+        surface = _Background(lambda: scene_surface(scene))
+        collision = _Background(lambda: CollisionWorld(surface.result()[0]))
+        size = float(voxel_size or scene.voxel_size)
+        self.model = WorldModel.build(scene, robot, size, surface=surface.result)
+        self.data = WorldData(self.model, collision)
+        _warm_up(robot)
+
+    # ------------------------------------------------------------------ the model's parts
+    @property
+    def scene(self):
+        return self.model.scene
+
+    @property
+    def robot(self):
+        return self.model.robot
+
+    @property
+    def voxel_size(self) -> float:
+        return self.model.voxel_size
+
+    @property
+    def spec(self) -> GridSpec:
+        return self.model.spec
+
+    @property
+    def standability(self) -> Standability:
+        return self.model.standability
+
+    @property
+    def mesh(self):
+        return self.model.mesh
+
+    @property
+    def surface(self):
+        return self.model.surface
+
+    # ------------------------------------------------------------------ the data's parts
+    @property
+    def voxels(self) -> VoxelMap:
+        return self.data.voxels
+
+    @property
+    def collision(self):
+        """The scene's CollisionWorld with the boxes (waits while its BVH is being built)."""
+        return self.data.collision
+
+    @property
+    def standable(self) -> np.ndarray:
+        """The live standable cells (read-only view; planner thread only)."""
+        return self.data.standable
+
+    @property
+    def occupied(self) -> np.ndarray:
+        return self.data.occupied
+
+    @property
+    def version(self) -> int:
+        return self.data.version
+
+    def sync_obstacles(self, obstacles: dict[int, BoxObstacle]) -> bool:
+        return self.data.sync_obstacles(obstacles)
+
+    def obstacle_containing(self, point: np.ndarray) -> int | None:
+        return self.data.obstacle_containing(point)
+
+    def weights_for_search(self, learned: PositionWeights) -> CombinedPositionWeights:
+        return self.model.weights_for_search(learned)
+
+    def prior_count(self) -> int:
+        return self.model.prior_count()
+
     # ------------------------------------------------------------------ planning helpers
     def seat(self, pose: Pose) -> Pose:
-        """The pose with its trunk at the robot's standing height above the surface under it
-        (scene files give poses for one robot; another robot stands higher or lower)."""
-        p = pose.xyz
-        z = self.surface.height_below(p[None] + [0.0, 0.0, 0.05], 1.5)[0]
-        if not np.isfinite(z):
-            return pose
-        return Pose((p[0], p[1], float(z) + self.robot.standing_height), pose.yaw)
+        return self.model.seat(pose)
 
     def snap(self, pose: Pose, what: str) -> tuple[int, int, int]:
-        return snap_to_standable(self._standable, self.spec, pose.xyz, what=what)
+        return snap_to_standable(self.data._standable, self.spec, pose.xyz, what=what)
 
     def global_planner(self) -> GlobalPlanner:
-        return GlobalPlanner(self._standable, self.spec, self._guide)
+        return GlobalPlanner(self.data._standable, self.spec, self.data.guide)
 
     def plan_global(
         self, start: Pose, goal: Pose, learned: PositionWeights | None = None, action_weights=None
@@ -268,11 +235,6 @@ class PlanningWorld:
         return LocalPlanner(
             self.robot, self.robot.workspace(), self.collision, self.surface, self.spec, params
         )
-
-
-def _surface(scene):
-    mesh = scene.combined_mesh()
-    return mesh, SurfaceQuery(mesh)
 
 
 class _Background:
@@ -320,3 +282,14 @@ def box_contains(box: BoxObstacle, point: np.ndarray) -> bool:
     d = np.asarray(point, dtype=float) - np.asarray(box.center, dtype=float)
     local = np.array([c * d[0] + s * d[1], -s * d[0] + c * d[1], d[2]])
     return bool(np.all(np.abs(local) <= np.asarray(box.size) / 2))
+
+
+__all__ = [
+    "GUIDE_MIN_CELLS",
+    "CombinedPositionWeights",
+    "PlanningWorld",
+    "WorldData",
+    "WorldModel",
+    "box_contains",
+    "planning_grid",
+]

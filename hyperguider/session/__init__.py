@@ -13,6 +13,7 @@ from .events import LocalProgress as LocalProgress
 from .events import OperatorNotice as OperatorNotice
 from .events import PlanningFailed as PlanningFailed
 from .events import PreviewReady as PreviewReady
+from .events import StandableChanged as StandableChanged
 from .events import StatusChanged as StatusChanged
 from .fileformat import SceneRef as SceneRef
 from .fileformat import SessionFile as SessionFile

@@ -28,9 +28,10 @@ from ..planning.global_planner import GlobalPlan
 from ..planning.learning import LearningResult
 from ..planning.local_planner import LocalPlannerParams
 from ..planning.world import PlanningWorld
+from ..planning.world_model import WorldModel
 from ..preflight import check_urdf, looks_like_path
 from ..robot import load_robot
-from ..scene import Scene, first_hit, load_scene, top_below
+from ..scene import Scene, load_scene
 from .autosave import Autosaver
 from .delta import delta
 from .durable import JournaledEdits
@@ -96,6 +97,14 @@ class Session(JournaledEdits):
             self.plan()
 
     # ================================================================== reading
+    @property
+    def model(self) -> WorldModel:
+        """The immutable half of the planning world (scene, robot, grid, base voxels, terrain
+        prior, surface and ray queries): any thread may read it. What the obstacles change
+        (standable cells with the boxes) comes with `snapshot()`; `world`, the mutable pair,
+        belongs to the planner thread and planner-side code."""
+        return self.world.model
+
     @property
     def autoplan(self) -> bool:
         """Whether every edit starts a background plan (one iteration that learns nothing)."""
@@ -175,13 +184,11 @@ class Session(JournaledEdits):
     # ================================================================== scene queries
     def scene_hit(self, origin, direction) -> np.ndarray | None:
         """Where a ray first meets the scene (a click, the camera's view centre), or None."""
-        return first_hit(self.world.mesh, origin, direction)
+        return self.model.scene_hit(origin, direction)
 
     def ground_below(self, xy) -> float:
         """Height of the highest scene surface below (x, y); the scene's floor when none."""
-        lo, hi = self.scene.bounds()
-        z = top_below(self.world.mesh, xy, float(hi[2]) + 1.0)
-        return float(lo[2]) if z is None else z
+        return self.model.ground_below(xy)
 
     # ================================================================== persistence
     def save(self, path: str | os.PathLike[str], *, meta: dict[str, Any] | None = None) -> None:
@@ -236,36 +243,46 @@ class Session(JournaledEdits):
             self._scheduler.ensure_open()
             try:
                 proposed = make(self._history.state)
-            except SessionError as exc:  # e.g. the obstacle was deleted meanwhile
+            except (SessionError, InvalidPoseError) as exc:  # e.g. the box was deleted meanwhile
                 return self._scheduler.preview_failed(what, str(exc), focus)
             return self._scheduler.preview(proposed, what, focus)
 
-    def _pose_edit(
-        self, what: str, pose, name: str, make: Callable[[EditState], EditState], preview: bool
-    ) -> int | None:
-        """A start/goal/waypoint edit, committed or (`preview`) only previewed."""
-        try:
-            check_free(self.world, pose, name, self.state)
-        except InvalidPoseError as exc:
-            if not preview:
-                raise
-            return self._scheduler.preview_failed(what, str(exc), pose.xyz)
+    def _edit(
+        self, what: str, make: Callable[[EditState], EditState], focus, preview: bool
+    ) -> None:
+        """Commit the edit `make` (or, `preview`, only preview it). `make` reads what it keeps
+        from the state it is given, under the lock that applies it, so two clients editing
+        the same thing at once (a desktop move, an XR resize) never lose one another's change."""
         if preview:
-            return self._preview(what, make, pose.xyz)
-        self._apply(what, make)
-        return None
+            self._preview(what, make, focus)
+        else:
+            self._apply(what, make)
+
+    def _free_pose(self, position, yaw, name: str, state: EditState, default_yaw: float):
+        """A start/goal/waypoint pose from client input, checked against `state`'s boxes."""
+        pose = make_pose(position, yaw, what=name, default_yaw=default_yaw)
+        check_free(self.model, pose, name, state)
+        return pose
 
     def set_start(self, position, yaw: float | None = None, *, preview: bool = False) -> None:
         """Move the start pose (yaw in radians; None keeps the current one). `preview`: only
         plan the global path for it (a drag in progress; see `_preview`)."""
-        pose = make_pose(position, yaw, what="start", default_yaw=self.state.start.yaw)
-        self._pose_edit("set_start", pose, "start", lambda s: replace(s, start=pose), preview)
+        focus = make_pose(position, yaw, what="start").xyz  # bad input raises here, at once
+
+        def make(s: EditState) -> EditState:
+            return replace(s, start=self._free_pose(position, yaw, "start", s, s.start.yaw))
+
+        self._edit("set_start", make, focus, preview)
 
     def set_goal(self, position, yaw: float | None = None, *, preview: bool = False) -> None:
         """Move the goal pose (yaw in radians; None keeps the current one). `preview`: only
         plan the global path for it (a drag in progress)."""
-        pose = make_pose(position, yaw, what="goal", default_yaw=self.state.goal.yaw)
-        self._pose_edit("set_goal", pose, "goal", lambda s: replace(s, goal=pose), preview)
+        focus = make_pose(position, yaw, what="goal").xyz
+
+        def make(s: EditState) -> EditState:
+            return replace(s, goal=self._free_pose(position, yaw, "goal", s, s.goal.yaw))
+
+        self._edit("set_goal", make, focus, preview)
 
     def add_obstacle(self, center, size, yaw: float = 0.0) -> int:
         """Add a virtual obstacle box and return its id."""
@@ -283,29 +300,28 @@ class Session(JournaledEdits):
     def move_obstacle(
         self, obstacle_id: int, center, yaw: float | None = None, *, preview: bool = False
     ) -> None:
-        """Move (and optionally turn) an obstacle box; `preview`: only plan the global path
-        with it there (a drag in progress)."""
-        old = self.state.obstacle(obstacle_id)
-        box = make_box(center, old.size, old.yaw if yaw is None else yaw)
-        what = f"move_obstacle {obstacle_id}"
+        """Move (and optionally turn) an obstacle box, keeping its size; `preview`: only plan
+        the global path with it there (a drag in progress)."""
+        self.state.obstacle(obstacle_id)  # an unknown id is an error, previewed or not
+        focus = make_pose(center, yaw, what="obstacle").xyz
 
         def make(s: EditState) -> EditState:
+            old = s.obstacle(obstacle_id)
+            box = make_box(center, old.size, old.yaw if yaw is None else yaw)
             return s.with_obstacle_replaced(obstacle_id, box)
 
-        if preview:
-            self._preview(what, make, box.center)
-        else:
-            self._apply(what, make)
+        self._edit(f"move_obstacle {obstacle_id}", make, focus, preview)
 
     def resize_obstacle(self, obstacle_id: int, size) -> None:
-        old = self.state.obstacle(obstacle_id)
-        box = make_box(old.center, size, old.yaw)
-        self._apply(
-            f"resize_obstacle {obstacle_id}", lambda s: s.with_obstacle_replaced(obstacle_id, box)
-        )
+        """Give an obstacle box a new size, keeping its centre and heading."""
+
+        def make(s: EditState) -> EditState:
+            old = s.obstacle(obstacle_id)
+            return s.with_obstacle_replaced(obstacle_id, make_box(old.center, size, old.yaw))
+
+        self._apply(f"resize_obstacle {obstacle_id}", make)
 
     def remove_obstacle(self, obstacle_id: int) -> None:
-        self.state.obstacle(obstacle_id)
         self._apply(f"remove_obstacle {obstacle_id}", lambda s: s.without_obstacle(obstacle_id))
 
     def clear_obstacles(self) -> None:
@@ -313,12 +329,10 @@ class Session(JournaledEdits):
 
     def add_waypoint(self, position, index: int | None = None) -> int:
         """Add a point the global path must pass (inserted at `index`, default last); its id."""
-        pose = make_pose(position, 0.0, what="waypoint")
-        check_free(self.world, pose, "waypoint", self.state)
         holder: list[int] = []
 
         def make(s: EditState) -> EditState:
-            new, wid = s.with_waypoint(pose, index)
+            new, wid = s.with_waypoint(self._free_pose(position, 0.0, "waypoint", s, 0.0), index)
             holder.append(wid)
             return new
 
@@ -328,17 +342,15 @@ class Session(JournaledEdits):
     def move_waypoint(self, waypoint_id: int, position, *, preview: bool = False) -> None:
         """Move a waypoint; `preview`: only plan the global path through it there."""
         self.state.waypoint(waypoint_id)
-        pose = make_pose(position, 0.0, what="waypoint")
-        self._pose_edit(
-            f"move_waypoint {waypoint_id}",
-            pose,
-            "waypoint",
-            lambda s: s.with_waypoint_moved(waypoint_id, pose),
-            preview,
-        )
+        focus = make_pose(position, 0.0, what="waypoint").xyz
+
+        def make(s: EditState) -> EditState:
+            pose = self._free_pose(position, 0.0, "waypoint", s, 0.0)
+            return s.with_waypoint_moved(waypoint_id, pose)
+
+        self._edit(f"move_waypoint {waypoint_id}", make, focus, preview)
 
     def remove_waypoint(self, waypoint_id: int) -> None:
-        self.state.waypoint(waypoint_id)
         self._apply(f"remove_waypoint {waypoint_id}", lambda s: s.without_waypoint(waypoint_id))
 
     def clear_waypoints(self) -> None:
@@ -353,12 +365,11 @@ class Session(JournaledEdits):
         poses = read_nav2_waypoints(path)
         route = [make_pose(p.position, 0.0, what="waypoint") for p in poses[:-1]]
         goal = make_pose(poses[-1].position, poses[-1].yaw, what="goal")
-        state = self.state
-        for i, pose in enumerate(route):
-            check_free(self.world, pose, f"waypoint {i + 1} of {path}", state)
-        check_free(self.world, goal, f"goal (last pose) of {path}", state)
 
         def make(s: EditState) -> EditState:
+            for i, pose in enumerate(route):
+                check_free(self.model, pose, f"waypoint {i + 1} of {path}", s)
+            check_free(self.model, goal, f"goal (last pose) of {path}", s)
             new = replace(s, waypoints=(), goal=goal)
             for pose in route:
                 new, _ = new.with_waypoint(pose)

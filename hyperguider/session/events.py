@@ -144,6 +144,17 @@ class PreviewReady:
     """Where the dragged thing is in this preview (for the label)."""
 
 
+@dataclass(frozen=True)
+class StandableChanged:
+    """The planner thread synced new obstacles into its maps and published the standable cells
+    that hold them (`SessionSnapshot.standable`, an immutable copy): redraw that layer."""
+
+    version: int
+    """Edit-state version whose obstacles the published cells hold."""
+    world_version: int
+    """The maps' own version (`WorldData.version`) the copy was taken at."""
+
+
 Event = (
     EditApplied
     | StatusChanged
@@ -154,6 +165,7 @@ Event = (
     | PlanningFailed
     | OperatorNotice
     | PreviewReady
+    | StandableChanged
 )
 
 

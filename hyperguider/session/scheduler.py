@@ -31,6 +31,7 @@ from .events import (
     IterationFinished,
     LearningFinished,
     PlanningFailed,
+    StandableChanged,
     StatusChanged,
 )
 from .jobs import Job, JobKind, Progress, Status, Ticket
@@ -73,9 +74,12 @@ class StandableMap:
     the world's maps changed, so the draw thread never reads the array the planner updates."""
 
     world_version: int
-    """`PlanningWorld.version` the copy was taken at."""
+    """`WorldData.version` the copy was taken at."""
     cells: np.ndarray
     """(nx, ny, nz) bool, read-only."""
+    version: int = 0
+    """Edit-state version whose obstacles the cells hold (the latest state the planner thread
+    synced; a snapshot's `state` may be newer while its job is still syncing)."""
 
 
 class Scheduler(PreviewQueue):
@@ -110,7 +114,7 @@ class Scheduler(PreviewQueue):
         self.history: list[IterationStats] = []
         self.status: tuple[Status, str] = (Status.IDLE, "")
         self.progress: Progress | None = None
-        self.standable = self._publish_standable()
+        self.standable = self._publish_standable(current_state().version)
         self._speculation: Speculation | None = None
         self._pending: Job | None = None
         self._pending_preview: Job | None = None
@@ -249,11 +253,11 @@ class Scheduler(PreviewQueue):
         with self._lock:
             self.progress = progress
 
-    def _publish_standable(self) -> StandableMap:
+    def _publish_standable(self, version: int) -> StandableMap:
         """Planner thread (or the constructor, before it starts): copy the changed map."""
         cells = np.array(self.world.standable, copy=True)
         cells.setflags(write=False)
-        return StandableMap(self.world.version, cells)
+        return StandableMap(self.world.version, cells, version)
 
     def _worker(self) -> None:
         while True:
@@ -330,11 +334,14 @@ class Scheduler(PreviewQueue):
         learning = job.kind is JobKind.LEARN
         busy = Status.LEARNING if learning else Status.PLANNING
         self.set_status(busy, "syncing map", version)
-        self._pipeline.sync(state)
-        if self.world.version != self.standable.world_version:
-            standable = self._publish_standable()
-            with self._lock:
-                self.standable = standable
+        try:
+            self._pipeline.sync(state)
+        finally:  # the maps hold the boxes even when a pose inside one is refused
+            if self.world.version != self.standable.world_version:
+                standable = self._publish_standable(version)
+                with self._lock:
+                    self.standable = standable
+                self._hub.emit(StandableChanged(version, standable.world_version))
         if job.kind is JobKind.GLOBAL:
             with self._lock:
                 pos, act = self.learned_pos.copy(), self.learned_act.copy()

@@ -6,14 +6,17 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InvalidPoseError
-from ..planning.world import PlanningWorld, box_contains
+from ..planning.world import box_contains
+from ..planning.world_model import WorldModel
 from ..pose import Pose
 from .state import EditState
 
 
-def check_free(world: PlanningWorld, pose: Pose, what: str, state: EditState) -> None:
-    """Refuse a start/goal/waypoint outside the map, in scene geometry or in a box."""
-    spec = world.spec
+def check_free(model: WorldModel, pose: Pose, what: str, state: EditState) -> None:
+    """Refuse a start/goal/waypoint outside the map, in scene geometry or in one of `state`'s
+    boxes. Reads only the immutable model, so it runs on the caller's thread, under the
+    session's lock together with the edit it guards."""
+    spec = model.spec
     idx = spec.world_to_index(pose.xyz)
     where = tuple(np.round(pose.xyz, 3).tolist())
     if not spec.contains(idx):
@@ -23,7 +26,7 @@ def check_free(world: PlanningWorld, pose: Pose, what: str, state: EditState) ->
             f"(x {lo[0]:.2f}..{hi[0]:.2f}, y {lo[1]:.2f}..{hi[1]:.2f}, "
             f"z {lo[2]:.2f}..{hi[2]:.2f})"
         )
-    if world.voxels.base[tuple(idx)]:
+    if model.grid.occupied[tuple(idx)]:
         raise InvalidPoseError(f"{what} {where} is inside the scene geometry")
     for oid, box in state.obstacles:
         if box_contains(box, pose.xyz):

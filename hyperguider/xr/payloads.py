@@ -1,7 +1,8 @@
 """What the bridge sends: session state turned into protocol frames (docs/xr-protocol.md).
 
-Pure functions of a Session and one `snapshot()`, so every frame describes one edit state and
-carries its version; the server only decides when to send them.
+Pure functions of a Session's immutable `model` and one `snapshot()`, so every frame describes
+one edit state and carries its version; the server only decides when to send them. Nothing
+here reads the planner's mutable world (`Session.world`): it runs on worker threads.
 """
 
 from __future__ import annotations
@@ -21,9 +22,11 @@ def _pose(p) -> dict:
 
 
 def scene_frame(session) -> bytes:
-    """Scene meshes, terrain legend, the voxel map's surface cells and the robot's body meshes."""
-    scene, world = session.scene, session.world
-    spec = world.spec
+    """Scene meshes, terrain legend, the voxel map's surface cells and the robot's body meshes:
+    all from the immutable model, so one frame serves the whole session (the standable cells,
+    which the boxes change, go in `standable_frame`)."""
+    scene, model = session.scene, session.model
+    spec = model.spec
     arrays: dict[str, np.ndarray] = {}
     meshes = []
     for i, m in enumerate(scene.meshes):
@@ -32,13 +35,11 @@ def scene_frame(session) -> bytes:
         arrays[f"mesh{i}_vertices"] = np.asarray(m.mesh.vertices, np.float32)
         arrays[f"mesh{i}_faces"] = np.asarray(m.mesh.faces, np.uint32)
         meshes.append({"name": m.name, "terrain": m.terrain, "color": [int(c) for c in color]})
-    cells = surface_cells(world.voxels.base)
+    cells = surface_cells(model.grid.occupied)
     if len(cells) > MAX_VOXELS:
         cells = cells[np.linspace(0, len(cells) - 1, MAX_VOXELS).astype(np.int64)]
     arrays["voxels"] = spec.index_to_world(cells).astype(np.float32).reshape(-1, 3)
-    arrays["voxel_colors"] = voxel_colors(scene, world.voxels.terrain, cells)
-    stand = np.argwhere(np.asarray(world.standable))
-    arrays["standable"] = spec.index_to_world(stand).astype(np.float32).reshape(-1, 3)
+    arrays["voxel_colors"] = voxel_colors(scene, model.grid.terrain, cells)
     rm = robot_meshes(session.robot)
     bodies = []
     for k, (v, f, color) in enumerate(rm.meshes):
@@ -66,6 +67,20 @@ def scene_frame(session) -> bytes:
         bodies=bodies,
         terrains=legend,
         colormap=[[int(c) for c in row] for row in STOPS],
+    )
+
+
+def standable_frame(session, snap) -> bytes:
+    """The standable cells the snapshot carries (the planner's immutable copy, boxes included):
+    `version` is the edit state whose obstacles they hold, `world_version` the maps' own."""
+    spec = session.model.spec
+    standable = snap.standable
+    cells = np.argwhere(standable.cells) if standable is not None else np.zeros((0, 3), np.int64)
+    return protocol.binary(
+        "standable",
+        {"points": spec.index_to_world(cells).astype(np.float32).reshape(-1, 3)},
+        version=int(standable.version if standable is not None else snap.state.version),
+        world_version=int(standable.world_version if standable is not None else 0),
     )
 
 
@@ -136,7 +151,7 @@ def preview_frame(version: int, points: np.ndarray, request: int) -> bytes:
 
 def result_frame(session, result) -> bytes:
     """One completed iteration: global path, local trunk path, body poses per state, footholds."""
-    spec = session.world.spec
+    spec = session.model.spec
     cells = result.global_cells()
     cells = cells if cells is not None else np.zeros((0, 3), np.int64)
     gpts = spec.index_to_world(cells) if len(cells) else np.zeros((0, 3))
@@ -160,7 +175,7 @@ def result_frame(session, result) -> bytes:
 
 def weights_frame(session, snap) -> bytes:
     """The positional weight heatmap (cell centres, values, colours) and the action weights."""
-    spec = session.world.spec
+    spec = session.model.spec
     keys, values = snap.position_weights
     keys = np.asarray(keys, np.int64).reshape(-1, 3)
     values = np.asarray(values, float).reshape(-1)

@@ -37,6 +37,7 @@ from ..session import (
     LocalProgress,
     PlanningFailed,
     PreviewReady,
+    StandableChanged,
     StatusChanged,
 )
 from . import payloads, protocol
@@ -226,7 +227,7 @@ class XRBridge:
                 pass
 
         self._unsubscribe = session.subscribe(on_event)
-        self._dirty = {"scene", "state", "status", "weights", "result"}
+        self._dirty = {"scene", "standable", "state", "status", "weights", "result"}
         self._scene_cache = None
         asyncio.get_running_loop().create_task(self._scene_frame(session))  # warm the cache
         return True
@@ -245,6 +246,8 @@ class XRBridge:
         elif isinstance(ev, PreviewReady):  # a drag in progress, here or on the desktop
             self._preview = (ev.version, ev.points if ev.ok else ev.points[:0], 0)
             self._dirty.add("preview")
+        elif isinstance(ev, StandableChanged):  # the planner synced boxes into its maps
+            self._dirty.add("standable")
         elif isinstance(ev, LocalProgress):
             self._progress = (ev.version, ev.states, ev.requests)
             self._dirty.add("status")
@@ -283,7 +286,9 @@ class XRBridge:
         snap = session.snapshot()
         if "scene" in dirty:
             self._broadcast(await self._scene_frame(session))
-            dirty |= {"state", "status", "weights", "result"}
+            dirty |= {"standable", "state", "status", "weights", "result"}
+        if "standable" in dirty:
+            self._broadcast(await asyncio.to_thread(payloads.standable_frame, session, snap))
         if "state" in dirty:
             self._broadcast(payloads.state_message(snap.state))
         if "preview" in dirty and self._preview is not None:
@@ -321,6 +326,7 @@ class XRBridge:
             )
         )
         await ws.send(await self._scene_frame(session))
+        await ws.send(await asyncio.to_thread(payloads.standable_frame, session, snap))
         await ws.send(payloads.state_message(snap.state))
         await ws.send(payloads.status_message(snap, self._progress))
         await ws.send(await asyncio.to_thread(payloads.weights_frame, session, snap))
@@ -339,7 +345,7 @@ class XRBridge:
                 self._dirty.discard("scene")
             # What changed while the initial frames were built goes out again (versions let
             # the client drop what it already has).
-            self._dirty |= {"state", "status", "result"}
+            self._dirty |= {"standable", "state", "status", "result"}
             self._sent_result = None
             self._wake.set()
             async for raw in ws:

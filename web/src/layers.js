@@ -153,7 +153,6 @@ export class Layers {
     } else {
       this.groups.voxels.add(points(vox, A.voxel_colors.data, vs));
     }
-    this.groups.standable.add(points(A.standable.data, null, vs * 0.35, 0x28b4aa));
     msg.bodies.forEach((b, k) => {
       const mesh = new THREE.Mesh(
         meshGeometry(A[`body${k}_vertices`], A[`body${k}_faces`]),
@@ -164,6 +163,15 @@ export class Layers {
       this.groups.robot.add(mesh);
       this.bodies.push(mesh);
     });
+  }
+
+  // The standable cells with the boxes, from the planner's copy for one edit state (a frame of
+  // their own: the scene frame is built once per session, these change with every box).
+  applyStandable(msg) {
+    clear(this.groups.standable);
+    this.standableVersion = msg.version;
+    const vs = this.voxelSize || 0.05;
+    this.groups.standable.add(points(msg.arrays.points.data, null, vs * 0.35, 0x28b4aa));
   }
 
   applyState(msg) {

@@ -161,6 +161,9 @@ class App {
         this.panel.colormap = m.colormap;
         this.setView(this.view.mode);
         break;
+      case 'standable':
+        this.layers.applyStandable(m);
+        break;
       case 'state':
         if (m.version < this.version) return; // an older snapshot than the one on show
         this.version = m.version;
