@@ -137,8 +137,8 @@ class PlanningWorld:
         # world is ready once the maps and the surface are: global plans need no more, and
         # the first local plan waits for the BVH (4 s for a 1M-triangle building, holding
         # the GIL, so a third thread would not build it sooner).
-        surface = _Background(lambda: scene_surface(scene))
-        collision = _Background(lambda: CollisionWorld(surface.result()[0]))
+        surface = _Background(lambda: scene_surface(scene), "hyperguider-surface")
+        collision = _Background(lambda: CollisionWorld(surface.result()[0]), "hyperguider-bvh")
         size = float(voxel_size or scene.voxel_size)
         self.model = WorldModel.build(scene, robot, size, surface=surface.result)
         self.data = WorldData(self.model, collision)
@@ -240,9 +240,9 @@ class PlanningWorld:
 class _Background:
     """Run `fn` on a thread now; `result()` waits and returns it or raises what it raised."""
 
-    def __init__(self, fn) -> None:
+    def __init__(self, fn, name: str) -> None:
         self._out: list = []
-        self._thread = threading.Thread(target=self._run, args=(fn,), daemon=True)
+        self._thread = threading.Thread(target=self._run, args=(fn,), name=name, daemon=True)
         self._thread.start()
 
     def _run(self, fn) -> None:

@@ -30,7 +30,9 @@ class SessionSnapshot:
     action_weights: tuple[np.ndarray, np.ndarray] = field(repr=False)
     """Learned action weights as (keys (N, 4), values (N,))."""
     standable: StandableMap | None = field(default=None, repr=False)
-    """The standable cells as last published by the planner thread (read-only)."""
+    """The standable cells with the boxes, as last published by the planner thread: an
+    immutable copy (its `version` is the edit state whose boxes it holds, which `state` may
+    have passed while a job syncs). Front ends draw this, never the planner's live maps."""
     progress: Progress | None = None
     """How far the running job is (None when idle)."""
     undo: tuple[EditState, ...] = field(default=(), repr=False)
