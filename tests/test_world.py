@@ -121,3 +121,24 @@ def test_a_desktop_move_and_an_xr_resize_of_one_box_both_land(session):
     ]
     assert not lost, f"{len(lost)} of {rounds} rounds lost an edit (rounds {lost[:10]} ...)"
     session.remove_obstacle(oid)
+
+
+def test_no_front_end_reads_the_planners_world():
+    """app/, xr/, export/, view/, serve.py and the CLI reach the world through `Session.model`
+    and `snapshot()` only: no attribute named `world` is read there."""
+    import ast
+    from pathlib import Path
+
+    import hyperguider
+
+    root = Path(hyperguider.__file__).parent
+    files = [root / "serve.py", root / "cli.py"]
+    for package in ("app", "xr", "export", "view"):
+        files += sorted((root / package).rglob("*.py"))
+    readers = [
+        f"{path.relative_to(root)}:{node.lineno}"
+        for path in files
+        for node in ast.walk(ast.parse(path.read_text(), str(path)))
+        if isinstance(node, ast.Attribute) and node.attr == "world"
+    ]
+    assert len(files) > 20 and not readers, readers
