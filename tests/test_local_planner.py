@@ -162,9 +162,21 @@ def test_shank_on_the_foot_link_is_checked_not_only_the_foot():
             assert v.reason == "collision"
 
 
-def test_swing_is_checked_along_its_arc(stairs):
+def shifted(lp, s0, leg):
+    """`s0` with the trunk moved so that the centre of mass lies inside the triangle of the
+    three feet other than `leg`, as a body shift does before that leg swings."""
+    support = np.delete(s0.feet, leg, axis=0)
+    margin = lp.checker.margin + lp.params.balance_slack
+    p = lp.checker.balanced_position(s0.position, s0.rotation, s0.feet, support, s0.joints, margin)
+    state, _, why = lp.validate(dataclasses.replace(s0, position=p), s0)
+    assert state is not None, why
+    return state
+
+
+@pytest.mark.parametrize("where", ["lift-off", "touch-down"])
+def test_swing_is_checked_along_its_whole_way(stairs, where):
     lp = _planner(stairs)
-    s0 = lp.initial_state(stairs.state.start)
+    s0 = shifted(lp, lp.initial_state(stairs.state.start), 0)
     lift = s0.feet[0].copy()
     land = lift + [0.12, 0.0, 0.0]
     path, apex = lp.terrain.swing_arc(lift, land, 0.04, stairs.robot.sole_offset, 5)
@@ -174,37 +186,63 @@ def test_swing_is_checked_along_its_arc(stairs):
     feet[0] = apex
     on = np.array([False, True, True, True])
     cand = RobotState(s0.position, s0.rotation, s0.joints, feet, on, 0, land, True)
-    assert lp.check(cand, path).valid
-    # A thin bar right above the lift-off point, under the apex: the state (the foot at its
-    # apex over the middle of the step) is clear of it, the foot's way up is not.
-    bar = BoxObstacle((lift[0], lift[1], lift[2] + 0.03), (0.01, 0.2, 0.01), 0.0)
+    v = lp.check(cand, s0)
+    assert v.valid, v.reason
+    # The touch-down joints come from the checked swing and put the foot on its touch-down.
+    assert np.allclose(lp.robot.feet_in_trunk(np.r_[v.landing, v.joints[3:]])[0],
+                       (land - s0.position) @ s0.rotation, atol=1e-5)  # fmt: skip
+    # A thin bar 3 cm above the lift-off or the touch-down point, under the apex: the state
+    # (the foot at its apex over the middle of the step) is clear of it, the foot's way up
+    # or down is not.
+    at = lift if where == "lift-off" else land
+    bar = BoxObstacle((at[0], at[1], at[2] + 0.03), (0.01, 0.2, 0.01), 0.0)
     w = stairs.world
     w.sync_obstacles({1: bar})
     try:
         lp2 = w.local_planner(stairs.params)
         assert lp2.check(cand).valid  # the state itself is clear ...
-        v = lp2.check(cand, path)
+        v = lp2.check(cand, s0)
         assert v.reason == "swing" and v.legs == (0,)  # ... its swing is not
     finally:
         w.sync_obstacles({})
 
 
-def test_propagation_clamps_translation_and_rotation(stairs):
+def test_the_crawl_shifts_the_body_before_a_leg_lifts(stairs):
     lp = _planner(stairs)
     prm = stairs.params
-    s0 = lp.initial_state(stairs.state.start)
-    target = s0.position + [1.0, 0.5, 0.0]
+    s = lp.initial_state(stairs.state.start)
+    target = s.position + [1.0, 0.5, 0.0]
     frame = pin.rpy.rpyToMatrix(0.0, -0.4, 0.5)
-    cand, acc, path, dp, dr = lp.propagate(s0, target, frame, np.zeros(4))
-    assert np.linalg.norm(cand.position - s0.position) == pytest.approx(prm.step_max)
-    angle = np.linalg.norm(pin.log3(s0.rotation.T @ cand.rotation))
-    assert angle <= prm.rot_max + 1e-9
-    # The gait lifts exactly one leg, the others keep their world positions, and the lifted
-    # one shows at its swing apex with a touch-down planned.
-    assert 0 <= cand.swing < 4 and path is not None and cand.touchdown is not None
-    still = [k for k in range(4) if k != cand.swing]
-    assert np.allclose(cand.feet[still], s0.feet[still])
-    assert cand.feet[cand.swing, 2] > s0.feet[cand.swing, 2]
+    acc = np.zeros(4)
+    kinds = []
+    for _ in range(12):
+        cand, acc, dp, dr = lp.propagate(s, target, frame, acc)
+        assert np.linalg.norm(cand.position - s.position) <= prm.step_max + 1e-9
+        assert np.linalg.norm(pin.log3(s.rotation.T @ cand.rotation)) <= prm.rot_max + 1e-9
+        nxt, _, why = lp.validate(cand, s)
+        assert nxt is not None, why
+        if s.swing >= 0:  # a touch-down: the foot lands where planned, the trunk holds still
+            assert nxt.swing == -1 and np.allclose(nxt.feet[s.swing], s.touchdown)
+            assert np.allclose(nxt.position, s.position) and nxt.on_surface.all()
+            kinds.append("down")
+        elif nxt.swing >= 0:
+            # One leg lifts, the others keep their world positions, the lifted one shows at
+            # its apex with a touch-down planned, over a centre of mass inside the others.
+            leg = nxt.swing
+            still = [k for k in range(4) if k != leg]
+            assert np.allclose(nxt.feet[still], s.feet[still]) and nxt.touchdown is not None
+            assert nxt.feet[leg, 2] > s.feet[leg, 2]
+            assert lp.checker.balance_margin(s, s.feet[still]) >= lp.checker.margin
+            kinds.append("swing")
+        else:
+            assert nxt.on_surface.all() and np.allclose(nxt.feet, s.feet)
+            kinds.append("shift" if nxt.next_swing >= 0 else "walk")
+        s = nxt
+    # From a square stance the centre of mass lies on the diagonals: the first leg waits for
+    # a shift, and every swing is followed by a touch-down.
+    assert kinds[0] == "shift" and "swing" in kinds
+    for a, b in zip(kinds, kinds[1:], strict=False):
+        assert (a == "swing") == (b == "down")
 
 
 def test_local_path_is_sound_for_an_independent_validator(stairs):

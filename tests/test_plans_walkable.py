@@ -1,13 +1,16 @@
 """Plans a real robot could walk: every built-in robot up stairs10, go1 through a doorway, and
 a real-mesh floor of double-sided and downward-facing triangles, each path replayed by the
-independent validator (no non-foot shape more than 5 mm in the scene, >= 3 feet down)."""
+independent validator (no non-foot shape more than 5 mm in the scene, >= 3 feet down), and
+every state's centre of mass 1 cm inside its standing feet with no standing joint jumping."""
 
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import trimesh
 from path_validator import PathValidator, states_document
+from scipy.spatial import ConvexHull
 
 from hyperguider import Session
 from hyperguider.robot import list_robots, package_share_dir
@@ -22,6 +25,30 @@ def _validate(session):
     return v.check(docs, names)
 
 
+def _balance_and_continuity(robot, states):
+    """(the smallest centre-of-mass margin inside the standing feet's polygon, the largest
+    joint change of a leg standing in two consecutive states), from pinocchio's centre of
+    mass over all links and scipy's hull, not the planner's own balance code."""
+    data = robot.model.createData()
+    margins, jumps = [], [0.0]
+    for k, st in enumerate(states):
+        standing = np.asarray(st.on_surface, bool).copy()
+        if st.swing >= 0:
+            standing[st.swing] = False
+        assert standing.sum() >= 3, k
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = st.rotation, st.position
+        com = pin.centerOfMass(robot.model, data, robot.configuration(T, st.joints))
+        hull = ConvexHull(st.feet[standing, :2])
+        margins.append(float(-(hull.equations[:, :2] @ com[:2] + hull.equations[:, 2]).max()))
+        if k:
+            prev = states[k - 1]
+            both = standing & np.asarray(prev.on_surface, bool) & (np.arange(4) != prev.swing)
+            jump = np.abs(np.asarray(st.joints) - prev.joints).max(axis=1)
+            jumps.append(float(jump[both].max()) if both.any() else 0.0)
+    return min(margins), max(jumps)
+
+
 def _assert_walkable(session, result):
     its = result.iterations
     assert result.converged and its[-1].reached_goal, (
@@ -31,6 +58,10 @@ def _assert_walkable(session, result):
     report = _validate(session)
     assert not report.failures, [(f.index, f.worst_shape, f.penetration) for f in report.failures]
     assert report.min_support >= 3
+    # Quasi-static: the centre of mass at least 1 cm inside the standing feet in every state,
+    # and no standing leg's joint jumps (a knee flipping while its foot is planted).
+    margin, jump = _balance_and_continuity(session.robot, session.result.states)
+    assert margin >= 0.01 and jump <= 0.6, (margin, jump)
 
 
 @pytest.mark.slow

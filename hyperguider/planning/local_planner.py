@@ -54,6 +54,9 @@ from .validity import StateValidityChecker, Verdict
 MAX_SPREAD = 200
 """At most this many cells are weighted around the contacts of one failure."""
 
+_CRAWL_NEXT = (3, 2, 0, 1)
+"""The leg after each one (FL, FR, RL, RR) in the crawl order RL → FL → RR → FR → RL."""
+
 ProgressCallback = Callable[[int, int, int], None]
 """Called as (states so far, requests so far, target index) every few dozen states."""
 
@@ -86,7 +89,11 @@ class LocalPlanner:
         self.surface = surface
         self.spec = spec
         self.params = params or LocalPlannerParams()
-        self.checker = StateValidityChecker(robot, workspace, world)
+        prm = self.params
+        self.checker = StateValidityChecker(
+            robot, workspace, world, margin=prm.balance_margin,
+            joint_step_max=prm.joint_step_max, spacing=prm.check_spacing,
+        )  # fmt: skip
         self._hips = np.array([leg.hip_in_trunk for leg in robot.legs], dtype=float)
         self._sole = float(robot.sole_offset)
         h_min, h_max = robot.height_band()
@@ -128,14 +135,16 @@ class LocalPlanner:
         p, R = self._pose_over_ground(p0[:2], p0[2], start.yaw)
         feet = self._footholds(p, R, range(4), np.zeros(3))
         on = np.isfinite(feet[:, 2])
-        if on.sum() < 3:
-            raise InvalidPoseError(f"{where}: fewer than three feet find ground below them")
-        hips_z = p[2] + (R @ self._hips.T).T[:, 2]
-        feet[~on, 2] = hips_z[~on] - self.robot.standing_height
-        v = self.checker.check(p, R, feet, on, np.asarray(self.robot.nominal_joints))
+        if not on.all():
+            missing = ", ".join(self.robot.legs[i].name for i in np.flatnonzero(~on))
+            raise InvalidPoseError(f"{where}: no ground below the {missing} foot")
+        joints = np.asarray(self.robot.nominal_joints).reshape(4, 3)
+        v = self.checker.check(RobotState(p, R, joints, feet, on, -1))
         if not v.valid:
             if v.reason == "collision":
                 raise InvalidPoseError(f"{where}: the robot collides there")
+            if v.reason == "balance":
+                raise InvalidPoseError(f"{where}: the robot would tip over there")
             raise InvalidPoseError(
                 f"{where}: the legs cannot reach the ground from there "
                 f"(trunk height band {self.robot.height_band()[0]:.2f}..{self.h_th:.2f} m)"
@@ -145,14 +154,23 @@ class LocalPlanner:
     # ----------------------------------------------------------------- one propagation step
     def propagate(
         self, s: RobotState, target: np.ndarray, frame: np.ndarray, acc: np.ndarray
-    ) -> tuple[RobotState, np.ndarray, np.ndarray | None, float, float]:
+    ) -> tuple[RobotState, np.ndarray, float, float]:
         """s_{i+1} from s_i toward `target` and orientation `frame` (eqs. 3–5), with the gait.
 
-        Returns the candidate (joints not yet solved), the new accumulators, the swing path
-        to check (or None), ‖δp‖ and ‖δr‖ unclamped."""
+        The gait is a quasi-static crawl: the leg to lift is the paper's (the largest
+        accumulated hip displacement); before it lifts, body-shift states with all four feet
+        down move the trunk until the centre of mass lies inside the triangle of the three
+        feet that stay (`_step`); the swing state shows the foot at its apex; the touch-down
+        state puts it down with the trunk held still.
+
+        Returns the candidate (joints not yet solved: the previous state's, as the seed), the
+        new accumulators, ‖δp‖ and ‖δr‖ unclamped."""
         prm = self.params
         dp = target - s.position
         dr = pin.log3(s.rotation.T @ frame)
+        dp_norm, dr_norm = float(np.linalg.norm(dp)), float(np.linalg.norm(dr))
+        if s.swing >= 0:
+            return self._touch_down(s), acc.copy(), dp_norm, dr_norm
         dp_hat = _clamp(dp, prm.step_max)
         dr_hat = _clamp(dr, prm.rot_max)
         R = s.rotation @ pin.exp3(dr_hat)
@@ -160,54 +178,96 @@ class LocalPlanner:
         old_hips = s.position + (s.rotation @ self._hips.T).T
         new_hips = p + (R @ self._hips.T).T
         acc = acc + np.linalg.norm(new_hips - old_hips, axis=1)
-
-        feet = s.feet.copy()
-        on = s.on_surface.copy()
         horiz = np.array([dp_hat[0], dp_hat[1], 0.0])
         hn = np.linalg.norm(horiz)
         lead = horiz / hn * prm.step_lead if hn > 1e-9 else np.zeros(3)
-        swing = int(np.argmax(acc))
-        if acc[swing] < prm.swing_trigger:
-            swing = -1
-        # The leg that was lifted lands where its swing was planned to.
-        if s.swing >= 0 and s.swing != swing and s.touchdown is not None:
-            feet[s.swing] = s.touchdown
-            on[s.swing] = s.touchdown_on
-            acc[s.swing] = 0.0
-        # A foot that found no surface earlier tries again whenever it is not the swing leg.
-        retry = [leg for leg in np.flatnonzero(~on) if leg != swing and leg != s.swing]
-        if retry:
-            hold = self._footholds(p, R, retry, lead)
-            found = np.isfinite(hold[:, 2])
-            hold[:, 2] = np.where(
-                found, hold[:, 2], new_hips[retry, 2] - self.robot.standing_height
-            )
-            feet[retry] = hold
-            on[retry] = found
-            acc[retry] = 0.0
-        path = None
-        touchdown = None
-        touchdown_on = False
-        if swing >= 0:
-            if s.swing == swing and s.touchdown is not None:
-                touchdown = s.touchdown  # still swinging toward the same foothold
-                touchdown_on = s.touchdown_on
-                lift = feet[swing]
-            else:
-                touchdown = self._touchdown(p, R, swing, lead, s.joints)
-                touchdown_on = bool(np.isfinite(touchdown[2]))
-                if not touchdown_on:
-                    touchdown[2] = new_hips[swing, 2] - self.robot.standing_height
-                lift = s.feet[swing]
-            path, apex = self.terrain.swing_arc(
-                lift, touchdown, prm.swing_clearance, self._sole, prm.swing_samples
-            )
-            if s.swing != swing:
-                feet[swing] = apex
-            on[swing] = False
-            acc[swing] = 0.0
-        cand = RobotState(p, R, s.joints, feet, on, swing, touchdown, touchdown_on)
-        return cand, acc, path, float(np.linalg.norm(dp)), float(np.linalg.norm(dr))
+        leg = s.next_swing if s.next_swing >= 0 else self._gait_leg(acc)
+        if leg < 0:
+            cand = RobotState(p, R, s.joints, s.feet.copy(), s.on_surface.copy(), -1)
+            return cand, acc, dp_norm, dr_norm
+        cand = self._step(s, p, R, leg, lead)
+        if cand.swing >= 0:
+            acc[leg] = 0.0
+        return cand, acc, dp_norm, dr_norm
+
+    def _gait_leg(self, acc: np.ndarray) -> int:
+        """The paper's gait rule: the leg with the largest accumulated hip displacement, once
+        past the trigger (-1 before). Legs within `gait_tie` of the largest count as tied (on
+        a straight walk all hips move alike) and the tie goes to the next leg in the crawl
+        order after the one lifted last (the smallest accumulator), hind-left, fore-left,
+        hind-right, fore-right: two consecutive swings on one side need no body shift
+        across the robot between them."""
+        prm = self.params
+        top = float(np.max(acc))
+        if top < prm.swing_trigger:
+            return -1
+        tied = acc >= top - prm.gait_tie
+        k = int(np.argmin(acc))
+        for _ in range(4):
+            k = _CRAWL_NEXT[k]
+            if tied[k]:
+                return k
+        return int(np.argmax(acc))
+
+    def _touch_down(self, s: RobotState) -> RobotState:
+        """The state after a swing: the foot on its touch-down, the trunk where it was, the
+        leg's joints where its checked swing ended."""
+        feet = s.feet.copy()
+        on = s.on_surface.copy()
+        feet[s.swing] = s.touchdown
+        on[s.swing] = s.touchdown_on
+        joints = np.asarray(s.joints, dtype=float).copy()
+        if s.landing is not None:
+            joints[s.swing] = s.landing
+        return RobotState(s.position, s.rotation, joints, feet, on, -1)
+
+    def _step(
+        self, s: RobotState, p: np.ndarray, R: np.ndarray, leg: int, lead: np.ndarray
+    ) -> RobotState:
+        """Leg `leg` is due: the swing state when the centre of mass already lies inside the
+        triangle of the other three feet and stays there with the trunk at its next pose
+        (within one step), else a body-shift state toward such a pose."""
+        prm = self.params
+        checker = self.checker
+        support = np.delete(s.feet, leg, axis=0)
+        deep = checker.margin + prm.balance_slack
+        seed = np.asarray(s.joints).reshape(-1)
+        if checker.balance_margin(s, support) >= checker.margin:
+            swing = self._swing_state(s, p, R, leg, lead)
+            there = checker.balanced_position(p, R, swing.feet, support, seed, deep)
+            move = there - s.position
+            if float(np.linalg.norm(move)) <= prm.step_max + 1e-9:
+                return replace(swing, position=there)
+        else:
+            there = checker.balanced_position(p, R, s.feet, support, seed, deep)
+            move = there - s.position
+        if float(np.linalg.norm(move)) < 1e-4:
+            # Nowhere to shift to: lift anyway and let the checker say why it fails.
+            return self._swing_state(s, p, R, leg, lead)
+        shifted = s.position + _clamp(move, prm.step_max)
+        return RobotState(
+            shifted, R, s.joints, s.feet.copy(), s.on_surface.copy(), -1, next_swing=leg
+        )
+
+    def _swing_state(
+        self, s: RobotState, p: np.ndarray, R: np.ndarray, leg: int, lead: np.ndarray
+    ) -> RobotState:
+        """Leg `leg` lifted from `s` toward its foothold, the trunk at (p, R), the foot shown
+        at the swing's apex."""
+        prm = self.params
+        touchdown = self._touchdown(p, R, leg, lead, s.joints)
+        touchdown_on = bool(np.isfinite(touchdown[2]))
+        if not touchdown_on:
+            hip = p + R @ self._hips[leg]
+            touchdown[2] = hip[2] - self.robot.standing_height
+        _, apex = self.terrain.swing_arc(
+            s.feet[leg], touchdown, prm.swing_clearance, self._sole, 1
+        )
+        feet = s.feet.copy()
+        feet[leg] = apex
+        on = s.on_surface.copy()
+        on[leg] = False
+        return RobotState(p, R, s.joints, feet, on, leg, touchdown, touchdown_on)
 
     def _touchdown(
         self, p: np.ndarray, R: np.ndarray, leg: int, lead: np.ndarray, joints: np.ndarray
@@ -237,20 +297,19 @@ class LocalPlanner:
                 return cand[k].copy()
         return cand[order[0]].copy()
 
-    def check(self, cand: RobotState, swing_path: np.ndarray | None = None) -> Verdict:
-        """The validity checker's verdict on a candidate (see `validity`)."""
-        return self.checker.check(
-            cand.position, cand.rotation, cand.feet, cand.on_surface, cand.joints,
-            cand.swing, swing_path,
-        )  # fmt: skip
+    def check(self, cand: RobotState, previous: RobotState | None = None) -> Verdict:
+        """The validity checker's verdict on a candidate, and on the motion to it from
+        `previous` (see `validity`)."""
+        return self.checker.check(cand, previous)
 
-    def validate(self, cand: RobotState) -> tuple[RobotState | None, np.ndarray, str]:
+    def validate(
+        self, cand: RobotState, previous: RobotState | None = None
+    ) -> tuple[RobotState | None, np.ndarray, str]:
         """(the state with solved joints, 0, '') when valid, else (None, the repulsive step d
         of eq. 6 for this failure, the failed rule)."""
-        v = self.check(cand)
+        v = self.check(cand, previous)
         if v.valid:
-            state = replace(cand, joints=np.asarray(v.joints).reshape(4, 3))
-            return state, np.zeros(3), ""
+            return _accepted(cand, v), np.zeros(3), ""
         return None, self._repulsion(v), v.reason
 
     def _repulsion(self, v: Verdict) -> np.ndarray:
@@ -399,11 +458,11 @@ class LocalPlanner:
                 )
             target, frame = self._pose_over_ground(target_xy, g[2], yaw)
             target[2] += d[2]
-            cand, new_acc, swing_path, dp_norm, dr_norm = self.propagate(s, target, frame, acc)
+            cand, new_acc, dp_norm, dr_norm = self.propagate(s, target, frame, acc)
             attempts += 1
-            verdict = self.check(cand, swing_path)
+            verdict = self.check(cand, s)
             if verdict.valid:
-                states.append(replace(cand, joints=np.asarray(verdict.joints).reshape(4, 3)))
+                states.append(_accepted(cand, verdict))
                 acc = new_acc
                 fails = 0
                 if progress is not None and len(states) % 32 == 0:
@@ -518,6 +577,11 @@ __all__ = [
     "RobotState",
     "path_length",
 ]
+
+
+def _accepted(cand: RobotState, verdict: Verdict) -> RobotState:
+    """The candidate with the joints (and a swing's landing joints) its check found."""
+    return replace(cand, joints=np.asarray(verdict.joints).reshape(4, 3), landing=verdict.landing)
 
 
 def _cells_length(cells: np.ndarray) -> float:

@@ -30,14 +30,25 @@ class LocalPlannerParams:
     """Half-length (m) of the ground window around each hip that sets the trunk's tilt."""
     swing_trigger: float = 0.015
     """Accumulated hip displacement after which a leg is lifted (the gait rule)."""
+    gait_tie: float = 0.03
+    """Accumulated hip displacements (m) this close to the largest count as tied; a tie goes
+    to the next leg in the crawl order (hind-left, fore-left, hind-right, fore-right)."""
     step_lead: float = 0.03
     """A new foothold lands this far ahead of the nominal one along the direction of travel."""
     swing_clearance: float = 0.04
     """Apex of a swing above the highest ground between lift-off and touch-down (m)."""
-    swing_samples: int = 3
-    """Points checked along each swing (IK and collisions), besides the apex the state shows;
-    at 3 the first is past the straight lift over the old foothold (free: the foot stood
-    there)."""
+    balance_margin: float = 0.02
+    """The centre of mass stays this far (m) inside the standing feet's polygon in every
+    checked configuration; scaled down for small stances (`balance.stance_margin`)."""
+    balance_slack: float = 0.005
+    """A body shift aims this much (m) deeper than `balance_margin`, so that the swing that
+    follows keeps the margin as its leg moves."""
+    joint_step_max: float = 0.3
+    """Largest change (rad) of a planted leg's joint between two checked configurations
+    (states and the motion between them); a swing leg's between two swing samples."""
+    check_spacing: float = 0.01
+    """Largest move (m) of any robot point between two checked configurations: the motion
+    between states and every swing (lift-off, travel, drop) are sampled this densely."""
     foothold_shifts: tuple[float, ...] = (0.0, -0.04, 0.04, -0.08)
     """Candidate shifts of a foothold along the heading, tried in order until one is flat."""
     edge_margin: float = 0.03
@@ -68,11 +79,14 @@ class LocalPlannerParams:
     """States per iteration before the iteration stops as partial."""
     max_expansions: int | None = 5_000_000
     """A* budget per request."""
-    time_budget_s: float | None = 20.0
-    """Wall-clock budget of one iteration; past it the iteration stops as partial."""
+    time_budget_s: float | None = 60.0
+    """Wall-clock budget of one iteration; past it the iteration stops as partial. A safety
+    net, not a tuning knob: it was 20 s until the crawl's body shifts and the checks of the
+    motion between states (every centimetre) made a stairs10 iteration take ~15–45 s on a
+    2-core machine shared by nine, where 20 s stopped iterations that would have converged."""
     time_budget_ref_m: float | None = 10.0
     """`time_budget_s` is for a first global path up to this long; a longer one scales the
-    budget in proportion (a 117 m walk across a 50 m building gets 234 s, not a room's 20 s).
+    budget in proportion (a 117 m walk across a 50 m building gets 702 s, not a room's 60 s).
     None: the plain budget whatever the length."""
     paper_rules: bool = False
     """Learn exactly as the paper says (positional weights in the heuristic, one weighted
@@ -100,6 +114,12 @@ class RobotState:
     """(3,) where the swing foot lands in the next state (None when no leg swings)."""
     touchdown_on: bool = False
     """Whether that touch-down point lies on a surface."""
+    next_swing: int = -1
+    """In a body-shift state (all four feet down): the leg the gait lifts next, whose
+    support triangle the shift moves the centre of mass into; -1 otherwise."""
+    landing: np.ndarray | None = None
+    """(3,) in a swing state: the swing leg's joints at its touch-down, where the checked
+    swing ended (the touch-down state takes them, on the same branch)."""
 
     @property
     def rpy(self) -> np.ndarray:
@@ -121,7 +141,8 @@ class Invalidation:
     d: np.ndarray
     """The accumulated repulsive vector at the time."""
     reason: str
-    """The failed rule: 'support', 'reach', 'knee', 'hip', 'collision' or 'swing'."""
+    """The failed rule: 'support', 'reach', 'knee', 'hip', 'collision', 'swing',
+    'continuity', 'balance' or 'motion' (see `validity.Verdict`)."""
     spread: int = 0
     """Cells weighted around the contacts besides g_i."""
     links: tuple[str, ...] = ()
