@@ -316,7 +316,7 @@ class LocalPlanner:
         """One failed state's contribution to d (eq. 6)."""
         prm = self.params
         if prm.paper_rules:
-            if v.reason in ("collision", "swing") and v.contacts:
+            if v.reason in ("collision", "swing", "motion") and v.contacts:
                 return 0.005 * v.push
             return np.array([0.0, 0.0, -0.05 * self.h_th])
         return prm.repulsion_gain * self.spec.voxel_size * v.push

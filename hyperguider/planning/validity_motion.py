@@ -1,0 +1,196 @@
+"""The validity checker's motion rules (`StateValidityChecker` inherits them): the configurations
+between two states and along a swing, sampled as `motion` lays them out, each checked for IK by
+continuation, joint continuity, collisions and balance. Here, apart from the rules on one
+state, to keep each file one idea; `Verdict`, what every rule returns, lives here too."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..robot import Contact
+from .balance import support_margin
+from .motion import interpolate_pose, pose_steps, swing_points
+
+if TYPE_CHECKING:
+    from .local_types import RobotState
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The outcome of one check."""
+
+    joints: np.ndarray | None
+    """(12,) joint angles when valid, else None."""
+    reason: str = ""
+    """'' when valid, else 'support', 'reach', 'knee', 'hip', 'collision', 'swing',
+    'continuity', 'balance' or 'motion' (a collision between two states)."""
+    push: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    """Unit direction (or zero) the trunk should move to get out of the failure."""
+    contacts: tuple[Contact, ...] = ()
+    legs: tuple[int, ...] = ()
+    """Legs that failed (IK, continuity), or whose swing collided."""
+    landing: np.ndarray | None = None
+    """(3,) the swing leg's joints at its touch-down, found along its checked swing."""
+
+    @property
+    def valid(self) -> bool:
+        return self.joints is not None
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v / n if n > 1e-9 else np.zeros(3)
+
+
+def _flat(v: np.ndarray) -> np.ndarray:
+    return _unit(np.array([v[0], v[1], 0.0]))
+
+
+@dataclass
+class _Chain:
+    """A swing solved along its way: a trunk pose and 12 joints per sample."""
+
+    poses: list[np.ndarray]
+    joints: np.ndarray
+    new_level: np.ndarray
+    """(n,) bool: the trunk moved since the last sample (and has not yet arrived)."""
+    apex: int
+
+
+class MotionRules:
+    """The motion rules; mixed into `StateValidityChecker`, whose state they use."""
+
+    def _stance_ik(
+        self, T: np.ndarray, feet: np.ndarray, legs: np.ndarray, joints: np.ndarray
+    ) -> tuple[np.ndarray, Verdict | None]:
+        """`joints` with `legs` re-solved for their feet at trunk pose T, seeded with their
+        current values (so they stay on their branch); continuity-checked."""
+        out = joints.copy()
+        local = (feet - T[:3, 3]) @ T[:3, :3]
+        for i in np.flatnonzero(legs):
+            q3, ok = self.ws.leg_ik(int(i), local[i], joints[3 * i : 3 * i + 3])
+            if not ok:
+                ok_mask = np.ones(4, dtype=bool)
+                ok_mask[i] = False
+                return out, self._ik_failure(T, feet, ok_mask)
+            if np.abs(q3 - joints[3 * i : 3 * i + 3]).max() > self.joint_step_max:
+                return out, Verdict(None, "continuity", np.zeros(3), (), (int(i),))
+            out[3 * i : 3 * i + 3] = q3
+        return out, None
+
+    def _motion_collision(
+        self, T: np.ndarray, joints: np.ndarray, q: np.ndarray | None = None
+    ) -> Verdict | None:
+        if q is None:
+            q = self.robot.configuration(T, joints)
+        if not self.ws.collides(self.world, q):
+            return None
+        contacts = self.ws.collide(self.world, q)
+        if not contacts:
+            return None
+        return Verdict(None, "motion", self._collision_push(T[:3, 3], contacts), tuple(contacts))
+
+    def _motion(
+        self, previous: RobotState, state: RobotState, joints: np.ndarray
+    ) -> Verdict | None:
+        """The trunk's way from the previous pose to this one with the feet planted."""
+        p0, R0, p1, R1 = previous.position, previous.rotation, state.position, state.rotation
+        n = pose_steps(p0, R0, p1, R1, self._radius, self.spacing)
+        if n <= 1:
+            return None
+        planted = self._standing(state) & self._standing(previous)
+        q = np.asarray(previous.joints, dtype=float).reshape(12).copy()
+        for j in range(1, n):
+            u = j / n
+            T = interpolate_pose(p0, R0, p1, R1, u)
+            loose = ~planted  # not planted in both (none in a crawl): joints interpolated
+            q = np.where(np.repeat(loose, 3), (1 - u) * previous.joints.reshape(-1) + u * joints, q)
+            q, v = self._stance_ik(T, state.feet, planted, q)
+            cfg = self.robot.configuration(T, q)
+            if v is None:
+                v = self._motion_collision(T, q, cfg)
+            if v is None:
+                v = self._balance(T, q, state.feet, planted, cfg)
+            if v is not None:
+                return v
+        return None
+
+    def _swing_chain(
+        self, previous: RobotState, state: RobotState
+    ) -> tuple[_Chain, Verdict | None]:
+        """The swing solved along its way by continuation: the trunk moving from the previous
+        pose to this one while the foot rises and travels to the apex, still while it drops;
+        the standing legs re-solved whenever the trunk moved."""
+        k = state.swing
+        pts, progress, apex = swing_points(
+            previous.feet[k], float(state.feet[k, 2]), state.touchdown, self.spacing
+        )
+        p0, R0, p1, R1 = previous.position, previous.rotation, state.position, state.rotation
+        n = pose_steps(p0, R0, p1, R1, self._radius, self.spacing)
+        levels = np.ceil(progress * n - 1e-9) / n
+        stance = self._standing(state)
+        q = np.asarray(previous.joints, dtype=float).reshape(12).copy()
+        poses: list[np.ndarray] = []
+        out = np.empty((len(pts), 12))
+        new = np.zeros(len(pts), dtype=bool)
+        level = 0.0
+        T = self.trunk_pose(p0, R0)
+        chain = _Chain(poses, out, new, apex)
+        for i, (point, u) in enumerate(zip(pts, levels, strict=True)):
+            if u != level:
+                level = float(u)
+                T = interpolate_pose(p0, R0, p1, R1, level)
+                if level >= 1.0:
+                    T = self.trunk_pose(p1, R1)
+                q, v = self._stance_ik(T, state.feet, stance, q)
+                if v is not None:
+                    return chain, v
+                new[i] = level < 1.0
+            local = T[:3, :3].T @ (point - T[:3, 3])
+            q3, ok = self.ws.leg_ik(k, local, q[3 * k : 3 * k + 3])
+            if not ok:
+                feet = np.zeros((4, 3))
+                feet[k] = point
+                v = self._ik_failure(T, feet, np.arange(4) != k)
+                return chain, Verdict(None, "swing", v.push, (), (k,))
+            if np.abs(q3 - q[3 * k : 3 * k + 3]).max() > self.joint_step_max:
+                return chain, Verdict(None, "continuity", np.zeros(3), (), (k,))
+            q[3 * k : 3 * k + 3] = q3
+            poses.append(T)
+            out[i] = q
+        return chain, None
+
+    def _swing_samples(self, state: RobotState, chain: _Chain) -> Verdict | None:
+        """Collisions and balance along a solved swing (the touch-down point itself is the
+        next state's to check, the foot standing there). Balance is computed again once the
+        foot has moved far enough since the last computation to use up the margin found
+        there (only the swing leg moves while the trunk holds), and wherever the trunk moved."""
+        k = state.swing
+        stance = self._standing(state)
+        support = np.asarray(state.feet)[stance]
+        per_sample = 2.0 * self._leg_share * self.spacing
+        spare = -1.0
+        for i in range(len(chain.joints) - 1):
+            T, q = chain.poses[i], chain.joints[i]
+            cfg = self.robot.configuration(T, q)
+            contacts = self.ws.collide_leg(self.world, cfg, k)
+            if contacts:
+                push = self._collision_push(T[:3, 3], contacts)
+                return Verdict(None, "swing", push, tuple(contacts), (k,))
+            spare -= per_sample
+            if chain.new_level[i]:
+                v = self._motion_collision(T, q, cfg)
+                if v is not None:
+                    return v
+                spare = -1.0
+            if spare < 0.0:
+                spare = support_margin(support, self.com(T, q, cfg)) - self.margin
+                if spare < -1e-9:
+                    return self._balance(T, q, state.feet, stance, cfg)
+        return None
+
+
+__all__ = ["MotionRules", "Verdict"]
