@@ -21,9 +21,8 @@ one call to add):
 - balance (`_balance`): the whole-body centre of mass, projected along gravity, at least
   `margin` inside the standing feet's polygon (`balance`);
 - the motion from the previous state (`_motion`, `_swing_samples`, in `validity_motion`):
-  configurations
-  interpolated between the two (`motion`), no robot point moving more than `spacing`
-  between two of them, each checked for IK, continuity, collisions and balance.
+  configurations interpolated between the two (`motion`), no robot point moving more than
+  `spacing` between two of them, each checked for IK, continuity, collisions and balance.
 
 A failure says which rule failed and, for IK, which limit, so the planner can push the
 trunk the way that helps (`Verdict.push`)."""
