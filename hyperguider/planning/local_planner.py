@@ -237,17 +237,30 @@ class LocalPlanner:
             there = checker.balanced_position(p, R, swing.feet, support, seed, deep)
             move = there - s.position
             if float(np.linalg.norm(move)) <= prm.step_max + 1e-9:
-                return replace(swing, position=there)
+                return replace(swing, position=self._reachable(there, R, swing.feet, seed))
         else:
             there = checker.balanced_position(p, R, s.feet, support, seed, deep)
             move = there - s.position
         if float(np.linalg.norm(move)) < 1e-4:
             # Nowhere to shift to: lift anyway and let the checker say why it fails.
             return self._swing_state(s, p, R, leg, lead)
-        shifted = s.position + _clamp(move, prm.step_max)
+        shifted = self._reachable(s.position + _clamp(move, prm.step_max), R, s.feet, seed)
         return RobotState(
             shifted, R, s.joints, s.feet.copy(), s.on_surface.copy(), -1, next_swing=leg
         )
+
+    def _reachable(
+        self, position: np.ndarray, R: np.ndarray, feet: np.ndarray, seed: np.ndarray
+    ) -> np.ndarray:
+        """`position`, or up to 2 cm lower where the legs reach the feet only then: a body
+        shift moves the trunk away from some feet, and a leg whose knee cannot straighten
+        further (go2's) reaches them from lower down."""
+        T = self.checker.trunk_pose(position, R)
+        for dz in (0.0, -0.005, -0.01, -0.015, -0.02):
+            T[2, 3] = position[2] + dz
+            if self.ws.full_ik(T, feet, seed)[1].all():
+                return T[:3, 3].copy()
+        return position
 
     def _swing_state(
         self, s: RobotState, p: np.ndarray, R: np.ndarray, leg: int, lead: np.ndarray
