@@ -239,9 +239,9 @@ class LocalPlanner:
             if float(np.linalg.norm(move)) <= prm.step_max + 1e-9:
                 return replace(swing, position=self._reachable(there, R, swing.feet, seed))
         else:
-            # A shift moves the centre of mass sideways, not the trunk on along the path: the
-            # feet step only as often as the trunk advances in the swings.
-            here = np.array([s.position[0], s.position[1], p[2]])
+            # A shift keeps `shift_advance` of the step along the path (see its docs).
+            here = s.position + prm.shift_advance * (p - s.position)
+            here[2] = p[2]
             there = checker.balanced_position(here, R, s.feet, support, seed, deep)
             move = there - s.position
         if float(np.linalg.norm(move)) < 1e-4:

@@ -43,6 +43,12 @@ class LocalPlannerParams:
     balance_slack: float = 0.005
     """A body shift aims this much (m) deeper than `balance_margin`, so that the swing that
     follows keeps the margin as its leg moves."""
+    shift_advance: float = 1.0
+    """The share of the step along the path (eqs. 3–5) a body-shift state keeps besides
+    moving the centre of mass into the next support triangle. 1: the trunk moves on while it
+    shifts (go1 on stairs10: 782 states, converged); 0: it shifts sideways only, so the feet
+    keep up with the trunk (go2, whose hind knees run out of range on stairs10 at 1: 400
+    attempts without a failure at 0), at about three times the states (go1: ~2,600)."""
     joint_step_max: float = 0.3
     """Largest change (rad) of a planted leg's joint between two checked configurations
     (states and the motion between them); a swing leg's between two swing samples."""
