@@ -65,6 +65,21 @@ def _reach(spec: GridSpec, params: Standability) -> tuple[int, int, int]:
     return below, above, max(radius, 0)
 
 
+def vertical_reach(spec: GridSpec, params: Standability) -> tuple[int, int]:
+    """(cells a support may lie below, free cells needed above) a standable cell."""
+    below, above, _ = _reach(spec, params)
+    return below, above
+
+
+def rise_cells(spec: GridSpec, params: Standability) -> int:
+    """Layers over the supporting voxel that the body check leaves to the feet (0 without a
+    rise): the first layer checked is the first wholly above `rise`."""
+    if params.rise is None:
+        return 0
+    h = spec.voxel_size
+    return max(int(math.ceil((params.rise - h / 2) / h - _EPS)), 0)
+
+
 def _footprint(spec: GridSpec, params: Standability) -> np.ndarray:
     """(2R+1, 2R+1, 1) bool: the cells whose square meets the open disk of body_radius."""
     _, _, r = _reach(spec, params)
@@ -167,7 +182,7 @@ def _block(occ: np.ndarray, spec: GridSpec, params: Standability) -> np.ndarray:
     fp = _footprint(spec, params)[:, :, 0]
     r = fp.shape[0] // 2
     offsets = (np.argwhere(fp) - r).astype(np.int64)
-    rise_n = 0 if params.rise is None else max(int(math.ceil((params.rise - h / 2) / h - _EPS)), 0)
+    rise_n = rise_cells(spec, params)
     occ = np.ascontiguousarray(occ)
     out = np.empty(occ.shape, dtype=np.bool_)
     bits = np.zeros((occ.shape[0], occ.shape[1], (occ.shape[2] + 63) >> 6), np.uint64)

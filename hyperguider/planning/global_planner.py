@@ -16,6 +16,7 @@ from ..errors import InvalidPoseError, NoPathError
 from ..mapping.grid import GridSpec
 from .components import unreachable_message, where
 from .grid_astar import GridPath, grid_astar
+from .heading_astar import BodyBlockedError, heading_astar
 
 
 @dataclass(frozen=True)
@@ -32,6 +33,19 @@ class GlobalPlan:
     """A* expansions over all segments."""
     partial: bool = False
     """True when a search budget ran out and the last segment ends short of its target."""
+    headings: np.ndarray | None = None
+    """(N,) int heading bin of the body at each cell (yaw = 2π h / heading_bins), or None
+    from the position-only search. A heading-aware plan may repeat a cell where the body
+    turns on the spot."""
+    heading_bins: int = 0
+    """Number of heading bins (`mapping.footprint.HEADINGS`), 0 without headings."""
+
+    def yaws(self) -> np.ndarray | None:
+        """(N,) body yaw (rad, in (-π, π]) at each cell, or None without headings."""
+        if self.headings is None:
+            return None
+        a = self.headings * (2 * np.pi / self.heading_bins)
+        return np.arctan2(np.sin(a), np.cos(a))
 
 
 def snap_to_standable(
@@ -82,13 +96,20 @@ def snap_notice(spec: GridSpec, position, cell, what: str) -> str | None:
 
 
 class GlobalPlanner:
-    """A* through an ordered list of waypoint cells on one standable array."""
+    """A* through an ordered list of waypoint cells on one standable array; with `footprints`
+    and `occupied`, the heading-aware search of `planning.heading_astar` instead."""
 
-    def __init__(self, standable: np.ndarray, spec: GridSpec, guide=None) -> None:
+    def __init__(
+        self, standable: np.ndarray, spec: GridSpec, guide=None, *, footprints=None,
+        occupied: np.ndarray | None = None,
+    ) -> None:  # fmt: skip
         self.standable = standable
         self.spec = spec
         self.guide = guide
         """A `planning.guide.CoarseGuide` over `standable` (large grids), or None."""
+        self.footprints = footprints if occupied is not None else None
+        """`mapping.footprint.HeadingFootprints` of the robot: plan over (cell, heading)."""
+        self.occupied = occupied
 
     def plan(
         self,
@@ -101,26 +122,51 @@ class GlobalPlanner:
         max_expansions: int | None = None,
         cancel: np.ndarray | None = None,
         position_in_cost: bool = False,
+        start_heading: int | None = None,
     ) -> GlobalPlan:
-        """Plan from `start` through `targets[first_segment:]` (the last target is the goal)."""
+        """Plan from `start` through `targets[first_segment:]` (the last target is the goal).
+        `start_heading`: the body's heading bin at `start` for a heading-aware plan (None: any
+        heading that fits there)."""
         cells = [np.asarray([start], dtype=np.int64)]
         segs = [np.asarray([first_segment], dtype=np.int64)]
+        heads = [np.asarray([-1], dtype=np.int64)]
         cost, expansions, partial = 0.0, 0, False
         here = tuple(int(v) for v in start)
+        heading = start_heading
         for s in range(first_segment, len(targets)):
             target = tuple(int(v) for v in targets[s])
+            search = dict(
+                action_weights=action_weights,
+                position_weights=position_weights,
+                max_expansions=max_expansions,
+                cancel=cancel,
+                position_in_cost=position_in_cost,
+            )
             try:
-                path: GridPath = grid_astar(
-                    self.standable,
-                    here,
-                    target,
-                    action_weights=action_weights,
-                    position_weights=position_weights,
-                    max_expansions=max_expansions,
-                    cancel=cancel,
-                    position_in_cost=position_in_cost,
-                    guide=None if self.guide is None else self.guide.for_goal(target),
-                )
+                if self.footprints is None:
+                    path: GridPath = grid_astar(
+                        self.standable, here, target, **search,
+                        guide=None if self.guide is None else self.guide.for_goal(target),
+                    )  # fmt: skip
+                else:
+                    # The backward heuristic search runs from the target to `here`: its
+                    # guide is the field towards `here`.
+                    path = heading_astar(
+                        self.standable, self.occupied, self.footprints, here, target, **search,
+                        start_heading=heading,
+                        guide=None if self.guide is None else self.guide.for_goal(here),
+                    )  # fmt: skip
+                    heads[0][0] = path.headings[0] if s == first_segment else heads[0][0]
+                    heads.append(path.headings[1:])
+                    heading = int(path.headings[-1])
+            except BodyBlockedError as exc:
+                half = self.footprints.shape.half_length
+                raise BodyBlockedError(
+                    f"no way from {where(self.spec, here)} to {where(self.spec, target)} for "
+                    f"the body ({2 * half:.2f} m long) at any of {self.footprints.headings} "
+                    "headings, though the cells join them: a passage on the way is too narrow "
+                    "to pass or turn in"
+                ) from exc
             except NoPathError as exc:
                 last = len(targets) - 1
                 names = ("start" if s == first_segment else f"waypoint {s}", "goal")
@@ -144,4 +190,9 @@ class GlobalPlanner:
             if path.partial:
                 partial = True
                 break
-        return GlobalPlan(np.concatenate(cells), np.concatenate(segs), cost, expansions, partial)
+        headings, bins = None, 0
+        if self.footprints is not None:
+            headings, bins = np.concatenate(heads), self.footprints.headings
+        return GlobalPlan(
+            np.concatenate(cells), np.concatenate(segs), cost, expansions, partial, headings, bins
+        )

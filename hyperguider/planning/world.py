@@ -28,11 +28,18 @@ from ..pose import Pose
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlanner, snap_to_standable
 from .guide import CoarseGuide
+from .heading_astar import heading_of_yaw
 from .local_planner import LocalPlanner, LocalPlannerParams
 
 GUIDE_MIN_CELLS = 16_000_000
 """Grids with at least this many cells (a ~20 m building at 5 cm) plan with the coarse guide
 of `planning.guide`; smaller ones keep the exact A*, whose cost there is a few ms."""
+
+
+HEADING_AWARE = False
+"""Default of `PlanningWorld.heading_aware`. Off: on the built-in scenes the heading search
+expands 10-70x the cells of the position-only one (docs/benchmarks.md, "Heading-aware global
+search"), and the local planner does not follow the plan's headings yet."""
 
 
 class CombinedPositionWeights:
@@ -129,7 +136,9 @@ def _base_maps(scene, robot, voxel_size: float) -> _BaseMaps:
 class PlanningWorld:
     """One scene + one robot + the current virtual obstacles, ready to plan on."""
 
-    def __init__(self, scene, robot, voxel_size: float | None = None) -> None:
+    def __init__(
+        self, scene, robot, voxel_size: float | None = None, *, heading_aware: bool | None = None
+    ) -> None:
         from ..robot import CollisionWorld
 
         self.scene = scene
@@ -156,6 +165,9 @@ class PlanningWorld:
         self._obstacles: dict[int, tuple[int, BoxObstacle]] = {}
         self.version = 0
         """Bumped whenever the occupancy or standable cells change."""
+        self.heading_aware = HEADING_AWARE if heading_aware is None else bool(heading_aware)
+        """Plan globally over (cell, heading) with the body's footprint (`heading_astar`)."""
+        self._footprints = None
         _warm_up(robot)
 
     # ------------------------------------------------------------------ state
@@ -248,19 +260,37 @@ class PlanningWorld:
     def snap(self, pose: Pose, what: str) -> tuple[int, int, int]:
         return snap_to_standable(self._standable, self.spec, pose.xyz, what=what)
 
+    def footprints(self):
+        """The robot's `HeadingFootprints` on this grid (built on first use)."""
+        if self._footprints is None:
+            from ..mapping.footprint import body_shape, heading_footprints
+
+            shape = body_shape(self.robot)
+            self._footprints = heading_footprints(shape, self.spec, self.standability)
+        return self._footprints
+
     def global_planner(self) -> GlobalPlanner:
-        return GlobalPlanner(self._standable, self.spec, self._guide)
+        if not self.heading_aware:
+            return GlobalPlanner(self._standable, self.spec, self._guide)
+        return GlobalPlanner(
+            self._standable, self.spec, self._guide, footprints=self.footprints(),
+            occupied=self.voxels.occupied,
+        )  # fmt: skip
 
     def plan_global(
         self, start: Pose, goal: Pose, learned: PositionWeights | None = None, action_weights=None
     ):
         """One global plan (paper IV.A) between two poses on the current maps, with the terrain
         prior and any learned weights."""
+        heading = None
+        if self.heading_aware:
+            heading = heading_of_yaw(start.yaw, self.footprints().headings)
         return self.global_planner().plan(
             self.snap(start, "start"),
             [self.snap(goal, "goal")],
             position_weights=self.weights_for_search(learned or PositionWeights()),
             action_weights=action_weights,
+            start_heading=heading,
         )
 
     def local_planner(self, params: LocalPlannerParams | None = None) -> LocalPlanner:

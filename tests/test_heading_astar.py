@@ -1,0 +1,174 @@
+"""Issue 21: the global search over (cell, heading) with the body's footprint per heading.
+
+Synthetic grids with a long thin body (0.6 m x 0.2 m) where the standable map's isotropic
+disk (0.1 m) passes everywhere, plus stairs10 with go1 through PlanningWorld.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from hyperguider.errors import NoPathError
+from hyperguider.mapping import GridSpec, Standability, standable_cells
+from hyperguider.mapping.footprint import BodyShape, heading_footprints
+from hyperguider.planning import _heading_kernel as hk
+from hyperguider.planning.global_planner import GlobalPlanner
+from hyperguider.planning.grid_astar import grid_astar
+from hyperguider.planning.heading_astar import BodyBlockedError, heading_astar
+
+H = 0.05
+PARAMS = Standability(h_min=0.1, h_max=0.3, clearance=0.05, body_radius=0.1, rise=0.05)
+BODY = BodyShape((-0.3, 0.3, -0.1, 0.1), (-0.3, 0.3, -0.08, 0.08), -0.05)
+K = 4  # a trunk layer: (4 - 0.5) * 5 cm = 0.175 m above the floor's top
+
+
+def _room(nx: int = 60, ny: int = 60, nz: int = 10):
+    spec = GridSpec((0.0, 0.0, 0.0), H, (nx, ny, nz))
+    occ = np.zeros(spec.shape, dtype=bool)
+    occ[:, :, 0] = True
+    return spec, occ
+
+
+def _wall(occ: np.ndarray, i0: int, i1: int, j0: int, j1: int) -> None:
+    occ[i0:i1, j0:j1, 1:] = True
+
+
+def _maps(spec, occ):
+    return standable_cells(occ, spec, PARAMS), heading_footprints(BODY, spec, PARAMS)
+
+
+def _fits(occ, fp, cell, heading) -> bool:
+    i, j, k = cell
+    a, b = int(fp.start[heading]), int(fp.start[heading + 1])
+    return bool(hk.fits(occ, i, j, k, fp.offsets, a, b, fp.rise_n, fp.above_n, fp.trunk_lo))
+
+
+def _l_bend(bay: bool):
+    """Two 0.4 m corridors, west-east and then south-north, meeting at a corner, with or
+    without a 0.8 m square bay there: a sofa-around-the-corner problem for the long body,
+    which fits each corridor lengthwise and can turn only in the bay."""
+    spec, occ = _room()
+    occ[:, :, 1:] = True
+    occ[2:32, 20:28, 1:] = False  # west-east arm
+    occ[24:32, 20:58, 1:] = False  # south-north arm
+    if bay:
+        occ[18:34, 14:30, 1:] = False
+    std, fp = _maps(spec, occ)
+    return spec, occ, std, fp, (10, 24, K), (28, 48, K)
+
+
+def test_footprint_masks_turn_with_the_heading():
+    spec, _ = _room()
+    fp = heading_footprints(BODY, spec, PARAMS)
+    along_x = fp.cells(0)[:, :2]
+    along_y = fp.cells(4)[:, :2]
+    assert np.ptp(along_x[:, 0]) > 2 * np.ptp(along_x[:, 1])
+    assert np.ptp(along_y[:, 1]) > 2 * np.ptp(along_y[:, 0])
+    # A quarter turn maps the mask onto itself rotated: same number of cells.
+    assert len(fp.cells(0)) == len(fp.cells(4)) == len(fp.cells(8))
+
+
+def test_heading_refused_where_the_disk_fits():
+    """A 0.3 m corridor along y: the disk and the body along it fit, across it does not."""
+    spec, occ = _room()
+    _wall(occ, 0, 60, 0, 60)
+    occ[10:50, 27:33, 1:] = False  # a corridor along x, 6 cells (0.3 m) wide
+    std, fp = _maps(spec, occ)
+    cell = (30, 30, K)
+    assert std[cell]
+    assert _fits(occ, fp, cell, 0) and _fits(occ, fp, cell, 8)
+    assert not _fits(occ, fp, cell, 4) and not _fits(occ, fp, cell, 2)
+
+
+def test_bend_refused_without_a_bay_turned_in_one():
+    """The disk passes the bare corner; the body cannot turn there (the search says so) and
+    turns in the bay: its headings go from east to north, with the turns in the bay."""
+    spec, occ, std, fp, start, goal = _l_bend(bay=False)
+    assert grid_astar(std, start, goal).cost > 0  # the disk's search passes
+    with pytest.raises(BodyBlockedError, match="no heading"):
+        heading_astar(std, occ, fp, start, goal, start_heading=0)
+    planner = GlobalPlanner(std, spec, footprints=fp, occupied=occ)
+    with pytest.raises(BodyBlockedError, match="too narrow to pass or turn"):
+        planner.plan(start, [goal], start_heading=0)
+
+    spec, occ, std, fp, start, goal = _l_bend(bay=True)
+    path = heading_astar(std, occ, fp, start, goal, start_heading=0)
+    assert tuple(path.cells[-1]) == goal and path.headings[0] == 0
+    assert path.headings[-1] in (4, 12)  # along the north corridor at the end
+    for c, h in zip(path.cells, path.headings, strict=True):
+        assert _fits(occ, fp, tuple(c), int(h))
+    changed = np.flatnonzero(path.headings[1:] != path.headings[:-1]) + 1
+    assert np.all((path.cells[changed, 0] >= 18) & (path.cells[changed, 1] < 30))  # in the bay
+    assert path.cost >= grid_astar(std, start, goal).cost
+
+
+def test_turns_on_the_spot_only_where_the_body_fits():
+    """Start facing north in an open room, goal down a 0.3 m corridor running east: the plan
+    turns on the spot in the room (where every heading fits), enters the corridor facing
+    east or west, and never turns inside it."""
+    spec, occ = _room()
+    _wall(occ, 0, 60, 0, 60)
+    occ[5:30, 10:50, 1:] = False  # room
+    occ[30:58, 27:33, 1:] = False  # corridor east of it
+    std, fp = _maps(spec, occ)
+    path = heading_astar(std, occ, fp, (15, 30, K), (46, 30, K), start_heading=4)
+    turned = np.flatnonzero(np.all(path.cells[1:] == path.cells[:-1], axis=1))
+    assert len(turned) >= 2  # at least 45° on the spot
+    for t in turned:
+        c = tuple(path.cells[t])
+        assert c[0] < 30 and _fits(occ, fp, c, int(path.headings[t + 1]))
+    in_corridor = path.cells[:, 0] >= 32
+    assert set(path.headings[in_corridor].tolist()) <= {0, 15, 1, 8, 7, 9}
+    assert not np.any(in_corridor[1:][turned[turned + 1 < len(path.cells)]])
+
+
+def test_heuristic_is_admissible_on_random_grids():
+    """Seeded random pillar fields: the heading search costs at least the position-only
+    search, and the position-only distance heuristic finds the same optimum as the octile
+    one (an inadmissible heuristic would find a dearer path on some of them)."""
+    rng = np.random.default_rng(21)
+    solved = 0
+    for _ in range(25):
+        spec, occ = _room(24, 24, 8)
+        for _ in range(rng.integers(3, 9)):
+            i, j = rng.integers(0, 22, size=2)
+            a, b = rng.integers(1, 5, size=2)
+            _wall(occ, i, i + a, j, j + b)
+        std, fp = _maps(spec, occ)
+        cells = np.argwhere(std)
+        if len(cells) < 2:
+            continue
+        s, t = (tuple(int(v) for v in cells[n]) for n in rng.choice(len(cells), 2, replace=False))
+        try:
+            pos = grid_astar(std, s, t)
+        except NoPathError:
+            continue
+        try:
+            exact = heading_astar(std, occ, fp, s, t)
+        except BodyBlockedError:
+            continue
+        octile = heading_astar(std, occ, fp, s, t, exact_heuristic=False)
+        assert exact.cost >= pos.cost - 1e-9
+        assert exact.cost == pytest.approx(octile.cost, abs=1e-9)
+        solved += 1
+    assert solved >= 10
+
+
+def test_stairs10_heading_aware_plan():
+    from hyperguider import load_robot
+
+    from hyperguider.planning.world import PlanningWorld
+    from hyperguider.scene import load_scene
+
+    scene = load_scene("stairs10")
+    world = PlanningWorld(scene, load_robot("go1"), heading_aware=True)
+    plan = world.plan_global(world.seat(scene.start), world.seat(scene.goal))
+    assert not plan.partial and plan.headings is not None
+    assert len(plan.headings) == len(plan.cells) and plan.heading_bins == 16
+    assert tuple(plan.cells[-1]) == world.snap(world.seat(scene.goal), "goal")
+    assert plan.cells[-1][2] - plan.cells[0][2] >= 18  # up the 1 m of stairs
+    assert np.all(np.abs(plan.yaws()) < 0.5)  # it faces up the stairs, as it starts
+    world.heading_aware = False
+    disk = world.plan_global(world.seat(scene.start), world.seat(scene.goal))
+    assert disk.headings is None and plan.cost >= disk.cost - 1e-9
