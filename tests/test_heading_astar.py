@@ -157,7 +157,6 @@ def test_heuristic_is_admissible_on_random_grids():
 
 def test_stairs10_heading_aware_plan():
     from hyperguider import load_robot
-
     from hyperguider.planning.world import PlanningWorld
     from hyperguider.scene import load_scene
 

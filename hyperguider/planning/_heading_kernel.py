@@ -114,7 +114,7 @@ def _heuristic(c, gi, gj, gk, plane, nz, bg, bstate, bgen, use_field):
 def search(
     trav, occ, shape, nh, offs, hstart, rise_n, above_n, trunk_lo,
     starts, start_checked, goal, offsets, actions, mult, turn_cost,
-    bg, bstate, bgen, use_field,
+    bg, bstate, bgen, use_field, weight,
     pos_keys, pos_rows, pos_bits, pos_values, has_pos, pos_in_cost,
     act_keys, act_rows, act_bits, act_table, has_act,
     max_expansions, cancel, poll, capacity,
@@ -156,7 +156,7 @@ def search(
         count += 1
         g[r] = 0.0
         parent[r] = -1
-        f = _heuristic(c, gi, gj, gk, plane, nz, bg, bstate, bgen, use_field)
+        f = weight * _heuristic(c, gi, gj, gk, plane, nz, bg, bstate, bgen, use_field)
         if has_pos and not pos_in_cost:
             q = _hash_find(pos_keys, pos_rows, pos_bits, c)
             if q >= 0:
@@ -249,7 +249,7 @@ def search(
                     continue
                 if cost >= g[s] - (1e-9 if p == 0 else 0.0):
                     continue
-            hv = _heuristic(nc, gi, gj, gk, plane, nz, bg, bstate, bgen, use_field)
+            hv = weight * _heuristic(nc, gi, gj, gk, plane, nz, bg, bstate, bgen, use_field)
             if not pos_in_cost:
                 hv += extra
             g[s] = cost
@@ -290,3 +290,4 @@ def trace(keys, parent, bits, end):
         out[i] = v
         v = parent[_row(keys, bits, v)]
     return out
+

@@ -39,6 +39,9 @@ class GlobalPlan:
     turns on the spot."""
     heading_bins: int = 0
     """Number of heading bins (`mapping.footprint.HEADINGS`), 0 without headings."""
+    heuristic_expansions: int = 0
+    """Cells the heading-aware search's backward heuristic searches expanded (not included
+    in `expansions`, which counts (cell, heading) nodes)."""
 
     def yaws(self) -> np.ndarray | None:
         """(N,) body yaw (rad, in (-π, π]) at each cell, or None without headings."""
@@ -130,7 +133,7 @@ class GlobalPlanner:
         cells = [np.asarray([start], dtype=np.int64)]
         segs = [np.asarray([first_segment], dtype=np.int64)]
         heads = [np.asarray([-1], dtype=np.int64)]
-        cost, expansions, partial = 0.0, 0, False
+        cost, expansions, partial, back = 0.0, 0, False, 0
         here = tuple(int(v) for v in start)
         heading = start_heading
         for s in range(first_segment, len(targets)):
@@ -159,6 +162,7 @@ class GlobalPlanner:
                     heads[0][0] = path.headings[0] if s == first_segment else heads[0][0]
                     heads.append(path.headings[1:])
                     heading = int(path.headings[-1])
+                    back += path.heuristic_expansions
             except BodyBlockedError as exc:
                 half = self.footprints.shape.half_length
                 raise BodyBlockedError(
@@ -194,5 +198,6 @@ class GlobalPlanner:
         if self.footprints is not None:
             headings, bins = np.concatenate(heads), self.footprints.headings
         return GlobalPlan(
-            np.concatenate(cells), np.concatenate(segs), cost, expansions, partial, headings, bins
-        )
+            np.concatenate(cells), np.concatenate(segs), cost, expansions, partial, headings, bins,
+            back,
+        )  # fmt: skip

@@ -109,6 +109,7 @@ def heading_astar(
     turn_cost: float = TURN_COST,
     lateral: float = LATERAL,
     exact_heuristic: bool = True,
+    weight: float = 1.0,
 ) -> HeadingPath:
     """Plan from `start` to `goal` (cells) over the standable `traversable` cells with the
     body's footprint checked per heading in `occupied` (same shape). `start_heading`: the
@@ -116,7 +117,10 @@ def heading_astar(
     whose footprint fits there. Any heading at the goal will do. `guide`: a coarse guide
     field *towards the start* (`CoarseGuide.for_goal(start)`) for the backward heuristic
     search on large grids. `exact_heuristic=False` uses the octile distance alone (for tests
-    and benchmarks). The other arguments are `grid_astar`'s. Raises as `grid_astar` does."""
+    and benchmarks). `weight` > 1 scales the heuristic (weighted A*: fewer expansions, a path
+    at most that factor dearer; 1 keeps it optimal). The other arguments are `grid_astar`'s.
+    Raises as `grid_astar` does, and `BodyBlockedError` when the cells join start and goal
+    but the body fits nowhere along the way."""
     grid = _check_grid(traversable)
     occ = _check_grid(occupied)
     if occ.shape != grid.shape:
@@ -131,6 +135,8 @@ def heading_astar(
         raise PlanningError(
             f"turn_cost and lateral must be finite and >= 0, got {turn_cost}, {lateral}"
         )
+    if not (math.isfinite(weight) and weight >= 1):
+        raise PlanningError(f"weight must be a finite number >= 1, got {weight}")
     shape = grid.shape
     s = _check_cell("start", start, grid)
     t = _check_cell("goal", goal, grid)
@@ -157,19 +163,7 @@ def heading_astar(
     try:
         back = 0
         if exact_heuristic:
-            g_table, g_next, g_dims, g_fac, use_guide = _guide_arrays(guide, shape)
-            status, _, back, bufs.heap = _k.astar_search(
-                trav, dims, bufs.g, bufs.parent, bufs.state, bufs.gen, bufs.heap, offsets,
-                ACTIONS, ACTION_LENGTHS, t_flat, s_flat, *_NO_HASH, np.zeros(1), False, False,
-                *_NO_HASH, np.zeros((1, 26)), False, np.iinfo(np.int64).max, flag, _CANCEL_POLL,
-                g_table, g_next, g_dims, g_fac, use_guide,
-            )  # fmt: skip
-            if status == _k.CANCELLED:
-                raise PlanningCancelled(f"cancelled after {back} heuristic expansions")
-            if status == _k.NO_PATH:
-                raise NoPathError(
-                    f"goal {t} is unreachable from start {s} on the traversable cells"
-                )
+            back = _backward(bufs, trav, occ, dims, offsets, t_flat, s, strides, flag, guide)
         if start_heading is None:
             starts = s_flat * nh + np.arange(nh, dtype=np.int64)
         else:
@@ -179,8 +173,9 @@ def heading_astar(
             trav, occ, dims, nh, footprints.offsets, footprints.start, footprints.rise_n,
             footprints.above_n, footprints.trunk_lo, starts, start_heading is None, t_flat,
             offsets, ACTIONS, mult, float(turn_cost), bufs.g, bufs.state, bufs.gen,
-            bool(exact_heuristic), *pos_hash, pos_values, has_pos, bool(position_in_cost),
-            *act_hash, act_table, has_act, limit, flag, _CANCEL_POLL, _TABLE_START,
+            bool(exact_heuristic), float(weight), *pos_hash, pos_values, has_pos,
+            bool(position_in_cost), *act_hash, act_table, has_act, limit, flag, _CANCEL_POLL,
+            _TABLE_START,
         )  # fmt: skip
     finally:
         bufs.release()
@@ -207,6 +202,54 @@ def heading_astar(
 
 
 _NO_HASH = (np.full(1, -1, dtype=np.int64), np.full(1, -1, dtype=np.int32), 0)
+
+EXTEND = 4
+"""After the backward search reaches the start (n expansions), it is run again for EXTEND x n
+expansions past it, so that the cells beside the way, where the heading search goes round a
+body-sized obstacle or turns, have their exact distance too: on octile estimates there the
+search floods every heading of every cell nearer than the true cost (10x the expansions on
+two-level)."""
+
+
+def _backward(bufs, trav, occ, dims, offsets, goal, start, strides, flag, guide) -> int:
+    """The heuristic field: a search from `goal` towards `start` on `bufs`, whose closed
+    cells hold their exact distance to the goal. Returns its expansions; raises NoPathError
+    when the start is unreachable. The second run aims at the start's supporting voxel (never
+    traversable, so never reached) and stops after its budget."""
+    field = _guide_arrays(guide, tuple(int(v) for v in dims))
+    s_flat = int(np.asarray(start) @ strides)
+
+    def run(target: int, budget: int) -> tuple[int, int]:
+        status, _, n, bufs.heap = _k.astar_search(
+            trav, dims, bufs.g, bufs.parent, bufs.state, bufs.gen, bufs.heap, offsets, ACTIONS,
+            ACTION_LENGTHS, goal, target, *_NO_HASH, np.zeros(1), False, False, *_NO_HASH,
+            np.zeros((1, 26)), False, budget, flag, _CANCEL_POLL, *field,
+        )  # fmt: skip
+        if status == _k.CANCELLED:
+            raise PlanningCancelled(f"cancelled after {n} heuristic expansions")
+        return status, n
+
+    status, first = run(s_flat, np.iinfo(np.int64).max)
+    if status == _k.NO_PATH:
+        raise NoPathError(
+            f"goal {tuple(np.unravel_index(goal, occ.shape))} is unreachable from start "
+            f"{start} on the traversable cells"
+        )
+    i, j, k = start
+    below = np.flatnonzero(occ[i, j, :k])
+    if EXTEND <= 0 or len(below) == 0:
+        return first
+    _next_generation(bufs)
+    _, more = run(s_flat - (k - int(below[-1])), EXTEND * first)
+    return first + more
+
+
+def _next_generation(bufs) -> None:
+    """Make every cell of `bufs` read as unseen again (what `_buffers` does per call)."""
+    bufs.gen += 1
+    if bufs.gen > 2**31 - 1:
+        bufs.state.fill(0)
+        bufs.gen = 1
 
 __all__ = [
     "LATERAL",
