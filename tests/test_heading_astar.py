@@ -101,6 +101,13 @@ def test_bend_refused_without_a_bay_turned_in_one():
     changed = np.flatnonzero(path.headings[1:] != path.headings[:-1]) + 1
     assert np.all((path.cells[changed, 0] >= 18) & (path.cells[changed, 1] < 30))  # in the bay
     assert path.cost >= grid_astar(std, start, goal).cost
+    # Through GlobalPlanner the turns fold into their cells: one entry per cell.
+    planner_bay = GlobalPlanner(std, spec, footprints=fp, occupied=occ)
+    plan = planner_bay.plan(start, [goal], start_heading=0)
+    assert np.all(np.any(plan.cells[1:] != plan.cells[:-1], axis=1))
+    assert len(plan.headings) == len(plan.cells) and plan.cost == pytest.approx(path.cost)
+    assert set(plan.headings.tolist()) <= set(path.headings.tolist())
+    assert plan.headings[0] == 0 and plan.headings[-1] in (4, 12)
 
 
 def test_turns_on_the_spot_only_where_the_body_fits():

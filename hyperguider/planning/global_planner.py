@@ -8,7 +8,7 @@ cell of the old one and still pass the waypoints it has not reached yet.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -35,8 +35,9 @@ class GlobalPlan:
     """True when a search budget ran out and the last segment ends short of its target."""
     headings: np.ndarray | None = None
     """(N,) int heading bin of the body at each cell (yaw = 2π h / heading_bins), or None
-    from the position-only search. A heading-aware plan may repeat a cell where the body
-    turns on the spot."""
+    from the position-only search: the heading it leaves the cell with (and arrives at the
+    next one with). Where it differs from the previous cell's, the body turns on the spot in
+    this cell before it moves on; the last cell's is the heading it arrives with."""
     heading_bins: int = 0
     """Number of heading bins (`mapping.footprint.HEADINGS`), 0 without headings."""
     heuristic_expansions: int = 0
@@ -96,6 +97,15 @@ def snap_notice(spec: GridSpec, position, cell, what: str) -> str | None:
         f"{what} moved {dist:.2f} m to the nearest standable cell, at {where(spec, cell)} "
         f"(it was at ({p[0]:.2f}, {p[1]:.2f}, {p[2]:.2f}) m)"
     )
+
+
+def _merge_turns(path):
+    """The path with each turn on the spot folded into its cell: one entry per cell, holding
+    the heading the body leaves it with (consumers keep consecutive cells distinct)."""
+    cells = path.cells
+    keep = np.ones(len(cells), dtype=bool)
+    keep[:-1] = np.any(cells[1:] != cells[:-1], axis=1)
+    return replace(path, cells=cells[keep], headings=path.headings[keep])
 
 
 class GlobalPlanner:
@@ -159,6 +169,7 @@ class GlobalPlanner:
                         start_heading=heading,
                         guide=None if self.guide is None else self.guide.for_goal(here),
                     )  # fmt: skip
+                    path = _merge_turns(path)
                     heads[0][0] = path.headings[0] if s == first_segment else heads[0][0]
                     heads.append(path.headings[1:])
                     heading = int(path.headings[-1])
