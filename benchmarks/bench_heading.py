@@ -121,7 +121,7 @@ def _line(r: dict) -> str:
 
     ratio = r["heading"]["expansions"] / max(r["position"]["expansions"], 1)
     return (f"| {r['scene']} | {r['cells']:,} | {r['standable']:,} | {cell(r['position'])} | "
-            f"{cell(r['heading'])} | {ratio:.1f}x |")  # fmt: skip
+            f"{cell(r['heading'])} | {ratio:.2f}x |")  # fmt: skip
 
 
 if __name__ == "__main__":

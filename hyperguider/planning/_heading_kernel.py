@@ -5,7 +5,8 @@ nothing is per node: the nodes a search reaches live in an open-addressing hash 
 g, parent key, heap slot), grown by the caller's loop (`search`) when half full. The heap is
 `_astar_kernel`'s interleaved (f, g, table row) heap with its sift functions, on the table's
 slot array with base 0 (slot + 1 while open, 0 once closed); -2 marks a node whose footprint
-does not fit. A node's footprint is checked once, when it is first generated.
+does not fit. A node's footprint is checked once, lazily, when it is first popped (most
+generated nodes are never popped, and a check reads ~70 columns).
 """
 
 from __future__ import annotations
@@ -73,7 +74,7 @@ def _find_or_add(keys, bits, key):
 
 
 @nb.njit(cache=True, nogil=True)
-def _rehash(keys, g, parent, slot, heap, size):
+def _rehash(keys, g, parent, slot, fit, heap, size):
     """The table at twice the size; the heap's rows are renumbered (in place)."""
     n = 2 * len(keys)
     bits = 1
@@ -83,6 +84,7 @@ def _rehash(keys, g, parent, slot, heap, size):
     ng = np.empty(n, np.float64)
     npar = np.empty(n, np.int64)
     nslot = np.zeros(n, np.int64)
+    nfit = np.zeros(n, np.int8)
     where = np.full(len(keys), -1, np.int64)
     for r in range(len(keys)):
         if keys[r] != -1:
@@ -90,10 +92,11 @@ def _rehash(keys, g, parent, slot, heap, size):
             ng[s] = g[r]
             npar[s] = parent[r]
             nslot[s] = slot[r]
+            nfit[s] = fit[r]
             where[r] = s
     for i in range(size):
         heap[3 * i + 2] = where[int(heap[3 * i + 2])]
-    return nk, ng, npar, nslot, bits
+    return nk, ng, npar, nslot, nfit, bits
 
 
 @nb.njit(cache=True, nogil=True)
@@ -136,6 +139,7 @@ def search(
     g = np.empty(1 << bits, np.float64)
     parent = np.empty(1 << bits, np.int64)
     slot = np.zeros(1 << bits, np.int64)
+    fit = np.zeros(1 << bits, np.int8)  # 0 unchecked, 1 fits
     heap = np.empty(3 * 4096, np.float64)
     count = 0
     size = 0
@@ -148,12 +152,9 @@ def search(
         ci = c // plane
         cj = (c - ci * plane) // nz
         ck = c - ci * plane - cj * nz
-        if start_checked and not fits(
-            occ, ci, cj, ck, offs, hstart[h], hstart[h + 1], rise_n, above_n, trunk_lo
-        ):
-            continue
         r, _ = _find_or_add(keys, bits, key)
         count += 1
+        fit[r] = 0 if start_checked else 1
         g[r] = 0.0
         parent[r] = -1
         f = weight * _heuristic(c, gi, gj, gk, plane, nz, bg, bstate, bgen, use_field)
@@ -173,7 +174,7 @@ def search(
     expansions = 0
     while size > 0:
         if 2 * (count + 28) > len(keys):
-            keys, g, parent, slot, bits = _rehash(keys, g, parent, slot, heap, size)
+            keys, g, parent, slot, fit, bits = _rehash(keys, g, parent, slot, fit, heap, size)
         if 3 * (size + 28) > len(heap):
             big = np.empty(2 * len(heap), np.float64)
             for i in range(3 * size):
@@ -191,15 +192,22 @@ def search(
             heap[2] = heap[3 * size + 2]
             _sift_down(0, size, heap, slot, 0)
         slot[r] = 0
-        expansions += 1
         key = keys[r]
         c = key // nh
         h = key - c * nh
-        if c == goal:
-            return FOUND, key, expansions, keys, g, parent, bits
         ci = c // plane
         cj = (c - ci * plane) // nz
         ck = c - ci * plane - cj * nz
+        if fit[r] == 0:
+            if not fits(
+                occ, ci, cj, ck, offs, hstart[h], hstart[h + 1], rise_n, above_n, trunk_lo
+            ):  # fmt: skip
+                slot[r] = BLOCKED
+                continue
+            fit[r] = 1
+        expansions += 1
+        if c == goal:
+            return FOUND, key, expansions, keys, g, parent, bits
         d2 = (gi - ci) ** 2 + (gj - cj) ** 2 + (gk - ck) ** 2
         if d2 < best_d2:
             best_d2 = d2
@@ -223,7 +231,7 @@ def search(
                 if row >= 0:
                     cost += act_table[row, m]
             else:  # turn on the spot by one heading bin
-                ni, nj, nk, nc = ci, cj, ck, c
+                nc = c
                 nhd = (h + (1 if m == 26 else nh - 1)) % nh
                 cost = gcur + turn_cost
             extra = 0.0
@@ -237,12 +245,6 @@ def search(
             s, new = _find_or_add(keys, bits, nkey)
             if new:
                 count += 1
-                if not fits(
-                    occ, ni, nj, nk, offs, hstart[nhd], hstart[nhd + 1], rise_n, above_n,
-                    trunk_lo,
-                ):  # fmt: skip
-                    slot[s] = BLOCKED
-                    continue
             else:
                 p = slot[s]
                 if p == BLOCKED:
