@@ -99,6 +99,16 @@ def _rehash(keys, g, parent, slot, fit, heap, size):
     return nk, ng, npar, nslot, nfit, bits
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def _decode(key, nh, plane, nz):
+    """(flat cell, heading, i, j, k) of a node key."""
+    c = key // nh
+    h = key - c * nh
+    ci = c // plane
+    cj = (c - ci * plane) // nz
+    return c, h, ci, cj, c - ci * plane - cj * nz
+
+
 @nb.njit(cache=True, nogil=True)
 def _heuristic(c, gi, gj, gk, plane, nz, bg, bstate, bgen, use_field):
     """Distance to the goal from cell c: the backward search's exact g where it closed c,
@@ -147,11 +157,7 @@ def search(
     best_d2 = 1 << 62
     for s in range(len(starts)):
         key = starts[s]
-        c = key // nh
-        h = key - c * nh
-        ci = c // plane
-        cj = (c - ci * plane) // nz
-        ck = c - ci * plane - cj * nz
+        c, h, ci, cj, ck = _decode(key, nh, plane, nz)
         r, _ = _find_or_add(keys, bits, key)
         count += 1
         fit[r] = 0 if start_checked else 1
@@ -193,11 +199,7 @@ def search(
             _sift_down(0, size, heap, slot, 0)
         slot[r] = 0
         key = keys[r]
-        c = key // nh
-        h = key - c * nh
-        ci = c // plane
-        cj = (c - ci * plane) // nz
-        ck = c - ci * plane - cj * nz
+        c, h, ci, cj, ck = _decode(key, nh, plane, nz)
         if fit[r] == 0:
             if not fits(
                 occ, ci, cj, ck, offs, hstart[h], hstart[h + 1], rise_n, above_n, trunk_lo

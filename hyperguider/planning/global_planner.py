@@ -15,6 +15,7 @@ import numpy as np
 from ..errors import InvalidPoseError, NoPathError
 from ..mapping.grid import GridSpec
 from .components import unreachable_message, where
+from ._astar_kernel import GUIDE_WEIGHT
 from .grid_astar import GridPath, grid_astar
 from .heading_astar import BodyBlockedError, heading_astar
 
@@ -163,11 +164,14 @@ class GlobalPlanner:
                     )  # fmt: skip
                 else:
                     # The backward heuristic search runs from the target to `here`: its
-                    # guide is the field towards `here`.
+                    # guide is the field towards `here`. Where the position-only search is
+                    # guided (weighted A*), so is this one, by the same factor.
+                    guided = self.guide is not None
                     path = heading_astar(
                         self.standable, self.occupied, self.footprints, here, target, **search,
                         start_heading=heading,
-                        guide=None if self.guide is None else self.guide.for_goal(here),
+                        guide=self.guide.for_goal(here) if guided else None,
+                        weight=GUIDE_WEIGHT if guided else 1.0,
                     )  # fmt: skip
                     path = _merge_turns(path)
                     heads[0][0] = path.headings[0] if s == first_segment else heads[0][0]

@@ -37,9 +37,10 @@ of `planning.guide`; smaller ones keep the exact A*, whose cost there is a few m
 
 
 HEADING_AWARE = False
-"""Default of `PlanningWorld.heading_aware`. Off: on the built-in scenes the heading search
-expands 10-70x the cells of the position-only one (docs/benchmarks.md, "Heading-aware global
-search"), and the local planner does not follow the plan's headings yet."""
+"""Default of `PlanningWorld.heading_aware`. Off for now: on `corridor` and `trap` (the scenes
+where the body's way differs from the disk's) the heading search expands 15-64x the nodes of
+the position-only one, ~1 s of CPU (docs/benchmarks.md, "Heading-aware global search"), and
+the local planner does not follow the plan's headings yet."""
 
 
 class CombinedPositionWeights:
