@@ -14,8 +14,8 @@ import numpy as np
 
 from ..errors import InvalidPoseError, NoPathError
 from ..mapping.grid import GridSpec
-from .components import unreachable_message, where
 from ._astar_kernel import GUIDE_WEIGHT
+from .components import unreachable_message, where
 from .grid_astar import GridPath, grid_astar
 from .heading_astar import BodyBlockedError, heading_astar
 

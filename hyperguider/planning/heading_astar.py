@@ -16,8 +16,9 @@ so the position-only distance to the goal is an admissible heuristic: a backward
 `_astar_kernel` from the goal to the start closes the cells around the way with their exact
 distance (without a coarse guide; with one, as on large buildings, the guided distance the
 position-only search itself uses), and elsewhere the octile distance stands in. `weight`
-> 1 makes it weighted A*; `GlobalPlanner` uses the guide's factor where the grid is guided. Positional
-weights enter as in `grid_astar` (heuristic, or with `position_in_cost` the cost of moves).
+> 1 makes it weighted A*; `GlobalPlanner` uses the guide's factor where the grid is guided.
+Positional weights enter as in `grid_astar` (heuristic, or with `position_in_cost` the cost
+of moves).
 """
 
 from __future__ import annotations
