@@ -133,7 +133,8 @@ def test_turns_on_the_spot_only_where_the_body_fits():
 def test_heuristic_is_admissible_on_random_grids():
     """Seeded random pillar fields: the heading search costs at least the position-only
     search, and the position-only distance heuristic finds the same optimum as the octile
-    one (an inadmissible heuristic would find a dearer path on some of them)."""
+    one (an inadmissible heuristic would find a dearer path on some of them); weighted, it
+    stays within its factor of the optimum."""
     rng = np.random.default_rng(21)
     solved = 0
     for _ in range(25):
@@ -158,6 +159,8 @@ def test_heuristic_is_admissible_on_random_grids():
         octile = heading_astar(std, occ, fp, s, t, exact_heuristic=False)
         assert exact.cost >= pos.cost - 1e-9
         assert exact.cost == pytest.approx(octile.cost, abs=1e-9)
+        heavy = heading_astar(std, occ, fp, s, t, weight=1.5)  # weighted A*: bounded
+        assert exact.cost - 1e-9 <= heavy.cost <= 1.5 * exact.cost + 1e-9
         solved += 1
     assert solved >= 10
 

@@ -210,7 +210,8 @@ EXTEND = 4
 expansions past it, so that the cells beside the way, where the heading search goes round a
 body-sized obstacle or turns, have their exact distance too: on octile estimates there the
 search floods every heading of every cell nearer than the true cost (10x the expansions on
-two-level)."""
+two-level; on the 50 m building, guided, 20k node expansions with it against over 1M
+without)."""
 
 
 def _backward(bufs, trav, occ, dims, offsets, goal, start, strides, flag, guide) -> int:
