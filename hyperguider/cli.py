@@ -64,8 +64,10 @@ def _cmd_scene_info(args: argparse.Namespace) -> int:
     from .scene_info import scene_report
 
     path = Path(args.file)
-    bare = path.suffix.lower() != ".toml" and path.is_file()
-    if bare:  # a mesh or point-cloud file alone: its geometry, before writing a scene for it
+    # A mesh or point-cloud file (or a ROS 2 bag folder) alone: its geometry, before writing
+    # a scene for it.
+    bare = path.suffix.lower() != ".toml" and (path.is_file() or (path / "metadata.yaml").is_file())
+    if bare:
         from .scene import file_scene
 
         scene = file_scene(path, {"up_axis": args.up_axis, "scale": _scale_value(args.scale)})
@@ -99,6 +101,17 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_gait_argument(p: argparse.ArgumentParser) -> None:
+    """`--gait paper|crawl` (docs/robots.md: the crawl is verified on go1 only)."""
+    p.add_argument(
+        "--gait",
+        choices=("paper", "crawl"),  # planning.local_types.GAITS, not imported at start-up
+        default="paper",
+        help="the paper's gait (default) or a quasi-static crawl that keeps the robot balanced "
+        "(verified on go1 only; ~7x the planning time)",
+    )
+
+
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .preflight import check_output_file
 
@@ -107,19 +120,39 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     if args.export:  # a bad target fails now, not after the plan
         from .export import check_export
 
-        check_export(args.export, format=args.format, speed=args.speed)
-    if args.global_only and (args.path or args.export):
+        check_export(
+            args.export, format=args.format, speed=args.speed, frame_prefix=args.frame_prefix
+        )
+    nav2_out = check_output_file(args.nav2, (".yaml", ".yml")) if args.nav2 else None
+    if nav2_out is not None:
+        from .export.nav2 import check_spacing
+
+        check_spacing(args.nav2_spacing)
+    if args.waypoints_yaml:  # a bad route fails now, not after the maps are built
+        from .export.nav2 import read_nav2_waypoints
+
+        read_nav2_waypoints(args.waypoints_yaml)
+    if args.global_only and (args.path or args.export or args.nav2):
         from .errors import ExportError
 
-        raise ExportError("--path and --export write the local path: drop --global-only")
+        raise ExportError("--path, --export and --nav2 write the local path: drop --global-only")
+    if args.frame_prefix and not args.export:
+        from .errors import ExportError
+
+        raise ExportError("--frame-prefix names the frames of an --export bag or MCAP: add one")
+    from .planning.local_types import gait_params
     from .session import Session
 
     t0 = time.perf_counter()
-    with Session(args.scene, args.robot, voxel_size=args.voxel_size, autoplan=False) as session:
+    with Session(
+        args.scene, args.robot, voxel_size=args.voxel_size, autoplan=False,
+        params=gait_params(args.gait),
+    ) as session:  # fmt: skip
         from .scene_info import load_warnings
         from .session import OperatorNotice
 
         _print_warnings(load_warnings(session.world))
+
         def note(ev) -> None:
             if isinstance(ev, OperatorNotice):
                 print(f"note: {ev.message}", flush=True)
@@ -127,11 +160,13 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         session.subscribe(note)
         for center, size, yaw in args.obstacle or []:
             session.add_obstacle(center, size, yaw)
+        if args.waypoints_yaml:
+            n = session.import_waypoints(args.waypoints_yaml)
+            print(f"route from {args.waypoints_yaml}: {n} waypoints, then the goal", flush=True)
         setup = time.perf_counter() - t0
         spec = session.world.spec
         header = (
-            f"scene {session.scene.name}  robot {session.robot.name}  "
-            f"voxel {spec.voxel_size:g} m"
+            f"scene {session.scene.name}  robot {session.robot.name}  voxel {spec.voxel_size:g} m"
         )
         if args.global_only:
             t1 = time.perf_counter()
@@ -164,8 +199,20 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             print(f"wrote {json_out}")
         for target, fmt in ((path_out, "json"), (args.export, args.format)):
             if target:
-                out = session.export(target, format=fmt, speed=args.speed, storage=args.storage)
+                out = session.export(
+                    target,
+                    format=fmt,
+                    speed=args.speed,
+                    storage=args.storage,
+                    frame_prefix="" if fmt == "json" else args.frame_prefix,
+                )
                 print(f"wrote {out}")
+        if nav2_out is not None:
+            from .export import plan_export
+            from .export.nav2 import write_nav2_waypoints
+
+            out = write_nav2_waypoints(plan_export(session), nav2_out, spacing=args.nav2_spacing)
+            print(f"wrote {out}")
         return 0 if result.iterations and result.iterations[-1].reached_goal else 1
 
 
@@ -177,7 +224,9 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         check_port(args.host, args.port)
     if args.session is not None:
         check_session_target(args.session)
-    from .app import serve
+    if args.foxglove is not None:
+        check_port("127.0.0.1", args.foxglove)
+    from .serve import serve
 
     if (args.tls_cert is None) != (args.tls_key is None):
         raise HyperGuiderError("--tls-cert and --tls-key go together")
@@ -192,7 +241,10 @@ def _cmd_serve(args: argparse.Namespace) -> int:
         open_browser=args.open,
         xr_port=args.xr_port,
         token=args.token,
+        no_token=args.no_token,
         tls=(args.tls_cert, args.tls_key) if args.tls_cert else None,
+        origins=tuple(args.allow_origin),
+        foxglove_port=args.foxglove,
     )
     return 0
 
@@ -434,6 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="cx,cy,cz,sx,sy,sz[,yaw_deg]",
         help="a virtual obstacle box (repeatable)",
     )
+    add_gait_argument(p)
     p.add_argument("--global-only", action="store_true", help="only the global A* path")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the table as JSON")
     p.add_argument(
@@ -456,13 +509,40 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         default=0.3,
         metavar="M_S",
-        help="nominal gait speed that times the exported walk (default 0.3 m/s)",
+        help="upper bound on the exported walk's trunk speed (default 0.3 m/s; docs/formats.md)",
     )
     p.add_argument(
         "--storage",
         choices=("sqlite3", "mcap"),
         default="sqlite3",
         help="storage of an exported ROS 2 bag (default sqlite3, .db3)",
+    )
+    p.add_argument(
+        "--frame-prefix",
+        default="",
+        metavar="PREFIX",
+        help="put PREFIX (e.g. plan/) before the robot's frames and the topics of an exported "
+        "bag or MCAP (not /tf, /tf_static or map), to show the plan beside a running robot",
+    )
+    p.add_argument(
+        "--nav2",
+        default=None,
+        metavar="FILE.yaml",
+        help="also write the followed path as Nav2 waypoints (a FollowWaypoints goal)",
+    )
+    p.add_argument(
+        "--nav2-spacing",
+        type=float,
+        default=0.5,
+        metavar="M",
+        help="metres of path between two Nav2 waypoints (default 0.5)",
+    )
+    p.add_argument(
+        "--waypoints-yaml",
+        default=None,
+        metavar="FILE",
+        help="plan the route of a Nav2 waypoint YAML: its last pose is the goal, the others "
+        "waypoints",
     )
     p.set_defaults(func=_cmd_plan)
 
@@ -472,8 +552,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--host",
         default="127.0.0.1",
-        help="address to bind (default 127.0.0.1; anything else exposes an unauthenticated "
-        "server, see docs/security.md)",
+        help="address to bind (default 127.0.0.1; another one lets other machines in with "
+        "the token, see docs/security.md)",
     )
     p.add_argument(
         "--port",
@@ -492,14 +572,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--export-dir", default="hyperguider-exports", help="screenshots, saves")
     p.add_argument("--open", action="store_true", help="open a browser on the URL")
     p.add_argument("--xr-port", type=int, default=None, help="XR client port (default port+1)")
-    p.add_argument("--token", default=None, help="app + XR access token (random off-loopback)")
+    p.add_argument(
+        "--token", default=None, help="app + XR access token (default: a random one per start)"
+    )
+    p.add_argument(
+        "--no-token",
+        action="store_true",
+        help="no access token (loopback only; the Origin is still checked)",
+    )
+    p.add_argument(
+        "--allow-origin",
+        action="append",
+        default=[],
+        metavar="URL",
+        help="also accept browser pages from this origin (scheme://host[:port]; repeatable)",
+    )
     p.add_argument(
         "--tls-cert",
         default=None,
         metavar="PEM",
-        help="serve XR, and off loopback the desktop app, over HTTPS/WSS",
+        help="serve the desktop app and XR over HTTPS/WSS",
     )
     p.add_argument("--tls-key", default=None, metavar="PEM", help="the --tls-cert's key")
+    p.add_argument(
+        "--foxglove",
+        type=_int_range(1, 65535, "Foxglove port"),
+        nargs="?",
+        const=8765,
+        default=None,
+        metavar="PORT",
+        help="also stream the session live to Foxglove (WebSocket on 127.0.0.1, default port "
+        "8765; loopback only, see docs/foxglove.md)",
+    )
     p.set_defaults(func=_cmd_serve)
 
     p = sub.add_parser("cert", help="make a self-signed TLS pair for the XR client on the LAN")
@@ -527,6 +631,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_render_view(p)
     p.set_defaults(func=_cmd_render)
     _add_experiment(sub)
+    from .simulate_cmd import add_simulate
+
+    add_simulate(sub)
     return parser
 
 

@@ -7,11 +7,12 @@ from __future__ import annotations
 import dataclasses
 import json
 import sys
-import time
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
+from _plan_files import matrix as _matrix
+from _plan_files import read_bag as _read_bag
+from _plan_files import read_mcap as _read_mcap
 
 from hyperguider import Session
 from hyperguider.cli import main
@@ -24,10 +25,12 @@ from hyperguider.export import (
     read_path_document,
     time_axis,
 )
-from hyperguider.export._plan import MIN_STEP_S, footholds, require
+from hyperguider.export._plan import require
+from hyperguider.view import footholds
 
-SPEED = 0.5
-"""Not the default, so a writer that ignores `speed` fails the timing checks."""
+SPEED = 0.05
+"""Not the default, and slow enough that the trunk's speed bound sets most states' durations
+(not the gait's phases), so a writer that ignores `speed` fails the timing checks."""
 START_NS = 1_700_000_000_000_000_000
 BOX = ((-0.4, 0.7, 0.3), (0.2, 0.2, 0.2), 0.3)
 """A box beside the start, off the path: the exports must carry it."""
@@ -45,13 +48,6 @@ def session():
 @pytest.fixture(scope="module")
 def plan(session):
     return plan_export(session)
-
-
-def _matrix(t, q) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3] = Rotation.from_quat([q.x, q.y, q.z, q.w]).as_matrix()
-    T[:3, 3] = [t.x, t.y, t.z]
-    return T
 
 
 # ---------------------------------------------------------------------- hyperguider-path JSON
@@ -76,7 +72,11 @@ def test_path_json_round_trips_the_plans_states(session, plan, tmp_path):
     assert doc.header["format"] == "hyperguider-path" and doc.header["version"] == 1
     assert doc.header["legs"] == [leg.name for leg in robot.legs]
     assert doc.header["joint_names"] == [list(leg.joint_names) for leg in robot.legs]
-    np.testing.assert_allclose(doc.times, time_axis(states, SPEED))
+    np.testing.assert_allclose(doc.times, time_axis(session.robot, states, SPEED))
+    law = doc.header["time_law"]
+    assert law["max_speed"] == SPEED and law["swing_s"] == pytest.approx(
+        2 * (robot.standing_height / 9.81) ** 0.5
+    )
     np.testing.assert_allclose(doc.states[0].position, session.state.start.position)
     np.testing.assert_allclose(doc.states[-1].position, session.state.goal.position)
     assert [o["center"] for o in doc.header["obstacles"]] == [list(BOX[0])]
@@ -95,20 +95,6 @@ def test_path_json_reader_refuses_other_documents(tmp_path):
 
 
 # ---------------------------------------------------------------------------------- ROS 2 bag
-def _read_bag(path):
-    from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
-
-    ts = get_typestore(Stores.ROS2_HUMBLE)
-    msgs: dict[str, list] = {}
-    with Reader(path) as reader:
-        counts = {c.topic: c.msgcount for c in reader.connections}
-        types = {c.topic: c.msgtype for c in reader.connections}
-        for conn, t, raw in reader.messages():
-            msgs.setdefault(conn.topic, []).append((t, ts.deserialize_cdr(raw, conn.msgtype)))
-    return counts, types, msgs
-
-
 @pytest.mark.parametrize("storage", ["sqlite3", "mcap"])
 def test_rosbag_holds_the_plan(plan, tmp_path, storage):
     out = export_plan(plan, tmp_path / "plan", speed=SPEED, storage=storage, start_ns=START_NS)
@@ -166,7 +152,7 @@ def test_rosbag_holds_the_plan(plan, tmp_path, storage):
     assert urdf.data == plan.robot.urdf_path.read_text()
 
 
-def test_rosbag_time_axis_follows_the_speed(plan, tmp_path):
+def test_rosbag_time_axis_follows_the_time_law(plan, tmp_path):
     out = export_plan(plan, tmp_path / "timed.bag", speed=SPEED, start_ns=START_NS)
     _, _, msgs = _read_bag(out)
     log_times = np.array([t for t, _ in msgs["/tf"]])
@@ -180,9 +166,11 @@ def test_rosbag_time_axis_follows_the_speed(plan, tmp_path):
     assert np.all(np.diff(stamps) > 0)
     p = np.array([s.position for s in plan.states])
     step = np.linalg.norm(np.diff(p, axis=0), axis=1)
-    moving = step / SPEED > MIN_STEP_S
-    assert moving.mean() > 0.9
-    np.testing.assert_allclose(np.diff(stamps)[moving] * 1e-9 * SPEED, step[moving], atol=2e-9)
+    law = time_axis(plan.robot, plan.states, SPEED)
+    np.testing.assert_allclose(np.diff(stamps) * 1e-9, np.diff(law), atol=2e-9)
+    assert np.all(np.diff(stamps) * 1e-9 * SPEED >= step - 2e-9)  # never above the speed
+    at_speed = np.isclose(np.diff(stamps) * 1e-9 * SPEED, step, atol=2e-9) & (step > 0)
+    assert at_speed.mean() > 0.5  # at 0.05 m/s the speed bound sets most states' durations
     ((_, traj),) = msgs["/joint_trajectory"]
     last = traj.points[-1].time_from_start
     total = last.sec + last.nanosec * 1e-9
@@ -197,29 +185,6 @@ def test_rosbag_refuses_to_overwrite(plan, tmp_path):
 
 
 # ------------------------------------------------------------------------------ Foxglove MCAP
-def _read_mcap(path):
-    from mcap.reader import make_reader
-    from mcap_protobuf.decoder import DecoderFactory
-
-    msgs: dict[str, list] = {}
-    with open(path, "rb") as f:
-        reader = make_reader(f)
-        protobuf = DecoderFactory()
-        summary = reader.get_summary()
-        schemas = {c.topic: summary.schemas[c.schema_id].name for c in summary.channels.values()}
-        counts = {
-            c.topic: summary.statistics.channel_message_counts[c.id]
-            for c in summary.channels.values()
-        }
-        for schema, channel, message in reader.iter_messages():
-            if channel.message_encoding == "json":
-                decoded = json.loads(message.data)
-            else:
-                decoded = protobuf.decoder_for(channel.message_encoding, schema)(message.data)
-            msgs.setdefault(channel.topic, []).append((message.log_time, decoded))
-    return schemas, counts, msgs
-
-
 def test_mcap_plays_the_robot_walking_in_foxglove(session, plan, tmp_path):
     from hyperguider.export._links import link_tree
 
@@ -343,16 +308,44 @@ def test_cli_writes_path_json_and_mcap(tmp_path, capsys):
     assert counts["/tf"] == len(doc.states)
 
 
-def test_cli_refuses_a_bad_export_target_before_planning(tmp_path, capsys):
+def test_cli_writes_a_ros2_bag_folder_that_rosbags_reads(tmp_path, capsys):
+    """`hyperguider plan --export DIR` (the README's ROS 2 bag line), on a small scene; the
+    bag is read back with rosbags and matches the path JSON written beside it."""
+    from _kill_harness import TINY_TOML
+
+    scene = tmp_path / "tiny.toml"
+    scene.write_text(TINY_TOML)
+    bag, path_file = tmp_path / "run_bag", tmp_path / "path.json"
+    argv = ["plan", "--scene", str(scene), "--max-iterations", "1", "--speed", "0.4"]
+    assert main([*argv, "--path", str(path_file), "--export", str(bag)]) == 0
+    assert f"wrote {bag}" in capsys.readouterr().out
+    assert (bag / "metadata.yaml").is_file() and any(p.suffix == ".db3" for p in bag.iterdir())
+    doc = read_path_document(path_file)
+    counts, types, msgs = _read_bag(bag)
+    S = len(doc.states)
+    assert S > 10 and counts["/tf"] == counts["/joint_states"] == S
+    assert types["/local_path"] == "nav_msgs/msg/Path"
+    ((_, traj),) = msgs["/joint_trajectory"]
+    assert len(traj.points) == S
+    # Timed at 0.4 m/s: the walk's last stamp is the path JSON's last time.
+    last = traj.points[-1].time_from_start
+    assert last.sec + last.nanosec * 1e-9 == pytest.approx(doc.times[-1] - doc.times[0], abs=1e-6)
+
+
+def test_cli_refuses_a_bad_export_target_before_planning(tmp_path, capsys, monkeypatch):
+    import hyperguider.session
+
+    def no_session(*args, **kwargs):
+        raise AssertionError("a Session was built (maps, a plan) before the target was checked")
+
+    monkeypatch.setattr(hyperguider.session, "Session", no_session)
     (tmp_path / "taken").mkdir()
     for argv in (
         ["--export", str(tmp_path / "plan.txt")],
         ["--export", str(tmp_path / "taken")],
         ["--export", str(tmp_path / "p.mcap"), "--speed", "-1"],
     ):
-        t0 = time.perf_counter()
         assert main(["plan", "--scene", "stairs10", *argv]) == 2
-        assert time.perf_counter() - t0 < 1.0  # no maps were built, nothing was planned
         err = capsys.readouterr().err.strip()
         assert err.startswith("hyperguider: error:") and "\n" not in err
 

@@ -3,8 +3,8 @@ before? (OMPL's state validity checker, with a motion validator.)
 
 A state is valid when (paper IV.B) at least three feet stand on a surface, every leg's IK
 resolves within the joint limits, and nothing collides — here made strict enough for plans
-that go to a robot. The rules, in the order `check` runs them (each a method, so a rule is
-one call to add):
+that go to a robot. The crawl's rules, in the order `check_crawl` runs them (each a method,
+so a rule is one call to add):
 
 - support (`_support`): every foot that is not swinging stands on a surface (a foot with no
   ground under it fails the state, it never hangs), a swing lands on a surface, and a swing
@@ -23,6 +23,16 @@ one call to add):
 - the motion from the previous state (`_motion`, `_swing_samples`, in `validity_motion`):
   configurations interpolated between the two (`motion`), no robot point moving more than
   `spacing` between two of them, each checked for IK, continuity, collisions and balance.
+
+Every state also gets the strict-contact rules (issue 20): a standing foot's sole may touch
+only the level ground in its foot patch, so a foot in a riser or a wall fails as 'foot'
+(`robot.sole`), and no leg may touch another leg or the trunk ('self_collision',
+`robot.self_collision`), in the state and along the swing.
+
+All of the above is the crawl (`LocalPlannerParams.gait = "crawl"`). The default, the paper's
+gait, is checked by `check`: support (three feet on a surface), IK, collisions (with
+the knee flip), the strict-contact rules, and the swing leg along the swing path the planner
+samples, with the trunk held at the state's pose; no balance, continuity or motion rules.
 
 A failure says which rule failed and, for IK, which limit, so the planner can push the
 trunk the way that helps (`Verdict.push`)."""
@@ -97,8 +107,9 @@ class StateValidityChecker(MotionRules):
         return T
 
     # ---------------------------------------------------------------------------- check
-    def check(self, state: RobotState, previous: RobotState | None = None) -> Verdict:
-        """Validate `state`, and, given the state before it, the motion from there."""
+    def check_crawl(self, state: RobotState, previous: RobotState | None = None) -> Verdict:
+        """The crawl's checks: validate `state`, and, given the state before it, the motion
+        from there."""
         v = self._support(state, previous)
         if v is not None:
             return v
@@ -116,10 +127,11 @@ class StateValidityChecker(MotionRules):
             if v is not None:
                 return v
         T = self.trunk_pose(state.position, state.rotation)
-        joints, v = self._collisions(T, state.feet, joints, flip=previous is None)
+        standing = self._standing(state)
+        joints, v = self._collisions(T, state.feet, joints, standing, flip=previous is None)
         if v is not None:
             return v
-        v = self._balance(T, joints, state.feet, self._standing(state))
+        v = self._balance(T, joints, state.feet, standing)
         if v is not None:
             return v
         if previous is not None:
@@ -233,26 +245,90 @@ class StateValidityChecker(MotionRules):
         return out
 
     def _collisions(
-        self, T: np.ndarray, feet: np.ndarray, joints: np.ndarray, *, flip: bool
+        self, T: np.ndarray, feet: np.ndarray, joints: np.ndarray, standing: np.ndarray, *,
+        flip: bool,
     ) -> tuple[np.ndarray, Verdict | None]:
         """(the joints, None) when the robot touches nothing, else the collision; with `flip`
         (a first state, no leg planted yet) a colliding leg may take its other knee branch."""
         robot = self.robot
-        contacts = self.ws.collide(self.world, robot.configuration(T, joints))
+        contacts = self.ws.collide(self.world, robot.configuration(T, joints), standing=standing)
         if contacts and flip:
             legs = {c.leg for c in contacts if c.leg >= 0}
             if legs and any(self._flip[i] for i in legs):
                 flipped = self._flip_knee(T, feet, joints, legs)
                 if not np.array_equal(flipped, joints):
-                    again = self.ws.collide(self.world, robot.configuration(T, flipped))
+                    cfg = robot.configuration(T, flipped)
+                    again = self.ws.collide(self.world, cfg, standing=standing)
                     if not again:
                         joints, contacts = flipped, []
                     elif len(again) < len(contacts):
                         contacts = again
         if contacts:
+            # Strict feet (issue 20): a foot against a riser or wall is its own reason.
+            feet_only = all(c.foot and c.obstacle is None for c in contacts)
+            reason = "foot" if feet_only else "collision"
             push = self._collision_push(T[:3, 3], contacts)
-            return joints, Verdict(None, "collision", push, tuple(contacts))
+            return joints, Verdict(None, reason, push, tuple(contacts))
+        # Self-collision (issue 20): legs against legs and the trunk, less the SRDF's pairs.
+        mine = self.ws.self_collisions(robot.configuration(T, joints))
+        if mine:
+            legs = tuple(sorted({i for c in mine for i in c.legs if i >= 0}))
+            return joints, Verdict(None, "self_collision", np.zeros(3), (), legs)
         return joints, None
+
+    # ------------------------------------------------------------------- the paper's gait
+    def check(
+        self,
+        position: np.ndarray,
+        rotation: np.ndarray,
+        feet: np.ndarray,
+        on_surface: np.ndarray,
+        seed: np.ndarray,
+        swing: int = -1,
+        swing_path: np.ndarray | None = None,
+    ) -> Verdict:
+        """The default gait's checks of one state (see the module's docs); `swing_path`
+        (n, 3): the swing foot's way to its touch-down, checked for IK, collisions and
+        self-collision with the trunk at this state's pose."""
+        on = np.asarray(on_surface, dtype=bool)
+        if int(np.count_nonzero(on)) < 3:
+            return Verdict(None, "support", np.array([0.0, 0.0, -1.0]))
+        joints, v = self.solve(position, rotation, feet, np.asarray(seed, dtype=float))
+        if v is not None:
+            return v
+        T = self.trunk_pose(position, rotation)
+        joints, v = self._collisions(T, feet, joints, on, flip=True)
+        if v is not None:
+            return v
+        if swing >= 0 and swing_path is not None and len(swing_path):
+            v = self._check_swing(T, joints, swing, swing_path)
+            if v is not None:
+                return v
+        return Verdict(joints)
+
+    def _check_swing(
+        self, T: np.ndarray, joints: np.ndarray, leg: int, path: np.ndarray
+    ) -> Verdict | None:
+        robot = self.robot
+        local = (path - T[:3, 3]) @ T[:3, :3]
+        q3 = joints[3 * leg : 3 * leg + 3].copy()
+        j = joints.copy()
+        for p in local:
+            q3, ok = self.ws.leg_ik(leg, p, q3)
+            if not ok:
+                feet = np.zeros((4, 3))
+                feet[leg] = T[:3, 3] + T[:3, :3] @ p
+                v = self._ik_failure(T, feet, np.arange(4) != leg)
+                return Verdict(None, "swing", v.push, (), (leg,))
+            j[3 * leg : 3 * leg + 3] = q3
+            cfg = robot.configuration(T, j)
+            contacts = self.ws.collide_leg(self.world, cfg, leg)
+            if contacts:
+                push = self._collision_push(T[:3, 3], contacts)
+                return Verdict(None, "swing", push, tuple(contacts), (leg,))
+            if self.ws.self_collisions(cfg):  # issue 20
+                return Verdict(None, "self_collision", np.zeros(3), (), (leg,))
+        return None
 
     # -------------------------------------------------------------------------- balance
     def com(self, T: np.ndarray, joints: np.ndarray, q: np.ndarray | None = None) -> np.ndarray:

@@ -26,7 +26,9 @@ class Verdict:
     """(12,) joint angles when valid, else None."""
     reason: str = ""
     """'' when valid, else 'support', 'reach', 'knee', 'hip', 'collision', 'swing',
-    'continuity', 'balance' or 'motion' (a collision between two states)."""
+    'continuity', 'balance', 'motion' (a collision between two states), 'foot' (only feet
+    touch the scene, outside their foot patch: a riser, a wall, a nosing edge) or
+    'self_collision' (`RobotWorkspace.self_collisions`)."""
     push: np.ndarray = field(default_factory=lambda: np.zeros(3))
     """Unit direction (or zero) the trunk should move to get out of the failure."""
     contacts: tuple[Contact, ...] = ()
@@ -82,13 +84,15 @@ class MotionRules:
         return out, None
 
     def _motion_collision(
-        self, T: np.ndarray, joints: np.ndarray, q: np.ndarray | None = None
+        self, T: np.ndarray, joints: np.ndarray, standing: np.ndarray, q: np.ndarray | None = None
     ) -> Verdict | None:
+        """A collision (strict feet: `standing` soles only on their patch) or a self-collision
+        of one configuration between two states."""
         if q is None:
             q = self.robot.configuration(T, joints)
-        if not self.ws.collides(self.world, q):
-            return None
-        contacts = self.ws.collide(self.world, q)
+        if self.ws.self_collisions(q):
+            return Verdict(None, "self_collision", np.zeros(3))
+        contacts = self.ws.collide(self.world, q, standing=standing)
         if not contacts:
             return None
         return Verdict(None, "motion", self._collision_push(T[:3, 3], contacts), tuple(contacts))
@@ -111,7 +115,7 @@ class MotionRules:
             q, v = self._stance_ik(T, state.feet, planted, q)
             cfg = self.robot.configuration(T, q)
             if v is None:
-                v = self._motion_collision(T, q, cfg)
+                v = self._motion_collision(T, q, planted, cfg)
             if v is None:
                 v = self._balance(T, q, state.feet, planted, cfg)
             if v is not None:
@@ -180,9 +184,11 @@ class MotionRules:
             if contacts:
                 push = self._collision_push(T[:3, 3], contacts)
                 return Verdict(None, "swing", push, tuple(contacts), (k,))
+            if self.ws.self_collisions(cfg):  # issue 20
+                return Verdict(None, "self_collision", np.zeros(3), (), (k,))
             spare -= per_sample
             if chain.new_level[i]:
-                v = self._motion_collision(T, q, cfg)
+                v = self._motion_collision(T, q, stance, cfg)
                 if v is not None:
                     return v
                 spare = -1.0
