@@ -15,6 +15,8 @@ import numpy as np
 
 from .errors import InvalidPoseError
 from .planning.components import Components, components, where
+from .planning.passability import REACH, BodyNeeds, Passage
+from .planning.separation import Separation
 from .scene import Scene, UpEvidence, units_guess, up_axis_guess, up_evidence
 
 LEVEL_SHARE = 0.05
@@ -52,6 +54,12 @@ class SceneReport:
     start_region: int = 0
     """Rank (1 = largest) of the region the start stands in; 0: it stands nowhere."""
     goal_region: int = 0
+    needs: BodyNeeds | None = None
+    """What the robot needs of the free space (with a robot)."""
+    passages: list[Passage] = field(default_factory=list)
+    """The narrowest places along the global start→goal path, narrowest first."""
+    separation: Separation | None = None
+    """What separates start and goal when no path joins them."""
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -97,9 +105,24 @@ class SceneReport:
                     out.append(f"  {name} {spot} stands in no region")
             verdict = "yes" if self.same_region else "NO"
             out.append(f"  start and goal in the same region: {verdict}")
+            out.extend(self._passability_lines())
         out.append("warnings" if self.warnings else "warnings  none")
         out.extend(f"  - {w}" for w in self.warnings)
         return "\n".join(out)
+
+
+    def _passability_lines(self) -> list[str]:
+        if self.needs is None:
+            return []
+        out = [f"passability  ({self.needs.text()})"]
+        if self.separation is not None:
+            out.append(f"  what separates start and goal: {self.separation.text}")
+        elif self.passages:
+            out.append("  narrowest places along the start→goal path:")
+            out.extend(f"  {n}. {p.text(self.needs)}" for n, p in enumerate(self.passages, 1))
+        elif self.same_region:
+            out.append(f"  the start→goal path is open for {REACH:g} m on both sides")
+        return out
 
 
 def _import_lines(m) -> list[str]:
@@ -220,13 +243,18 @@ def scene_report(scene: Scene, robot=None, voxel_size: float | None = None) -> S
     report.region_areas = [float(comp.areas[i]) for i in comp.by_size()]
     report.start_region = _region_rank(comp, world, scene.start)
     report.goal_region = _region_rank(comp, world, scene.goal)
-    report.warnings += region_warnings(world, comp)
+    report.needs = world.needs()
+    report.warnings += region_warnings(world, comp, report)
+    if report.same_region:
+        cells = world.plan_global(scene.start, scene.goal).cells
+        report.passages = world.narrowest_passages(cells)
     return report
 
 
-def region_warnings(world, comp: Components | None = None) -> list[str]:
+def region_warnings(world, comp: Components | None = None, report=None) -> list[str]:
     """Warnings about the scene's default start and goal on a world's standable map: a pose
-    where the robot cannot stand, or start and goal in regions no path joins."""
+    where the robot cannot stand, or start and goal in regions no path joins (and what
+    separates them, measured; kept in `report.separation` when a report is given)."""
     scene = world.scene
     cells, out = {}, []
     for name in ("start", "goal"):
@@ -239,10 +267,14 @@ def region_warnings(world, comp: Components | None = None) -> list[str]:
     comp = comp or components(np.asarray(world.standable), world.spec)
     a, b = comp.at(cells["start"]), comp.at(cells["goal"])
     if a != b:
+        sep = world.separation(cells["start"], cells["goal"])
+        if report is not None:
+            report.separation = sep
         out.append(
             f"start at {where(world.spec, cells['start'])} and goal at "
             f"{where(world.spec, cells['goal'])} stand in separate regions "
-            f"({comp.areas[a]:.2f} m² and {comp.areas[b]:.2f} m²): no path can join them"
+            f"({comp.areas[a]:.2f} m² and {comp.areas[b]:.2f} m²): no path can join them; "
+            f"{sep.text}"
         )
     return out
 

@@ -102,3 +102,36 @@ def test_a_closed_wall_is_not_blamed_on_one_criterion():
     assert sep.cause in ("step", "closed"), sep.text
     if sep.cause == "step":
         assert sep.measured > 0.5
+
+
+def test_scene_info_prints_the_narrowest_passage_at_the_door(capsys):
+    from hyperguider.cli import main
+
+    assert main(["scene-info", "scenes/doorway.toml"]) == 0
+    out = capsys.readouterr().out
+    assert "passability  (go1 needs 0.35 m of width" in out
+    lines = out.split("narrowest places along the start→goal path:\n")[1].splitlines()
+    # The doorway (0.45 m, y 0.375..0.825 at x = 0; 0.40 m of free voxels) comes first.
+    x, y = (float(v) for v in lines[0].split("(")[1].split(",")[:2])
+    width = float(lines[0].split(": ")[1].split(" m wide")[0])
+    assert abs(x) <= 0.15 and 0.375 <= y <= 0.825 and abs(width - 0.45) <= H + 1e-9, lines[0]
+
+
+def test_solo12_is_shut_out_by_the_doorways_width_and_the_error_says_so():
+    # solo12 is the smaller robot, but its legs stand wider: a body disk of 0.183 m against
+    # go1's 0.147 m, 9 voxels (0.45 m) of free width at 5 cm against 7.
+    from hyperguider.errors import NoPathError
+    from hyperguider.planning.world import PlanningWorld
+    from hyperguider.robot import load_robot
+    from hyperguider.scene import load_scene
+
+    scene = load_scene("scenes/doorway.toml")
+    world = PlanningWorld(scene, load_robot("solo12"))
+    with pytest.raises(NoPathError) as info:
+        world.plan_global(scene.start, scene.goal)
+    text = str(info.value)
+    assert "cannot be reached from start" in text
+    clause = text.split("what separates them: ")[1]
+    assert clause.startswith("the gap at (0.0") and "where solo12 needs 0.45 m" in clause, text
+    width = float(clause.split(" is ")[1].split(" m wide")[0])
+    assert abs(width - 0.45) <= H + 1e-9

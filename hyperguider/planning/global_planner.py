@@ -84,11 +84,14 @@ def snap_notice(spec: GridSpec, position, cell, what: str) -> str | None:
 class GlobalPlanner:
     """A* through an ordered list of waypoint cells on one standable array."""
 
-    def __init__(self, standable: np.ndarray, spec: GridSpec, guide=None) -> None:
+    def __init__(self, standable: np.ndarray, spec: GridSpec, guide=None, explain=None) -> None:
         self.standable = standable
         self.spec = spec
         self.guide = guide
         """A `planning.guide.CoarseGuide` over `standable` (large grids), or None."""
+        self.explain = explain
+        """(start cell, goal cell) -> one clause saying what separates them, or None: added
+        to the error when no path joins two waypoints (`PlanningWorld.separation_clause`)."""
 
     def plan(
         self,
@@ -126,12 +129,13 @@ class GlobalPlanner:
                 names = ("start" if s == first_segment else f"waypoint {s}", "goal")
                 if s < last:
                     names = (names[0], f"waypoint {s + 1}")
-                raise NoPathError(
-                    unreachable_message(
-                        self.standable, self.spec, here, target,
-                        start_name=names[0], goal_name=names[1],
-                    )
-                ) from exc  # fmt: skip
+                message = unreachable_message(
+                    self.standable, self.spec, here, target,
+                    start_name=names[0], goal_name=names[1],
+                )  # fmt: skip
+                if self.explain is not None:
+                    message += f"; what separates them: {self.explain(here, target)}"
+                raise NoPathError(message) from exc
             cells.append(path.cells[1:])
             # A cell reached on segment s has waypoint s behind it once it is the target itself.
             seg = np.full(len(path.cells) - 1, s, dtype=np.int64)

@@ -49,6 +49,15 @@ class BodyNeeds:
     """Highest step within the body disk the feet may step onto, in whole voxels (the rule's
     `rise`); anything higher within the disk closes the cell."""
 
+    def text(self) -> str:
+        """'go1 needs 0.35 m of width (its body is 0.29 m wide), ...'."""
+        return (
+            f"{self.name} needs {self.width:.2f} m of width (its body is "
+            f"{self.body_width:.2f} m wide, rounded up to whole voxels), {self.turn:.2f} m to "
+            f"turn on the spot, {self.headroom:.2f} m of headroom, and climbs steps up to "
+            f"{self.step:.2f} m"
+        )
+
 
 def body_needs(params: Standability, spec: GridSpec, name: str, length: float = 0.0) -> BodyNeeds:
     """The needs of the rule `params` on `spec`'s voxels; `length`: the body's length (m)."""
@@ -218,15 +227,14 @@ class Passage:
     step: float
 
     def text(self, needs: BodyNeeds) -> str:
-        """'(x, y, z) m: 0.40 m wide (go1 needs 0.35 m, turning 0.48 m), headroom ...'."""
+        """'(x, y, z) m: 0.40 m wide (go1 needs 0.35 m), headroom 0.80 m, step 0.00 m'."""
         x, y, z = self.position
         wide = "open" if not math.isfinite(self.width) else f"{self.width:.2f} m wide"
-        turn = " — too narrow to turn on the spot" if self.width < needs.turn else ""
+        turn = ", too narrow to turn on the spot" if self.width < needs.turn else ""
         head = "no ceiling" if not math.isfinite(self.headroom) else f"{self.headroom:.2f} m"
         return (
-            f"({x:.2f}, {y:.2f}, {z:.2f}) m: {wide} (needs {needs.width:.2f} m, "
-            f"{needs.turn:.2f} m to turn){turn}; headroom {head} (needs {needs.headroom:.2f} m); "
-            f"step {self.step:.2f} m (at most {needs.step:.2f} m)"
+            f"({x:.2f}, {y:.2f}, {z:.2f}) m: {wide} ({needs.name} needs {needs.width:.2f} m"
+            f"{turn}), headroom {head}, step {self.step:.2f} m"
         )
 
 

@@ -29,6 +29,8 @@ from .footholds import SurfaceQuery
 from .global_planner import GlobalPlanner, snap_to_standable
 from .guide import CoarseGuide
 from .local_planner import LocalPlanner, LocalPlannerParams
+from .passability import Passage, narrowest_passages, robot_needs
+from .separation import Separation, separation
 
 GUIDE_MIN_CELLS = 16_000_000
 """Grids with at least this many cells (a ~20 m building at 5 cm) plan with the coarse guide
@@ -249,7 +251,26 @@ class PlanningWorld:
         return snap_to_standable(self._standable, self.spec, pose.xyz, what=what)
 
     def global_planner(self) -> GlobalPlanner:
-        return GlobalPlanner(self._standable, self.spec, self._guide)
+        return GlobalPlanner(self._standable, self.spec, self._guide, self.separation_clause)
+
+    def needs(self):
+        """What this robot needs of the free space on this world's map (`BodyNeeds`)."""
+        return robot_needs(self.robot, self.standability, self.spec)
+
+    def separation(self, start, goal) -> Separation:
+        """What separates two standable cells no path joins, measured on the current map."""
+        return separation(
+            self.occupied, self.spec, self.standability, self._standable, start, goal,
+            self.needs(),
+        )  # fmt: skip
+
+    def separation_clause(self, start, goal) -> str:
+        """`separation(...).text`: one clause for the 'cannot be reached' error."""
+        return self.separation(start, goal).text
+
+    def narrowest_passages(self, cells: np.ndarray, k: int = 3) -> list[Passage]:
+        """The k narrowest places along a path of this world's cells."""
+        return narrowest_passages(self.occupied, self.spec, self.standability, cells, k)
 
     def plan_global(
         self, start: Pose, goal: Pose, learned: PositionWeights | None = None, action_weights=None
