@@ -98,10 +98,9 @@ def test_a_closed_wall_is_not_blamed_on_one_criterion():
     occ = floor()
     occ[40:42, :, 1:] = True  # a wall 0.95 m high with no door
     sep = explain(occ)
-    # Only the stretched legs of the step relaxation climb it: a step of the wall's height.
-    assert sep.cause in ("step", "closed"), sep.text
-    if sep.cause == "step":
-        assert sep.measured > 0.5
+    # Higher than the step relaxation's stretched legs reach: no one criterion opens it.
+    assert sep.cause == "closed" and sep.position is None, sep.text
+    assert "no single relaxation of width, headroom or step joins them for go1" in sep.text
 
 
 def test_scene_info_prints_the_narrowest_passage_at_the_door(capsys):

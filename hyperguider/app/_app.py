@@ -45,6 +45,7 @@ from ._files import SESSION_SUFFIX as SESSION_SUFFIX
 from ._files import SaveAndExport
 from ._map_layer import MapLayer
 from ._painter import Painter
+from ._passage_layer import PassageLayer
 from ._path_layer import PathLayer
 from ._preview_layer import PreviewLayer
 from ._redraw import DrawScheduler, Redraw
@@ -106,6 +107,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
         self.map_layer = MapLayer(self.server)
         self.path_layer = PathLayer(self.server)
         self.preview_layer = PreviewLayer(self.server)
+        self.passage_layer = PassageLayer(self.server)
         self.robot_layer = RobotLayer(self.server)
         self.edit_layer = EditLayer(self.server, self)
         self.controls = Controls(self)

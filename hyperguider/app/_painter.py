@@ -43,6 +43,7 @@ class Painter:
         if Redraw.SCENE in dirty:
             app.path_layer.clear()
             app.preview_layer.clear()
+            app.passage_layer.clear()
             app.map_layer.clear()
             app.edit_layer.clear()
             app.scene_layer.draw(session.scene)
@@ -135,8 +136,9 @@ class Painter:
         controls.progress.visible = view.busy
         if view.busy:
             controls.progress.value = view.progress
+        passage = self.app.passage_layer.update(snap, self.app.session.world)
         if view.summary is not None:
-            controls.summary.content = view.summary
+            controls.summary.content = view.summary + (f"  \n{passage}" if passage else "")
 
 
 __all__ = ["Painter"]

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..mapping.grid import GridSpec
+from ..mapping.obstacles import box_voxels
 from ..mapping.standable import Standability, _reach
 
 _EPS = 1e-9
@@ -268,12 +269,42 @@ def narrowest_passages(
     ]  # fmt: skip
 
 
+def passages_with_boxes(
+    base: np.ndarray,
+    spec: GridSpec,
+    params: Standability,
+    boxes,
+    cells: np.ndarray,
+    k: int = 3,
+) -> list[Passage]:
+    """`narrowest_passages` on the scene voxels `base` plus obstacle `boxes` (BoxObstacle),
+    built for the path's surroundings only (its bounding box and REACH around it): a front
+    end measures a published path without reading the occupancy a planner thread edits."""
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, 3)
+    if len(cells) == 0:
+        return []
+    pad = int(math.ceil(REACH / spec.voxel_size)) + 1
+    lo = np.maximum(cells[:, :2].min(axis=0) - pad, 0)
+    hi = np.minimum(cells[:, :2].max(axis=0) + pad + 1, base.shape[:2])
+    origin = spec.origin_array + np.array([lo[0], lo[1], 0]) * spec.voxel_size
+    sub = GridSpec(tuple(origin), spec.voxel_size, (*(hi - lo), base.shape[2]))
+    occ = np.array(base[lo[0] : hi[0], lo[1] : hi[1], :])
+    for box in boxes:
+        put = box_voxels(box, sub)
+        if put is not None:
+            occ[put[0]] |= put[1]
+    shift = np.array([lo[0], lo[1], 0])
+    # Positions come out in world metres either way; indices are the path's own.
+    return narrowest_passages(occ, sub, params, cells - shift, k)
+
+
 __all__ = [
     "BodyNeeds",
     "Passage",
     "Profile",
     "body_needs",
     "narrowest_passages",
+    "passages_with_boxes",
     "profile",
     "robot_needs",
 ]

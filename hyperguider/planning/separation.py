@@ -11,6 +11,7 @@ the cause in metres.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -96,6 +97,16 @@ def _fails(cause: str, prof, sel: np.ndarray, needs: BodyNeeds) -> tuple[int, fl
     return int(sel[pick]), float(values[pick])
 
 
+_PLACE = re.compile(r"the (?:gap|opening|step) at \((-?[0-9.]+), (-?[0-9.]+)\) m")
+
+
+def place_in(text: str) -> tuple[float, float] | None:
+    """(x, y) m of the place a separation clause in `text` names (an error line), if any:
+    front ends that only hold the line put their marker there."""
+    m = _PLACE.search(text or "")
+    return None if m is None else (float(m.group(1)), float(m.group(2)))
+
+
 def separation(
     occupied: np.ndarray,
     spec: GridSpec,
@@ -151,4 +162,4 @@ def separation(
     )  # fmt: skip
 
 
-__all__ = ["Separation", "separation"]
+__all__ = ["Separation", "place_in", "separation"]

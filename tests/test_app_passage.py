@@ -1,0 +1,35 @@
+"""The app shows the narrowest passage of the path on show (a marker and a line under the
+status summary), and, when an obstacle shuts the way, a marker where the error says."""
+
+from __future__ import annotations
+
+import numpy as np
+from _app_scenes import tiny_scene
+
+from hyperguider.app import OperatorApp, free_port
+from hyperguider.session import Session, Status
+
+
+def test_the_narrowest_passage_and_then_the_separating_gap_are_marked(tmp_path):
+    session = Session(tiny_scene())
+    app = OperatorApp(session=session, port=free_port(), export_dir=tmp_path)
+    try:
+        assert app.wait_drawn(300)
+        # The tiny floor is 1.6 m wide (y -0.8..0.8) and the map one voxel wider each side;
+        # its 0.1 m step box is one the feet step onto, so it narrows nothing.
+        summary = app.controls.summary.content
+        assert "narrowest passage (" in summary and "go1 needs 0.35 m" in summary, summary
+        width = float(summary.split("m: ")[1].split(" m wide")[0])
+        assert 1.55 <= width <= 1.75, summary
+        assert "passage/marker" in app.passage_layer.handles
+        # Two walls leave a 0.25 m gap at x = 0.5, narrower than go1's 0.35 m.
+        session.add_obstacle((0.5, -0.475, 0.5), (0.1, 0.65, 1.0))
+        session.add_obstacle((0.5, 0.475, 0.5), (0.1, 0.65, 1.0))
+        assert app.wait_drawn(300)
+        snap = session.snapshot()
+        assert snap.status == Status.ERROR and "what separates them: the gap at" in snap.detail
+        assert "the gap at" in app.controls.status.content
+        marker = np.asarray(app.passage_layer.handles["passage/marker"].position)
+        assert abs(marker[0] - 0.5) <= 0.15 and abs(marker[1]) <= 0.15, marker
+    finally:
+        app.close()
