@@ -22,6 +22,8 @@ from ..mapping.standable import Standability, _reach
 _EPS = 1e-9
 REACH = 3.0
 """Metres a width ray looks sideways; a chord this long or longer counts as open."""
+CHUNK = 128
+"""Path cells whose rays are sampled at once (~35 MB of samples at 5 cm)."""
 TILTS = np.deg2rad(np.linspace(-45.0, 45.0, 9))
 """Ray directions tried around the path's perpendicular: the width is the shortest chord,
 so a path crossing a door at an angle still measures the door, not its diagonal."""
@@ -152,7 +154,6 @@ def _chords(
     ang = np.arctan2(perp[:, 1], perp[:, 0])[:, None] + TILTS[None, :]  # (n, D)
     u = np.stack([np.cos(ang), np.sin(ang)], axis=-1)  # (n, D, 2)
     origin = np.asarray(spec.origin[:2])
-    best = np.full(len(centres), np.inf)
     side = []
     for sign in (1.0, -1.0):
         p = centres[:, None, None, :] + sign * u[:, :, None, :] * t[None, None, :, None]
@@ -211,7 +212,8 @@ def profile(
     for band in np.unique(bands, axis=0):
         sel = np.flatnonzero((bands == band).all(axis=1))
         blocked = _band_blocked(occupied, int(band[0]), int(band[1]))
-        width[sel] = _chords(blocked, spec, points[sel, :2], perp[sel])
+        for part in np.array_split(sel, max(1, len(sel) // CHUNK)):
+            width[part] = _chords(blocked, spec, points[part, :2], perp[part])
     return Profile(cells, points, width, headroom, step, support_z)
 
 
