@@ -8,10 +8,11 @@ import signal
 import socket
 import stat
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from _kill_harness import TINY_TOML
+from _proc import Lines, child_env, popen, stop
 
 from hyperguider import browser
 from hyperguider.cli import main
@@ -154,24 +155,19 @@ def test_render_without_a_browser_says_so_before_any_work(tmp_path, monkeypatch,
 # ------------------------------------------------------------------ serve, for real
 def _serve_until_ready(argv: list[str], cwd: Path, env: dict) -> tuple[int, str]:
     """Start `hyperguider serve`, read until it said where it saves, then Ctrl-C it."""
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "hyperguider.cli", "serve", *argv],
+    proc = popen(
+        ["-m", "hyperguider.cli", "serve", *argv],
         cwd=cwd,
-        env=env,
-        stdout=subprocess.PIPE,
+        env=child_env(env),
         stderr=subprocess.STDOUT,
-        text=True,
     )
-    lines = []
+    out = Lines(proc.stdout)
     try:
-        for line in proc.stdout:  # bounded: the process prints these lines, or exits
-            lines.append(line)
-            if "save" in line:
-                break
+        out.until(lambda line: "save" in line, 120)
     finally:
-        proc.send_signal(signal.SIGINT)
-        rest, _ = proc.communicate(timeout=60)
-    return proc.returncode, "".join(lines) + rest
+        code = stop(proc, signal.SIGINT, 60)
+        out.rest(30)
+    return code, "\n".join(out.seen)
 
 
 @pytest.mark.slow
@@ -180,13 +176,17 @@ def test_serve_autosaves_into_the_user_data_folder_or_the_named_session(tmp_path
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = str(s.getsockname()[1])
-    code, out = _serve_until_ready(["--scene", "stairs10", "--port", port], tmp_path, env)
-    target = tmp_path / "data" / "hyperguider" / "autosave" / "stairs10.hgsession"
+    # A small scene (solo12, a few cells): what is checked is where serve saves.
+    scene = tmp_path / "scenes" / "tiny.toml"
+    scene.parent.mkdir()
+    scene.write_text(TINY_TOML)
+    code, out = _serve_until_ready(["--scene", str(scene), "--port", port], tmp_path, env)
+    target = tmp_path / "data" / "hyperguider" / "autosave" / "tiny.hgsession"
     assert code == 0 and f"autosaving the session to {target}" in out, out
     assert f"http://127.0.0.1:{port}" in out
     assert target.is_file() and list(tmp_path.glob("*.hgsession")) == []  # not into the cwd
     code, out = _serve_until_ready(
-        ["--scene", "stairs10", "--port", port, "--session", "mine.hgsession"], tmp_path, env
+        ["--scene", str(scene), "--port", port, "--session", "mine.hgsession"], tmp_path, env
     )
     assert code == 0 and "new session, will save to mine.hgsession" in out, out
     assert (tmp_path / "mine.hgsession").is_file()
