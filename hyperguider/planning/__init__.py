@@ -11,4 +11,9 @@ from hyperguider.planning.local_planner import LocalPlanner as LocalPlanner
 from hyperguider.planning.local_planner import LocalPlannerParams as LocalPlannerParams
 from hyperguider.planning.local_planner import LocalResult as LocalResult
 from hyperguider.planning.local_planner import RobotState as RobotState
+from hyperguider.planning.passability import BodyNeeds as BodyNeeds
+from hyperguider.planning.passability import Passage as Passage
+from hyperguider.planning.passability import narrowest_passages as narrowest_passages
+from hyperguider.planning.separation import Separation as Separation
+from hyperguider.planning.separation import separation as separation
 from hyperguider.planning.world import PlanningWorld as PlanningWorld
