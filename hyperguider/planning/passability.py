@@ -138,26 +138,21 @@ def _directions(cells: np.ndarray) -> np.ndarray:
     return d
 
 
-def _band_blocked(occ: np.ndarray, lo: int, hi: int) -> np.ndarray:
-    """(nx, ny) columns holding an occupied voxel in layers lo..hi."""
-    return occ[:, :, lo : hi + 1].any(axis=2)
-
-
 def _chords(
-    blocked: np.ndarray, spec: GridSpec, centres: np.ndarray, perp: np.ndarray
+    blocked: np.ndarray, origin: np.ndarray, h: float, centres: np.ndarray, perp: np.ndarray
 ) -> np.ndarray:
     """(n,) shortest chord through each centre (xy, m) along the directions TILTS around
-    `perp`: the free run to the first blocked column (or the map's edge) on both sides."""
-    h = spec.voxel_size
-    step = h / 8
-    t = np.arange(1, int(REACH / step) + 1) * step  # (S,)
+    `perp`: the free run to the first blocked column (or the edge of `blocked`, whose cell
+    (0, 0) has its corner at `origin`) on both sides."""
+    step = h / 4
+    t = (np.arange(1, int(REACH / step) + 1) * step).astype(np.float32)  # (S,)
     ang = np.arctan2(perp[:, 1], perp[:, 0])[:, None] + TILTS[None, :]  # (n, D)
-    u = np.stack([np.cos(ang), np.sin(ang)], axis=-1)  # (n, D, 2)
-    origin = np.asarray(spec.origin[:2])
+    u = np.stack([np.cos(ang), np.sin(ang)], axis=-1).astype(np.float32)  # (n, D, 2)
+    rel = ((centres - origin) / h).astype(np.float32)
     side = []
     for sign in (1.0, -1.0):
-        p = centres[:, None, None, :] + sign * u[:, :, None, :] * t[None, None, :, None]
-        idx = np.floor((p - origin) / h).astype(np.int64)  # (n, D, S, 2)
+        p = rel[:, None, None, :] + (sign / h) * u[:, :, None, :] * t[None, None, :, None]
+        idx = np.floor(p).astype(np.int32)  # (n, D, S, 2)
         inside = (idx >= 0).all(-1) & (idx[..., 0] < blocked.shape[0]) & (
             idx[..., 1] < blocked.shape[1]
         )
@@ -166,12 +161,30 @@ def _chords(
         hit = ~inside | blocked[ii, jj]
         first = np.argmax(hit, axis=-1)  # (n, D)
         # The boundary lies between the last free sample and the first blocked one.
-        dist = np.where(hit.any(-1), t[first] - step / 2, np.inf)
-        side.append(dist)
-    chord = side[0] + side[1]
-    best = chord.min(axis=1)
+        side.append(np.where(hit.any(-1), t[first] - step / 2, np.inf))
+    best = (side[0] + side[1]).min(axis=1).astype(float)
     best[best >= REACH] = np.inf
     return best
+
+
+def _widths(
+    occupied: np.ndarray, spec: GridSpec, cells: np.ndarray, bands: np.ndarray, perp: np.ndarray
+) -> np.ndarray:
+    """`_chords` for cells grouped by their band of layers, each group on the columns within
+    REACH of its cells only (a staircase's bands are local; the rays never reach further)."""
+    h = spec.voxel_size
+    pad = int(math.ceil(REACH / h)) + 1
+    points = spec.index_to_world(cells)[:, :2]
+    width = np.full(len(cells), np.inf)
+    for band in np.unique(bands, axis=0):
+        sel = np.flatnonzero((bands == band).all(axis=1))
+        lo = np.maximum(cells[sel, :2].min(axis=0) - pad, 0)
+        hi = np.minimum(cells[sel, :2].max(axis=0) + pad + 1, occupied.shape[:2])
+        block = occupied[lo[0] : hi[0], lo[1] : hi[1], band[0] : band[1] + 1].any(axis=2)
+        origin = np.asarray(spec.origin[:2]) + lo * h
+        for part in np.array_split(sel, max(1, len(sel) // CHUNK)):
+            width[part] = _chords(block, origin, h, points[part], perp[part])
+    return width
 
 
 def profile(
@@ -204,17 +217,10 @@ def profile(
     # Up to the trunk's own ceiling: an obstacle over the trunk is headroom, not width.
     hi = np.minimum(np.minimum(k + above_n, above - 1), nz - 1)
     lo = np.minimum(lo, hi)
-    points = spec.index_to_world(cells)
     d = _directions(cells)
     perp = np.stack([-d[:, 1], d[:, 0]], axis=1)
-    width = np.full(len(cells), np.inf)
-    bands = np.stack([lo, hi], axis=1)
-    for band in np.unique(bands, axis=0):
-        sel = np.flatnonzero((bands == band).all(axis=1))
-        blocked = _band_blocked(occupied, int(band[0]), int(band[1]))
-        for part in np.array_split(sel, max(1, len(sel) // CHUNK)):
-            width[part] = _chords(blocked, spec, points[part, :2], perp[part])
-    return Profile(cells, points, width, headroom, step, support_z)
+    width = _widths(occupied, spec, cells, np.stack([lo, hi], axis=1), perp)
+    return Profile(cells, spec.index_to_world(cells), width, headroom, step, support_z)
 
 
 @dataclass(frozen=True)
