@@ -134,3 +134,15 @@ def test_solo12_is_shut_out_by_the_doorways_width_and_the_error_says_so():
     assert clause.startswith("the gap at (0.0") and "where solo12 needs 0.45 m" in clause, text
     width = float(clause.split(" is ")[1].split(" m wide")[0])
     assert abs(width - 0.45) <= H + 1e-9
+
+
+def test_a_gap_whose_chord_reads_wide_enough_is_not_told_as_wide_enough():
+    # The chord through one cell can miss the throat's own by up to about a voxel: the
+    # clause then must not read "0.36 m wide where go1 needs 0.35 m".
+    from hyperguider.planning.separation import _clause
+
+    p = np.array([2.0, 0.6, 0.3])
+    short = _clause("width", p, 0.30, NEEDS)
+    assert short.startswith("the gap at (2.00, 0.60) m is 0.30 m wide where go1 needs 0.35 m")
+    wide = _clause("width", p, 0.36, NEEDS)
+    assert "is about 0.36 m wide across, but its voxels leave go1 less than the 0.35 m" in wide

@@ -63,6 +63,13 @@ def _runs(mask: np.ndarray) -> list[np.ndarray]:
 
 def _clause(cause: str, p: np.ndarray, measured: float, needs: BodyNeeds) -> str:
     at = f"({p[0]:.2f}, {p[1]:.2f}) m"
+    if cause == "width" and not measured < needs.width:
+        # The chord through one cell can miss the throat's own (up to about a voxel).
+        return (
+            f"the gap at {at} is about {measured:.2f} m wide across, but its voxels leave "
+            f"{needs.name} less than the {needs.width:.2f} m it needs (its body is "
+            f"{needs.body_width:.2f} m wide, rounded up to whole voxels)"
+        )
     if cause == "width":
         body = f"its body is {needs.body_width:.2f} m wide, rounded up to whole voxels"
         return (
