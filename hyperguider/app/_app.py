@@ -51,6 +51,7 @@ from ._files import SaveAndExport
 from ._gate import TokenGate, admit_gate_only
 from ._map_layer import MapLayer
 from ._painter import Painter
+from ._passage_layer import PassageLayer
 from ._path_layer import PathLayer
 from ._preview_layer import PreviewLayer
 from ._redraw import DrawScheduler, Redraw
@@ -140,6 +141,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
         self.map_layer = MapLayer(self.server)
         self.path_layer = PathLayer(self.server)
         self.preview_layer = PreviewLayer(self.server)
+        self.passage_layer = PassageLayer(self.server)
         self.robot_layer = RobotLayer(self.server)
         self.edit_layer = EditLayer(self.server, self)
         self.controls = Controls(self)

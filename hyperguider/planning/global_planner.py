@@ -114,8 +114,8 @@ class GlobalPlanner:
     and `occupied`, the heading-aware search of `planning.heading_astar` instead."""
 
     def __init__(
-        self, standable: np.ndarray, spec: GridSpec, guide=None, *, footprints=None,
-        occupied: np.ndarray | None = None,
+        self, standable: np.ndarray, spec: GridSpec, guide=None, explain=None, *,
+        footprints=None, occupied: np.ndarray | None = None,
     ) -> None:  # fmt: skip
         self.standable = standable
         self.spec = spec
@@ -124,6 +124,9 @@ class GlobalPlanner:
         self.footprints = footprints if occupied is not None else None
         """`mapping.footprint.HeadingFootprints` of the robot: plan over (cell, heading)."""
         self.occupied = occupied
+        self.explain = explain
+        """(start cell, goal cell) -> one clause saying what separates them, or None: added
+        to the error when no path joins two waypoints (`PlanningWorld.separation_clause`)."""
 
     def plan(
         self,
@@ -191,12 +194,13 @@ class GlobalPlanner:
                 names = ("start" if s == first_segment else f"waypoint {s}", "goal")
                 if s < last:
                     names = (names[0], f"waypoint {s + 1}")
-                raise NoPathError(
-                    unreachable_message(
-                        self.standable, self.spec, here, target,
-                        start_name=names[0], goal_name=names[1],
-                    )
-                ) from exc  # fmt: skip
+                message = unreachable_message(
+                    self.standable, self.spec, here, target,
+                    start_name=names[0], goal_name=names[1],
+                )  # fmt: skip
+                if self.explain is not None:
+                    message += f"; what separates them: {self.explain(here, target)}"
+                raise NoPathError(message) from exc
             cells.append(path.cells[1:])
             # A cell reached on segment s has waypoint s behind it once it is the target itself.
             seg = np.full(len(path.cells) - 1, s, dtype=np.int64)
