@@ -25,7 +25,8 @@ def _clamp(v: np.ndarray, limit: float) -> np.ndarray:
 
 
 class CrawlGait:
-    """The crawl's propagation (see the module's docs)."""
+    """The crawl's propagation (see the module's docs), and the trunk's step (`_advance`) the
+    paper's gait shares."""
 
     def _propagate_crawl(
         self, s: RobotState, target: np.ndarray, frame: np.ndarray, acc: np.ndarray
@@ -40,22 +41,12 @@ class CrawlGait:
 
         Returns the candidate (joints not yet solved: the previous state's, as the seed), the
         new accumulators, ‖δp‖ and ‖δr‖ unclamped."""
-        prm = self.params
         dp = target - s.position
         dr = pin.log3(s.rotation.T @ frame)
         dp_norm, dr_norm = float(np.linalg.norm(dp)), float(np.linalg.norm(dr))
         if s.swing >= 0:
             return self._touch_down(s), acc.copy(), dp_norm, dr_norm
-        dp_hat = _clamp(dp, prm.step_max)
-        dr_hat = _clamp(dr, prm.rot_max)
-        R = s.rotation @ pin.exp3(dr_hat)
-        p = s.position + dp_hat
-        old_hips = s.position + (s.rotation @ self._hips.T).T
-        new_hips = p + (R @ self._hips.T).T
-        acc = acc + np.linalg.norm(new_hips - old_hips, axis=1)
-        horiz = np.array([dp_hat[0], dp_hat[1], 0.0])
-        hn = np.linalg.norm(horiz)
-        lead = horiz / hn * prm.step_lead if hn > 1e-9 else np.zeros(3)
+        p, R, _, acc, lead = self._advance(s, dp, dr, acc)
         leg = s.next_swing if s.next_swing >= 0 else self._gait_leg(acc)
         if leg < 0:
             cand = RobotState(p, R, s.joints, s.feet.copy(), s.on_surface.copy(), -1)
@@ -64,6 +55,23 @@ class CrawlGait:
         if cand.swing >= 0:
             acc[leg] = 0.0
         return cand, acc, dp_norm, dr_norm
+
+    def _advance(
+        self, s: RobotState, dp: np.ndarray, dr: np.ndarray, acc: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Eqs. 3–5 for either gait: the clamped next trunk pose (p, R), the hips there, the
+        accumulated hip displacements and the foothold lead along the direction of travel."""
+        prm = self.params
+        dp_hat = _clamp(dp, prm.step_max)
+        R = s.rotation @ pin.exp3(_clamp(dr, prm.rot_max))
+        p = s.position + dp_hat
+        old_hips = s.position + (s.rotation @ self._hips.T).T
+        new_hips = p + (R @ self._hips.T).T
+        acc = acc + np.linalg.norm(new_hips - old_hips, axis=1)
+        horiz = np.array([dp_hat[0], dp_hat[1], 0.0])
+        hn = np.linalg.norm(horiz)
+        lead = horiz / hn * prm.step_lead if hn > 1e-9 else np.zeros(3)
+        return p, R, new_hips, acc, lead
 
     def _gait_leg(self, acc: np.ndarray) -> int:
         """The paper's gait rule: the leg with the largest accumulated hip displacement, once

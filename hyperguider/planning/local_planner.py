@@ -36,7 +36,7 @@ from ..errors import InvalidPoseError, NoPathError
 from ..mapping.actions import action_index
 from ..mapping.grid import GridSpec
 from ..pose import Pose
-from .crawl import CrawlGait, _clamp
+from .crawl import CrawlGait
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlan, GlobalPlanner
 from .local_types import (
@@ -174,19 +174,9 @@ class LocalPlanner(CrawlGait):
             return cand, acc, None, dp_norm, dr_norm
         dp = target - s.position
         dr = pin.log3(s.rotation.T @ frame)
-        dp_hat = _clamp(dp, prm.step_max)
-        dr_hat = _clamp(dr, prm.rot_max)
-        R = s.rotation @ pin.exp3(dr_hat)
-        p = s.position + dp_hat
-        old_hips = s.position + (s.rotation @ self._hips.T).T
-        new_hips = p + (R @ self._hips.T).T
-        acc = acc + np.linalg.norm(new_hips - old_hips, axis=1)
-
+        p, R, new_hips, acc, lead = self._advance(s, dp, dr, acc)
         feet = s.feet.copy()
         on = s.on_surface.copy()
-        horiz = np.array([dp_hat[0], dp_hat[1], 0.0])
-        hn = np.linalg.norm(horiz)
-        lead = horiz / hn * prm.step_lead if hn > 1e-9 else np.zeros(3)
         swing = int(np.argmax(acc))
         if acc[swing] < prm.swing_trigger:
             swing = -1
