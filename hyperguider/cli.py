@@ -101,6 +101,17 @@ def _cmd_robots(args: argparse.Namespace) -> int:
     return 0
 
 
+def add_gait_argument(p: argparse.ArgumentParser) -> None:
+    """`--gait paper|crawl` (docs/robots.md: the crawl is verified on go1 only)."""
+    p.add_argument(
+        "--gait",
+        choices=("paper", "crawl"),  # planning.local_types.GAITS, not imported at start-up
+        default="paper",
+        help="the paper's gait (default) or a quasi-static crawl that keeps the robot balanced "
+        "(verified on go1 only; ~7x the planning time)",
+    )
+
+
 def _cmd_plan(args: argparse.Namespace) -> int:
     from .preflight import check_output_file
 
@@ -129,10 +140,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         from .errors import ExportError
 
         raise ExportError("--frame-prefix names the frames of an --export bag or MCAP: add one")
+    from .planning.local_types import gait_params
     from .session import Session
 
     t0 = time.perf_counter()
-    with Session(args.scene, args.robot, voxel_size=args.voxel_size, autoplan=False) as session:
+    with Session(
+        args.scene, args.robot, voxel_size=args.voxel_size, autoplan=False,
+        params=gait_params(args.gait),
+    ) as session:  # fmt: skip
         from .scene_info import load_warnings
         from .session import OperatorNotice
 
@@ -471,6 +486,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="cx,cy,cz,sx,sy,sz[,yaw_deg]",
         help="a virtual obstacle box (repeatable)",
     )
+    add_gait_argument(p)
     p.add_argument("--global-only", action="store_true", help="only the global A* path")
     p.add_argument("--json", default=None, metavar="FILE", help="also write the table as JSON")
     p.add_argument(

@@ -13,7 +13,7 @@ import pytest
 import trimesh
 from path_validator import ENFORCED_RULES, RULES, validate_path
 
-from hyperguider import Session
+from hyperguider import LocalPlannerParams, Session
 from hyperguider.robot import list_robots
 
 
@@ -134,3 +134,14 @@ def test_exported_path_document_passes_the_validator(tmp_path, capsys):
     assert lines[-1] == report.summary()
     assert lines[:-1] == [str(f) for f in report.failures]
     assert rc == (1 if report.failures else 0)
+
+
+def test_go1_crawls_stairs10_passing_every_rule(tmp_path):
+    """The quasi-static crawl (`gait="crawl"`, verified on go1 only): converged, and the
+    independent validator finds no failure of any of its rules, balance and joint jumps
+    included (the default gait fails `balance` in about half its states)."""
+    crawl = LocalPlannerParams(gait="crawl", time_budget_s=None)
+    with Session("stairs10", autoplan=False, params=crawl) as s:
+        report = _assert_walkable(s, s.learn(3), tmp_path)
+        assert not report.failures, [str(f) for f in report.failures[:10]] + [report.summary()]
+        assert report.worst_com_margin >= 0.02 - 1e-6
