@@ -28,11 +28,15 @@ from hyperguider.scene._load import builtin_dir
 
 TRUNK = 0.28
 BUILTINS = [
+    "apartment",
+    "apartment-scan",
     "cluttered",
     "corridor",
     "detour",
     "doorway",
     "multiterrain",
+    "office",
+    "office-scan",
     "stairs10",
     "stairs10-low",
     "trap",
@@ -112,7 +116,9 @@ def test_builtin_loads_with_finite_geometry_and_supported_poses(name):
         xyz = pose.xyz
         assert np.all(xyz[:2] > b[0, :2]) and np.all(xyz[:2] < b[1, :2])
         floor = surface_below(combined, xyz[0], xyz[1], xyz[2])
-        assert floor is not None and floor == pytest.approx(xyz[2] - TRUNK, abs=1e-6), name
+        # A scan's floor is where its noisy points say (their mean height per voxel).
+        tol = 0.015 if name.endswith("-scan") else 1e-6
+        assert floor is not None and floor == pytest.approx(xyz[2] - TRUNK, abs=tol), name
         ceiling = surface_above(combined, xyz[0], xyz[1], floor + 0.01)
         assert ceiling is None or ceiling - floor >= 0.6, name  # room to stand
 
