@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 from hyperguider.errors import NoPathError
-from hyperguider.scene import builtin_dir, load_scene
+from hyperguider.scene import load_scene
+from hyperguider.scene._load import builtin_dir
 from hyperguider.session import Session
 
 # The default route of each scene and the wide-open frames it must pass: (wall axis, wall
