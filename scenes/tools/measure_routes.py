@@ -108,7 +108,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--scene", default=None, help="apartment, office, apartment-scan, ...")
     ap.add_argument("--robot", default="go1")
     ap.add_argument("--iterations", type=int, default=5)
-    ap.add_argument("--budget", type=float, default=10.0, help="wall-clock s per iteration; 0: none (bounded by states and requests only)")
+    ap.add_argument(
+        "--budget",
+        type=float,
+        default=10.0,
+        help="wall-clock s per iteration; 0: none (bounded by states and requests only)",
+    )
     ap.add_argument("--route", action="append", default=[])
     args = ap.parse_args(argv)
     if args.free_width:
