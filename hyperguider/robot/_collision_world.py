@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from hyperguider.errors import RobotError
+from hyperguider.robot._box_phase import EMPTY, BoxSet, box_aabb, box_set
 
 if TYPE_CHECKING:
     import trimesh
@@ -20,9 +21,12 @@ if TYPE_CHECKING:
 class CollisionWorld:
     """The scene's triangles (one BVH, built once) plus virtual obstacle boxes by id.
 
-    Boxes can be added, moved and removed without touching the BVH. Edits bump `version`;
-    workspaces rebuild their collision pairs when they see a new version. Safe to edit from one
-    thread while others collide: each collide works on a snapshot."""
+    Boxes can be added, moved and removed without touching the BVH. An edit changes one entry
+    (the box and its world AABB) and bumps `version`; workspaces take a new snapshot of the
+    boxes (`BoxSet`, built once per version and shared) when they see a new version, and a
+    check sends only the boxes whose AABB overlaps a robot shape's to the narrow phase
+    (`_box_phase`). Safe to edit from one thread while others collide: each collide works on
+    a snapshot."""
 
     def __init__(
         self,
@@ -51,7 +55,9 @@ class CollisionWorld:
                 tiles = _tiles(v, f)
                 self._scene = [_bvh(tv, tf) for tv, tf in tiles]
                 self._normals = [_face_normals(tv, tf) for tv, tf in tiles]
-        self._boxes: dict[str, tuple[Any, pin.SE3, np.ndarray]] = {}
+        self._boxes: dict[str, tuple[Any, pin.SE3, np.ndarray, np.ndarray]] = {}
+        """id -> (coal shape, placement, size, (2, 3) world AABB)."""
+        self._box_set: tuple[int, BoxSet] = (0, EMPTY)
         self._lock = threading.Lock()
         self.version = 0
         """Bumped by every obstacle edit."""
@@ -105,7 +111,7 @@ class CollisionWorld:
         with self._lock:
             if box_id not in self._boxes:
                 raise RobotError(f"no obstacle box {box_id!r}")
-            _, m, size = self._boxes[box_id]
+            _, m, size, _ = self._boxes[box_id]
             return m.homogeneous, size.copy()
 
     @property
@@ -118,12 +124,25 @@ class CollisionWorld:
         normals, indexed as coal numbers the triangles in a contact."""
         return self._normals
 
-    def _snapshot(self) -> tuple[int, list[tuple[str | None, Any, pin.SE3]]]:
+    def _snapshot(
+        self, *, boxes: bool = True
+    ) -> tuple[int, list[tuple[str | None, Any, pin.SE3]]]:
+        """(version, [(box id or None for the scene, coal shape, placement)]): the scene's
+        BVHs first, then (with `boxes`) every box, for a workspace that pairs all of them."""
         with self._lock:
             objs: list[tuple[str | None, Any, pin.SE3]] = []
             objs += [(None, bvh, pin.SE3.Identity()) for bvh in self._scene]
-            objs += [(k, g, m) for k, (g, m, _) in self._boxes.items()]
+            if boxes:
+                objs += [(k, g, m) for k, (g, m, _, _) in self._boxes.items()]
             return self.version, objs
+
+    def _boxes_snapshot(self) -> tuple[int, BoxSet]:
+        """(version, the boxes as one `BoxSet`), made at most once per version and shared."""
+        with self._lock:
+            if self._box_set[0] != self.version:
+                items = [(k, g, m, a) for k, (g, m, _, a) in self._boxes.items()]
+                self._box_set = (self.version, box_set(items))
+            return self._box_set
 
 
 TILE_TRIANGLES = 131_072
@@ -172,7 +191,7 @@ def _bvh(vertices: np.ndarray, faces: np.ndarray) -> Any:
 
 def _box(
     box_id: str, center: Any, size: Any, yaw: float, rotation: Any
-) -> tuple[Any, pin.SE3, np.ndarray]:
+) -> tuple[Any, pin.SE3, np.ndarray, np.ndarray]:
     c = np.asarray(center, dtype=float).reshape(-1)
     s = np.asarray(size, dtype=float).reshape(-1)
     if c.shape != (3,) or s.shape != (3,) or not (np.isfinite(c).all() and np.isfinite(s).all()):
@@ -188,4 +207,4 @@ def _box(
         R = np.asarray(rotation, dtype=float)
         if R.shape != (3, 3) or not np.allclose(R @ R.T, np.eye(3), atol=1e-6):
             raise RobotError(f"box {box_id!r}: rotation must be a 3x3 rotation matrix")
-    return coal.Box(*s), pin.SE3(R, c), s
+    return coal.Box(*s), pin.SE3(R, c), s, box_aabb(R, c, s)

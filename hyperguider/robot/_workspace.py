@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from hyperguider.robot._box_phase import EMPTY, BoxPhase, BoxSet
 from hyperguider.robot._collision_world import CollisionWorld
 from hyperguider.robot.self_collision import SelfCollision
 from hyperguider.robot.sole import standing_contact
@@ -50,10 +51,20 @@ class Contact:
 class RobotWorkspace:
     """Scratch buffers for one thread: IK, forward kinematics and collision checks.
 
-    Make one per thread with `Quadruped.workspace()`; never share one between threads."""
+    Make one per thread with `Quadruped.workspace()`; never share one between threads.
 
-    def __init__(self, robot: Quadruped) -> None:
+    `broadphase` (the default): the robot's shapes meet the virtual boxes through a broad
+    phase (`_box_phase`), only boxes near a shape reach the narrow phase; without it every
+    shape is paired with every box (the all-pairs peer of tests and benchmarks/bench_boxes.py:
+    the same contacts, at shapes × boxes narrow phases per check)."""
+
+    broadphase: bool = True
+    """The default for new workspaces."""
+
+    def __init__(self, robot: Quadruped, *, broadphase: bool | None = None) -> None:
         self.robot = robot
+        if broadphase is not None:
+            self.broadphase = broadphase
         self.data = robot.model.createData()
         """Pinocchio Data owned by this workspace."""
         self._seed = [np.empty((len(robot._seeds(i)) + 1, 3)) for i in range(4)]
@@ -68,6 +79,11 @@ class RobotWorkspace:
         self._last_joint = [int(leg.joint_ids[2]) for leg in robot.legs]
         self._ball_centres = [np.array(b[:3]) for b in robot.foot_balls]
         self._leg_models: list[tuple[_PairModel, _PairModel]] = []
+        self._box_phase = BoxPhase(robot, _MAX_CONTACTS) if self.broadphase else None
+        self._boxes: BoxSet = EMPTY
+        n = robot.checked.model.ngeoms
+        self._all_shapes = np.arange(n)
+        self._leg_shapes = [np.flatnonzero(robot.checked.leg == i) for i in range(4)]
 
     # -------------------------------------------------------------------------- kinematics
     def leg_ik(
@@ -144,7 +160,8 @@ class RobotWorkspace:
         virtual boxes included. `standing`: (4,) bool, the feet that stand (default all); a
         foot in the air may touch nothing. Without `ignore_feet` every contact is reported."""
         models = self._sync(world)
-        return self._run(models, q_full, self._standing_mask(standing) if ignore_feet else None)
+        mask = self._standing_mask(standing) if ignore_feet else None
+        return self._run(models, q_full, mask, self._all_shapes)
 
     def collides(
         self, world: CollisionWorld, q_full: np.ndarray, *, ignore_feet: bool = True
@@ -154,7 +171,9 @@ class RobotWorkspace:
             return bool(self.collide(world, q_full))
         models = self._sync(world)
         pin.forwardKinematics(self.robot.model, self.data, np.asarray(q_full, dtype=float))
-        return any(pm.touches(self.robot.model, self.data) for pm in models)
+        if any(pm.touches(self.robot.model, self.data) for pm in models):
+            return True
+        return bool(self._box_contacts(self._all_shapes, first=True))
 
     def collide_leg(
         self, world: CollisionWorld, q_full: np.ndarray, leg: int, *, standing: bool = False
@@ -165,20 +184,44 @@ class RobotWorkspace:
         self._sync(world)
         mask = np.zeros(4, dtype=bool)
         mask[leg] = standing
-        return self._run(self._leg_models[leg], q_full, mask)
+        return self._run(self._leg_models[leg], q_full, mask, self._leg_shapes[leg])
 
     def _run(
-        self, models: tuple[_PairModel, _PairModel], q_full: np.ndarray, standing: np.ndarray | None
+        self,
+        models: tuple[_PairModel, _PairModel],
+        q_full: np.ndarray,
+        standing: np.ndarray | None,
+        shapes: np.ndarray,
     ) -> list[Contact]:
         """Contacts of the strict pairs, then of the soles' (patches forgiven unless
-        `standing` is None). Two models, so that the common case, soles touching the ground
-        and nothing else, loops over the few sole pairs only."""
+        `standing` is None), then of `shapes` with the boxes (broad phase). Two models, so
+        that the common case, soles touching the ground and nothing else, loops over the few
+        sole pairs only."""
         model, data = self.robot.model, self.data
         pin.forwardKinematics(model, data, np.asarray(q_full, dtype=float))
         strict, soles = models
         out = strict.contacts(None) if strict.touches(model, data) else []
         if soles.touches(model, data):
             out += soles.contacts(None if standing is None else self._patch(standing))
+        return out + self._box_contacts(shapes)
+
+    def _box_contacts(self, shapes: np.ndarray, *, first: bool = False) -> list[Contact]:
+        """Contacts of `shapes` with the boxes near them (after an FK), shape-major, boxes in
+        the world's order; with `first`, those of the first touching pair only. Never a box
+        contact forgiven: a sole on a virtual box is a collision (`robot.sole`)."""
+        phase, boxes = self._box_phase, self._boxes
+        if phase is None:
+            return []
+        checked = self.robot.checked
+        out: list[Contact] = []
+        for g, b in phase.pairs(self.data, shapes, boxes):
+            found = phase.collide(self.data, g, b, boxes)
+            if found is None:
+                continue
+            link, leg, sole = checked.links[g], int(checked.leg[g]), bool(checked.sole[g])
+            out += [_contact(c, link, boxes.ids[b], leg, sole) for c in found]
+            if first:
+                break
         return out
 
     @staticmethod
@@ -207,13 +250,18 @@ class RobotWorkspace:
 
     def _sync(self, world: CollisionWorld) -> tuple[_PairModel, _PairModel]:
         if world is not self._world or world.version != self._world_version:
-            self._rebuild(world)
+            if self._box_phase is None or world is not self._world:
+                self._rebuild(world)
+            if self._box_phase is not None:
+                self._world_version, self._boxes = world._boxes_snapshot()
         assert self._every is not None
         return self._every
 
     def _rebuild(self, world: CollisionWorld) -> None:
+        """The pair models: the shapes against the scene, and against every box unless the
+        boxes go through the broad phase (then the scene is all they hold: built once)."""
         robot = self.robot
-        version, objs = world._snapshot()
+        version, objs = world._snapshot(boxes=self._box_phase is None)
         normals = world.scene_normals()
         shapes = robot.checked
 
@@ -297,22 +345,24 @@ class _PairModel:
             faces = self.normals[k]
             for j in range(res.numContacts()):  # iterating getContacts() is slow
                 c = res.getContact(j)
-                point = c.pos  # a fresh (3,) array
-                if patch is not None and standing_contact(point, faces[c.b2], *patch):
+                if patch is not None and standing_contact(c.pos, faces[c.b2], *patch):
                     continue
-                n = -c.normal  # coal: from o1 (robot) to o2 (world)
-                norm = float(np.linalg.norm(n))
-                if norm > 0:
-                    n = n / norm
-                out.append(
-                    Contact(
-                        point=point,
-                        normal=n,
-                        depth=float(abs(c.penetration_depth)),
-                        link=link,
-                        obstacle=obstacle,
-                        leg=shape_leg,
-                        foot=sole,
-                    )
-                )
+                out.append(_contact(c, link, obstacle, shape_leg, sole))
         return out
+
+
+def _contact(c, link: str, obstacle: str | None, leg: int, sole: bool) -> Contact:
+    """A Contact from a coal contact of a robot shape (o1) with a world object (o2)."""
+    n = -c.normal  # coal: from o1 (robot) to o2 (world)
+    norm = float(np.linalg.norm(n))
+    if norm > 0:
+        n = n / norm
+    return Contact(
+        point=c.pos,  # a fresh (3,) array
+        normal=n,
+        depth=float(abs(c.penetration_depth)),
+        link=link,
+        obstacle=obstacle,
+        leg=leg,
+        foot=sole,
+    )

@@ -1,0 +1,145 @@
+"""The broad phase for virtual obstacle boxes (issue 21): only boxes whose bounding box
+overlaps a robot shape's go to coal's narrow phase.
+
+Before this, every robot shape was paired with every box in one pinocchio GeometryModel, so a
+check cost shapes × boxes narrow phases (2,000 boxes: ~40,000 pairs per state) and every box
+edit rebuilt that model. Now the world keeps each box's world AABB next to the box
+(`CollisionWorld`), a snapshot of them is two (N, 3) arrays, and a check tests them against
+the robot's AABB, then the few boxes left against each shape's, in numpy. The narrow phase is
+the one pinocchio runs for a pair (coal's, same request, same placements), so the contacts
+are exactly those of the all-pairs check."""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+import coal
+import numpy as np
+import pinocchio as pin
+
+if TYPE_CHECKING:
+    from hyperguider.robot._model import Quadruped
+
+PAD = 1e-3
+"""Metres every shape's AABB is grown by: a box a rounding error away from a shape's AABB
+still reaches the narrow phase, which alone decides."""
+
+
+@dataclass(frozen=True, eq=False)
+class BoxSet:
+    """An immutable snapshot of the obstacle boxes, in the world's order."""
+
+    ids: tuple[str, ...]
+    shapes: tuple[Any, ...]
+    """coal.Box per box."""
+    poses: tuple[Any, ...]
+    """coal.Transform3s per box (world placement)."""
+    lo: np.ndarray
+    """(N, 3) world AABB minimum corner per box."""
+    hi: np.ndarray
+    """(N, 3) world AABB maximum corner per box."""
+
+
+EMPTY = BoxSet((), (), (), np.empty((0, 3)), np.empty((0, 3)))
+
+
+def box_aabb(rotation: np.ndarray, center: np.ndarray, size: np.ndarray) -> np.ndarray:
+    """(2, 3) world AABB (min, max) of a box of full edge lengths `size` at `center`."""
+    half = np.abs(rotation) @ (np.asarray(size, dtype=float) / 2.0)
+    return np.stack([center - half, center + half])
+
+
+def box_set(items: list[tuple[str, Any, pin.SE3, np.ndarray]]) -> BoxSet:
+    """A snapshot of (id, coal shape, placement, (2, 3) AABB) per box."""
+    if not items:
+        return EMPTY
+    aabb = np.array([a for *_, a in items]).reshape(-1, 2, 3)
+    return BoxSet(
+        tuple(k for k, *_ in items),
+        tuple(g for _, g, _, _ in items),
+        tuple(coal.Transform3s(m.rotation, m.translation) for _, _, m, _ in items),
+        aabb[:, 0].copy(),
+        aabb[:, 1].copy(),
+    )
+
+
+def collision_request(max_contacts: int) -> Any:
+    """The request pinocchio's computeCollisions makes for a pair (`_workspace._PairModel`):
+    contacts on, no warm-started GJK (repeatable contacts), its distance bound."""
+    req = coal.CollisionRequest()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        req.enable_cached_gjk_guess = False
+    req.num_max_contacts = max_contacts
+    req.enable_contact = True
+    req.distance_upper_bound = req.security_margin + 1e-6  # as pinocchio's computeCollision
+    return req
+
+
+class BoxPhase:
+    """Per workspace (per thread): the robot's checked shapes against a BoxSet."""
+
+    def __init__(self, robot: Quadruped, max_contacts: int) -> None:
+        checked = robot.checked
+        objs = checked.model.geometryObjects
+        self._joint = np.array([int(go.parentJoint) for go in objs])
+        self._joints = np.unique(self._joint)
+        self._slot = np.searchsorted(self._joints, self._joint)
+        self._placement = [go.placement for go in objs]
+        self._geometry = [go.geometry for go in objs]
+        centre, half = [], []
+        for go in objs:
+            go.geometry.computeLocalAABB()
+            lo = np.asarray(go.geometry.aabb_local.min_, dtype=float)
+            hi = np.asarray(go.geometry.aabb_local.max_, dtype=float)
+            R, t = go.placement.rotation, go.placement.translation
+            centre.append(R @ ((lo + hi) / 2) + t)  # in the parent joint's frame
+            half.append(np.abs(R) @ ((hi - lo) / 2) + PAD)
+        self._centre, self._half = np.array(centre), np.array(half)
+        self._req = collision_request(max_contacts)
+        self._res = coal.CollisionResult()
+
+    def pairs(self, data: pin.Data, shapes: np.ndarray, boxes: BoxSet) -> list[tuple[int, int]]:
+        """(shape, box) index pairs whose AABBs overlap, shape-major, boxes in order, at the
+        joint placements in `data` (after an FK); `shapes`: the shape indices to check."""
+        if not len(boxes.ids) or not len(shapes):
+            return []
+        oMi = data.oMi
+        R = np.array([oMi[int(j)].rotation for j in self._joints])
+        t = np.array([oMi[int(j)].translation for j in self._joints])
+        slot = self._slot[shapes]
+        c = np.einsum("sij,sj->si", R[slot], self._centre[shapes]) + t[slot]
+        h = np.einsum("sij,sj->si", np.abs(R[slot]), self._half[shapes])
+        lo, hi = c - h, c + h
+        near = np.flatnonzero(
+            np.all(boxes.lo <= hi.max(axis=0), axis=1) & np.all(boxes.hi >= lo.min(axis=0), axis=1)
+        )
+        if not len(near):
+            return []
+        over = np.all(boxes.lo[near][None] <= hi[:, None], axis=2) & np.all(
+            boxes.hi[near][None] >= lo[:, None], axis=2
+        )
+        s, k = np.nonzero(over)
+        return list(zip(shapes[s].tolist(), near[k].tolist(), strict=True))
+
+    def collide(
+        self, data: pin.Data, shape: int, box: int, boxes: BoxSet
+    ) -> tuple[Any, ...] | None:
+        """coal's narrow phase for one shape and one box: its contacts (coal.Contact, up to
+        the request's maximum), None when they do not touch."""
+        m = data.oMi[int(self._joint[shape])] * self._placement[shape]  # = pinocchio's oMg
+        res = self._res
+        res.clear()
+        coal.collide(
+            self._geometry[shape],
+            coal.Transform3s(m.rotation, m.translation),
+            boxes.shapes[box],
+            boxes.poses[box],
+            self._req,
+            res,
+        )
+        if not res.isCollision():
+            return None
+        return tuple(res.getContact(j) for j in range(res.numContacts()))
