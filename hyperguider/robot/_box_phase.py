@@ -5,7 +5,9 @@ Before this, every robot shape was paired with every box in one pinocchio Geomet
 check cost shapes × boxes narrow phases (2,000 boxes: ~40,000 pairs per state) and every box
 edit rebuilt that model. Now the world keeps each box's world AABB next to the box
 (`CollisionWorld`), a snapshot of them is two (N, 3) arrays, and a check tests them against
-the robot's AABB, then the few boxes left against each shape's, in numpy. The narrow phase is
+a ball around the trunk that holds the robot in every joint configuration (one placement
+read: the common case, no box near, stops there), then the boxes in it against each shape's
+AABB, in numpy. The narrow phase is
 the one pinocchio runs for a pair (coal's, same request, same placements), so the contacts
 are exactly those of the all-pairs check."""
 
@@ -85,7 +87,7 @@ class BoxPhase:
         checked = robot.checked
         objs = checked.model.geometryObjects
         self._joint = np.array([int(go.parentJoint) for go in objs])
-        self._joints = np.unique(self._joint)
+        self._joints = np.unique(self._joint).tolist()
         self._slot = np.searchsorted(self._joints, self._joint)
         self._placement = [go.placement for go in objs]
         self._geometry = [go.geometry for go in objs]
@@ -98,6 +100,12 @@ class BoxPhase:
             centre.append(R @ ((lo + hi) / 2) + t)  # in the parent joint's frame
             half.append(np.abs(R) @ ((hi - lo) / 2) + PAD)
         self._centre, self._half = np.array(centre), np.array(half)
+        self._root = 1  # the free flyer: its placement is the trunk's
+        self._reach = _reach(robot.model, self._root)[self._joint] + np.linalg.norm(
+            np.abs(self._centre) + self._half, axis=1
+        )
+        """Per shape, a bound on how far from the trunk frame's origin it reaches, whatever
+        the joint angles: the joint offsets along its chain plus its AABB's far corner."""
         self._req = collision_request(max_contacts)
         self._res = coal.CollisionResult()
 
@@ -107,17 +115,19 @@ class BoxPhase:
         if not len(boxes.ids) or not len(shapes):
             return []
         oMi = data.oMi
-        R = np.array([oMi[int(j)].rotation for j in self._joints])
-        t = np.array([oMi[int(j)].translation for j in self._joints])
+        r = float(self._reach[shapes].max())
+        o = oMi[self._root].translation
+        near = np.flatnonzero(
+            np.all(boxes.lo <= o + r, axis=1) & np.all(boxes.hi >= o - r, axis=1)
+        )
+        if not len(near):
+            return []
+        M = np.array([oMi[j].homogeneous for j in self._joints])
+        R, t = M[:, :3, :3], M[:, :3, 3]
         slot = self._slot[shapes]
         c = np.einsum("sij,sj->si", R[slot], self._centre[shapes]) + t[slot]
         h = np.einsum("sij,sj->si", np.abs(R[slot]), self._half[shapes])
         lo, hi = c - h, c + h
-        near = np.flatnonzero(
-            np.all(boxes.lo <= hi.max(axis=0), axis=1) & np.all(boxes.hi >= lo.min(axis=0), axis=1)
-        )
-        if not len(near):
-            return []
         over = np.all(boxes.lo[near][None] <= hi[:, None], axis=2) & np.all(
             boxes.hi[near][None] >= lo[:, None], axis=2
         )
@@ -143,3 +153,15 @@ class BoxPhase:
         if not res.isCollision():
             return None
         return tuple(res.getContact(j) for j in range(res.numContacts()))
+
+
+def _reach(model: pin.Model, root: int) -> np.ndarray:
+    """Per joint, the sum of the joint offsets from `root` down to it (inf off its subtree):
+    no joint angle takes it farther than that from the root joint's origin."""
+    out = np.full(model.njoints, np.inf)
+    out[root] = 0.0
+    for j in range(root + 1, model.njoints):  # pinocchio numbers parents before children
+        parent = model.parents[j]
+        if np.isfinite(out[parent]):
+            out[j] = out[parent] + np.linalg.norm(model.jointPlacements[j].translation)
+    return out
