@@ -6,7 +6,9 @@ paired with every box, as before issue 21) in the same run.
 
 Each row: the first plan after the boxes were added (map updates and the workspace's
 collision set-up included), then the median time of `--reps` further local-plan iterations,
-and its ratio to the same mode's 0-box row. Budgets are by work (no wall-clock guard), so
+and its ratio to the same mode's 0-box row, in wall-clock and in process CPU time (the main
+thread only waits, so that is the planner's: steadier than wall-clock on a loaded machine; it
+includes the other threads' work, if any). Budgets are by work (no wall-clock guard), so
 both modes do the same work and check the same states.
 
     python benchmarks/bench_boxes.py [--scene stairs10] [--counts 0,200,2000] [--reps 3]
@@ -66,15 +68,18 @@ def run(scene: str, n: int, broadphase: bool, reps: int, seed: int) -> dict:
             s.plan()
             s.wait()
             first = time.perf_counter() - t0
-            times = []
+            times, cpu = [], []
             for _ in range(reps):
+                c0 = time.process_time()
                 s.plan()
                 s.wait()
+                cpu.append(time.process_time() - c0)
                 times.append(s.result.stats.time_s)
             st = s.result.stats
             return {
                 "first": first,
                 "median": statistics.median(times),
+                "cpu": statistics.median(cpu),
                 "states": st.path_states,
                 "requests": st.requests,
                 "goal": st.reached_goal,
@@ -102,21 +107,23 @@ def main() -> None:
     print()
     print(
         "| mode | boxes | first plan s | s per iteration (median) | ratio to 0 boxes | "
-        "states | requests | goal | length m |"
+        "CPU s per iteration | CPU ratio | states | requests | goal | length m |"
     )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
     for broadphase in (True, False):
         mode = "broad phase" if broadphase else "all pairs"
         base = None
         for n in counts:
             if not broadphase and n > args.peer_max:
-                print(f"| {mode} | {n} | not run (--peer-max {args.peer_max}) | | | | | | |")
+                print(f"| {mode} | {n} | not run (--peer-max {args.peer_max}) |" + " |" * 8)
                 continue
             r = run(args.scene, n, broadphase, args.reps, args.seed)
-            base = r["median"] if n == 0 else base
-            ratio = f"{r['median'] / base:.2f}" if base else "-"
+            base = (r["median"], r["cpu"]) if n == 0 else base
+            ratio = f"{r['median'] / base[0]:.2f}" if base else "-"
+            cpu_ratio = f"{r['cpu'] / base[1]:.2f}" if base else "-"
             print(
                 f"| {mode} | {n} | {r['first']:.2f} | {r['median']:.2f} | {ratio} | "
+                f"{r['cpu']:.2f} | {cpu_ratio} | "
                 f"{r['states']} | {r['requests']} | {'yes' if r['goal'] else 'no'} | "
                 f"{r['length']:.2f} |",
                 flush=True,
