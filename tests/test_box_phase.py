@@ -135,3 +135,23 @@ def test_moving_and_removing_a_box_updates_the_broad_phase(go1):
     world.remove_box("mover")
     assert a.collide(world, q) == [] and not a.collides(world, q, ignore_feet=False)
     assert a._boxes.ids == ()
+
+
+def test_grid_finds_exactly_the_overlapping_boxes():
+    """The box grid's answer is the brute-force AABB overlap, for small boxes, boxes across
+    cell borders and negative coordinates, and wide boxes kept out of the grid."""
+    from hyperguider.robot import _box_phase
+
+    rng = np.random.default_rng(8)
+    lo = rng.uniform(-6, 6, (600, 3))
+    size = rng.uniform(0.01, 0.8, (600, 3))
+    size[:5, :2] = rng.uniform(5, 20, (5, 2))  # wide: more than WIDE cells
+    hi = lo + size
+    keys, members, wide = _box_phase._grid(lo, hi)
+    assert set(wide.tolist()) == set(range(5))
+    boxes = _box_phase.BoxSet((), (), (), lo, hi, keys, members, wide)
+    for _ in range(300):
+        a = rng.uniform(-7, 7, 3)
+        b = a + rng.uniform(0, 2, 3)
+        want = np.flatnonzero(np.all(lo <= b, axis=1) & np.all(hi >= a, axis=1))
+        assert np.array_equal(boxes.near(a, b), want)

@@ -2,13 +2,13 @@
 overlaps a robot shape's go to coal's narrow phase.
 
 Before this, every robot shape was paired with every box in one pinocchio GeometryModel, so a
-check cost shapes × boxes narrow phases (2,000 boxes: ~40,000 pairs per state) and every box
+check cost shapes × boxes narrow phases (go1, 2,000 boxes: 66,000 per state) and every box
 edit rebuilt that model. Now the world keeps each box's world AABB next to the box
-(`CollisionWorld`), a snapshot of them is two (N, 3) arrays, and a check tests them against
-a ball around the trunk that holds the robot in every joint configuration (one placement
-read: the common case, no box near, stops there), then the boxes in it against each shape's
-AABB, in numpy. The narrow phase is
-the one pinocchio runs for a pair (coal's, same request, same placements), so the contacts
+(`CollisionWorld`); a snapshot of them (`BoxSet`, once per edit version) hashes them into a
+plane grid. A check asks the grid for the boxes near a cube around the trunk that holds the
+robot in every joint configuration (one placement read and a few binary searches: the common
+case, no box near, stops there), then tests those against each shape's AABB. The narrow phase
+is the one pinocchio runs for a pair (coal's, same request, same placements), so the contacts
 are exactly those of the all-pairs check."""
 
 from __future__ import annotations
@@ -24,6 +24,10 @@ import pinocchio as pin
 if TYPE_CHECKING:
     from hyperguider.robot._model import Quadruped
 
+CELL = 0.5
+"""Metres: the edge of the plane grid the boxes are hashed into by their AABBs."""
+WIDE = 64
+"""A box covering more grid cells than this is not hashed: every query tests it."""
 PAD = 1e-3
 """Metres every shape's AABB is grown by: a box a rounding error away from a shape's AABB
 still reaches the narrow phase, which alone decides."""
@@ -42,9 +46,60 @@ class BoxSet:
     """(N, 3) world AABB minimum corner per box."""
     hi: np.ndarray
     """(N, 3) world AABB maximum corner per box."""
+    keys: np.ndarray
+    """(K,) sorted grid-cell keys (`_key`), one per (cell, box) a box's AABB covers."""
+    members: np.ndarray
+    """(K,) the box index of each key."""
+    wide: np.ndarray
+    """Indices of the boxes covering more than WIDE cells (not in `keys`)."""
+
+    def near(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """Sorted indices of the boxes whose AABB overlaps the AABB [lo, hi]: the grid cells
+        it covers give the candidates (a few dict-free binary searches, not a pass over every
+        box), then their AABBs are tested exactly."""
+        x = np.arange(*_span(lo[0], hi[0]))
+        y = np.arange(*_span(lo[1], hi[1]))
+        q = _key(np.repeat(x, len(y)), np.tile(y, len(x)))
+        a = np.searchsorted(self.keys, q, "left")
+        b = np.searchsorted(self.keys, q, "right")
+        parts = [self.members[i:j] for i, j in zip(a.tolist(), b.tolist(), strict=True) if j > i]
+        if not parts and not len(self.wide):
+            return self.wide
+        cand = np.unique(np.concatenate([*parts, self.wide]))
+        ok = np.all(self.lo[cand] <= hi, axis=1) & np.all(self.hi[cand] >= lo, axis=1)
+        return cand[ok]
 
 
-EMPTY = BoxSet((), (), (), np.empty((0, 3)), np.empty((0, 3)))
+def _span(lo: float, hi: float) -> tuple[int, int]:
+    """The grid cells [first, last + 1) an interval covers."""
+    return int(np.floor(lo / CELL)), int(np.floor(hi / CELL)) + 1
+
+
+def _key(ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
+    return (ix.astype(np.int64) << 32) + (iy.astype(np.int64) + (1 << 31))
+
+
+def _grid(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(sorted keys, box per key, wide boxes) of the boxes' AABBs (`BoxSet`)."""
+    x0, y0 = np.floor(lo[:, 0] / CELL).astype(np.int64), np.floor(lo[:, 1] / CELL).astype(np.int64)
+    x1, y1 = np.floor(hi[:, 0] / CELL).astype(np.int64), np.floor(hi[:, 1] / CELL).astype(np.int64)
+    nx, ny = x1 - x0 + 1, y1 - y0 + 1
+    count = nx * ny
+    wide = np.flatnonzero(count > WIDE)
+    keep = np.flatnonzero(count <= WIDE)
+    box = np.repeat(keep, count[keep])
+    # Each kept box's cells in order: the running index within the box, split into (dx, dy).
+    start = np.cumsum(count[keep]) - count[keep]
+    within = np.arange(len(box)) - np.repeat(start, count[keep])
+    keys = _key(x0[box] + within // ny[box], y0[box] + within % ny[box])
+    order = np.argsort(keys, kind="stable")
+    return keys[order], box[order], wide
+
+
+EMPTY = BoxSet(
+    (), (), (), np.empty((0, 3)), np.empty((0, 3)), np.empty(0, np.int64),
+    np.empty(0, np.int64), np.empty(0, np.int64),
+)  # fmt: skip
 
 
 def box_aabb(rotation: np.ndarray, center: np.ndarray, size: np.ndarray) -> np.ndarray:
@@ -58,12 +113,14 @@ def box_set(items: list[tuple[str, Any, pin.SE3, np.ndarray]]) -> BoxSet:
     if not items:
         return EMPTY
     aabb = np.array([a for *_, a in items]).reshape(-1, 2, 3)
+    lo, hi = aabb[:, 0].copy(), aabb[:, 1].copy()
     return BoxSet(
         tuple(k for k, *_ in items),
         tuple(g for _, g, _, _ in items),
         tuple(coal.Transform3s(m.rotation, m.translation) for _, _, m, _ in items),
-        aabb[:, 0].copy(),
-        aabb[:, 1].copy(),
+        lo,
+        hi,
+        *_grid(lo, hi),
     )
 
 
@@ -117,9 +174,7 @@ class BoxPhase:
         oMi = data.oMi
         r = float(self._reach[shapes].max())
         o = oMi[self._root].translation
-        near = np.flatnonzero(
-            np.all(boxes.lo <= o + r, axis=1) & np.all(boxes.hi >= o - r, axis=1)
-        )
+        near = boxes.near(o - r, o + r)
         if not len(near):
             return []
         M = np.array([oMi[j].homogeneous for j in self._joints])
