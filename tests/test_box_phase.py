@@ -147,11 +147,12 @@ def test_grid_finds_exactly_the_overlapping_boxes():
     size = rng.uniform(0.01, 0.8, (600, 3))
     size[:5, :2] = rng.uniform(5, 20, (5, 2))  # wide: more than WIDE cells
     hi = lo + size
-    keys, members, wide = _box_phase._grid(lo, hi)
-    assert set(wide.tolist()) == set(range(5))
-    boxes = _box_phase.BoxSet((), (), (), lo, hi, keys, members, wide)
+    cells, wide = _box_phase._grid(lo, hi)
+    assert set(wide) == set(range(5))
+    boxes = _box_phase.BoxSet((), (), (), lo, hi, cells, wide, np.hstack([lo, hi]).tolist())
     for _ in range(300):
         a = rng.uniform(-7, 7, 3)
         b = a + rng.uniform(0, 2, 3)
         want = np.flatnonzero(np.all(lo <= b, axis=1) & np.all(hi >= a, axis=1))
-        assert np.array_equal(boxes.near(a, b), want)
+        assert boxes.near(a, b) == want.tolist()
+        assert boxes.any_near(a, b) or not len(want)

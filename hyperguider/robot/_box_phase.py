@@ -6,13 +6,15 @@ check cost shapes × boxes narrow phases (go1, 2,000 boxes: 66,000 per state) an
 edit rebuilt that model. Now the world keeps each box's world AABB next to the box
 (`CollisionWorld`); a snapshot of them (`BoxSet`, once per edit version) hashes them into a
 plane grid. A check asks the grid for the boxes near a cube around the trunk that holds the
-robot in every joint configuration (one placement read and a few binary searches: the common
-case, no box near, stops there), then tests those against each shape's AABB. The narrow phase
+robot in every joint configuration (one placement read and a few dict look-ups: the common
+case, no box near, stops there), then for the boxes near the shapes' union AABB, and tests
+those against each shape's AABB. The narrow phase
 is the one pinocchio runs for a pair (coal's, same request, same placements), so the contacts
 are exactly those of the all-pairs check."""
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -46,60 +48,76 @@ class BoxSet:
     """(N, 3) world AABB minimum corner per box."""
     hi: np.ndarray
     """(N, 3) world AABB maximum corner per box."""
-    keys: np.ndarray
-    """(K,) sorted grid-cell keys (`_key`), one per (cell, box) a box's AABB covers."""
-    members: np.ndarray
-    """(K,) the box index of each key."""
-    wide: np.ndarray
-    """Indices of the boxes covering more than WIDE cells (not in `keys`)."""
+    cells: dict[tuple[int, int], list[int]]
+    """Grid cell (ix, iy) -> the boxes whose AABB covers it (`_grid`)."""
+    wide: tuple[int, ...]
+    """The boxes covering more than WIDE cells (in no cell: every query tests them)."""
+    rows: list[list[float]]
+    """Per box, its AABB as six floats (min, then max corner): for the exact test."""
 
-    def near(self, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    def any_near(self, lo: np.ndarray, hi: np.ndarray) -> bool:
+        """Whether a box may overlap the AABB [lo, hi]: one covers a grid cell it covers."""
+        if self.wide:
+            return True
+        x0, x1 = _span(float(lo[0]), float(hi[0]))
+        y0, y1 = _span(float(lo[1]), float(hi[1]))
+        cells = self.cells
+        return any((ix, iy) in cells for ix in range(x0, x1) for iy in range(y0, y1))
+
+    def near(self, lo: np.ndarray, hi: np.ndarray) -> list[int]:
         """Sorted indices of the boxes whose AABB overlaps the AABB [lo, hi]: the grid cells
-        it covers give the candidates (a few dict-free binary searches, not a pass over every
-        box), then their AABBs are tested exactly."""
-        x = np.arange(*_span(lo[0], hi[0]))
-        y = np.arange(*_span(lo[1], hi[1]))
-        q = _key(np.repeat(x, len(y)), np.tile(y, len(x)))
-        a = np.searchsorted(self.keys, q, "left")
-        b = np.searchsorted(self.keys, q, "right")
-        parts = [self.members[i:j] for i, j in zip(a.tolist(), b.tolist(), strict=True) if j > i]
-        if not parts and not len(self.wide):
-            return self.wide
-        cand = np.unique(np.concatenate([*parts, self.wide]))
-        ok = np.all(self.lo[cand] <= hi, axis=1) & np.all(self.hi[cand] >= lo, axis=1)
-        return cand[ok]
+        it covers give the candidates (a few dict look-ups, not a pass over every box), then
+        their AABBs are tested exactly. Plain Python: a query touches a handful of boxes, and
+        a numpy call costs more than that."""
+        x0, x1 = _span(float(lo[0]), float(hi[0]))
+        y0, y1 = _span(float(lo[1]), float(hi[1]))
+        cells, found = self.cells, set(self.wide)
+        for ix in range(x0, x1):
+            for iy in range(y0, y1):
+                got = cells.get((ix, iy))
+                if got:
+                    found.update(got)
+        if not found:
+            return []
+        ax, ay, az = lo.tolist()
+        bx, by, bz = hi.tolist()
+        rows = self.rows
+        out = []
+        for k in sorted(found):
+            r = rows[k]
+            if (
+                r[0] <= bx
+                and r[1] <= by
+                and r[2] <= bz
+                and r[3] >= ax
+                and r[4] >= ay
+                and r[5] >= az
+            ):
+                out.append(k)
+        return out
 
 
 def _span(lo: float, hi: float) -> tuple[int, int]:
     """The grid cells [first, last + 1) an interval covers."""
-    return int(np.floor(lo / CELL)), int(np.floor(hi / CELL)) + 1
+    return math.floor(lo / CELL), math.floor(hi / CELL) + 1
 
 
-def _key(ix: np.ndarray, iy: np.ndarray) -> np.ndarray:
-    return (ix.astype(np.int64) << 32) + (iy.astype(np.int64) + (1 << 31))
+def _grid(lo: np.ndarray, hi: np.ndarray) -> tuple[dict[tuple[int, int], list[int]], tuple]:
+    """(cell -> boxes, wide boxes) of the boxes' AABBs (`BoxSet`)."""
+    cells: dict[tuple[int, int], list[int]] = {}
+    wide = []
+    for k, (a, b) in enumerate(zip(lo.tolist(), hi.tolist(), strict=True)):
+        (x0, x1), (y0, y1) = _span(a[0], b[0]), _span(a[1], b[1])
+        if (x1 - x0) * (y1 - y0) > WIDE:
+            wide.append(k)
+            continue
+        for ix in range(x0, x1):
+            for iy in range(y0, y1):
+                cells.setdefault((ix, iy), []).append(k)
+    return cells, tuple(wide)
 
 
-def _grid(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(sorted keys, box per key, wide boxes) of the boxes' AABBs (`BoxSet`)."""
-    x0, y0 = np.floor(lo[:, 0] / CELL).astype(np.int64), np.floor(lo[:, 1] / CELL).astype(np.int64)
-    x1, y1 = np.floor(hi[:, 0] / CELL).astype(np.int64), np.floor(hi[:, 1] / CELL).astype(np.int64)
-    nx, ny = x1 - x0 + 1, y1 - y0 + 1
-    count = nx * ny
-    wide = np.flatnonzero(count > WIDE)
-    keep = np.flatnonzero(count <= WIDE)
-    box = np.repeat(keep, count[keep])
-    # Each kept box's cells in order: the running index within the box, split into (dx, dy).
-    start = np.cumsum(count[keep]) - count[keep]
-    within = np.arange(len(box)) - np.repeat(start, count[keep])
-    keys = _key(x0[box] + within // ny[box], y0[box] + within % ny[box])
-    order = np.argsort(keys, kind="stable")
-    return keys[order], box[order], wide
-
-
-EMPTY = BoxSet(
-    (), (), (), np.empty((0, 3)), np.empty((0, 3)), np.empty(0, np.int64),
-    np.empty(0, np.int64), np.empty(0, np.int64),
-)  # fmt: skip
+EMPTY = BoxSet((), (), (), np.empty((0, 3)), np.empty((0, 3)), {}, (), [])
 
 
 def box_aabb(rotation: np.ndarray, center: np.ndarray, size: np.ndarray) -> np.ndarray:
@@ -121,6 +139,7 @@ def box_set(items: list[tuple[str, Any, pin.SE3, np.ndarray]]) -> BoxSet:
         lo,
         hi,
         *_grid(lo, hi),
+        np.hstack([lo, hi]).tolist(),
     )
 
 
@@ -144,8 +163,6 @@ class BoxPhase:
         checked = robot.checked
         objs = checked.model.geometryObjects
         self._joint = np.array([int(go.parentJoint) for go in objs])
-        self._joints = np.unique(self._joint).tolist()
-        self._slot = np.searchsorted(self._joints, self._joint)
         self._placement = [go.placement for go in objs]
         self._geometry = [go.geometry for go in objs]
         centre, half = [], []
@@ -174,15 +191,21 @@ class BoxPhase:
         oMi = data.oMi
         r = float(self._reach[shapes].max())
         o = oMi[self._root].translation
-        near = boxes.near(o - r, o + r)
-        if not len(near):
+        if not boxes.any_near(o - r, o + r):
             return []
-        M = np.array([oMi[j].homogeneous for j in self._joints])
+        joints = np.unique(self._joint[shapes])
+        M = np.array([oMi[j].homogeneous for j in joints.tolist()])
         R, t = M[:, :3, :3], M[:, :3, 3]
-        slot = self._slot[shapes]
+        slot = np.searchsorted(joints, self._joint[shapes])
         c = np.einsum("sij,sj->si", R[slot], self._centre[shapes]) + t[slot]
         h = np.einsum("sij,sj->si", np.abs(R[slot]), self._half[shapes])
         lo, hi = c - h, c + h
+        # The boxes near the shapes' union AABB (where boxes are dense, many fewer than in
+        # the cube), then each shape's against them.
+        found = boxes.near(lo.min(axis=0), hi.max(axis=0))
+        if not found:
+            return []
+        near = np.array(found)
         over = np.all(boxes.lo[near][None] <= hi[:, None], axis=2) & np.all(
             boxes.hi[near][None] >= lo[:, None], axis=2
         )
