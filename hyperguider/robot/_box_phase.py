@@ -8,9 +8,9 @@ edit rebuilt that model. Now the world keeps each box's world AABB next to the b
 plane grid. A check asks the grid for the boxes near a cube around the trunk that holds the
 robot in every joint configuration (one placement read and a few dict look-ups: the common
 case, no box near, stops there), then for the boxes near the shapes' union AABB, and tests
-those against each shape's AABB. The narrow phase
-is the one pinocchio runs for a pair (coal's, same request, same placements), so the contacts
-are exactly those of the all-pairs check."""
+those against each shape's AABB. The narrow phase is the one pinocchio runs for a pair
+(coal's, same request, same placements), so the contacts are exactly those of the all-pairs
+check."""
 
 from __future__ import annotations
 
