@@ -11,8 +11,11 @@ import viser
 
 from ..robot import list_robots
 from ..scene import list_scenes
+from ._click_tools import ClickTools
+from ._hotkeys import Hotkeys, hotkey_help
 from ._inputs import GuiInputs
 from ._plots import PlotsPanel
+from ._upload import Uploads
 
 _NONE = "(none)"
 
@@ -57,6 +60,7 @@ class Controls:
             self.add_wp = inp.button("Add waypoint", icon=viser.Icon.MAP_PIN)
             self.wp_pick = inp.dropdown("waypoint", (_NONE,))
             self.wp_delete = inp.button("Delete waypoint", icon=viser.Icon.X)
+            self.click = ClickTools(app, inp)
         self.add_box.on_click(g("add box", lambda e: app.add_box(client=e.client)))
         self.clear_boxes.on_click(g("clear obstacles", lambda e: app.clear_obstacles()))
         self.box_pick.on_update(g("select box", lambda e: self._picked_box()))
@@ -95,8 +99,14 @@ class Controls:
         self.play.on_click(g("play", lambda e: app.toggle_play()))
         self.frame.on_update(g("scrub", lambda e: app.robot_layer.show(_int(e.target.value, 0))))
 
-        with gui.add_folder("Learning plots", expand_by_default=True):
+        # A floating window (viser's add_panel): the plots stay in view while the operator
+        # works in the folders, and can be moved, docked or minimised.
+        self.side = gui.add_panel()
+        with self.side.add_tab("Learning plots", viser.Icon.CHART_LINE):
             self.plots = PlotsPanel(gui)
+        with self.side.add_tab("Keys", viser.Icon.KEYBOARD):
+            self.keys_help = gui.add_markdown(hotkey_help())
+        self.side.float(x=-15, y=-15, width=360)
 
         with gui.add_folder("Session", expand_by_default=False):
             self.scene_pick = inp.dropdown(
@@ -116,6 +126,7 @@ class Controls:
             self.html = inp.button("Export HTML", icon=viser.Icon.FILE_CODE)
             self.path = inp.button("Export path (JSON)", icon=viser.Icon.ROUTE)
             self.mcap = inp.button("Export for Foxglove (MCAP)", icon=viser.Icon.MOVIE)
+            self.uploads = Uploads(app, inp)
         self.rebuild.on_click(g("switch scene", lambda e: self._rebuild()))
         self.save.on_click(g("save session", lambda e: self._save(e)))
         self.load.on_click(g("load session", lambda e: self._load()))
@@ -123,6 +134,7 @@ class Controls:
         self.html.on_click(g("export HTML", lambda e: app.export_html(e.client)))
         self.path.on_click(g("export path", lambda e: app.export_path(e.client)))
         self.mcap.on_click(g("export MCAP", lambda e: app.export_path(e.client, ".mcap")))
+        self.hotkeys = Hotkeys(app, self)
 
     # ------------------------------------------------------------------ callbacks
     def _picked(self, handle) -> int | None:

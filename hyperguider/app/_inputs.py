@@ -11,7 +11,7 @@ button, button group), each registered with its rule:
 - dropdown and button group: the value must be one of the options the server set;
 - number, slider: a finite number within the element's min..max (whole for integer ones);
 - vector3: finite numbers, each within its min..max;
-- checkbox: a boolean; button: `True`.
+- checkbox: a boolean; button: `True`; upload button: never (files come as transfers).
 
 A refused message changes nothing: the element keeps its value, the client that sent it is sent
 the value back, and one log line (the value truncated to 120 characters) is written, at most
@@ -104,6 +104,10 @@ def _boolean(handle, value):
     return value
 
 
+def _never(handle, value):
+    raise ValueError("an upload comes as a file transfer, never as a value")
+
+
 def _pressed(handle, value):
     if value is not True:
         raise ValueError("a button sends true")
@@ -153,6 +157,12 @@ class GuiInputs:
 
     def button(self, label: str, **kw):
         return self._add(self.gui.add_button(label, **kw), f"button {label!r}", _pressed)
+
+    def upload_button(self, label: str, **kw):
+        """An upload button: files come through viser's file transfer (checked in
+        `_upload.py`); a client's direct value update to it is always refused."""
+        h = self.gui.add_upload_button(label, **kw)
+        return self._add(h, f"upload {label!r}", _never)
 
     def button_group(self, label: str, options: Sequence[str]):
         h = self.gui.add_button_group(label, tuple(options))
