@@ -106,7 +106,8 @@ class Controls:
             self.plots = PlotsPanel(gui)
         with self.side.add_tab("Keys", viser.Icon.KEYBOARD):
             self.keys_help = gui.add_markdown(hotkey_help())
-        self.side.float(x=-15, y=-15, width=360)
+        # Bottom left, clear of the main panel (top right) and of the scene's middle.
+        self.side.float(x=15, y=-15, width=340, height=300)
 
         with gui.add_folder("Session", expand_by_default=False):
             self.scene_pick = inp.dropdown(
