@@ -1,6 +1,8 @@
 """The GUI panel (shared by every browser on the server): status line, progress, plots, the
 planning buttons, obstacle and waypoint editing, layer toggles, the robot player, and the
-session/scene/robot/export controls. Callbacks only translate to OperatorApp calls."""
+session/scene/robot/export controls; the click tools (`_click_tools.py`), the upload button
+(`_upload.py`), the hotkeys (`_hotkeys.py`) and the floating plots window. Callbacks only
+translate to OperatorApp calls."""
 
 from __future__ import annotations
 
