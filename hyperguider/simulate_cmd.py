@@ -11,7 +11,7 @@ import sys
 
 def add_simulate(sub) -> None:
     """The `simulate` subcommand's arguments."""
-    from .cli import _int_range, _voxel_size
+    from .cli import _int_range, _voxel_size, add_gait_argument
 
     p = sub.add_parser("simulate", help="replay a plan in MuJoCo physics (the `sim` extra)")
     p.add_argument(
@@ -25,6 +25,7 @@ def add_simulate(sub) -> None:
     p.add_argument(
         "--path", default=None, metavar="FILE", help="replay this hyperguider-path JSON, no plan"
     )
+    add_gait_argument(p)
     p.add_argument("--json", default=None, metavar="OUT", help="write the report as JSON")
     p.add_argument("--video", default=None, metavar="OUT.mp4", help="offscreen video, if possible")
     p.add_argument(
@@ -68,11 +69,13 @@ def run_simulate(args: argparse.Namespace) -> int:
         report = simulate_document(doc, scene, robot, video=video, progress=progress)
         names = (scene.name, robot.name)
     else:
+        from .planning.local_types import gait_params
         from .session import Session
 
         with Session(
-            args.scene or "stairs10", args.robot, voxel_size=args.voxel_size, autoplan=False
-        ) as s:
+            args.scene or "stairs10", args.robot, voxel_size=args.voxel_size, autoplan=False,
+            params=gait_params(args.gait),
+        ) as s:  # fmt: skip
             result = s.learn(args.max_iterations)
             print(result.table())
             if not result.iterations or not s.snapshot().result:

@@ -36,6 +36,7 @@ from ..errors import InvalidPoseError, NoPathError
 from ..mapping.actions import action_index
 from ..mapping.grid import GridSpec
 from ..pose import Pose
+from .crawl import CrawlGait
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlan, GlobalPlanner
 from .local_types import (
@@ -54,20 +55,23 @@ from .validity import StateValidityChecker, Verdict
 MAX_SPREAD = 200
 """At most this many cells are weighted around the contacts of one failure."""
 
+_START_FAILURES = {
+    "collision": "the robot collides there",
+    "foot": "a foot stands against a riser, wall or edge there",
+    "self_collision": "the legs touch each other or the trunk there",
+    "balance": "the robot would tip over there",
+}
+"""What a failed start state says, by the rule that failed (else: the legs cannot reach)."""
+
 ProgressCallback = Callable[[int, int, int], None]
 """Called as (states so far, requests so far, target index) every few dozen states."""
-
-
-def _clamp(v: np.ndarray, limit: float) -> np.ndarray:
-    n = float(np.linalg.norm(v))
-    return v if n <= limit else v * (limit / n)
 
 
 def _cell(v) -> tuple[int, int, int]:
     return (int(v[0]), int(v[1]), int(v[2]))
 
 
-class LocalPlanner:
+class LocalPlanner(CrawlGait):
     """Paper IV.B over one robot, one collision world and one surface query (not thread-safe:
     give each planning thread its own, the robot workspace inside is per-thread scratch)."""
 
@@ -86,7 +90,11 @@ class LocalPlanner:
         self.surface = surface
         self.spec = spec
         self.params = params or LocalPlannerParams()
-        self.checker = StateValidityChecker(robot, workspace, world)
+        prm = self.params
+        self.checker = StateValidityChecker(
+            robot, workspace, world, margin=prm.balance_margin,
+            joint_step_max=prm.joint_step_max, spacing=prm.check_spacing,
+        )  # fmt: skip
         self._hips = np.array([leg.hip_in_trunk for leg in robot.legs], dtype=float)
         self._sole = float(robot.sole_offset)
         h_min, h_max = robot.height_band()
@@ -128,14 +136,22 @@ class LocalPlanner:
         p, R = self._pose_over_ground(p0[:2], p0[2], start.yaw)
         feet = self._footholds(p, R, range(4), np.zeros(3))
         on = np.isfinite(feet[:, 2])
-        if on.sum() < 3:
-            raise InvalidPoseError(f"{where}: fewer than three feet find ground below them")
-        hips_z = p[2] + (R @ self._hips.T).T[:, 2]
-        feet[~on, 2] = hips_z[~on] - self.robot.standing_height
-        v = self.checker.check(p, R, feet, on, np.asarray(self.robot.nominal_joints))
+        joints = np.asarray(self.robot.nominal_joints).reshape(4, 3)
+        if self.params.gait == "crawl":
+            if not on.all():  # the crawl never lets a foot hang
+                missing = ", ".join(self.robot.legs[i].name for i in np.flatnonzero(~on))
+                raise InvalidPoseError(f"{where}: no ground below the {missing} foot")
+            v = self.checker.check_crawl(RobotState(p, R, joints, feet, on, -1))
+        else:
+            if on.sum() < 3:
+                raise InvalidPoseError(f"{where}: fewer than three feet find ground below them")
+            hips_z = p[2] + (R @ self._hips.T).T[:, 2]
+            feet[~on, 2] = hips_z[~on] - self.robot.standing_height
+            v = self.checker.check(p, R, feet, on, joints)
         if not v.valid:
-            if v.reason == "collision":
-                raise InvalidPoseError(f"{where}: the robot collides there")
+            why = _START_FAILURES.get(v.reason)
+            if why is not None:
+                raise InvalidPoseError(f"{where}: {why}")
             raise InvalidPoseError(
                 f"{where}: the legs cannot reach the ground from there "
                 f"(trunk height band {self.robot.height_band()[0]:.2f}..{self.h_th:.2f} m)"
@@ -146,26 +162,21 @@ class LocalPlanner:
     def propagate(
         self, s: RobotState, target: np.ndarray, frame: np.ndarray, acc: np.ndarray
     ) -> tuple[RobotState, np.ndarray, np.ndarray | None, float, float]:
-        """s_{i+1} from s_i toward `target` and orientation `frame` (eqs. 3–5), with the gait.
+        """s_{i+1} from s_i toward `target` and orientation `frame` (eqs. 3–5), with the gait
+        `params.gait` names: the paper's (here) or the crawl (`crawl.CrawlGait`).
 
-        Returns the candidate (joints not yet solved), the new accumulators, the swing path
-        to check (or None), ‖δp‖ and ‖δr‖ unclamped."""
+        Returns the candidate (joints not yet solved: the previous state's, as the seed), the
+        new accumulators, the swing path to check (or None; the crawl checks the whole swing
+        itself), ‖δp‖ and ‖δr‖ unclamped."""
         prm = self.params
+        if prm.gait == "crawl":
+            cand, acc, dp_norm, dr_norm = self._propagate_crawl(s, target, frame, acc)
+            return cand, acc, None, dp_norm, dr_norm
         dp = target - s.position
         dr = pin.log3(s.rotation.T @ frame)
-        dp_hat = _clamp(dp, prm.step_max)
-        dr_hat = _clamp(dr, prm.rot_max)
-        R = s.rotation @ pin.exp3(dr_hat)
-        p = s.position + dp_hat
-        old_hips = s.position + (s.rotation @ self._hips.T).T
-        new_hips = p + (R @ self._hips.T).T
-        acc = acc + np.linalg.norm(new_hips - old_hips, axis=1)
-
+        p, R, new_hips, acc, lead = self._advance(s, dp, dr, acc)
         feet = s.feet.copy()
         on = s.on_surface.copy()
-        horiz = np.array([dp_hat[0], dp_hat[1], 0.0])
-        hn = np.linalg.norm(horiz)
-        lead = horiz / hn * prm.step_lead if hn > 1e-9 else np.zeros(3)
         swing = int(np.argmax(acc))
         if acc[swing] < prm.swing_trigger:
             swing = -1
@@ -237,27 +248,38 @@ class LocalPlanner:
                 return cand[k].copy()
         return cand[order[0]].copy()
 
-    def check(self, cand: RobotState, swing_path: np.ndarray | None = None) -> Verdict:
-        """The validity checker's verdict on a candidate (see `validity`)."""
+    def check(
+        self,
+        cand: RobotState,
+        swing_path: np.ndarray | None = None,
+        *,
+        previous: RobotState | None = None,
+    ) -> Verdict:
+        """The validity checker's verdict on a candidate (see `validity`): with the crawl, on
+        the motion to it from `previous` too; with the paper's gait, on the swing path
+        `propagate` sampled."""
+        if self.params.gait == "crawl":
+            return self.checker.check_crawl(cand, previous)
         return self.checker.check(
             cand.position, cand.rotation, cand.feet, cand.on_surface, cand.joints,
             cand.swing, swing_path,
         )  # fmt: skip
 
-    def validate(self, cand: RobotState) -> tuple[RobotState | None, np.ndarray, str]:
+    def validate(
+        self, cand: RobotState, previous: RobotState | None = None
+    ) -> tuple[RobotState | None, np.ndarray, str]:
         """(the state with solved joints, 0, '') when valid, else (None, the repulsive step d
         of eq. 6 for this failure, the failed rule)."""
-        v = self.check(cand)
+        v = self.check(cand, previous=previous)
         if v.valid:
-            state = replace(cand, joints=np.asarray(v.joints).reshape(4, 3))
-            return state, np.zeros(3), ""
+            return _accepted(cand, v), np.zeros(3), ""
         return None, self._repulsion(v), v.reason
 
     def _repulsion(self, v: Verdict) -> np.ndarray:
         """One failed state's contribution to d (eq. 6)."""
         prm = self.params
         if prm.paper_rules:
-            if v.reason in ("collision", "swing") and v.contacts:
+            if v.reason in ("collision", "foot", "swing", "motion") and v.contacts:
                 return 0.005 * v.push
             return np.array([0.0, 0.0, -0.05 * self.h_th])
         return prm.repulsion_gain * self.spec.voxel_size * v.push
@@ -401,9 +423,9 @@ class LocalPlanner:
             target[2] += d[2]
             cand, new_acc, swing_path, dp_norm, dr_norm = self.propagate(s, target, frame, acc)
             attempts += 1
-            verdict = self.check(cand, swing_path)
+            verdict = self.check(cand, swing_path, previous=s)
             if verdict.valid:
-                states.append(replace(cand, joints=np.asarray(verdict.joints).reshape(4, 3)))
+                states.append(_accepted(cand, verdict))
                 acc = new_acc
                 fails = 0
                 if progress is not None and len(states) % 32 == 0:
@@ -518,6 +540,11 @@ __all__ = [
     "RobotState",
     "path_length",
 ]
+
+
+def _accepted(cand: RobotState, verdict: Verdict) -> RobotState:
+    """The candidate with the joints (and a swing's landing joints) its check found."""
+    return replace(cand, joints=np.asarray(verdict.joints).reshape(4, 3), landing=verdict.landing)
 
 
 def _cells_length(cells: np.ndarray) -> float:

@@ -30,12 +30,22 @@ from ..mapping import (
 from ..pose import Pose
 from .global_planner import GlobalPlanner, snap_to_standable
 from .guide import CoarseGuide
+from .heading_astar import heading_of_yaw
 from .local_planner import LocalPlanner, LocalPlannerParams
+from .passability import Passage, narrowest_passages
+from .separation import Separation, separation
 from .world_model import CombinedPositionWeights, WorldModel, planning_grid, scene_surface
 
 GUIDE_MIN_CELLS = 16_000_000
 """Grids with at least this many cells (a ~20 m building at 5 cm) plan with the coarse guide
 of `planning.guide`; smaller ones keep the exact A*, whose cost there is a few ms."""
+
+
+HEADING_AWARE = False
+"""Default of `PlanningWorld.heading_aware`. Off for now: on `corridor` and `trap` (the scenes
+where the body's way differs from the disk's) the heading search expands 15-64x the nodes of
+the position-only one, ~1 s of CPU (docs/benchmarks.md, "Heading-aware global search"), and
+the local planner does not follow the plan's headings yet."""
 
 
 class WorldData:
@@ -129,7 +139,9 @@ class PlanningWorld:
     """One scene + one robot + the current virtual obstacles, ready to plan on: a `WorldModel`
     (`model`) and the `WorldData` (`data`) on it, with the planner-side helpers."""
 
-    def __init__(self, scene, robot, voxel_size: float | None = None) -> None:
+    def __init__(
+        self, scene, robot, voxel_size: float | None = None, *, heading_aware: bool | None = None
+    ) -> None:
         from ..robot import CollisionWorld
 
         # The footholds' buckets and the collision BVH need only the mesh: build them on
@@ -142,6 +154,9 @@ class PlanningWorld:
         size = float(voxel_size or scene.voxel_size)
         self.model = WorldModel.build(scene, robot, size, surface=surface.result)
         self.data = WorldData(self.model, collision)
+        self.heading_aware = HEADING_AWARE if heading_aware is None else bool(heading_aware)
+        """Plan globally over (cell, heading) with the body's footprint (`heading_astar`)."""
+        self._footprints = None
         _warm_up(robot)
 
     # ------------------------------------------------------------------ the model's parts
@@ -215,19 +230,57 @@ class PlanningWorld:
     def snap(self, pose: Pose, what: str) -> tuple[int, int, int]:
         return snap_to_standable(self.data._standable, self.spec, pose.xyz, what=what)
 
+    def footprints(self):
+        """The robot's `HeadingFootprints` on this grid (built on first use)."""
+        if self._footprints is None:
+            from ..mapping.footprint import body_shape, heading_footprints
+
+            shape = body_shape(self.robot)
+            self._footprints = heading_footprints(shape, self.spec, self.standability)
+        return self._footprints
+
     def global_planner(self) -> GlobalPlanner:
-        return GlobalPlanner(self.data._standable, self.spec, self.data.guide)
+        standable, guide = self.data._standable, self.data.guide
+        if not self.heading_aware:
+            return GlobalPlanner(standable, self.spec, guide, self.separation_clause)
+        return GlobalPlanner(
+            standable, self.spec, guide, self.separation_clause,
+            footprints=self.footprints(), occupied=self.voxels.occupied,
+        )  # fmt: skip
+
+    def needs(self):
+        """What this robot needs of the free space on this world's map (`BodyNeeds`)."""
+        return self.model.needs()
+
+    def separation(self, start, goal) -> Separation:
+        """What separates two standable cells no path joins, measured on the current map."""
+        return separation(
+            self.occupied, self.spec, self.standability, self.data._standable, start, goal,
+            self.needs(),
+        )  # fmt: skip
+
+    def separation_clause(self, start, goal) -> str:
+        """`separation(...).text`: one clause for the 'cannot be reached' error."""
+        return self.separation(start, goal).text
+
+    def narrowest_passages(self, cells: np.ndarray, k: int = 3) -> list[Passage]:
+        """The k narrowest places along a path of this world's cells."""
+        return narrowest_passages(self.occupied, self.spec, self.standability, cells, k)
 
     def plan_global(
         self, start: Pose, goal: Pose, learned: PositionWeights | None = None, action_weights=None
     ):
         """One global plan (paper IV.A) between two poses on the current maps, with the terrain
         prior and any learned weights."""
+        heading = None
+        if self.heading_aware:
+            heading = heading_of_yaw(start.yaw, self.footprints().headings)
         return self.global_planner().plan(
             self.snap(start, "start"),
             [self.snap(goal, "goal")],
             position_weights=self.weights_for_search(learned or PositionWeights()),
             action_weights=action_weights,
+            start_heading=heading,
         )
 
     def local_planner(self, params: LocalPlannerParams | None = None) -> LocalPlanner:

@@ -165,6 +165,12 @@ class WorldModel:
     def prior_count(self) -> int:
         return len(self.prior_keys)
 
+    def needs(self):
+        """What this robot needs of the free space on this grid (`BodyNeeds`)."""
+        from .passability import robot_needs
+
+        return robot_needs(self.robot, self.standability, self.spec)
+
     def seat(self, pose: Pose) -> Pose:
         """The pose with its trunk at the robot's standing height above the surface under it
         (scene files give poses for one robot; another robot stands higher or lower)."""
