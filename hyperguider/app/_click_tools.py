@@ -85,7 +85,7 @@ class ClickTools:
             pos = np.asarray(hit, dtype=float) + [0.0, 0.0, session.robot.standing_height]
             standable = session.snapshot().standable
             if standable is not None:  # the planner's own rule, on its published cells
-                snap_to_standable(standable.cells, session.world.spec, pos, what=tool)
+                snap_to_standable(standable.cells, session.model.spec, pos, what=tool)
             if tool == "goal":
                 session.set_goal(pos)
                 out = pos

@@ -32,7 +32,8 @@ class PassageLayer(HandleLayer):
         self._key, self.line = None, ""
 
     def update(self, snap: SessionSnapshot, world) -> str:
-        """Bring the marker and `line` up to date with `snap`; returns `line`."""
+        """Bring the marker and `line` up to date with `snap`; returns `line`. `world`: the
+        session's `WorldModel` (the boxes come from the snapshot)."""
         result = snap.result
         current = result is not None and result.version == snap.state.version
         key = (snap.status, snap.detail, id(result) if current else None, id(world))
@@ -48,7 +49,7 @@ class PassageLayer(HandleLayer):
             cells = result.global_cells()
             if cells is not None and len(cells):
                 found = passages_with_boxes(
-                    world.voxels.base, world.spec, world.standability,
+                    world.grid.occupied, world.spec, world.standability,
                     [box for _, box in snap.state.obstacles], cells, k=1,
                 )  # fmt: skip
                 if found:

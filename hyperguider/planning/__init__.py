@@ -17,3 +17,5 @@ from hyperguider.planning.passability import narrowest_passages as narrowest_pas
 from hyperguider.planning.separation import Separation as Separation
 from hyperguider.planning.separation import separation as separation
 from hyperguider.planning.world import PlanningWorld as PlanningWorld
+from hyperguider.planning.world import WorldData as WorldData
+from hyperguider.planning.world_model import WorldModel as WorldModel
