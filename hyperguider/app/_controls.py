@@ -112,8 +112,9 @@ class Controls:
             self.plots = PlotsPanel(gui)
         with self.side.add_tab("Keys", viser.Icon.KEYBOARD):
             self.keys_help = gui.add_markdown(hotkey_help())
-        # Bottom left, clear of the main panel (top right) and of the scene's middle.
-        self.side.float(x=15, y=-15, width=340, height=300)
+        # Bottom left, clear of the main panel (top right, ~320 px wide) and of the scene's
+        # middle: at 280 px it leaves the panel's buttons clickable down to a 640 px page.
+        self.side.float(x=15, y=-15, width=280, height=260)
 
         with gui.add_folder("Session", expand_by_default=False):
             self.scene_pick = inp.dropdown(
