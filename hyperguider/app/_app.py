@@ -317,7 +317,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
                 return
             if isinstance(ev, EditApplied):
                 flags = Redraw.STATE | Redraw.STATUS
-                if ev.what in ("reset_weights", "set_weights"):
+                if ev.edit.changes_weights:
                     flags |= Redraw.WEIGHTS | Redraw.PLOTS
             elif isinstance(ev, StatusChanged):
                 flags = Redraw.STATUS

@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from .global_planner import GlobalPlan
+from .reasons import Reason
 
 
 @dataclass(frozen=True)
@@ -120,8 +121,8 @@ class Invalidation:
     """g_{i-1}'s cell (the action from it to g_i got the weight)."""
     d: np.ndarray
     """The accumulated repulsive vector at the time."""
-    reason: str
-    """The failed rule: 'support', 'reach', 'knee', 'hip', 'collision' or 'swing'."""
+    reason: Reason
+    """The failed rule (the `Verdict`'s reason)."""
     spread: int = 0
     """Cells weighted around the contacts besides g_i."""
     links: tuple[str, ...] = ()

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..robot import CollisionWorld, Contact, RobotWorkspace
+from .reasons import Reason
 
 
 @dataclass(frozen=True)
@@ -30,15 +31,16 @@ class Verdict:
 
     joints: np.ndarray | None
     """(12,) joint angles when valid, else None."""
-    reason: str = ""
-    """'' when valid, else 'support', 'reach', 'knee', 'hip', 'collision', 'swing', 'foot'
-    (only feet touch the scene, outside their foot patch: a riser, a wall, a nosing edge)
-    or 'self_collision' (`RobotWorkspace.self_collisions`)."""
+    reason: Reason = Reason.VALID
+    """`Reason.VALID` ('') when valid, else why not (a text given here becomes its `Reason`)."""
     push: np.ndarray = field(default_factory=lambda: np.zeros(3))
     """Unit direction (or zero) the trunk should move to get out of the failure."""
     contacts: tuple[Contact, ...] = ()
     legs: tuple[int, ...] = ()
     """Legs that failed (IK), or whose swing collided."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", Reason(self.reason))  # an unknown text raises here
 
     @property
     def valid(self) -> bool:

@@ -4,6 +4,8 @@ from .autosave import Autosaver as Autosaver
 from .core import PlanResult as PlanResult
 from .core import Session as Session
 from .core import load_session as load_session
+from .edits import Edit as Edit
+from .edits import EditKind as EditKind
 from .events import EditApplied as EditApplied
 from .events import Event as Event
 from .events import GlobalPathReady as GlobalPathReady

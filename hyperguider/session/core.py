@@ -34,6 +34,7 @@ from ..scene import Scene, first_hit, load_scene, top_below
 from .autosave import Autosaver
 from .delta import delta
 from .durable import JournaledEdits
+from .edits import Edit, EditKind
 from .events import EditApplied, EventHub, Subscriber
 from .fileformat import JournalMark, SessionFile, weights_json
 from .history import EditHistory
@@ -125,7 +126,7 @@ class Session(JournaledEdits):
             return self._history.state
 
     @property
-    def status(self) -> tuple[str, str]:
+    def status(self) -> tuple[Status, str]:
         with self._lock:
             return self._scheduler.status
 
@@ -214,18 +215,23 @@ class Session(JournaledEdits):
         return simulate_plan(plan_export(self), **kwargs)
 
     # ================================================================== edits
-    def _apply(self, what: str, make: Callable[[EditState], EditState]) -> EditState:
-        """Build the next edit state from the current one, journal it, publish it, replan."""
+    def _apply(
+        self, edit: Edit | Callable[[], Edit], make: Callable[[EditState], EditState]
+    ) -> EditState:
+        """Build the next edit state from the current one, journal it, publish it, replan.
+
+        `edit` is a callable when the record names an id that `make` creates (add_*)."""
         with self._lock:
             self._check_open()
             mark, old = self._history.mark(), self._history.state
             new = self._history.apply(make)
             if new is None:
                 return self._history.state
+            done = edit if isinstance(edit, Edit) else edit()
             if self._journal is not None:
-                self._record(mark, {"op": "edit", "what": what, "delta": delta(old, new)})
+                self._record(mark, {"op": "edit", "what": done.text, "delta": delta(old, new)})
             self._scheduler.state_changed()
-        self._events.emit(EditApplied(new.version, what))
+        self._events.emit(EditApplied(new.version, done))
         return new
 
     def _preview(self, what: str, make: Callable[[EditState], EditState], focus) -> int:
@@ -241,9 +247,10 @@ class Session(JournaledEdits):
             return self._scheduler.preview(proposed, what, focus)
 
     def _pose_edit(
-        self, what: str, pose, name: str, make: Callable[[EditState], EditState], preview: bool
+        self, edit: Edit, pose, name: str, make: Callable[[EditState], EditState], preview: bool
     ) -> int | None:
         """A start/goal/waypoint edit, committed or (`preview`) only previewed."""
+        what = edit.text
         try:
             check_free(self.world, pose, name, self.state)
         except InvalidPoseError as exc:
@@ -252,20 +259,24 @@ class Session(JournaledEdits):
             return self._scheduler.preview_failed(what, str(exc), pose.xyz)
         if preview:
             return self._preview(what, make, pose.xyz)
-        self._apply(what, make)
+        self._apply(edit, make)
         return None
 
     def set_start(self, position, yaw: float | None = None, *, preview: bool = False) -> None:
         """Move the start pose (yaw in radians; None keeps the current one). `preview`: only
         plan the global path for it (a drag in progress; see `_preview`)."""
         pose = make_pose(position, yaw, what="start", default_yaw=self.state.start.yaw)
-        self._pose_edit("set_start", pose, "start", lambda s: replace(s, start=pose), preview)
+        self._pose_edit(
+            Edit(EditKind.SET_START), pose, "start", lambda s: replace(s, start=pose), preview
+        )
 
     def set_goal(self, position, yaw: float | None = None, *, preview: bool = False) -> None:
         """Move the goal pose (yaw in radians; None keeps the current one). `preview`: only
         plan the global path for it (a drag in progress)."""
         pose = make_pose(position, yaw, what="goal", default_yaw=self.state.goal.yaw)
-        self._pose_edit("set_goal", pose, "goal", lambda s: replace(s, goal=pose), preview)
+        self._pose_edit(
+            Edit(EditKind.SET_GOAL), pose, "goal", lambda s: replace(s, goal=pose), preview
+        )
 
     def add_obstacle(self, center, size, yaw: float = 0.0) -> int:
         """Add a virtual obstacle box and return its id."""
@@ -277,7 +288,7 @@ class Session(JournaledEdits):
             holder.append(oid)
             return new
 
-        self._apply("add_obstacle", make)
+        self._apply(lambda: Edit(EditKind.ADD_OBSTACLE, obstacle=holder[0]), make)
         return holder[0]
 
     def move_obstacle(
@@ -287,29 +298,33 @@ class Session(JournaledEdits):
         with it there (a drag in progress)."""
         old = self.state.obstacle(obstacle_id)
         box = make_box(center, old.size, old.yaw if yaw is None else yaw)
-        what = f"move_obstacle {obstacle_id}"
+        edit = Edit(EditKind.MOVE_OBSTACLE, obstacle=obstacle_id)
 
         def make(s: EditState) -> EditState:
             return s.with_obstacle_replaced(obstacle_id, box)
 
         if preview:
-            self._preview(what, make, box.center)
+            self._preview(edit.text, make, box.center)
         else:
-            self._apply(what, make)
+            self._apply(edit, make)
 
     def resize_obstacle(self, obstacle_id: int, size) -> None:
         old = self.state.obstacle(obstacle_id)
         box = make_box(old.center, size, old.yaw)
         self._apply(
-            f"resize_obstacle {obstacle_id}", lambda s: s.with_obstacle_replaced(obstacle_id, box)
+            Edit(EditKind.RESIZE_OBSTACLE, obstacle=obstacle_id),
+            lambda s: s.with_obstacle_replaced(obstacle_id, box),
         )
 
     def remove_obstacle(self, obstacle_id: int) -> None:
         self.state.obstacle(obstacle_id)
-        self._apply(f"remove_obstacle {obstacle_id}", lambda s: s.without_obstacle(obstacle_id))
+        self._apply(
+            Edit(EditKind.REMOVE_OBSTACLE, obstacle=obstacle_id),
+            lambda s: s.without_obstacle(obstacle_id),
+        )
 
     def clear_obstacles(self) -> None:
-        self._apply("clear_obstacles", lambda s: replace(s, obstacles=()))
+        self._apply(Edit(EditKind.CLEAR_OBSTACLES), lambda s: replace(s, obstacles=()))
 
     def add_waypoint(self, position, index: int | None = None) -> int:
         """Add a point the global path must pass (inserted at `index`, default last); its id."""
@@ -322,7 +337,7 @@ class Session(JournaledEdits):
             holder.append(wid)
             return new
 
-        self._apply("add_waypoint", make)
+        self._apply(lambda: Edit(EditKind.ADD_WAYPOINT, waypoint=holder[0]), make)
         return holder[0]
 
     def move_waypoint(self, waypoint_id: int, position, *, preview: bool = False) -> None:
@@ -330,7 +345,7 @@ class Session(JournaledEdits):
         self.state.waypoint(waypoint_id)
         pose = make_pose(position, 0.0, what="waypoint")
         self._pose_edit(
-            f"move_waypoint {waypoint_id}",
+            Edit(EditKind.MOVE_WAYPOINT, waypoint=waypoint_id),
             pose,
             "waypoint",
             lambda s: s.with_waypoint_moved(waypoint_id, pose),
@@ -339,10 +354,13 @@ class Session(JournaledEdits):
 
     def remove_waypoint(self, waypoint_id: int) -> None:
         self.state.waypoint(waypoint_id)
-        self._apply(f"remove_waypoint {waypoint_id}", lambda s: s.without_waypoint(waypoint_id))
+        self._apply(
+            Edit(EditKind.REMOVE_WAYPOINT, waypoint=waypoint_id),
+            lambda s: s.without_waypoint(waypoint_id),
+        )
 
     def clear_waypoints(self) -> None:
-        self._apply("clear_waypoints", lambda s: replace(s, waypoints=()))
+        self._apply(Edit(EditKind.CLEAR_WAYPOINTS), lambda s: replace(s, waypoints=()))
 
     def import_waypoints(self, path: str | os.PathLike[str]) -> int:
         """Take the route from a Nav2 waypoint YAML (docs/formats.md): its last pose becomes
@@ -364,39 +382,41 @@ class Session(JournaledEdits):
                 new, _ = new.with_waypoint(pose)
             return new
 
-        self._apply("import_waypoints", make)
+        self._apply(Edit(EditKind.IMPORT_WAYPOINTS), make)
         return len(route)
 
     def undo(self) -> bool:
         """Go back one edit; False when there is nothing to undo."""
-        return self._step("undo")
+        return self._step(EditKind.UNDO)
 
     def redo(self) -> bool:
         """Go forward one undone edit; False when there is nothing to redo."""
-        return self._step("redo")
+        return self._step(EditKind.REDO)
 
-    def _step(self, what: str) -> bool:
+    def _step(self, what: EditKind) -> bool:
         with self._lock:
             self._check_open()
             mark = self._history.mark()
-            new = self._history.undo() if what == "undo" else self._history.redo()
+            new = self._history.undo() if what is EditKind.UNDO else self._history.redo()
             if new is None:
                 return False
             if self._journal is not None:
-                self._record(mark, {"op": what})
+                self._record(mark, {"op": what.value})
             self._scheduler.state_changed()
-        self._events.emit(EditApplied(new.version, what))
+        self._events.emit(EditApplied(new.version, Edit(what)))
         return True
 
-    def restore(self, state: EditState, what: str = "restore") -> None:
+    def restore(self, state: EditState, what: EditKind = EditKind.RESTORE) -> None:
         """Replace the whole edit state (session load); undoable."""
         if not isinstance(state, EditState):
             raise SessionError(f"restore needs an EditState, got {type(state).__name__}")
-        self._apply(what, lambda s: replace(state, version=s.version))
+        self._apply(Edit(EditKind(what)), lambda s: replace(state, version=s.version))
 
     def reset_weights(self) -> None:
         """Forget every learned weight (terrain priors stay) and replan."""
-        self._replace_weights(PositionWeights(), ActionWeights(), "reset_weights", clear=True)
+        self._replace_weights(
+            PositionWeights(), ActionWeights(), EditKind.RESET_WEIGHTS, clear=True
+        )
 
     def set_weights(self, position: PositionWeights, action: ActionWeights) -> None:
         """Replace the learned weights (session load) and replan."""
@@ -405,15 +425,20 @@ class Session(JournaledEdits):
                 "set_weights needs PositionWeights and ActionWeights, got "
                 f"{type(position).__name__} and {type(action).__name__}"
             )
-        self._replace_weights(position, action, "set_weights")
+        self._replace_weights(position, action, EditKind.SET_WEIGHTS)
 
     def _replace_weights(
-        self, position: PositionWeights, action: ActionWeights, what: str, *, clear: bool = False
+        self,
+        position: PositionWeights,
+        action: ActionWeights,
+        what: EditKind,
+        *,
+        clear: bool = False,
     ) -> None:
         with self._lock:
             self._check_open()
             if self._journal is not None:
-                record: dict[str, Any] = {"op": "weights", "what": what}
+                record: dict[str, Any] = {"op": "weights", "what": what.value}
                 if not clear:
                     record["position"] = weights_json(position)
                     record["action"] = weights_json(action)
@@ -422,7 +447,7 @@ class Session(JournaledEdits):
                 self._scheduler.history.clear()
             self._scheduler.replace_weights(position, action)
             version = self._history.state.version
-        self._events.emit(EditApplied(version, what))
+        self._events.emit(EditApplied(version, Edit(what)))
 
     # ================================================================== planning requests
     def plan(self) -> None:

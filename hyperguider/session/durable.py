@@ -11,6 +11,7 @@ from typing import Any
 from ..errors import SessionError, StorageError
 from ..planning.learning import IterationStats
 from .delta import apply_delta
+from .edits import Edit, EditKind
 from .events import EditApplied, EventHub
 from .history import EditHistory
 from .journal import Journal
@@ -91,7 +92,7 @@ class JournaledEdits:
             new = self._history.restore(undo, state, redo)
             self._scheduler.history[:] = list(iterations)
             self._scheduler.state_changed()
-        self._events.emit(EditApplied(new.version, "resume"))
+        self._events.emit(EditApplied(new.version, Edit(EditKind.RESUME)))
 
     def replay(self, records: list[dict[str, Any]], *, source: str = "journal") -> int:
         """Apply journal records (journal.py) as the edits they were; the number applied. A

@@ -15,16 +15,25 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..planning.learning import IterationStats
+from .edits import Edit
+from .jobs import Status
 
 
 @dataclass(frozen=True)
 class EditApplied:
-    """The edit state changed (an edit, undo, redo or load); `version` counts edits."""
+    """The edit state changed (an edit, undo, redo or load); `version` counts edits.
+
+    Read `edit` (its kind and the session's obstacle or waypoint id), never parse `what`."""
 
     version: int
     """Edit-state version the session now holds."""
-    what: str
-    """Short description of the edit, e.g. 'set_goal' or 'add_obstacle 3'."""
+    edit: Edit
+    """What was done, typed."""
+
+    @property
+    def what(self) -> str:
+        """The edit's human text, e.g. 'set_goal' or 'move_obstacle 3' (for logs and people)."""
+        return self.edit.text
 
 
 @dataclass(frozen=True)
@@ -33,8 +42,8 @@ class StatusChanged:
 
     version: int
     """Edit-state version the status refers to."""
-    status: str
-    """'idle', 'planning', 'learning' or 'error'."""
+    status: Status
+    """The planner's status (a str enum: it still equals 'idle', 'planning', ...)."""
     detail: str = ""
     """Human-readable detail: 'iteration 2', an error message, ..."""
 

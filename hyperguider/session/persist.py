@@ -19,6 +19,7 @@ from ..mapping.weights import ActionWeights, PositionWeights
 from ..planning.world import PlanningWorld
 from ..robot import Quadruped, list_robots, urdf_path
 from ..scene import Scene, load_scene
+from .edits import EditKind
 from .fileformat import SceneRef, SessionFile, write_session_file
 from .journal import journal_path, read_journal
 from .reader import read_session_file
@@ -136,7 +137,7 @@ def resume_into(
     if history:
         session.resume_history(file.undo, file.state, file.redo, file.history)
     else:
-        session.restore(file.state, "resume")
+        session.restore(file.state, EditKind.RESUME)
     return replay_journal(session, file)
 
 

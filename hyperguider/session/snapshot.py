@@ -8,7 +8,7 @@ import numpy as np
 
 from ..planning.learning import IterationStats
 from .fileformat import JournalMark
-from .jobs import Progress
+from .jobs import Progress, Status
 from .scheduler import PlanResult, StandableMap
 from .state import EditState
 
@@ -18,7 +18,7 @@ class SessionSnapshot:
     """A consistent, immutable view of the session for rendering or saving."""
 
     state: EditState
-    status: str
+    status: Status
     """A `Status` ('idle', 'planning', 'learning' or 'error')."""
     detail: str
     result: PlanResult | None

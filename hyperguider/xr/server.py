@@ -237,7 +237,7 @@ class XRBridge:
             return
         if isinstance(ev, EditApplied):
             self._dirty |= {"state", "status"}
-            if ev.what in ("reset_weights", "set_weights"):
+            if ev.edit.changes_weights:
                 self._dirty.add("weights")
         elif isinstance(ev, GlobalPathReady):
             self._preview = (ev.version, ev.points, ev.request)
