@@ -14,6 +14,7 @@ import pytest
 from _app_scenes import tiny_scene
 
 from hyperguider.app import OperatorApp, _edit_layer, free_port
+from hyperguider.app._gizmo_key import GOAL, START, GizmoKey
 from hyperguider.errors import SessionError
 from hyperguider.session import Session
 
@@ -37,7 +38,7 @@ def _settle(app) -> None:
 def test_binds_loopback_and_draws_every_layer(app):
     assert app.server.get_host() == "127.0.0.1"
     assert len(app.scene_layer.handles) == len(app.session.scene.meshes)
-    assert {"start", "goal"} <= set(app.edit_layer.gizmos)
+    assert {START, GOAL} <= set(app.edit_layer.gizmos)
     snap = app.session.snapshot()
     assert snap.result is not None
     assert app.path_layer.drawn_version == snap.state.version
@@ -50,7 +51,7 @@ def test_binds_loopback_and_draws_every_layer(app):
 
 def test_goal_drag_end_replans_and_redraws(app):
     before = app.session.state.version
-    app.edit_layer.drag("goal", (1.4, 0.3, 0.28), (math.cos(0.2), 0, 0, math.sin(0.2)), "end")
+    app.edit_layer.drag(GOAL, (1.4, 0.3, 0.28), (math.cos(0.2), 0, 0, math.sin(0.2)), "end")
     _settle(app)
     state = app.session.state
     assert state.version == before + 1
@@ -64,10 +65,10 @@ def test_drag_updates_are_coalesced_to_a_bounded_rate(app):
     sent = app.edit_layer.pump.sent
     v0 = app.session.state.version
     t0 = time.monotonic()
-    app.edit_layer.drag("goal", None, None, "start")
+    app.edit_layer.drag(GOAL, None, None, "start")
     for k in range(30):
-        app.edit_layer.drag("goal", (1.4, 0.3 - 0.01 * k, 0.28), (1, 0, 0, 0), "update")
-    app.edit_layer.drag("goal", (1.4, -0.2, 0.28), (1, 0, 0, 0), "end")
+        app.edit_layer.drag(GOAL, (1.4, 0.3 - 0.01 * k, 0.28), (1, 0, 0, 0), "update")
+    app.edit_layer.drag(GOAL, (1.4, -0.2, 0.28), (1, 0, 0, 0), "end")
     _settle(app)
     elapsed = time.monotonic() - t0
     n = app.edit_layer.pump.sent - sent
@@ -83,20 +84,20 @@ def test_a_drag_previews_and_commits_when_let_go_or_rested(app, monkeypatch):
     v0, history = app.session.state.version, app.session.snapshot().history
     shown = app.preview_layer.shown
     edit = app.edit_layer
-    edit.drag("goal", None, None, "start")
+    edit.drag(GOAL, None, None, "start")
     for k in range(5):
-        edit.drag("goal", (1.4, 0.05 * k, 0.28), (1, 0, 0, 0), "update")
+        edit.drag(GOAL, (1.4, 0.05 * k, 0.28), (1, 0, 0, 0), "update")
     assert _until(lambda: app.preview_layer.shown is not shown, 60)
     assert _until(lambda: app.preview_layer.shown.points[-1][1] > 0.15, 60)
     assert "drag_preview/path" in app.preview_layer.handles
     assert app.session.state.version == v0 and app.session.snapshot().history == history
     assert app.path_layer.drawn_version == v0  # the committed plan stays on show
     monkeypatch.setattr(_edit_layer, "REST_S", 0.2)  # the hand rests here: committed
-    edit.drag("goal", (1.4, 0.25, 0.28), (1, 0, 0, 0), "update")
+    edit.drag(GOAL, (1.4, 0.25, 0.28), (1, 0, 0, 0), "update")
     assert _until(lambda: app.session.state.version == v0 + 1, 60)
     assert app.session.state.goal.position[1] == pytest.approx(0.25)
-    assert "goal" in edit.dragging
-    edit.drag("goal", (1.4, 0.25, 0.28), (1, 0, 0, 0), "end")  # let go where it rested
+    assert GOAL in edit.dragging
+    edit.drag(GOAL, (1.4, 0.25, 0.28), (1, 0, 0, 0), "end")  # let go where it rested
     _settle(app)
     assert app.session.state.version == v0 + 1
     assert app.path_layer.drawn_version == v0 + 1
@@ -110,7 +111,7 @@ def test_with_learn_on_edit_a_drag_end_learns(app):
         unsubscribe = app.session.subscribe(
             lambda ev: runs.append(ev) if type(ev).__name__ == "LearningFinished" else None
         )
-        app.edit_layer.drag("goal", (1.4, -0.15, 0.28), (1, 0, 0, 0), "end")
+        app.edit_layer.drag(GOAL, (1.4, -0.15, 0.28), (1, 0, 0, 0), "end")
         _settle(app)
         unsubscribe()
         assert len(runs) == 1 and runs[0].version == app.session.state.version
@@ -138,13 +139,13 @@ def _until(cond, timeout: float) -> bool:
 )
 def test_garbage_pose_from_a_client_is_rejected_and_the_app_keeps_working(app, position, wxyz):
     goal = app.session.state.goal
-    app.edit_layer.drag("goal", position, wxyz, "end")
+    app.edit_layer.drag(GOAL, position, wxyz, "end")
     _settle(app)
     assert app.session.state.goal == goal
     assert "⚠ goal:" in app.controls.status.content and "must be" in app.controls.status.content
     # The operator's gizmo is put back where the session has the goal.
-    assert np.allclose(app.edit_layer.gizmos["goal"].position, goal.position)
-    app.edit_layer.drag("goal", (1.4, 0.1, 0.28), (1, 0, 0, 0), "end")
+    assert np.allclose(app.edit_layer.gizmos[GOAL].position, goal.position)
+    app.edit_layer.drag(GOAL, (1.4, 0.1, 0.28), (1, 0, 0, 0), "end")
     _settle(app)
     assert app.session.state.goal.position[1] == pytest.approx(0.1)
     assert "⚠" not in app.controls.status.content
@@ -152,7 +153,7 @@ def test_garbage_pose_from_a_client_is_rejected_and_the_app_keeps_working(app, p
 
 def test_pose_inside_geometry_is_reported_not_raised(app):
     goal = app.session.state.goal
-    app.edit_layer.drag("goal", (0.5, 0.55, 0.05), (1, 0, 0, 0), "end")
+    app.edit_layer.drag(GOAL, (0.5, 0.55, 0.05), (1, 0, 0, 0), "end")
     _settle(app)
     assert app.session.state.goal == goal
     assert "inside" in app.controls.status.content
@@ -165,7 +166,7 @@ def test_add_resize_turn_delete_box(app):
     box = app.session.state.obstacle(oid)
     assert len(app.session.state.obstacles) == n + 1
     assert box.center[2] == pytest.approx(0.1, abs=0.01)  # resting on the ground
-    assert oid in app.edit_layer.boxes and f"obstacle:{oid}" in app.edit_layer.gizmos
+    assert oid in app.edit_layer.boxes and GizmoKey.obstacle(oid) in app.edit_layer.gizmos
     assert any(o.startswith(f"#{oid} ") for o in app.controls.box_pick.options)
     app.resize_obstacle(oid, (0.3, 0.1, 0.2))
     app.turn_obstacle(oid, 0.5)
@@ -178,7 +179,7 @@ def test_add_resize_turn_delete_box(app):
     # What a GUI callback does with the same garbage: reported, never raised.
     event = SimpleNamespace(client=None, target=None)
     app.guard("resize box", lambda e: app.resize_obstacle(oid, (math.nan, 1, 1)))(event)
-    app.edit_layer.drag(f"obstacle:{oid}", (0.9, -0.4, 0.1), (1, 0, 0, 0), "end")
+    app.edit_layer.drag(GizmoKey.obstacle(oid), (0.9, -0.4, 0.1), (1, 0, 0, 0), "end")
     _settle(app)
     assert app.session.state.obstacle(oid).center[:2] == pytest.approx((0.9, -0.4))
     app.remove_obstacle(oid)
@@ -190,20 +191,20 @@ def test_add_resize_turn_delete_box(app):
 def test_waypoint_add_drag_remove(app):
     wid = app.add_waypoint()
     _settle(app)
-    assert f"waypoint:{wid}" in app.edit_layer.gizmos
-    app.edit_layer.drag(f"waypoint:{wid}", (0.5, -0.3, 0.28), (1, 0, 0, 0), "end")
+    assert GizmoKey.waypoint(wid) in app.edit_layer.gizmos
+    app.edit_layer.drag(GizmoKey.waypoint(wid), (0.5, -0.3, 0.28), (1, 0, 0, 0), "end")
     _settle(app)
     assert app.session.state.waypoint(wid).position[:2] == pytest.approx((0.5, -0.3))
     d = np.linalg.norm(app.path_layer.global_points[:, :2] - [0.5, -0.3], axis=1)
     assert d.min() < 0.06  # the drawn path passes the waypoint
     app.remove_waypoint(wid)
     _settle(app)
-    assert f"waypoint:{wid}" not in app.edit_layer.gizmos
+    assert GizmoKey.waypoint(wid) not in app.edit_layer.gizmos
 
 
 def test_undo_redo_and_stale_results_are_never_drawn(app):
     goal = app.session.state.goal
-    app.edit_layer.drag("goal", (1.3, 0.2, 0.28), (1, 0, 0, 0), "end")
+    app.edit_layer.drag(GOAL, (1.3, 0.2, 0.28), (1, 0, 0, 0), "end")
     _settle(app)
     assert app.undo()
     _settle(app)
@@ -254,13 +255,13 @@ def test_robot_player_scrubs_and_plays(app):
 
 
 def test_save_load_and_exports(app):
-    app.edit_layer.drag("goal", (1.4, -0.1, 0.28), (1, 0, 0, 0), "end")
+    app.edit_layer.drag(GOAL, (1.4, -0.1, 0.28), (1, 0, 0, 0), "end")
     _settle(app)
     saved_goal = app.session.state.goal
     folder = app.save("roundtrip")
     assert folder.name == "roundtrip.hgsession" and folder.is_file()
     assert "roundtrip.hgsession" in app.saved_sessions()
-    app.edit_layer.drag("goal", (1.4, 0.2, 0.28), (1, 0, 0, 0), "end")
+    app.edit_layer.drag(GOAL, (1.4, 0.2, 0.28), (1, 0, 0, 0), "end")
     _settle(app)
     app.load(folder)
     _settle(app)

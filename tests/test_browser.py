@@ -17,6 +17,7 @@ from hyperguider.app._export import (
     render_client,
     wait_for_client,
 )
+from hyperguider.app._gizmo_key import GOAL, GizmoKey
 from hyperguider.session import Session
 
 pytestmark = pytest.mark.browser
@@ -79,7 +80,7 @@ def test_scene_loads_and_a_screenshot_is_not_blank(browser, app):
         page.close()
 
 
-def _pull_gizmo_x(page, client, app, key: str, center) -> None:
+def _pull_gizmo_x(page, client, app, key: GizmoKey, center) -> None:
     """Grab gizmo `key`'s x arrow in the page and pull it about 0.25 m along +x, until the
     app holds the pulled pose; then release. Every wait is on the app's state (the drag
     began, the gizmo moved, the drag ended), never on time, so a loaded machine only makes
@@ -122,7 +123,7 @@ def test_dragging_the_goal_gizmo_changes_the_planned_path(browser, app):
         goal = np.array(app.session.state.goal.position)
         end_before = app.path_layer.global_points[-1].copy()
         v0 = app.session.state.version
-        _pull_gizmo_x(page, client, app, "goal", goal)
+        _pull_gizmo_x(page, client, app, GOAL, goal)
         assert _wait(lambda: app.session.state.goal.position[0] > goal[0] + 0.1, 60.0)
         assert app.wait_drawn(300)
         assert app.session.state.version > v0
@@ -145,12 +146,12 @@ def test_dragging_a_virtual_box_moves_it_in_the_session_and_replans(browser, app
     app.controls.toggles["robot"].value = False  # software WebGL: go1's meshes slow each frame
     app.set_layer("robot", False)
     oid = app.session.add_obstacle((0.3, -0.45, 0.1), (0.2, 0.2, 0.2))
-    assert app.wait_drawn(300) and f"obstacle:{oid}" in app.edit_layer.gizmos
+    assert app.wait_drawn(300) and GizmoKey.obstacle(oid) in app.edit_layer.gizmos
     page, client = _open(browser, app)
     try:
         box = _box(app, oid)
         v0 = app.session.state.version
-        _pull_gizmo_x(page, client, app, f"obstacle:{oid}", box.center)
+        _pull_gizmo_x(page, client, app, GizmoKey.obstacle(oid), box.center)
         assert _wait(lambda: _box(app, oid).center[0] > box.center[0] + 0.1, 60.0)
         assert app.wait_drawn(300)
         after = _box(app, oid)

@@ -10,10 +10,13 @@ import pytest
 
 from hyperguider import InvalidPoseError, Session, SessionError
 from hyperguider.session import (
+    Edit,
     EditApplied,
+    EditKind,
     GlobalPathReady,
     IterationFinished,
     PlanningFailed,
+    Status,
     StatusChanged,
 )
 
@@ -196,5 +199,13 @@ def test_status_events_and_edit_events(session):
         unsub()
     edits = [e for e in events if isinstance(e, EditApplied)]
     assert [e.what for e in edits] == ["add_obstacle", f"remove_obstacle {oid}"]
+    # The typed record names the session's obstacle id, the one the XR and desktop edits use.
+    assert [e.edit for e in edits] == [
+        Edit(EditKind.ADD_OBSTACLE, obstacle=oid),
+        Edit(EditKind.REMOVE_OBSTACLE, obstacle=oid),
+    ]
     assert edits[1].version == edits[0].version + 1
-    assert not [e for e in events if isinstance(e, StatusChanged) and e.status == "error"]
+    statuses = [e for e in events if isinstance(e, StatusChanged)]
+    assert all(isinstance(e.status, Status) for e in statuses)
+    assert isinstance(session.status[0], Status)
+    assert not [e for e in statuses if e.status is Status.ERROR]

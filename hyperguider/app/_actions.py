@@ -9,6 +9,7 @@ import viser
 from ..errors import SessionError
 from ..session import Session
 from ._edit_layer import EditLayer, finite_vector
+from ._layer import Layer
 from ._map_layer import MapLayer
 from ._path_layer import PathLayer
 from ._redraw import Redraw
@@ -31,28 +32,28 @@ class OperatorActions:
         raise NotImplementedError
 
     # ------------------------------------------------------------------ layers and playback
-    def set_layer(self, key: str, visible: bool) -> None:
+    def set_layer(self, key: Layer | str, visible: bool) -> None:
         """Show or hide one drawn layer (the panel's toggles)."""
         with self.painter.lock:  # never between a pass's replacing a node and keeping it
             self._set_layer(key, visible)
 
-    def _set_layer(self, key: str, visible: bool) -> None:
-        if key in ("voxels", "standable", "weights", "actions"):
-            self.map_layer.set_visible(key, visible)
-            if key == "voxels":
-                self.map_layer.set_visible("voxels_obstacles", visible)
+    def _set_layer(self, key: Layer | str, visible: bool) -> None:
+        try:
+            layer = Layer(key)
+        except ValueError:
+            raise SessionError(f"unknown layer {key!r}") from None
+        if layer in (Layer.VOXELS, Layer.STANDABLE, Layer.WEIGHTS, Layer.ACTIONS):
+            self.map_layer.set_visible(layer, visible)
             self.request_redraw(Redraw.LAYERS)
-        elif key == "prior":
+        elif layer is Layer.PRIOR:
             self.map_layer.include_prior = bool(visible)
             self.request_redraw(Redraw.WEIGHTS)
-        elif key in ("global", "local", "footholds"):
-            self.path_layer.set_visible(key, visible)
-            if key == "local":
-                self.path_layer.set_visible("local_poses", visible)
-        elif key == "robot":
+        elif layer in (Layer.GLOBAL, Layer.LOCAL, Layer.FOOTHOLDS):
+            self.path_layer.set_visible(layer, visible)
+        elif layer is Layer.ROBOT:
             self.robot_layer.set_visible(visible)
         else:
-            raise SessionError(f"unknown layer {key!r}")
+            raise SessionError(f"layer {key!r} has no toggle")
 
     def toggle_play(self) -> bool:
         self.robot_layer.playing = not self.robot_layer.playing

@@ -20,6 +20,7 @@ import viser
 import viser.transforms as vtf
 
 from ..errors import HyperGuiderError, SessionError
+from ._gizmo_key import GOAL, START, GizmoKey, Handle
 from ._redraw import Redraw
 
 log = logging.getLogger(__name__)
@@ -72,15 +73,15 @@ class EditPump:
 
     def __init__(
         self,
-        on_error: Callable[[str, BaseException, bool], None],
+        on_error: Callable[[GizmoKey, BaseException, bool], None],
         interval: float = PREVIEW_INTERVAL_S,
     ) -> None:
         self.interval = float(interval)
         self.on_error = on_error
         self._cond = threading.Condition()
-        self._pending: dict[str, tuple[Callable[[], None], bool]] = {}
-        self._deferred: dict[str, tuple[float, Callable[[], None]]] = {}
-        self._last: dict[str, float] = {}
+        self._pending: dict[GizmoKey, tuple[Callable[[], None], bool]] = {}
+        self._deferred: dict[GizmoKey, tuple[float, Callable[[], None]]] = {}
+        self._last: dict[GizmoKey, float] = {}
         self._busy = False
         self._closed = False
         self.sent = 0
@@ -88,7 +89,7 @@ class EditPump:
         self._thread = threading.Thread(target=self._loop, name="hyperguider-edits", daemon=True)
         self._thread.start()
 
-    def submit(self, key: str, fn: Callable[[], None], *, final: bool = False) -> None:
+    def submit(self, key: GizmoKey, fn: Callable[[], None], *, final: bool = False) -> None:
         with self._cond:
             prev = self._pending.get(key)
             self._pending[key] = (fn, final or (prev is not None and prev[1]))
@@ -97,7 +98,7 @@ class EditPump:
                 self._deferred.pop(key, None)
             self._cond.notify_all()
 
-    def defer(self, key: str, fn: Callable[[], None], delay: float) -> None:
+    def defer(self, key: GizmoKey, fn: Callable[[], None], delay: float) -> None:
         """Send `fn` for `key` once `delay` seconds pass with no newer `defer` or final
         `submit` for it (each call restarts the wait)."""
         with self._cond:
@@ -174,22 +175,22 @@ class EditLayer:
         self.server = server
         self.app = app
         self.pump = EditPump(self._edit_failed)
-        self.dragging: set[str] = set()
+        self.dragging: set[GizmoKey] = set()
         self._lock = threading.RLock()
-        self.gizmos: dict[str, viser.TransformControlsHandle] = {}
-        self.visuals: dict[str, list] = {}
+        self.gizmos: dict[GizmoKey, viser.TransformControlsHandle] = {}
+        self.visuals: dict[GizmoKey, list] = {}
         self.boxes: dict[int, object] = {}
-        self.drawn: dict[str, object] = {}
+        self.drawn: dict[GizmoKey, object] = {}
         self.selected: int | None = None
         self.scale = 0.4
         self.on_select: Callable[[int], None] | None = None
 
     # ------------------------------------------------------------------ drags → edits
-    def drag(self, key: str, position, wxyz, phase: str = "update") -> None:
+    def drag(self, key: GizmoKey, position, wxyz, phase: str = "update") -> None:
         """What a gizmo callback does: queue a preview of `key` at this pose (and its commit,
         should the hand rest here), or at drag end the commit itself.
 
-        key: "start", "goal", "obstacle:<id>" or "waypoint:<id>"; phase: start/update/end."""
+        key: which gizmo (`GizmoKey`, with the session's id); phase: start/update/end."""
         with self._lock:
             if phase == "start":
                 self.dragging.add(key)
@@ -208,17 +209,14 @@ class EditLayer:
         def send(preview: bool) -> None:
             if self.app.session is not session:
                 return  # the scene was switched meanwhile
-            kind, _, ident = key.partition(":")
-            if kind == "start":
+            if key.handle is Handle.START:
                 session.set_start(pos, yaw, preview=preview)
-            elif kind == "goal":
+            elif key.handle is Handle.GOAL:
                 session.set_goal(pos, yaw, preview=preview)
-            elif kind == "obstacle":
-                session.move_obstacle(int(ident), pos, yaw, preview=preview)
-            elif kind == "waypoint":
-                session.move_waypoint(int(ident), pos, preview=preview)
-            else:
-                raise SessionError(f"unknown handle {key!r}")
+            elif key.handle is Handle.OBSTACLE and key.id is not None:
+                session.move_obstacle(key.id, pos, yaw, preview=preview)
+            elif key.handle is Handle.WAYPOINT and key.id is not None:
+                session.move_waypoint(key.id, pos, preview=preview)
             if not preview:
                 self.app.clear_edit_error()
 
@@ -228,7 +226,7 @@ class EditLayer:
             self.pump.submit(key, lambda: send(True))
             self.pump.defer(key, lambda: send(False), REST_S)
 
-    def _edit_failed(self, key: str, exc: BaseException, final: bool) -> None:
+    def _edit_failed(self, key: GizmoKey, exc: BaseException, final: bool) -> None:
         if not final:
             # Mid-drag (a preview, or the commit of a rested pose): the preview layer already
             # says quietly what is wrong there; nothing flashes for a pose passed through.
@@ -239,7 +237,7 @@ class EditLayer:
         self.app.request_redraw(Redraw.STATE)
 
     def _gizmo(
-        self, key: str, name: str, pose_pos, yaw: float, **kw
+        self, key: GizmoKey, name: str, pose_pos, yaw: float, **kw
     ) -> viser.TransformControlsHandle:
         g = self.server.scene.add_transform_controls(
             name,
@@ -270,14 +268,14 @@ class EditLayer:
             self.drawn.clear()
             self.selected = None
 
-    def _remove(self, key: str) -> None:
+    def _remove(self, key: GizmoKey) -> None:
         g = self.gizmos.pop(key, None)
         if g is not None:
             g.remove()  # children (markers, boxes) go with it
         self.visuals.pop(key, None)
         self.drawn.pop(key, None)
 
-    def _place(self, key: str, position, yaw: float) -> bool:
+    def _place(self, key: GizmoKey, position, yaw: float) -> bool:
         """Move a gizmo to the session's pose; False when the gizmo had to be dropped.
 
         viser stores a client's gizmo update without checking it, so a malformed pose (say four
@@ -292,13 +290,13 @@ class EditLayer:
         except Exception:
             log.warning("gizmo %s held a malformed pose from a client; recreating it", key)
             self._remove(key)
-            if key.startswith("obstacle:"):
-                self.boxes.pop(int(key.split(":")[1]), None)
+            if key.handle is Handle.OBSTACLE:
+                self.boxes.pop(key.id, None)
             self.app.request_redraw(Redraw.STATE)
             return False
         return True
 
-    def _marker(self, key: str, name: str, color, label: str, heading: bool) -> None:
+    def _marker(self, key: GizmoKey, name: str, color, label: str, heading: bool) -> None:
         items = [
             self.server.scene.add_icosphere(
                 f"{name}/marker", radius=self.scale * 0.12, color=color
@@ -323,23 +321,24 @@ class EditLayer:
         with self._lock:
             self.scale = max(0.25, 6 * voxel_size)
             for key, pose, color in (
-                ("start", state.start, START_COLOR),
-                ("goal", state.goal, GOAL_COLOR),
+                (START, state.start, START_COLOR),
+                (GOAL, state.goal, GOAL_COLOR),
             ):
                 if key not in self.gizmos:
-                    self._gizmo(key, f"/edit/{key}", pose.position, pose.yaw, disable_sliders=True)
-                    self._marker(key, f"/edit/{key}", color, key, heading=True)
+                    name = f"/edit/{key.handle.value}"
+                    self._gizmo(key, name, pose.position, pose.yaw, disable_sliders=True)
+                    self._marker(key, name, color, key.handle.value, heading=True)
                     self.drawn[key] = pose
                 elif self.drawn.get(key) != pose and self._place(key, pose.position, pose.yaw):
                     self.drawn[key] = pose
             boxes = dict(state.obstacles)
             for oid in [k for k in self.boxes if k not in boxes]:
-                self._remove(f"obstacle:{oid}")
+                self._remove(GizmoKey.obstacle(oid))
                 self.boxes.pop(oid, None)
                 if self.selected == oid:
                     self.selected = None
             for oid, box in boxes.items():
-                key = f"obstacle:{oid}"
+                key = GizmoKey.obstacle(oid)
                 name = f"/edit/obstacles/o{oid}"
                 if key not in self.gizmos:
                     self._gizmo(key, name, box.center, box.yaw, disable_sliders=True)
@@ -360,11 +359,11 @@ class EditLayer:
                     self.boxes[oid].dimensions = tuple(float(v) for v in box.size)
                     self.drawn[key] = box
             wps = dict(state.waypoints)
-            for key in [k for k in self.gizmos if k.startswith("waypoint:")]:
-                if int(key.split(":")[1]) not in wps:
+            for key in [k for k in self.gizmos if k.handle is Handle.WAYPOINT]:
+                if key.id not in wps:
                     self._remove(key)
             for n, (wid, pose) in enumerate(state.waypoints):
-                key = f"waypoint:{wid}"
+                key = GizmoKey.waypoint(wid)
                 name = f"/edit/waypoints/w{wid}"
                 if key not in self.gizmos:
                     self._gizmo(

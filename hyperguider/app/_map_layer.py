@@ -11,7 +11,7 @@ import viser
 
 from ..mapping import ACTIONS, GridSpec, box_voxels
 from ..view import colormap, legend_html, surface_cells, voxel_colors
-from ._layer import HandleLayer
+from ._layer import HandleLayer, Layer
 
 MAX_INSTANCES = 400_000
 """More instances than this are thinned out evenly (the browser would crawl otherwise)."""
@@ -108,9 +108,18 @@ def _instances(server, name, positions, colors, scale, visible, opacity=None):
 class MapLayer(HandleLayer):
     """Voxels (scene + virtual obstacles), standable cells and the learned weights."""
 
+    PARTS = {
+        "voxels": Layer.VOXELS,
+        "voxels_obstacles": Layer.VOXELS,
+        "standable": Layer.STANDABLE,
+        "weights": Layer.WEIGHTS,
+        "actions": Layer.ACTIONS,
+    }
+
     def __init__(self, server: viser.ViserServer) -> None:
         super().__init__(
-            server, {"voxels": False, "standable": False, "weights": True, "actions": True}
+            server,
+            {Layer.VOXELS: False, Layer.STANDABLE: False, Layer.WEIGHTS: True, Layer.ACTIONS: True},
         )
         self.include_prior = False
         self.counts: dict[str, int] = {}

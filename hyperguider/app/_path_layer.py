@@ -9,7 +9,7 @@ import viser
 import viser.transforms as vtf
 
 from ..view import foothold_points
-from ._layer import HandleLayer
+from ._layer import HandleLayer, Layer
 
 GLOBAL_COLOR = (40, 110, 230)
 REPLAN_COLOR = (20, 50, 140)
@@ -46,8 +46,17 @@ def followed_segments(pieces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 class PathLayer(HandleLayer):
     """Draws one PlanResult at a time (all of its parts in one atomic update)."""
 
+    PARTS = {
+        "preview": None,  # the run in progress: shown whatever the toggles say
+        "global": Layer.GLOBAL,
+        "global_replans": Layer.GLOBAL,
+        "local_line": Layer.LOCAL,
+        "local_poses": Layer.LOCAL,
+        "footholds": Layer.FOOTHOLDS,
+    }
+
     def __init__(self, server: viser.ViserServer) -> None:
-        super().__init__(server, {"global": True, "local": True, "footholds": True})
+        super().__init__(server, {Layer.GLOBAL: True, Layer.LOCAL: True, Layer.FOOTHOLDS: True})
         self.drawn_version: int | None = None
         self.global_points = np.zeros((0, 3))
         self.trunk_points = np.zeros((0, 3))

@@ -9,7 +9,7 @@ import numpy as np
 import viser
 
 from ..session import PreviewReady, SessionSnapshot, Status
-from ._layer import HandleLayer
+from ._layer import HandleLayer, Layer
 from ._path_layer import polyline
 
 PREVIEW_OK_COLOR = (0, 170, 200)
@@ -21,8 +21,10 @@ PREVIEW_FAIL_COLOR = (150, 150, 150)
 class PreviewLayer(HandleLayer):
     """Draws the newest `PreviewReady` and takes it away once a commit has caught up."""
 
+    PARTS = {"drag_preview/path": Layer.DRAG_PREVIEW, "drag_preview/label": Layer.DRAG_PREVIEW}
+
     def __init__(self, server: viser.ViserServer) -> None:
-        super().__init__(server, {"drag_preview": True})
+        super().__init__(server, {Layer.DRAG_PREVIEW: True})
         self.shown: PreviewReady | None = None
         """The preview on show (None when none is)."""
 
