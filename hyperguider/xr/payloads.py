@@ -6,18 +6,23 @@ carries its version; the server only decides when to send them.
 
 from __future__ import annotations
 
+import msgspec
 import numpy as np
 
 from ..mapping import ACTIONS
 from ..view import STOPS, colormap, foothold_points, robot_meshes, surface_cells, voxel_colors
-from . import protocol
+from . import messages, protocol
 
 MAX_VOXELS = 200_000
 """Scene voxels beyond this are thinned evenly (the client draws them instanced)."""
 
 
-def _pose(p) -> dict:
-    return {"position": [float(v) for v in p.position], "yaw": float(p.yaw)}
+def _vec3(v) -> tuple[float, float, float]:
+    return (float(v[0]), float(v[1]), float(v[2]))
+
+
+def _pose(p) -> messages.PoseView:
+    return messages.PoseView(_vec3(p.position), float(p.yaw))
 
 
 def scene_frame(session) -> bytes:
@@ -71,38 +76,32 @@ def scene_frame(session) -> bytes:
 
 def state_message(state) -> str:
     """Start, goal, obstacle boxes and waypoints of one edit state (a text frame)."""
-    return protocol.text(
-        "state",
-        version=state.version,
-        start=_pose(state.start),
-        goal=_pose(state.goal),
-        obstacles=[
-            {
-                "id": oid,
-                "center": [float(v) for v in box.center],
-                "size": [float(v) for v in box.size],
-                "yaw": float(box.yaw),
-            }
-            for oid, box in state.obstacles
-        ],
-        waypoints=[
-            {"id": wid, "position": [float(v) for v in p.position]} for wid, p in state.waypoints
-        ],
+    return messages.encode(
+        messages.StateUpdate(
+            version=state.version,
+            start=_pose(state.start),
+            goal=_pose(state.goal),
+            obstacles=[
+                messages.ObstacleView(oid, _vec3(box.center), _vec3(box.size), float(box.yaw))
+                for oid, box in state.obstacles
+            ],
+            waypoints=[messages.WaypointView(wid, _vec3(p.position)) for wid, p in state.waypoints],
+        )
     )
 
 
-def _row(stats) -> dict | None:
+def _row(stats) -> messages.IterationRow | None:
     if stats is None:
         return None
-    return {
-        "index": int(stats.index),
-        "time_s": float(stats.time_s),
-        "states": int(stats.path_states),
-        "requests": int(stats.requests),
-        "length_m": float(stats.path_length_m),
-        "reached_goal": bool(stats.reached_goal),
-        "partial_reason": stats.partial_reason,
-    }
+    return messages.IterationRow(
+        index=int(stats.index),
+        time_s=float(stats.time_s),
+        states=int(stats.path_states),
+        requests=int(stats.requests),
+        length_m=float(stats.path_length_m),
+        reached_goal=bool(stats.reached_goal),
+        partial_reason=str(stats.partial_reason),
+    )
 
 
 def status_message(snap, progress: tuple[int, int, int] | None = None) -> str:
@@ -112,15 +111,16 @@ def status_message(snap, progress: tuple[int, int, int] | None = None) -> str:
         row = snap.history[-1]
     prog = None
     if progress is not None and progress[0] == snap.state.version:
-        prog = {"states": progress[1], "requests": progress[2]}
-    return protocol.text(
-        "status",
-        version=snap.state.version,
-        status=snap.status,
-        detail=snap.detail,
-        row=_row(row),
-        progress=prog,
-        iterations=len(snap.history),
+        prog = messages.LocalCounts(states=progress[1], requests=progress[2])
+    return messages.encode(
+        messages.StatusUpdate(
+            version=snap.state.version,
+            status=snap.status,
+            detail=snap.detail,
+            row=_row(row),
+            progress=prog,
+            iterations=len(snap.history),
+        )
     )
 
 
@@ -154,7 +154,7 @@ def result_frame(session, result) -> bytes:
             "foothold_legs": np.asarray(legs, np.uint8),
         },
         version=int(result.version),
-        row=_row(result.stats),
+        row=msgspec.to_builtins(_row(result.stats)),
     )
 
 

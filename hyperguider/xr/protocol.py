@@ -2,7 +2,8 @@
 
 Client → server messages are JSON text frames decoded into msgspec Structs (tagged by `type`,
 unknown fields refused), then range-checked here, so the bridge only ever calls Session edits
-with finite, bounded numbers. Server → client updates carrying arrays are binary frames:
+with finite, bounded numbers. Server → client text messages are Structs too (`messages`);
+updates carrying arrays are binary frames:
 a little-endian uint32 header length, a JSON header, then the arrays, each 4-byte aligned.
 """
 
@@ -187,11 +188,7 @@ def message_type(msg: ClientMessage) -> str:
 
 
 # ====================================================================== server → client
-def text(kind: str, **fields) -> str:
-    """A JSON text frame: small updates (state, status, ack, error)."""
-    return json.dumps({"type": kind, **fields}, allow_nan=False, separators=(",", ":"))
-
-
+# (text frames: `messages.ServerMessage`)
 def binary(kind: str, arrays: dict[str, np.ndarray], **fields) -> bytes:
     """A binary frame: uint32 LE header length, JSON header, then 4-byte-aligned arrays.
 

@@ -39,7 +39,7 @@ from ..session import (
     PreviewReady,
     StatusChanged,
 )
-from . import payloads, protocol
+from . import messages, payloads, protocol
 from .cert import server_tls
 
 log = logging.getLogger(__name__)
@@ -253,7 +253,8 @@ class XRBridge:
         elif isinstance(ev, StatusChanged | LearningFinished | PlanningFailed):
             self._dirty.add("status")
             if isinstance(ev, PlanningFailed):
-                self._broadcast(protocol.text("notice", version=ev.version, message=ev.message))
+                notice = messages.Notice(version=ev.version, message=ev.message)
+                self._broadcast(messages.encode(notice))
         self._wake.set()
 
     def _broadcast(self, message) -> None:
@@ -316,8 +317,10 @@ class XRBridge:
         session = self._session
         snap = session.snapshot()
         await ws.send(
-            protocol.text(
-                "hello", protocol=protocol.PROTOCOL, epoch=self._epoch, version=snap.state.version
+            messages.encode(
+                messages.Hello(
+                    protocol=protocol.PROTOCOL, epoch=self._epoch, version=snap.state.version
+                )
             )
         )
         await ws.send(await self._scene_frame(session))
@@ -361,28 +364,28 @@ class XRBridge:
             ref = msg.id
             kind = protocol.message_type(msg)
             if isinstance(msg, protocol.Ping):
-                await ws.send(protocol.text("pong", ref=ref, t=msg.t, server_ms=time.time() * 1e3))
+                pong = messages.Pong(ref=ref, t=msg.t, server_ms=time.time() * 1e3)
+                await ws.send(messages.encode(pong))
                 return
             session = self._session
             value = await asyncio.to_thread(_apply, session, msg)
             await ws.send(
-                protocol.text(
-                    "ack", ref=ref, what=kind, result=value, version=session.state.version
+                messages.encode(
+                    messages.Ack(ref=ref, what=kind, result=value, version=session.state.version)
                 )
             )
         except (protocol.ProtocolError, HyperGuiderError) as exc:
             self.errors += 1
             text = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
             log.warning("XR client %s: %s", ws.remote_address, text[:300])
-            await ws.send(protocol.text("error", ref=ref, message=text[:500]))
+            await ws.send(messages.encode(messages.ErrorReply(ref=ref, message=text[:500])))
         except ConnectionClosed:
             raise
         except Exception as exc:
             self.errors += 1
             log.exception("XR: message from %s failed", ws.remote_address)
-            await ws.send(
-                protocol.text("error", ref=ref, message=f"internal error {type(exc).__name__}")
-            )
+            reply = messages.ErrorReply(ref=ref, message=f"internal error {type(exc).__name__}")
+            await ws.send(messages.encode(reply))
 
 
 def _apply(session, msg):

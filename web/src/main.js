@@ -1,7 +1,7 @@
 // HyperGuider's WebXR client: the live session from the bridge, in a headset or a plain page.
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
-import { Bridge } from './net.js';
+import { Bridge, PROTOCOL } from './net.js';
 import { LAYERS, Layers } from './layers.js';
 import { Panel } from './panel.js';
 import { Interaction } from './interact.js';
@@ -43,6 +43,7 @@ class App {
     this.resultVersion = -1;
     this.log = []; // [type, version, receivedAt] of every update (tests, benchmarks)
     this.errors = [];
+    this.refused = null; // why this page stopped talking to the server (a protocol mismatch)
     this.frameTimes = [];
     this.connection = 'connecting';
     this.panel = new Panel(this.makeButtons());
@@ -145,10 +146,15 @@ class App {
 
   // ---------------------------------------------------------------- messages
   onMessage(m) {
+    if (this.refused) return;
     this.log.push([m.type, m.version, m.receivedAt]);
     if (this.log.length > 5000) this.log.splice(0, 1000);
     switch (m.type) {
       case 'hello':
+        if (m.protocol !== PROTOCOL) {
+          this.refuse(`the server speaks XR protocol ${m.protocol}, this page ${PROTOCOL}: reload the page (or update the server)`);
+          return;
+        }
         this.epoch = m.epoch;
         break;
       case 'scene':
@@ -197,6 +203,24 @@ class App {
       default:
         break;
     }
+    this.refreshPanel();
+  }
+
+  /** Stop for good with `why` shown on the page and on the panel. */
+  refuse(why) {
+    this.refused = why;
+    this.notice = why;
+    this.errors.push(why);
+    this.bridge.stop();
+    this.connection = 'refused';
+    let el = document.getElementById('protocol-error');
+    if (!el) {
+      el = document.createElement('div');
+      el.id = 'protocol-error';
+      el.setAttribute('role', 'alert');
+      document.getElementById('overlay').prepend(el);
+    }
+    el.textContent = why;
     this.refreshPanel();
   }
 
@@ -290,6 +314,7 @@ window.__hgxr = {
   get frameTimes() { return [...app.frameTimes]; },
   get log() { return app.log; },
   get errors() { return app.errors; },
+  get refused() { return app.refused; },
   get lastEdit() { return app.interaction.lastEdit; },
   get previews() { return app.interaction.previews || 0; },
   get previewPath() { return app.layers.preview.children.length; },

@@ -1,5 +1,8 @@
 // The bridge connection: JSON text frames out, text or binary frames in (docs/xr-protocol.md).
 
+/** The protocol this page speaks (hyperguider/xr/protocol.py PROTOCOL); `hello` must match. */
+export const PROTOCOL = 1;
+
 const DTYPES = {
   f4: Float32Array,
   u4: Uint32Array,
@@ -35,6 +38,7 @@ export class Bridge {
     this.nextId = 1;
     this.ws = null;
     this.open = false;
+    this.stopped = false;
     this.connect();
   }
 
@@ -48,6 +52,7 @@ export class Bridge {
     };
     ws.onclose = (ev) => {
       this.open = false;
+      if (this.stopped) return;
       this.onStatus(`disconnected (${ev.code}${ev.reason ? ' ' + ev.reason : ''}), retrying…`);
       setTimeout(() => this.connect(), 1500);
     };
@@ -56,6 +61,13 @@ export class Bridge {
       msg.receivedAt = performance.now();
       this.onMessage(msg);
     };
+  }
+
+  /** Close for good (no reconnect): the server speaks another protocol. */
+  stop() {
+    this.stopped = true;
+    this.open = false;
+    this.ws.close();
   }
 
   /** Send one client message; returns its id (echoed as `ref` in ack/error). */
