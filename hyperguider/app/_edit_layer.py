@@ -179,7 +179,7 @@ class EditLayer:
         self._lock = threading.RLock()
         self.gizmos: dict[GizmoKey, viser.TransformControlsHandle] = {}
         self.visuals: dict[GizmoKey, list] = {}
-        self.boxes: dict[int, object] = {}
+        self.boxes: dict[int, viser.BoxHandle] = {}
         self.drawn: dict[GizmoKey, object] = {}
         self.selected: int | None = None
         self.scale = 0.4
@@ -290,7 +290,7 @@ class EditLayer:
         except Exception:
             log.warning("gizmo %s held a malformed pose from a client; recreating it", key)
             self._remove(key)
-            if key.handle is Handle.OBSTACLE:
+            if key.handle is Handle.OBSTACLE and key.id is not None:
                 self.boxes.pop(key.id, None)
             self.app.request_redraw(Redraw.STATE)
             return False
@@ -356,7 +356,8 @@ class EditLayer:
                     self.boxes[oid] = handle
                     self.drawn[key] = box
                 elif self.drawn.get(key) != box and self._place(key, box.center, box.yaw):
-                    self.boxes[oid].dimensions = tuple(float(v) for v in box.size)
+                    sx, sy, sz = (float(v) for v in box.size)
+                    self.boxes[oid].dimensions = (sx, sy, sz)
                     self.drawn[key] = box
             wps = dict(state.waypoints)
             for key in [k for k in self.gizmos if k.handle is Handle.WAYPOINT]:

@@ -30,10 +30,10 @@ class HandleLayer:
     PARTS: ClassVar[dict[str, Layer | None]] = {}
     """Every node key the layer draws, with the toggle that shows it (None: always shown)."""
 
-    def __init__(self, server: viser.ViserServer, show: dict[Layer, bool]) -> None:
+    def __init__(self, server: viser.ViserServer, show: dict[str, bool]) -> None:
         self.server = server
-        self.show: dict[Layer, bool] = dict(show)
-        """Visibility per toggle (the GUI's layer toggles)."""
+        self.show: dict[str, bool] = dict(show)
+        """Visibility per toggle, keyed by `Layer` (a str, so `show["voxels"]` reads it too)."""
         self.handles: dict[str, viser.SceneNodeHandle] = {}
 
     def _put(self, key: str, handle: viser.SceneNodeHandle | None) -> None:

@@ -84,16 +84,17 @@ class StateValidityChecker:
         bad = np.flatnonzero(~ok)
         hips = T[:3, 3] + self._hips @ T[:3, :3].T
         nominal = T[:3, 3] + self._nominal @ T[:3, :3].T
-        pushes, kinds = [], []
+        pushes: list[np.ndarray] = []
+        kinds: list[Reason] = []
         for i in bad:
             v = feet[i] - hips[i]
             dist = float(np.linalg.norm(v))
             if dist > 0.92 * self._reach[i]:
-                kinds.append("reach")
+                kinds.append(Reason.REACH)
             elif dist < 0.45 * self._reach[i]:
-                kinds.append("knee")
+                kinds.append(Reason.KNEE)
             else:
-                kinds.append("hip")
+                kinds.append(Reason.HIP)
             pushes.append(_unit(feet[i] - nominal[i]))
         kind = max(set(kinds), key=kinds.count)
         return Verdict(None, kind, _unit(np.sum(pushes, axis=0)), (), tuple(int(i) for i in bad))
@@ -141,7 +142,7 @@ class StateValidityChecker:
         """Validate one state; `swing_path` (n, 3): the swing foot's way to its touch-down,
         checked for IK and collisions with the trunk at this state's pose."""
         if int(np.count_nonzero(on_surface)) < 3:
-            return Verdict(None, "support", np.array([0.0, 0.0, -1.0]))
+            return Verdict(None, Reason.SUPPORT, np.array([0.0, 0.0, -1.0]))
         joints, failure = self.solve(position, rotation, feet, seed)
         if failure is not None:
             return failure
@@ -163,13 +164,13 @@ class StateValidityChecker:
         if contacts:
             # Strict feet (issue 20): a foot against a riser or wall is its own reason.
             feet_only = all(c.foot and c.obstacle is None for c in contacts)
-            reason = "foot" if feet_only else "collision"
+            reason = Reason.FOOT if feet_only else Reason.COLLISION
             return Verdict(None, reason, self._collision_push(position, contacts), tuple(contacts))
         # Self-collision (issue 20): legs against legs and the trunk, less the SRDF's pairs.
         mine = self.ws.self_collisions(robot.configuration(T, joints))
         if mine:
             legs = tuple(sorted({i for c in mine for i in c.legs if i >= 0}))
-            return Verdict(None, "self_collision", np.zeros(3), (), legs)
+            return Verdict(None, Reason.SELF_COLLISION, np.zeros(3), (), legs)
         if swing >= 0 and swing_path is not None and len(swing_path):
             bad = self._check_swing(T, joints, swing, swing_path)
             if bad is not None:
@@ -189,14 +190,14 @@ class StateValidityChecker:
                 feet = np.zeros((4, 3))
                 feet[leg] = T[:3, 3] + T[:3, :3] @ p
                 v = self._ik_failure(T, feet, np.arange(4) != leg)
-                return Verdict(None, "swing", v.push, (), (leg,))
+                return Verdict(None, Reason.SWING, v.push, (), (leg,))
             j[3 * leg : 3 * leg + 3] = q3
             contacts = self.ws.collide_leg(self.world, robot.configuration(T, j), leg)
             if contacts:
                 push = self._collision_push(T[:3, 3], contacts)
-                return Verdict(None, "swing", push, tuple(contacts), (leg,))
+                return Verdict(None, Reason.SWING, push, tuple(contacts), (leg,))
             if self.ws.self_collisions(robot.configuration(T, j)):  # issue 20
-                return Verdict(None, "self_collision", np.zeros(3), (), (leg,))
+                return Verdict(None, Reason.SELF_COLLISION, np.zeros(3), (), (leg,))
         return None
 
 

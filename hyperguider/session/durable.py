@@ -29,10 +29,12 @@ class JournaledEdits:
     _events: EventHub
     _scheduler: Any
 
-    def _apply(self, what: str, make: Callable[[EditState], EditState]) -> EditState:
+    def _apply(
+        self, edit: Edit | Callable[[], Edit], make: Callable[[EditState], EditState]
+    ) -> EditState:
         raise NotImplementedError  # Session's
 
-    def _step(self, what: str) -> bool:
+    def _step(self, what: EditKind) -> bool:
         raise NotImplementedError  # Session's
 
     def reset_weights(self) -> None:

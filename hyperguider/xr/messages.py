@@ -19,7 +19,7 @@ class _Out(msgspec.Struct, tag_field="type", frozen=True, forbid_unknown_fields=
     """A text frame the bridge sends; `type` is its tag."""
 
 
-class Hello(_Out, tag="hello"):
+class Hello(_Out, tag="hello", frozen=True):
     protocol: int
     """`protocol.PROTOCOL`: the client refuses to go on with another number."""
     epoch: int
@@ -45,7 +45,7 @@ class WaypointView(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     position: Vec3
 
 
-class StateUpdate(_Out, tag="state"):
+class StateUpdate(_Out, tag="state", frozen=True):
     version: int
     start: PoseView
     goal: PoseView
@@ -68,7 +68,7 @@ class LocalCounts(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     requests: int
 
 
-class StatusUpdate(_Out, tag="status"):
+class StatusUpdate(_Out, tag="status", frozen=True):
     version: int
     status: Status
     detail: str
@@ -77,7 +77,7 @@ class StatusUpdate(_Out, tag="status"):
     iterations: int
 
 
-class Ack(_Out, tag="ack"):
+class Ack(_Out, tag="ack", frozen=True):
     ref: int | None
     what: str
     """The acknowledged message's type."""
@@ -86,18 +86,18 @@ class Ack(_Out, tag="ack"):
     version: int
 
 
-class ErrorReply(_Out, tag="error"):
+class ErrorReply(_Out, tag="error", frozen=True):
     ref: int | None
     """The refused message's id, null when it could not be parsed."""
     message: str
 
 
-class Notice(_Out, tag="notice"):
+class Notice(_Out, tag="notice", frozen=True):
     version: int
     message: str
 
 
-class Pong(_Out, tag="pong"):
+class Pong(_Out, tag="pong", frozen=True):
     ref: int | None
     t: float
     server_ms: float

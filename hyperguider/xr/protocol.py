@@ -43,23 +43,23 @@ class _Msg(msgspec.Struct, tag_field="type", forbid_unknown_fields=True, frozen=
     """Optional client sequence number, echoed in the `ack` or `error` answer."""
 
 
-class SetStart(_Msg, tag="set_start"):
+class SetStart(_Msg, tag="set_start", frozen=True):
     position: Vec3 = (0.0, 0.0, 0.0)
     yaw: float | None = None
 
 
-class SetGoal(_Msg, tag="set_goal"):
+class SetGoal(_Msg, tag="set_goal", frozen=True):
     position: Vec3 = (0.0, 0.0, 0.0)
     yaw: float | None = None
 
 
-class AddObstacle(_Msg, tag="add_obstacle"):
+class AddObstacle(_Msg, tag="add_obstacle", frozen=True):
     center: Vec3 = (0.0, 0.0, 0.0)
     size: Vec3 = (0.3, 0.3, 0.3)
     yaw: float = 0.0
 
 
-class MoveObstacle(_Msg, tag="move_obstacle"):
+class MoveObstacle(_Msg, tag="move_obstacle", frozen=True):
     obstacle: int = -1
     center: Vec3 = (0.0, 0.0, 0.0)
     yaw: float | None = None
@@ -68,52 +68,52 @@ class MoveObstacle(_Msg, tag="move_obstacle"):
     entry, no learning); the release sends the same message without it."""
 
 
-class ResizeObstacle(_Msg, tag="resize_obstacle"):
+class ResizeObstacle(_Msg, tag="resize_obstacle", frozen=True):
     obstacle: int = -1
     size: Vec3 = (0.3, 0.3, 0.3)
 
 
-class RemoveObstacle(_Msg, tag="remove_obstacle"):
+class RemoveObstacle(_Msg, tag="remove_obstacle", frozen=True):
     obstacle: int = -1
 
 
-class AddWaypoint(_Msg, tag="add_waypoint"):
+class AddWaypoint(_Msg, tag="add_waypoint", frozen=True):
     position: Vec3 = (0.0, 0.0, 0.0)
     index: int | None = None
 
 
-class MoveWaypoint(_Msg, tag="move_waypoint"):
+class MoveWaypoint(_Msg, tag="move_waypoint", frozen=True):
     waypoint: int = -1
     position: Vec3 = (0.0, 0.0, 0.0)
     preview: bool = False
     """As MoveObstacle.preview."""
 
 
-class RemoveWaypoint(_Msg, tag="remove_waypoint"):
+class RemoveWaypoint(_Msg, tag="remove_waypoint", frozen=True):
     waypoint: int = -1
 
 
-class Learn(_Msg, tag="learn"):
+class Learn(_Msg, tag="learn", frozen=True):
     max_iterations: int = 10
 
 
-class Iterate(_Msg, tag="iterate"):
+class Iterate(_Msg, tag="iterate", frozen=True):
     pass
 
 
-class Plan(_Msg, tag="plan"):
+class Plan(_Msg, tag="plan", frozen=True):
     pass
 
 
-class Undo(_Msg, tag="undo"):
+class Undo(_Msg, tag="undo", frozen=True):
     pass
 
 
-class Redo(_Msg, tag="redo"):
+class Redo(_Msg, tag="redo", frozen=True):
     pass
 
 
-class Ping(_Msg, tag="ping"):
+class Ping(_Msg, tag="ping", frozen=True):
     t: float = 0.0
     """Client clock (ms), echoed in `pong`."""
 
@@ -184,7 +184,7 @@ def decode(data: str | bytes) -> ClientMessage:
 
 
 def message_type(msg: ClientMessage) -> str:
-    return type(msg).__struct_config__.tag
+    return str(type(msg).__struct_config__.tag)
 
 
 # ====================================================================== server → client
@@ -194,7 +194,8 @@ def binary(kind: str, arrays: dict[str, np.ndarray], **fields) -> bytes:
 
     The header lists every array as {name, dtype, shape, offset, nbytes}; offsets count from the
     start of the frame, so a client views each as a typed array without copying."""
-    metas, blobs = [], []
+    metas: list[dict[str, object]] = []
+    blobs: list[bytes] = []
     for name, arr in arrays.items():
         a = np.ascontiguousarray(arr)
         if a.dtype.kind == "f":
