@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import pinocchio as pin
@@ -29,8 +30,21 @@ class LocalPlannerParams:
     """Trunk pitch and roll never exceed this, whatever the terrain."""
     terrain_window: float = 0.15
     """Half-length (m) of the ground window around each hip that sets the trunk's tilt."""
+    gait: Literal["paper", "crawl"] = "paper"
+    """The gait and the checks that go with it. "paper" (the default): the paper's gait, the
+    leg with the largest accumulated hip displacement swings while the trunk moves on, each
+    state checked on its own (support, IK, collisions, strict feet, self-collision) and the
+    swing at `swing_samples` points. "crawl": a quasi-static crawl (`crawl`): body shifts
+    move the centre of mass over the three feet that stay before a leg lifts, and
+    `StateValidityChecker.check_crawl` adds balance, joint continuity, the motion between
+    states and the whole swing sampled every `check_spacing`; verified to converge on go1
+    only, about 7x the cost of an iteration (docs/benchmarks.md)."""
     swing_trigger: float = 0.015
     """Accumulated hip displacement after which a leg is lifted (the gait rule)."""
+    gait_tie: float = 0.03
+    """(Crawl only.) Accumulated hip displacements (m) this close to the largest count as tied;
+    a tie goes to the next leg in the crawl order (hind-left, fore-left, hind-right, fore-
+    right)."""
     step_lead: float = 0.03
     """A new foothold lands this far ahead of the nominal one along the direction of travel."""
     swing_clearance: float = 0.04
@@ -38,7 +52,26 @@ class LocalPlannerParams:
     swing_samples: int = 3
     """Points checked along each swing (IK and collisions), besides the apex the state shows;
     at 3 the first is past the straight lift over the old foothold (free: the foot stood
-    there)."""
+    there). The paper's gait only; the crawl samples every `check_spacing`."""
+    balance_margin: float = 0.02
+    """(Crawl only.) The centre of mass stays this far (m) inside the standing feet's polygon in
+    every checked configuration; scaled down for small stances (`balance.stance_margin`)."""
+    balance_slack: float = 0.005
+    """(Crawl only.) A body shift aims this much (m) deeper than `balance_margin`, so that the
+    swing that follows keeps the margin as its leg moves."""
+    shift_advance: float = 1.0
+    """(Crawl only.) The share of the step along the path (eqs. 3–5) a body-shift state keeps
+    besides moving the centre of mass into the next support triangle. 1: the trunk moves on
+    while it shifts (go1 on stairs10: 782 states, converged); 0: it shifts sideways only, so the
+    feet keep up with the trunk (go2, whose hind knees run out of range on stairs10 at 1: 400
+    attempts without a failure at 0), at about three times the states (go1: ~2,600)."""
+    joint_step_max: float = 0.3
+    """(Crawl only.) Largest change (rad) of a planted leg's joint between two checked
+    configurations (states and the motion between them); a swing leg's between two swing
+    samples."""
+    check_spacing: float = 0.01
+    """(Crawl only.) Largest move (m) of any robot point between two checked configurations: the
+    motion between states and every swing (lift-off, travel, drop) are sampled this densely."""
     foothold_shifts: tuple[float, ...] = (0.0, -0.04, 0.04, -0.08)
     """Candidate shifts of a foothold along the heading, tried in order until one is flat."""
     edge_margin: float = 0.03
@@ -70,7 +103,9 @@ class LocalPlannerParams:
     max_expansions: int | None = 5_000_000
     """A* budget per request."""
     time_budget_s: float | None = 20.0
-    """Wall-clock budget of one iteration; past it the iteration stops as partial."""
+    """Wall-clock budget of one iteration; past it the iteration stops as partial. A safety
+    net: with `gait="crawl"` a stairs10 iteration takes ~15–45 s on a 2-core machine shared by
+    nine, so give the crawl more (the CLI's `--gait crawl` gives it 60 s)."""
     time_budget_ref_m: float | None = 10.0
     """`time_budget_s` is for a first global path up to this long; a longer one scales the
     budget in proportion (a 117 m walk across a 50 m building gets 234 s, not a room's 20 s).
@@ -79,6 +114,25 @@ class LocalPlannerParams:
     """Learn exactly as the paper says (positional weights in the heuristic, one weighted
     cell per failure, d stops at g_i's cell border, fixed j, the paper's eq. 6 gains: 5 mm
     per contact failure, 0.05·h_th down otherwise), for comparison."""
+
+    def __post_init__(self) -> None:
+        if self.gait not in GAITS:
+            raise ValueError(f"gait must be one of {', '.join(GAITS)}, not {self.gait!r}")
+
+
+GAITS = ("paper", "crawl")
+"""The gaits `LocalPlannerParams.gait` may name."""
+
+CRAWL_TIME_BUDGET_S = 60.0
+"""The crawl's iteration budget where a front end picks the gait (`gait_params`): a stairs10
+crawl iteration took 15–45 s on the loaded 2-core machine, past the default 20 s."""
+
+
+def gait_params(gait: str) -> LocalPlannerParams:
+    """The default tuning for `gait` ("paper" or "crawl"), as the CLI's `--gait` gives it."""
+    if gait == "crawl":
+        return LocalPlannerParams(gait="crawl", time_budget_s=CRAWL_TIME_BUDGET_S)
+    return LocalPlannerParams(gait=gait)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -101,6 +155,12 @@ class RobotState:
     """(3,) where the swing foot lands in the next state (None when no leg swings)."""
     touchdown_on: bool = False
     """Whether that touch-down point lies on a surface."""
+    next_swing: int = -1
+    """In a body-shift state (all four feet down): the leg the gait lifts next, whose
+    support triangle the shift moves the centre of mass into; -1 otherwise."""
+    landing: np.ndarray | None = None
+    """(3,) in a swing state: the swing leg's joints at its touch-down, where the checked
+    swing ended (the touch-down state takes them, on the same branch)."""
 
     @property
     def rpy(self) -> np.ndarray:
@@ -122,7 +182,8 @@ class Invalidation:
     d: np.ndarray
     """The accumulated repulsive vector at the time."""
     reason: Reason
-    """The failed rule (the `Verdict`'s reason)."""
+    """The failed rule: 'support', 'reach', 'knee', 'hip', 'collision', 'swing',
+    'continuity', 'balance' or 'motion' (see `validity.Verdict`)."""
     spread: int = 0
     """Cells weighted around the contacts besides g_i."""
     links: tuple[str, ...] = ()
