@@ -136,7 +136,9 @@ def serve(
     from .scene_info import load_warnings
 
     snap = session.snapshot()
-    for line in load_warnings(session.model, snap.standable.cells):
+    # the planner's copy with the boxes; before it has published one, the model's (box-free)
+    standable = snap.standable.cells if snap.standable is not None else session.model.standable
+    for line in load_warnings(session.model, standable):
         print(f"warning: {line}", flush=True)
     try:
         autosave.parent.mkdir(parents=True, exist_ok=True)

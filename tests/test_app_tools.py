@@ -15,6 +15,7 @@ from _app_scenes import tiny_scene
 from viser import _messages
 
 from hyperguider.app import OperatorApp, _upload, free_port
+from hyperguider.app._gizmo_key import GOAL
 from hyperguider.errors import HyperGuiderError, SessionError
 from hyperguider.session import Session
 
@@ -154,7 +155,7 @@ def test_hotkeys_are_palette_commands_wired_to_the_actions(app):
             cb(SimpleNamespace(client=None))
 
     goal = app.session.state.goal
-    app.edit_layer.drag("goal", (1.3, -0.2, 0.28), (1, 0, 0, 0), "end")
+    app.edit_layer.drag(GOAL, (1.3, -0.2, 0.28), (1, 0, 0, 0), "end")
     _settle(app)
     press("Z", "cmd/ctrl")
     _settle(app)
@@ -341,7 +342,7 @@ def test_uploading_a_scene_a_zip_with_its_mesh_a_scan_and_a_session(app):
     # A session file: saved, changed, then uploaded: it is resumed.
     saved = app.save("to-upload")
     goal = app.session.state.goal
-    app.edit_layer.drag("goal", (-0.5, -0.5, 0.28), (1, 0, 0, 0), "end")
+    app.edit_layer.drag(GOAL, (-0.5, -0.5, 0.28), (1, 0, 0, 0), "end")
     _settle(app)
     assert app.session.state.goal != goal
     assert ups.accept("mine.hgsession", saved.read_bytes()).startswith("session upload-mine")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import viser
 
@@ -62,7 +63,7 @@ class Hotkeys:
             "Click places none (Esc)": lambda: controls.click.choose("none"),
         }
         for t in TOOLS:
-            actions[f"Click places {t}"] = lambda t=t: controls.click.choose(t)
+            actions[f"Click places {t}"] = partial(controls.click.choose, t)
         self.commands: dict[str, viser.CommandHandle] = {}
         for h in HOTKEYS:
             cmd = app.server.gui.add_command(

@@ -21,6 +21,7 @@ class Layer(enum.StrEnum):
     FOOTHOLDS = "footholds"
     ROBOT = "robot"
     DRAG_PREVIEW = "drag_preview"
+    PASSAGE = "passage"
 
 
 class HandleLayer:

@@ -12,7 +12,7 @@ import viser
 from ..planning.passability import passages_with_boxes
 from ..planning.separation import place_in
 from ..session import SessionSnapshot, Status
-from ._layer import HandleLayer
+from ._layer import HandleLayer, Layer
 
 COLOR = (230, 120, 20)
 
@@ -21,8 +21,10 @@ class PassageLayer(HandleLayer):
     """One marker: the narrowest place of the current result, or the separating place named
     by a 'cannot be reached' error."""
 
+    PARTS = {"passage/marker": Layer.PASSAGE, "passage/label": Layer.PASSAGE}
+
     def __init__(self, server: viser.ViserServer) -> None:
-        super().__init__(server, {"passage": True})
+        super().__init__(server, {Layer.PASSAGE: True})
         self._key: tuple | None = None
         self.line = ""
         """Markdown line for the status panel ('' when there is nothing to say)."""
@@ -45,7 +47,7 @@ class PassageLayer(HandleLayer):
             xy = place_in(snap.detail)
             if xy is not None:
                 self._marker(world, np.array([xy[0], xy[1], np.nan]), "what separates them")
-        elif current:
+        elif current and result is not None:
             cells = result.global_cells()
             if cells is not None and len(cells):
                 found = passages_with_boxes(

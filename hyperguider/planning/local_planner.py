@@ -280,7 +280,8 @@ class LocalPlanner(CrawlGait):
         """One failed state's contribution to d (eq. 6)."""
         prm = self.params
         if prm.paper_rules:
-            if v.reason in (Reason.COLLISION, Reason.FOOT, Reason.SWING, Reason.MOTION) and v.contacts:
+            hits = (Reason.COLLISION, Reason.FOOT, Reason.SWING, Reason.MOTION)
+            if v.reason in hits and v.contacts:
                 return 0.005 * v.push
             return np.array([0.0, 0.0, -0.05 * self.h_th])
         return prm.repulsion_gain * self.spec.voxel_size * v.push

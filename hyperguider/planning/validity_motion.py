@@ -98,7 +98,8 @@ class MotionRules:
         contacts = self.ws.collide(self.world, q, standing=standing)
         if not contacts:
             return None
-        return Verdict(None, Reason.MOTION, self._collision_push(T[:3, 3], contacts), tuple(contacts))
+        push = self._collision_push(T[:3, 3], contacts)
+        return Verdict(None, Reason.MOTION, push, tuple(contacts))
 
     def _motion(
         self, previous: RobotState, state: RobotState, joints: np.ndarray

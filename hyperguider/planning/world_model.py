@@ -104,6 +104,7 @@ def _base_maps(scene, robot, voxel_size: float) -> _BaseMaps:
         fill=[m.fill for m in scene.meshes],
         spec=spec,
     )
+    assert grid.terrain is not None  # voxelize_meshes labels cells when given terrains
     standable = standable_cells(grid.occupied, spec, params)
     costs = np.array([scene.terrains[n].cost for n in names], dtype=float)
     pk, pv = support_prior(grid.occupied, grid.terrain, standable, costs)
