@@ -49,6 +49,7 @@ from .local_types import (
     path_length,
 )
 from .problem import PlanningProblem, TerminationCondition
+from .reasons import Reason
 from .terrain import TerrainModel, yaw_frame, yaw_of
 from .validity import StateValidityChecker, Verdict
 
@@ -56,10 +57,10 @@ MAX_SPREAD = 200
 """At most this many cells are weighted around the contacts of one failure."""
 
 _START_FAILURES = {
-    "collision": "the robot collides there",
-    "foot": "a foot stands against a riser, wall or edge there",
-    "self_collision": "the legs touch each other or the trunk there",
-    "balance": "the robot would tip over there",
+    Reason.COLLISION: "the robot collides there",
+    Reason.FOOT: "a foot stands against a riser, wall or edge there",
+    Reason.SELF_COLLISION: "the legs touch each other or the trunk there",
+    Reason.BALANCE: "the robot would tip over there",
 }
 """What a failed start state says, by the rule that failed (else: the legs cannot reach)."""
 
@@ -279,7 +280,8 @@ class LocalPlanner(CrawlGait):
         """One failed state's contribution to d (eq. 6)."""
         prm = self.params
         if prm.paper_rules:
-            if v.reason in ("collision", "foot", "swing", "motion") and v.contacts:
+            hits = (Reason.COLLISION, Reason.FOOT, Reason.SWING, Reason.MOTION)
+            if v.reason in hits and v.contacts:
                 return 0.005 * v.push
             return np.array([0.0, 0.0, -0.05 * self.h_th])
         return prm.repulsion_gain * self.spec.voxel_size * v.push

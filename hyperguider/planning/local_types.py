@@ -13,6 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from .global_planner import GlobalPlan
+from .reasons import Reason
 
 
 @dataclass(frozen=True)
@@ -180,7 +181,7 @@ class Invalidation:
     """g_{i-1}'s cell (the action from it to g_i got the weight)."""
     d: np.ndarray
     """The accumulated repulsive vector at the time."""
-    reason: str
+    reason: Reason
     """The failed rule: 'support', 'reach', 'knee', 'hip', 'collision', 'swing',
     'continuity', 'balance' or 'motion' (see `validity.Verdict`)."""
     spread: int = 0

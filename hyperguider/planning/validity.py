@@ -46,6 +46,7 @@ import pinocchio as pin
 
 from ..robot import CollisionWorld, Contact, RobotWorkspace
 from .balance import inward, stance_margin, support_margin
+from .reasons import Reason
 from .validity_motion import MotionRules, Verdict, _flat, _unit
 
 if TYPE_CHECKING:
@@ -158,19 +159,19 @@ class StateValidityChecker(MotionRules):
         stance = np.arange(4) != state.swing
         on = np.asarray(state.on_surface, dtype=bool)
         if int(np.count_nonzero(on & stance)) < 3:
-            return Verdict(None, "support", np.array([0.0, 0.0, -1.0]))
+            return Verdict(None, Reason.SUPPORT, np.array([0.0, 0.0, -1.0]))
         hanging = np.flatnonzero(stance & ~on)
         if len(hanging):  # a foot with no ground under it: move the trunk away from there
             i = int(hanging[0])
-            return Verdict(None, "support", _flat(state.position - state.feet[i]), (), (i,))
+            return Verdict(None, Reason.SUPPORT, _flat(state.position - state.feet[i]), (), (i,))
         if state.swing >= 0:
             if state.touchdown is None or not state.touchdown_on:
                 where = state.feet[state.swing] if state.touchdown is None else state.touchdown
                 push = _flat(state.position - where)
-                return Verdict(None, "support", push, (), (state.swing,))
+                return Verdict(None, Reason.SUPPORT, push, (), (state.swing,))
             if previous is not None and previous.swing not in (-1, state.swing):
                 # Two feet in the air between the states: a crawl lifts one at a time.
-                return Verdict(None, "support", np.zeros(3), (), (previous.swing, state.swing))
+                return Verdict(None, Reason.SUPPORT, np.zeros(3), (), (previous.swing, state.swing))
         return None
 
     # ------------------------------------------------------------------------------ IK
@@ -181,16 +182,17 @@ class StateValidityChecker(MotionRules):
         bad = np.flatnonzero(~ok)
         hips = T[:3, 3] + self._hips @ T[:3, :3].T
         nominal = T[:3, 3] + self._nominal @ T[:3, :3].T
-        pushes, kinds = [], []
+        pushes: list[np.ndarray] = []
+        kinds: list[Reason] = []
         for i in bad:
             v = feet[i] - hips[i]
             dist = float(np.linalg.norm(v))
             if dist > 0.92 * self._reach[i]:
-                kinds.append("reach")
+                kinds.append(Reason.REACH)
             elif dist < 0.45 * self._reach[i]:
-                kinds.append("knee")
+                kinds.append(Reason.KNEE)
             else:
-                kinds.append("hip")
+                kinds.append(Reason.HIP)
             pushes.append(_unit(feet[i] - nominal[i]))
         kind = max(set(kinds), key=kinds.count)
         return Verdict(None, kind, _unit(np.sum(pushes, axis=0)), (), tuple(int(i) for i in bad))
@@ -221,7 +223,7 @@ class StateValidityChecker(MotionRules):
         bad = np.flatnonzero(check & (jump > self.joint_step_max))
         if len(bad):
             push = _unit(previous.position - state.position)
-            return Verdict(None, "continuity", push, (), tuple(int(i) for i in bad))
+            return Verdict(None, Reason.CONTINUITY, push, (), tuple(int(i) for i in bad))
         return None
 
     # ------------------------------------------------------------------------ collisions
@@ -266,14 +268,14 @@ class StateValidityChecker(MotionRules):
         if contacts:
             # Strict feet (issue 20): a foot against a riser or wall is its own reason.
             feet_only = all(c.foot and c.obstacle is None for c in contacts)
-            reason = "foot" if feet_only else "collision"
+            reason = Reason.FOOT if feet_only else Reason.COLLISION
             push = self._collision_push(T[:3, 3], contacts)
             return joints, Verdict(None, reason, push, tuple(contacts))
         # Self-collision (issue 20): legs against legs and the trunk, less the SRDF's pairs.
         mine = self.ws.self_collisions(robot.configuration(T, joints))
         if mine:
             legs = tuple(sorted({i for c in mine for i in c.legs if i >= 0}))
-            return joints, Verdict(None, "self_collision", np.zeros(3), (), legs)
+            return joints, Verdict(None, Reason.SELF_COLLISION, np.zeros(3), (), legs)
         return joints, None
 
     # ------------------------------------------------------------------- the paper's gait
@@ -292,7 +294,7 @@ class StateValidityChecker(MotionRules):
         self-collision with the trunk at this state's pose."""
         on = np.asarray(on_surface, dtype=bool)
         if int(np.count_nonzero(on)) < 3:
-            return Verdict(None, "support", np.array([0.0, 0.0, -1.0]))
+            return Verdict(None, Reason.SUPPORT, np.array([0.0, 0.0, -1.0]))
         joints, v = self.solve(position, rotation, feet, np.asarray(seed, dtype=float))
         if v is not None:
             return v
@@ -319,15 +321,15 @@ class StateValidityChecker(MotionRules):
                 feet = np.zeros((4, 3))
                 feet[leg] = T[:3, 3] + T[:3, :3] @ p
                 v = self._ik_failure(T, feet, np.arange(4) != leg)
-                return Verdict(None, "swing", v.push, (), (leg,))
+                return Verdict(None, Reason.SWING, v.push, (), (leg,))
             j[3 * leg : 3 * leg + 3] = q3
             cfg = robot.configuration(T, j)
             contacts = self.ws.collide_leg(self.world, cfg, leg)
             if contacts:
                 push = self._collision_push(T[:3, 3], contacts)
-                return Verdict(None, "swing", push, tuple(contacts), (leg,))
+                return Verdict(None, Reason.SWING, push, tuple(contacts), (leg,))
             if self.ws.self_collisions(cfg):  # issue 20
-                return Verdict(None, "self_collision", np.zeros(3), (), (leg,))
+                return Verdict(None, Reason.SELF_COLLISION, np.zeros(3), (), (leg,))
         return None
 
     # -------------------------------------------------------------------------- balance
@@ -351,7 +353,7 @@ class StateValidityChecker(MotionRules):
         if support_margin(support, com) >= self.margin - 1e-9:
             return None
         move = inward(support, com, self.margin)
-        return Verdict(None, "balance", _flat(np.array([move[0], move[1], 0.0])))
+        return Verdict(None, Reason.BALANCE, _flat(np.array([move[0], move[1], 0.0])))
 
     def balanced_position(
         self,

@@ -13,6 +13,7 @@ import numpy as np
 from ..robot import Contact
 from .balance import support_margin
 from .motion import interpolate_pose, pose_steps, swing_points
+from .reasons import Reason
 
 if TYPE_CHECKING:
     from .local_types import RobotState
@@ -24,11 +25,10 @@ class Verdict:
 
     joints: np.ndarray | None
     """(12,) joint angles when valid, else None."""
-    reason: str = ""
-    """'' when valid, else 'support', 'reach', 'knee', 'hip', 'collision', 'swing',
-    'continuity', 'balance', 'motion' (a collision between two states), 'foot' (only feet
-    touch the scene, outside their foot patch: a riser, a wall, a nosing edge) or
-    'self_collision' (`RobotWorkspace.self_collisions`)."""
+    reason: Reason = Reason.VALID
+    """`Reason.VALID` ('') when valid, else why not (a text given here becomes its `Reason`):
+    'motion' is a collision between two states, 'foot' only feet touching the scene outside
+    their foot patch (a riser, a wall, a nosing edge)."""
     push: np.ndarray = field(default_factory=lambda: np.zeros(3))
     """Unit direction (or zero) the trunk should move to get out of the failure."""
     contacts: tuple[Contact, ...] = ()
@@ -36,6 +36,9 @@ class Verdict:
     """Legs that failed (IK, continuity), or whose swing collided."""
     landing: np.ndarray | None = None
     """(3,) the swing leg's joints at its touch-down, found along its checked swing."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", Reason(self.reason))  # an unknown text raises here
 
     @property
     def valid(self) -> bool:
@@ -79,7 +82,7 @@ class MotionRules:
                 ok_mask[i] = False
                 return out, self._ik_failure(T, feet, ok_mask)
             if np.abs(q3 - joints[3 * i : 3 * i + 3]).max() > self.joint_step_max:
-                return out, Verdict(None, "continuity", np.zeros(3), (), (int(i),))
+                return out, Verdict(None, Reason.CONTINUITY, np.zeros(3), (), (int(i),))
             out[3 * i : 3 * i + 3] = q3
         return out, None
 
@@ -91,11 +94,12 @@ class MotionRules:
         if q is None:
             q = self.robot.configuration(T, joints)
         if self.ws.self_collisions(q):
-            return Verdict(None, "self_collision", np.zeros(3))
+            return Verdict(None, Reason.SELF_COLLISION, np.zeros(3))
         contacts = self.ws.collide(self.world, q, standing=standing)
         if not contacts:
             return None
-        return Verdict(None, "motion", self._collision_push(T[:3, 3], contacts), tuple(contacts))
+        push = self._collision_push(T[:3, 3], contacts)
+        return Verdict(None, Reason.MOTION, push, tuple(contacts))
 
     def _motion(
         self, previous: RobotState, state: RobotState, joints: np.ndarray
@@ -159,9 +163,9 @@ class MotionRules:
                 feet = np.zeros((4, 3))
                 feet[k] = point
                 v = self._ik_failure(T, feet, np.arange(4) != k)
-                return chain, Verdict(None, "swing", v.push, (), (k,))
+                return chain, Verdict(None, Reason.SWING, v.push, (), (k,))
             if np.abs(q3 - q[3 * k : 3 * k + 3]).max() > self.joint_step_max:
-                return chain, Verdict(None, "continuity", np.zeros(3), (), (k,))
+                return chain, Verdict(None, Reason.CONTINUITY, np.zeros(3), (), (k,))
             q[3 * k : 3 * k + 3] = q3
             poses.append(T)
             out[i] = q
@@ -183,9 +187,9 @@ class MotionRules:
             contacts = self.ws.collide_leg(self.world, cfg, k)
             if contacts:
                 push = self._collision_push(T[:3, 3], contacts)
-                return Verdict(None, "swing", push, tuple(contacts), (k,))
+                return Verdict(None, Reason.SWING, push, tuple(contacts), (k,))
             if self.ws.self_collisions(cfg):  # issue 20
-                return Verdict(None, "self_collision", np.zeros(3), (), (k,))
+                return Verdict(None, Reason.SELF_COLLISION, np.zeros(3), (), (k,))
             spare -= per_sample
             if chain.new_level[i]:
                 v = self._motion_collision(T, q, stance, cfg)

@@ -35,6 +35,7 @@ from ..scene import Scene, load_scene
 from .autosave import Autosaver
 from .delta import delta
 from .durable import JournaledEdits
+from .edits import Edit, EditKind
 from .events import EditApplied, EventHub, Subscriber
 from .fileformat import JournalMark, SessionFile, weights_json
 from .history import EditHistory
@@ -134,7 +135,7 @@ class Session(JournaledEdits):
             return self._history.state
 
     @property
-    def status(self) -> tuple[str, str]:
+    def status(self) -> tuple[Status, str]:
         with self._lock:
             return self._scheduler.status
 
@@ -221,18 +222,23 @@ class Session(JournaledEdits):
         return simulate_plan(plan_export(self), **kwargs)
 
     # ================================================================== edits
-    def _apply(self, what: str, make: Callable[[EditState], EditState]) -> EditState:
-        """Build the next edit state from the current one, journal it, publish it, replan."""
+    def _apply(
+        self, edit: Edit | Callable[[], Edit], make: Callable[[EditState], EditState]
+    ) -> EditState:
+        """Build the next edit state from the current one, journal it, publish it, replan.
+
+        `edit` is a callable when the record names an id that `make` creates (add_*)."""
         with self._lock:
             self._check_open()
             mark, old = self._history.mark(), self._history.state
             new = self._history.apply(make)
             if new is None:
                 return self._history.state
+            done = edit if isinstance(edit, Edit) else edit()
             if self._journal is not None:
-                self._record(mark, {"op": "edit", "what": what, "delta": delta(old, new)})
+                self._record(mark, {"op": "edit", "what": done.text, "delta": delta(old, new)})
             self._scheduler.state_changed()
-        self._events.emit(EditApplied(new.version, what))
+        self._events.emit(EditApplied(new.version, done))
         return new
 
     def _preview(self, what: str, make: Callable[[EditState], EditState], focus) -> int:
@@ -248,15 +254,15 @@ class Session(JournaledEdits):
             return self._scheduler.preview(proposed, what, focus)
 
     def _edit(
-        self, what: str, make: Callable[[EditState], EditState], focus, preview: bool
+        self, edit: Edit, make: Callable[[EditState], EditState], focus, preview: bool
     ) -> None:
         """Commit the edit `make` (or, `preview`, only preview it). `make` reads what it keeps
         from the state it is given, under the lock that applies it, so two clients editing
         the same thing at once (a desktop move, an XR resize) never lose one another's change."""
         if preview:
-            self._preview(what, make, focus)
+            self._preview(edit.text, make, focus)
         else:
-            self._apply(what, make)
+            self._apply(edit, make)
 
     def _free_pose(self, position, yaw, name: str, state: EditState, default_yaw: float):
         """A start/goal/waypoint pose from client input, checked against `state`'s boxes."""
@@ -272,7 +278,7 @@ class Session(JournaledEdits):
         def make(s: EditState) -> EditState:
             return replace(s, start=self._free_pose(position, yaw, "start", s, s.start.yaw))
 
-        self._edit("set_start", make, focus, preview)
+        self._edit(Edit(EditKind.SET_START), make, focus, preview)
 
     def set_goal(self, position, yaw: float | None = None, *, preview: bool = False) -> None:
         """Move the goal pose (yaw in radians; None keeps the current one). `preview`: only
@@ -282,7 +288,7 @@ class Session(JournaledEdits):
         def make(s: EditState) -> EditState:
             return replace(s, goal=self._free_pose(position, yaw, "goal", s, s.goal.yaw))
 
-        self._edit("set_goal", make, focus, preview)
+        self._edit(Edit(EditKind.SET_GOAL), make, focus, preview)
 
     def add_obstacle(self, center, size, yaw: float = 0.0) -> int:
         """Add a virtual obstacle box and return its id."""
@@ -294,7 +300,7 @@ class Session(JournaledEdits):
             holder.append(oid)
             return new
 
-        self._apply("add_obstacle", make)
+        self._apply(lambda: Edit(EditKind.ADD_OBSTACLE, obstacle=holder[0]), make)
         return holder[0]
 
     def move_obstacle(
@@ -310,7 +316,7 @@ class Session(JournaledEdits):
             box = make_box(center, old.size, old.yaw if yaw is None else yaw)
             return s.with_obstacle_replaced(obstacle_id, box)
 
-        self._edit(f"move_obstacle {obstacle_id}", make, focus, preview)
+        self._edit(Edit(EditKind.MOVE_OBSTACLE, obstacle=obstacle_id), make, focus, preview)
 
     def resize_obstacle(self, obstacle_id: int, size) -> None:
         """Give an obstacle box a new size, keeping its centre and heading."""
@@ -319,13 +325,16 @@ class Session(JournaledEdits):
             old = s.obstacle(obstacle_id)
             return s.with_obstacle_replaced(obstacle_id, make_box(old.center, size, old.yaw))
 
-        self._apply(f"resize_obstacle {obstacle_id}", make)
+        self._apply(Edit(EditKind.RESIZE_OBSTACLE, obstacle=obstacle_id), make)
 
     def remove_obstacle(self, obstacle_id: int) -> None:
-        self._apply(f"remove_obstacle {obstacle_id}", lambda s: s.without_obstacle(obstacle_id))
+        self._apply(
+            Edit(EditKind.REMOVE_OBSTACLE, obstacle=obstacle_id),
+            lambda s: s.without_obstacle(obstacle_id),
+        )
 
     def clear_obstacles(self) -> None:
-        self._apply("clear_obstacles", lambda s: replace(s, obstacles=()))
+        self._apply(Edit(EditKind.CLEAR_OBSTACLES), lambda s: replace(s, obstacles=()))
 
     def add_waypoint(self, position, index: int | None = None) -> int:
         """Add a point the global path must pass (inserted at `index`, default last); its id."""
@@ -336,7 +345,7 @@ class Session(JournaledEdits):
             holder.append(wid)
             return new
 
-        self._apply("add_waypoint", make)
+        self._apply(lambda: Edit(EditKind.ADD_WAYPOINT, waypoint=holder[0]), make)
         return holder[0]
 
     def move_waypoint(self, waypoint_id: int, position, *, preview: bool = False) -> None:
@@ -348,13 +357,16 @@ class Session(JournaledEdits):
             pose = self._free_pose(position, 0.0, "waypoint", s, 0.0)
             return s.with_waypoint_moved(waypoint_id, pose)
 
-        self._edit(f"move_waypoint {waypoint_id}", make, focus, preview)
+        self._edit(Edit(EditKind.MOVE_WAYPOINT, waypoint=waypoint_id), make, focus, preview)
 
     def remove_waypoint(self, waypoint_id: int) -> None:
-        self._apply(f"remove_waypoint {waypoint_id}", lambda s: s.without_waypoint(waypoint_id))
+        self._apply(
+            Edit(EditKind.REMOVE_WAYPOINT, waypoint=waypoint_id),
+            lambda s: s.without_waypoint(waypoint_id),
+        )
 
     def clear_waypoints(self) -> None:
-        self._apply("clear_waypoints", lambda s: replace(s, waypoints=()))
+        self._apply(Edit(EditKind.CLEAR_WAYPOINTS), lambda s: replace(s, waypoints=()))
 
     def import_waypoints(self, path: str | os.PathLike[str]) -> int:
         """Take the route from a Nav2 waypoint YAML (docs/formats.md): its last pose becomes
@@ -375,39 +387,41 @@ class Session(JournaledEdits):
                 new, _ = new.with_waypoint(pose)
             return new
 
-        self._apply("import_waypoints", make)
+        self._apply(Edit(EditKind.IMPORT_WAYPOINTS), make)
         return len(route)
 
     def undo(self) -> bool:
         """Go back one edit; False when there is nothing to undo."""
-        return self._step("undo")
+        return self._step(EditKind.UNDO)
 
     def redo(self) -> bool:
         """Go forward one undone edit; False when there is nothing to redo."""
-        return self._step("redo")
+        return self._step(EditKind.REDO)
 
-    def _step(self, what: str) -> bool:
+    def _step(self, what: EditKind) -> bool:
         with self._lock:
             self._check_open()
             mark = self._history.mark()
-            new = self._history.undo() if what == "undo" else self._history.redo()
+            new = self._history.undo() if what is EditKind.UNDO else self._history.redo()
             if new is None:
                 return False
             if self._journal is not None:
-                self._record(mark, {"op": what})
+                self._record(mark, {"op": what.value})
             self._scheduler.state_changed()
-        self._events.emit(EditApplied(new.version, what))
+        self._events.emit(EditApplied(new.version, Edit(what)))
         return True
 
-    def restore(self, state: EditState, what: str = "restore") -> None:
+    def restore(self, state: EditState, what: EditKind = EditKind.RESTORE) -> None:
         """Replace the whole edit state (session load); undoable."""
         if not isinstance(state, EditState):
             raise SessionError(f"restore needs an EditState, got {type(state).__name__}")
-        self._apply(what, lambda s: replace(state, version=s.version))
+        self._apply(Edit(EditKind(what)), lambda s: replace(state, version=s.version))
 
     def reset_weights(self) -> None:
         """Forget every learned weight (terrain priors stay) and replan."""
-        self._replace_weights(PositionWeights(), ActionWeights(), "reset_weights", clear=True)
+        self._replace_weights(
+            PositionWeights(), ActionWeights(), EditKind.RESET_WEIGHTS, clear=True
+        )
 
     def set_weights(self, position: PositionWeights, action: ActionWeights) -> None:
         """Replace the learned weights (session load) and replan."""
@@ -416,15 +430,20 @@ class Session(JournaledEdits):
                 "set_weights needs PositionWeights and ActionWeights, got "
                 f"{type(position).__name__} and {type(action).__name__}"
             )
-        self._replace_weights(position, action, "set_weights")
+        self._replace_weights(position, action, EditKind.SET_WEIGHTS)
 
     def _replace_weights(
-        self, position: PositionWeights, action: ActionWeights, what: str, *, clear: bool = False
+        self,
+        position: PositionWeights,
+        action: ActionWeights,
+        what: EditKind,
+        *,
+        clear: bool = False,
     ) -> None:
         with self._lock:
             self._check_open()
             if self._journal is not None:
-                record: dict[str, Any] = {"op": "weights", "what": what}
+                record: dict[str, Any] = {"op": "weights", "what": what.value}
                 if not clear:
                     record["position"] = weights_json(position)
                     record["action"] = weights_json(action)
@@ -433,7 +452,7 @@ class Session(JournaledEdits):
                 self._scheduler.history.clear()
             self._scheduler.replace_weights(position, action)
             version = self._history.state.version
-        self._events.emit(EditApplied(version, what))
+        self._events.emit(EditApplied(version, Edit(what)))
 
     # ================================================================== planning requests
     def plan(self) -> None:
