@@ -31,5 +31,10 @@ def test_the_narrowest_passage_and_then_the_separating_gap_are_marked(tmp_path):
         assert "the gap at" in app.controls.status.content
         marker = np.asarray(app.passage_layer.handles["passage/marker"].position)
         assert abs(marker[0] - 0.5) <= 0.15 and abs(marker[1]) <= 0.15, marker
+        # Its panel toggle hides the marker and its label (the label can cover the path).
+        app.set_layer("passage", False)
+        assert not any(h.visible for h in app.passage_layer.handles.values())
+        app.set_layer("passage", True)
+        assert all(h.visible for h in app.passage_layer.handles.values())
     finally:
         app.close()

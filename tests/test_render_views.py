@@ -43,7 +43,7 @@ def test_top_view_cut_above_one_metre_shows_the_path_indoors(tmp_path):
         # The scene file's cut_above (1.0 m) is where the app's cut and its slider start.
         assert app.scene_layer.cut_above == 1.0 and app.controls.cut.value == 1.0
         # Only the global path, so that its colour is not under the trunk poses or the robot.
-        for layer in ("local", "footholds", "robot"):
+        for layer in ("local", "footholds", "robot", "passage"):  # its label is over the path
             app.set_layer(layer, False)
         for gizmo in app.edit_layer.gizmos.values():  # their rings are blue too
             gizmo.visible = False

@@ -52,6 +52,8 @@ class OperatorActions:
             self.path_layer.set_visible(layer, visible)
         elif layer is Layer.ROBOT:
             self.robot_layer.set_visible(visible)
+        elif layer is Layer.PASSAGE:
+            self.passage_layer.set_visible(layer, visible)
         else:
             raise SessionError(f"layer {key!r} has no toggle")
 

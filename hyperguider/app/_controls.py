@@ -87,6 +87,7 @@ class Controls:
                 "local": inp.checkbox("local path (trunk poses)", True),
                 "footholds": inp.checkbox("footholds", True),
                 "robot": inp.checkbox("robot", True),
+                "passage": inp.checkbox("narrowest passage", True),
             }
             self.cut = gui.add_slider("cut above (m)", 0.0, 3.0, 0.05, 3.0)
             self.weight_legend = gui.add_html("")
