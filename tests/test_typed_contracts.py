@@ -74,3 +74,20 @@ def test_a_gizmo_key_names_the_session_id_and_refuses_a_malformed_one():
         GizmoKey(Handle.OBSTACLE)  # an obstacle gizmo without the obstacle's id
     with pytest.raises(ValueError):
         GizmoKey(Handle.GOAL, 1)
+
+
+def test_a_journal_text_reads_back_as_the_edit_that_wrote_it():
+    """Journal replay rebuilds the typed `Edit` from the record's text (`Edit.text`)."""
+    from hyperguider.session.edits import Edit, EditKind
+
+    for edit in (
+        Edit(EditKind.SET_GOAL),
+        Edit(EditKind.ADD_OBSTACLE),
+        Edit(EditKind.MOVE_OBSTACLE, obstacle=3),
+        Edit(EditKind.REMOVE_WAYPOINT, waypoint=7),
+        Edit(EditKind.CLEAR_OBSTACLES),
+    ):
+        assert Edit.from_text(edit.text) == edit
+    for bad in ("edit", "set_goal 3", "move_obstacle x", ""):
+        with pytest.raises(ValueError):
+            Edit.from_text(bad)

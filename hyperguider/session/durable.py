@@ -104,9 +104,13 @@ class JournaledEdits:
             op = rec.get("op")
             if op == "edit":
                 what, d = str(rec.get("what", "edit")), rec.get("delta")
-                self._apply(what, lambda s, d=d, w=where: apply_delta(s, d, where=w))
+                try:
+                    edit = Edit.from_text(what)
+                except ValueError:
+                    raise SessionError(f"{where}: unknown edit {what[:60]!r}") from None
+                self._apply(edit, lambda s, d=d, w=where: apply_delta(s, d, where=w))
             elif op in ("undo", "redo"):
-                if not self._step(op):
+                if not self._step(EditKind(op)):
                     raise SessionError(f"{where}: nothing to {op}")
             elif op == "weights" and rec.get("what") == "reset_weights":
                 self.reset_weights()

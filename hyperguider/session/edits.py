@@ -74,6 +74,19 @@ class Edit:
             return f"{self.kind.value} {ident}"
         return self.kind.value
 
+    @classmethod
+    def from_text(cls, text: str) -> Edit:
+        """The record `text` names (a journal's 'what': 'set_goal', 'move_obstacle 3', ...);
+        ValueError for a text no edit writes."""
+        kind, _, ident = str(text).partition(" ")
+        k = EditKind(kind)
+        if not ident:
+            return cls(k)
+        if k not in _NAMES_AN_ID:
+            raise ValueError(f"{text!r}: {kind} names no id")
+        n = int(ident)
+        return cls(k, obstacle=n) if "obstacle" in k.value else cls(k, waypoint=n)
+
     @property
     def changes_weights(self) -> bool:
         """Whether the learned weights (not the edit state) were replaced."""
