@@ -46,3 +46,34 @@ def test_child_processes_import_the_package_the_tests_import():
     )
     assert proc.returncode == 0, proc.stderr
     assert Path(proc.stdout.strip()).resolve() == Path(hyperguider.__file__).resolve()
+
+
+def _checkout_packages() -> set[str]:
+    """Every package folder of the checkout, dotted: what a non-editable install must carry."""
+    root = CHECKOUT / "hyperguider"
+    return {
+        ".".join(init.parent.relative_to(CHECKOUT).parts)
+        for init in root.rglob("__init__.py")
+        if "__pycache__" not in init.parts
+    }
+
+
+def test_pyproject_lists_every_package_of_the_checkout():
+    """setuptools installs only the packages pyproject names: a new sub-package left out of the
+    list imports from an editable checkout and fails in every non-editable install (CI's)."""
+    import tomllib
+
+    listed = set(
+        tomllib.loads((CHECKOUT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
+    )
+    missing = _checkout_packages() - listed
+    assert not missing, f"pyproject.toml [tool.setuptools] packages lacks {sorted(missing)}"
+
+
+def test_every_package_imports_from_where_hyperguider_does():
+    import importlib
+
+    base = Path(hyperguider.__file__).resolve().parent
+    for name in sorted(_checkout_packages()):
+        module = importlib.import_module(name)
+        assert base in Path(module.__file__).resolve().parents or name == "hyperguider", name
