@@ -300,7 +300,7 @@ def _shut_down(app: OperatorApp, parts: list[Part]) -> bool:
     """Stop accepting edits, then the parts, then the app (its gate, final save, planner
     thread, viser and its clients); True when the session file holds the last edit."""
     try:
-        app.session.refuse_edits("the server is shutting down")
+        app.session.edits.refuse("the server is shutting down")
     except Exception:  # a session being swapped: closing it below still saves
         log.debug("could not close edits before shutdown", exc_info=True)
     for part in reversed(parts):

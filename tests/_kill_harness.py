@@ -264,7 +264,7 @@ def _sync_reference(ref, expected: list[dict], done: int) -> None:
     state = _Reader("reference").state(doc["state"])
     undo = unchain(doc["undo"], state, where="undo")
     redo = unchain(doc["redo"], state, where="redo")
-    ref.resume_history(undo, state, redo)
+    ref.edits.resume(undo, state, redo)
 
 
 def _wait_gone(pid: int, timeout: float = 10.0) -> None:

@@ -146,7 +146,7 @@ def test_an_edit_the_journal_cannot_take_is_refused(tmp_path, tiny_toml):
         with pytest.raises(SessionError, match="could not be journaled"):
             s.add_obstacle((0.9, 0.0, 0.5), (0.1, 0.1, 0.1))
         assert s.state == before and s.snapshot().undo == ()
-        saver.session.detach_journal()
+        saver.session.edits.detach_journal()
         saver.close()
 
 

@@ -1,6 +1,7 @@
 """The layering is checked, not only drawn: `lint-imports` holds the package to the contracts
 in pyproject.toml's [tool.importlinter] (the core imports no session, front end or CLI; `app`
-and `xr` are peers; `view` and `access` import no front end; nothing imports `cli` or `serve`).
+and `xr` are peers; `view` and `access` import no front end; nothing imports `cli` or `serve`;
+the Session's components never import the Session facade).
 
 It reads the source tree, so it runs on this checkout (not the installed package), and a copy
 with one forbidden import shows that the check can fail."""
@@ -45,8 +46,11 @@ def test_a_forbidden_import_breaks_them(tmp_path):
     payloads.write_text(payloads.read_text() + "\nfrom ..app import _path_layer  # noqa\n")
     planner = tmp_path / "hyperguider" / "planning" / "guide.py"
     planner.write_text(planner.read_text() + "\nimport hyperguider.serve  # noqa\n")
+    editlog = tmp_path / "hyperguider" / "session" / "durable.py"
+    editlog.write_text(editlog.read_text() + "\nfrom .core import Session  # noqa\n")
     run = _lint(tmp_path)
     assert run.returncode != 0
+    assert "never import the Session facade: each gets what it needs passed in BROKEN" in run.stdout
     assert "app and xr never import each other BROKEN" in run.stdout
     assert "hyperguider.xr.payloads -> hyperguider.app._path_layer" in run.stdout
     assert "hyperguider.planning.guide -> hyperguider.serve" in run.stdout

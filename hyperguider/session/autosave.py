@@ -25,7 +25,15 @@ from typing import Any, Protocol
 from ..errors import SessionError
 from .events import EditApplied, Event, IterationFinished, LearningFinished, Subscriber
 from .journal import Journal, journal_path
-from .persist import SessionLike, save_session
+from .persist import EditsLike, SessionLike, save_session
+
+
+class JournalingEdits(EditsLike, Protocol):
+    """What the autosaver needs of a session's edit log: the journal switched on and off."""
+
+    def attach_journal(self, journal: Journal, before: Callable[[], None] | None = None): ...
+
+    def detach_journal(self) -> Journal | None: ...
 
 
 class SavableSession(SessionLike, Protocol):
@@ -33,9 +41,8 @@ class SavableSession(SessionLike, Protocol):
 
     def subscribe(self, callback: Subscriber) -> Callable[[], None]: ...
 
-    def attach_journal(self, journal: Journal, before: Callable[[], None] | None = None): ...
-
-    def detach_journal(self) -> Journal | None: ...
+    @property
+    def edits(self) -> JournalingEdits: ...
 
 
 log = logging.getLogger(__name__)
@@ -108,7 +115,7 @@ class Autosaver:
         if journal:
             self._journal = Journal(journal_path(self.path))
             # The first snapshot names the journal; edits wait until it is on disk.
-            session.attach_journal(self._journal, before=self._first_write)
+            session.edits.attach_journal(self._journal, before=self._first_write)
         self._thread = threading.Thread(target=self._run, name="hyperguider-autosave", daemon=True)
         self._thread.start()
         self._unsubscribe = session.subscribe(self._on_event)
@@ -139,7 +146,7 @@ class Autosaver:
             self._cond.notify_all()
         self._unsubscribe()
         self._thread.join(timeout=30)
-        journal = self.session.detach_journal() if self._journal is not None else None
+        journal = self.session.edits.detach_journal() if self._journal is not None else None
         if journal is None and not (self.dirty or self.writes == 0):
             return True
         ok = self.flush()  # without the journal's mark: this file holds every edit

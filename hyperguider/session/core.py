@@ -1,14 +1,11 @@
 """The Session: the one owner of an operator's mutable state and of the planner thread.
 
 Front ends (the viser app, the XR bridge), scripted tests and batch runners all drive a
-Session the same way: call edit methods from any thread, subscribe to events, read
-`snapshot()`. Every edit makes a new immutable `EditState`, cancels planning work that became
-stale, and asks the planner thread for a new plan; a result is only ever published for the edit
-state it was computed for, so a view never shows a mix of two.
-
-This class is a facade over the rooms that do the work: `history.py` (edits, undo, redo),
-`scheduler.py` (jobs, the planner thread, committed weights), `pipeline.py` (one job's
-planning), `persist.py` (session files) and `autosave.py`.
+Session the same way: call one edit method per verb from any thread, subscribe to events, read
+`model` and `snapshot()`. Every edit makes a new immutable `EditState` (verbs.py says what each
+verb does to it), applied under one lock by the `edits` group (durable.py: journal, refusal,
+replay); the `Scheduler` (scheduler.py) cancels stale work and publishes results only for the
+edit state they were computed for, so a view never shows a mix of two. Session files: persist.py.
 """
 
 from __future__ import annotations
@@ -22,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import HyperGuiderError, InvalidPoseError, SessionError
+from ..errors import HyperGuiderError, SessionError
 from ..mapping import ActionWeights, PositionWeights
 from ..planning.global_planner import GlobalPlan
 from ..planning.learning import LearningResult
@@ -32,22 +29,21 @@ from ..planning.world_model import WorldModel
 from ..preflight import check_urdf, looks_like_path
 from ..robot import load_robot
 from ..scene import Scene, load_scene
+from . import verbs
 from .autosave import Autosaver
-from .delta import delta
-from .durable import JournaledEdits
+from .durable import EditLog, Make, MovedToEdits
 from .edits import Edit, EditKind
-from .events import EditApplied, EventHub, Subscriber
-from .fileformat import JournalMark, SessionFile, weights_json
+from .events import EventHub, Subscriber
+from .fileformat import SessionFile
 from .history import EditHistory
 from .jobs import Status
-from .persist import open_saved_scene, read_session_file, resume_into, save_session
+from .persist import open_saved_scene, open_session, save_session
 from .scheduler import PlanResult, Scheduler
 from .snapshot import SessionSnapshot
-from .state import EditState, make_box, make_pose
-from .validate import check_free
+from .state import EditState
 
 
-class Session(JournaledEdits):
+class Session:
     """A planning session on one scene and robot.
 
     Construction loads the scene and robot and builds the maps (seconds for a large scene);
@@ -77,8 +73,6 @@ class Session(JournaledEdits):
         self.max_iterations = int(max_iterations)
 
         self._lock = threading.RLock()
-        self._journal = None  # every accepted edit is appended here first (durable.py)
-        self._refusing = ""  # why edits are refused ('' while they are accepted)
         self._events = EventHub()
         self._history = EditHistory(
             EditState(
@@ -94,6 +88,8 @@ class Session(JournaledEdits):
             lambda: self._history.state,
             autoplan=autoplan,
         )
+        self.edits = EditLog(self._lock, self._history, self._scheduler, self._events.emit)
+        """The edit log: atomic apply, the edit journal, refusing edits, resume and replay."""
         if autoplan:
             self.plan()
 
@@ -157,26 +153,10 @@ class Session(JournaledEdits):
             return self._scheduler.learned_act.copy()
 
     def snapshot(self) -> SessionSnapshot:
+        """One consistent, immutable view of edit state, results, weights and status: what
+        front ends draw and session files save (any thread)."""
         with self._lock:
-            sch = self._scheduler
-            return SessionSnapshot(
-                state=self._history.state,
-                status=sch.status[0],
-                detail=sch.status[1],
-                result=sch.result,
-                history=tuple(sch.history),
-                position_weights=sch.learned_pos.to_arrays(),
-                action_weights=sch.learned_act.to_arrays(),
-                standable=sch.standable,
-                progress=sch.progress,
-                undo=self._history.stacks()[0],
-                redo=self._history.stacks()[1],
-                journal=(
-                    None
-                    if self._journal is None
-                    else JournalMark(self._journal.id, self._journal.seq)
-                ),
-            )
+            return SessionSnapshot.take(self._history, self._scheduler, self.edits.mark())
 
     def subscribe(self, callback: Subscriber) -> Callable[[], None]:
         """Call `callback(event)` for every event from now on; returns the unsubscribe function."""
@@ -222,86 +202,32 @@ class Session(JournaledEdits):
         return simulate_plan(plan_export(self), **kwargs)
 
     # ================================================================== edits
-    def _apply(
-        self, edit: Edit | Callable[[], Edit], make: Callable[[EditState], EditState]
-    ) -> EditState:
-        """Build the next edit state from the current one, journal it, publish it, replan.
-
-        `edit` is a callable when the record names an id that `make` creates (add_*)."""
-        with self._lock:
-            self._check_open()
-            mark, old = self._history.mark(), self._history.state
-            new = self._history.apply(make)
-            if new is None:
-                return self._history.state
-            done = edit if isinstance(edit, Edit) else edit()
-            if self._journal is not None:
-                self._record(mark, {"op": "edit", "what": done.text, "delta": delta(old, new)})
-            self._scheduler.state_changed()
-        self._events.emit(EditApplied(new.version, done))
-        return new
-
-    def _preview(self, what: str, make: Callable[[EditState], EditState], focus) -> int:
-        """Plan the global path for an edit without making it (a drag in progress): no new
-        edit state, no history entry, no learning; the answer is a `PreviewReady` event, and
-        a failure is said there quietly. Returns the preview's sequence number."""
-        with self._lock:
-            self._scheduler.ensure_open()
-            try:
-                proposed = make(self._history.state)
-            except (SessionError, InvalidPoseError) as exc:  # e.g. the box was deleted meanwhile
-                return self._scheduler.preview_failed(what, str(exc), focus)
-            return self._scheduler.preview(proposed, what, focus)
-
-    def _edit(
-        self, edit: Edit, make: Callable[[EditState], EditState], focus, preview: bool
-    ) -> None:
-        """Commit the edit `make` (or, `preview`, only preview it). `make` reads what it keeps
-        from the state it is given, under the lock that applies it, so two clients editing
-        the same thing at once (a desktop move, an XR resize) never lose one another's change."""
+    def _edit(self, edit: Edit, make: Make, focus, preview: bool) -> None:
+        """Commit the edit `make` or, `preview`, only plan the global path for it (a drag in
+        progress: no new state, no history, no learning; the answer is `PreviewReady`)."""
         if preview:
-            self._preview(edit.text, make, focus)
+            self.edits.preview(edit.text, make, focus)
         else:
-            self._apply(edit, make)
-
-    def _free_pose(self, position, yaw, name: str, state: EditState, default_yaw: float):
-        """A start/goal/waypoint pose from client input, checked against `state`'s boxes."""
-        pose = make_pose(position, yaw, what=name, default_yaw=default_yaw)
-        check_free(self.model, pose, name, state)
-        return pose
+            self.edits.apply(edit, make)
 
     def set_start(self, position, yaw: float | None = None, *, preview: bool = False) -> None:
         """Move the start pose (yaw in radians; None keeps the current one). `preview`: only
-        plan the global path for it (a drag in progress; see `_preview`)."""
-        focus = make_pose(position, yaw, what="start").xyz  # bad input raises here, at once
-
-        def make(s: EditState) -> EditState:
-            return replace(s, start=self._free_pose(position, yaw, "start", s, s.start.yaw))
-
-        self._edit(Edit(EditKind.SET_START), make, focus, preview)
+        plan the global path for it (a drag in progress)."""
+        make = verbs.set_start(self.model, position, yaw)
+        self._edit(Edit(EditKind.SET_START), make, position, preview)
 
     def set_goal(self, position, yaw: float | None = None, *, preview: bool = False) -> None:
         """Move the goal pose (yaw in radians; None keeps the current one). `preview`: only
         plan the global path for it (a drag in progress)."""
-        focus = make_pose(position, yaw, what="goal").xyz
-
-        def make(s: EditState) -> EditState:
-            return replace(s, goal=self._free_pose(position, yaw, "goal", s, s.goal.yaw))
-
-        self._edit(Edit(EditKind.SET_GOAL), make, focus, preview)
+        make = verbs.set_goal(self.model, position, yaw)
+        self._edit(Edit(EditKind.SET_GOAL), make, position, preview)
 
     def add_obstacle(self, center, size, yaw: float = 0.0) -> int:
         """Add a virtual obstacle box and return its id."""
-        box = make_box(center, size, yaw)
-        holder: list[int] = []
-
-        def make(s: EditState) -> EditState:
-            new, oid = s.with_obstacle(box)
-            holder.append(oid)
-            return new
-
-        self._apply(lambda: Edit(EditKind.ADD_OBSTACLE, obstacle=holder[0]), make)
-        return holder[0]
+        made: list[int] = []
+        make = verbs.add_obstacle(center, size, yaw, made)
+        self.edits.apply(lambda: Edit(EditKind.ADD_OBSTACLE, obstacle=made[0]), make)
+        return made[0]
 
     def move_obstacle(
         self, obstacle_id: int, center, yaw: float | None = None, *, preview: bool = False
@@ -309,64 +235,44 @@ class Session(JournaledEdits):
         """Move (and optionally turn) an obstacle box, keeping its size; `preview`: only plan
         the global path with it there (a drag in progress)."""
         self.state.obstacle(obstacle_id)  # an unknown id is an error, previewed or not
-        focus = make_pose(center, yaw, what="obstacle").xyz
-
-        def make(s: EditState) -> EditState:
-            old = s.obstacle(obstacle_id)
-            box = make_box(center, old.size, old.yaw if yaw is None else yaw)
-            return s.with_obstacle_replaced(obstacle_id, box)
-
-        self._edit(Edit(EditKind.MOVE_OBSTACLE, obstacle=obstacle_id), make, focus, preview)
+        make = verbs.move_obstacle(obstacle_id, center, yaw)
+        self._edit(Edit(EditKind.MOVE_OBSTACLE, obstacle=obstacle_id), make, center, preview)
 
     def resize_obstacle(self, obstacle_id: int, size) -> None:
         """Give an obstacle box a new size, keeping its centre and heading."""
-
-        def make(s: EditState) -> EditState:
-            old = s.obstacle(obstacle_id)
-            return s.with_obstacle_replaced(obstacle_id, make_box(old.center, size, old.yaw))
-
-        self._apply(Edit(EditKind.RESIZE_OBSTACLE, obstacle=obstacle_id), make)
+        make = verbs.resize_obstacle(obstacle_id, size)
+        self.edits.apply(Edit(EditKind.RESIZE_OBSTACLE, obstacle=obstacle_id), make)
 
     def remove_obstacle(self, obstacle_id: int) -> None:
-        self._apply(
-            Edit(EditKind.REMOVE_OBSTACLE, obstacle=obstacle_id),
-            lambda s: s.without_obstacle(obstacle_id),
-        )
+        """Delete an obstacle box (an unknown id is a SessionError)."""
+        edit = Edit(EditKind.REMOVE_OBSTACLE, obstacle=obstacle_id)
+        self.edits.apply(edit, lambda s: s.without_obstacle(obstacle_id))
 
     def clear_obstacles(self) -> None:
-        self._apply(Edit(EditKind.CLEAR_OBSTACLES), lambda s: replace(s, obstacles=()))
+        """Delete every obstacle box, in one undoable edit."""
+        self.edits.apply(Edit(EditKind.CLEAR_OBSTACLES), lambda s: replace(s, obstacles=()))
 
     def add_waypoint(self, position, index: int | None = None) -> int:
         """Add a point the global path must pass (inserted at `index`, default last); its id."""
-        holder: list[int] = []
-
-        def make(s: EditState) -> EditState:
-            new, wid = s.with_waypoint(self._free_pose(position, 0.0, "waypoint", s, 0.0), index)
-            holder.append(wid)
-            return new
-
-        self._apply(lambda: Edit(EditKind.ADD_WAYPOINT, waypoint=holder[0]), make)
-        return holder[0]
+        made: list[int] = []
+        make = verbs.add_waypoint(self.model, position, index, made)
+        self.edits.apply(lambda: Edit(EditKind.ADD_WAYPOINT, waypoint=made[0]), make)
+        return made[0]
 
     def move_waypoint(self, waypoint_id: int, position, *, preview: bool = False) -> None:
         """Move a waypoint; `preview`: only plan the global path through it there."""
         self.state.waypoint(waypoint_id)
-        focus = make_pose(position, 0.0, what="waypoint").xyz
-
-        def make(s: EditState) -> EditState:
-            pose = self._free_pose(position, 0.0, "waypoint", s, 0.0)
-            return s.with_waypoint_moved(waypoint_id, pose)
-
-        self._edit(Edit(EditKind.MOVE_WAYPOINT, waypoint=waypoint_id), make, focus, preview)
+        make = verbs.move_waypoint(self.model, waypoint_id, position)
+        self._edit(Edit(EditKind.MOVE_WAYPOINT, waypoint=waypoint_id), make, position, preview)
 
     def remove_waypoint(self, waypoint_id: int) -> None:
-        self._apply(
-            Edit(EditKind.REMOVE_WAYPOINT, waypoint=waypoint_id),
-            lambda s: s.without_waypoint(waypoint_id),
-        )
+        """Delete a waypoint (an unknown id is a SessionError)."""
+        edit = Edit(EditKind.REMOVE_WAYPOINT, waypoint=waypoint_id)
+        self.edits.apply(edit, lambda s: s.without_waypoint(waypoint_id))
 
     def clear_waypoints(self) -> None:
-        self._apply(Edit(EditKind.CLEAR_WAYPOINTS), lambda s: replace(s, waypoints=()))
+        """Delete every waypoint, in one undoable edit."""
+        self.edits.apply(Edit(EditKind.CLEAR_WAYPOINTS), lambda s: replace(s, waypoints=()))
 
     def import_waypoints(self, path: str | os.PathLike[str]) -> int:
         """Take the route from a Nav2 waypoint YAML (docs/formats.md): its last pose becomes
@@ -375,53 +281,26 @@ class Session(JournaledEdits):
         from ..export.nav2 import read_nav2_waypoints
 
         poses = read_nav2_waypoints(path)
-        route = [make_pose(p.position, 0.0, what="waypoint") for p in poses[:-1]]
-        goal = make_pose(poses[-1].position, poses[-1].yaw, what="goal")
-
-        def make(s: EditState) -> EditState:
-            for i, pose in enumerate(route):
-                check_free(self.model, pose, f"waypoint {i + 1} of {path}", s)
-            check_free(self.model, goal, f"goal (last pose) of {path}", s)
-            new = replace(s, waypoints=(), goal=goal)
-            for pose in route:
-                new, _ = new.with_waypoint(pose)
-            return new
-
-        self._apply(Edit(EditKind.IMPORT_WAYPOINTS), make)
-        return len(route)
+        self.edits.apply(Edit(EditKind.IMPORT_WAYPOINTS), verbs.route(self.model, poses, str(path)))
+        return len(poses) - 1
 
     def undo(self) -> bool:
         """Go back one edit; False when there is nothing to undo."""
-        return self._step(EditKind.UNDO)
+        return self.edits.step(EditKind.UNDO)
 
     def redo(self) -> bool:
         """Go forward one undone edit; False when there is nothing to redo."""
-        return self._step(EditKind.REDO)
-
-    def _step(self, what: EditKind) -> bool:
-        with self._lock:
-            self._check_open()
-            mark = self._history.mark()
-            new = self._history.undo() if what is EditKind.UNDO else self._history.redo()
-            if new is None:
-                return False
-            if self._journal is not None:
-                self._record(mark, {"op": what.value})
-            self._scheduler.state_changed()
-        self._events.emit(EditApplied(new.version, Edit(what)))
-        return True
+        return self.edits.step(EditKind.REDO)
 
     def restore(self, state: EditState, what: EditKind = EditKind.RESTORE) -> None:
         """Replace the whole edit state (session load); undoable."""
         if not isinstance(state, EditState):
             raise SessionError(f"restore needs an EditState, got {type(state).__name__}")
-        self._apply(Edit(EditKind(what)), lambda s: replace(state, version=s.version))
+        self.edits.apply(Edit(EditKind(what)), lambda s: replace(state, version=s.version))
 
     def reset_weights(self) -> None:
         """Forget every learned weight (terrain priors stay) and replan."""
-        self._replace_weights(
-            PositionWeights(), ActionWeights(), EditKind.RESET_WEIGHTS, clear=True
-        )
+        self.edits.replace_weights(PositionWeights(), ActionWeights(), EditKind.RESET_WEIGHTS)
 
     def set_weights(self, position: PositionWeights, action: ActionWeights) -> None:
         """Replace the learned weights (session load) and replan."""
@@ -430,29 +309,14 @@ class Session(JournaledEdits):
                 "set_weights needs PositionWeights and ActionWeights, got "
                 f"{type(position).__name__} and {type(action).__name__}"
             )
-        self._replace_weights(position, action, EditKind.SET_WEIGHTS)
+        self.edits.replace_weights(position, action, EditKind.SET_WEIGHTS)
 
-    def _replace_weights(
-        self,
-        position: PositionWeights,
-        action: ActionWeights,
-        what: EditKind,
-        *,
-        clear: bool = False,
-    ) -> None:
-        with self._lock:
-            self._check_open()
-            if self._journal is not None:
-                record: dict[str, Any] = {"op": "weights", "what": what.value}
-                if not clear:
-                    record["position"] = weights_json(position)
-                    record["action"] = weights_json(action)
-                self._record(None, record)
-            if clear:
-                self._scheduler.history.clear()
-            self._scheduler.replace_weights(position, action)
-            version = self._history.state.version
-        self._events.emit(EditApplied(version, Edit(what)))
+    # Moved into the `edits` group; the old names warn (DeprecationWarning) and still work.
+    attach_journal = MovedToEdits("attach_journal")
+    detach_journal = MovedToEdits("detach_journal")
+    refuse_edits = MovedToEdits("refuse")
+    resume_history = MovedToEdits("resume")
+    replay = MovedToEdits("replay")
 
     # ================================================================== planning requests
     def plan(self) -> None:
@@ -463,13 +327,10 @@ class Session(JournaledEdits):
     def plan_global(self) -> GlobalPlan:
         """The global A* path alone (paper IV.A) on the current state and learned weights,
         computed on the planner thread that owns the maps; waits for it."""
-        ticket = self._scheduler.plan_global()
-        ticket.done.wait()
-        if ticket.error is not None:
-            raise ticket.error
-        if not isinstance(ticket.result, GlobalPlan):
+        plan = self._scheduler.plan_global().wait()
+        if not isinstance(plan, GlobalPlan):
             raise SessionError("the global plan was replaced by a newer request")
-        return ticket.result
+        return plan
 
     def learn(
         self, max_iterations: int | None = None, *, wait: bool = True
@@ -489,12 +350,8 @@ class Session(JournaledEdits):
         if n < 1:
             raise SessionError(f"max_iterations must be at least 1, got {max_iterations}")
         ticket = self._scheduler.learn(n)
-        if not wait:
-            return None
-        ticket.done.wait()
-        if ticket.error is not None:
-            raise ticket.error
-        return ticket.result
+        result = ticket.wait() if wait else None
+        return result if isinstance(result, LearningResult) else None
 
     def iterate(self) -> LearningResult:
         """Run exactly one learning iteration and wait for it."""
@@ -521,33 +378,24 @@ def load_session(
     session_factory: Callable[[SessionFile], Session] | None = None,
     autoplan: bool = False,
 ) -> Session:
-    """A new Session resumed from a session file.
+    """A new Session resumed from a session file (`persist.open_session`).
 
     The scene comes from the file's scene reference (built-in name or TOML path), the robot and
     voxel size from the file; `session_factory(file)` replaces that step (e.g. for scenes built
-    in memory). The file's edit state and weights are then restored (`resume_into`). Planning
-    starts only when `autoplan` (the caller usually plans or learns next).
+    in memory). Planning starts only when `autoplan` (the caller usually plans or learns next).
     """
-    file = path if isinstance(path, SessionFile) else read_session_file(Path(path))
-    if session_factory is not None:
-        session = session_factory(file)
-    else:
-        try:
-            scene = open_saved_scene(file)
-            session = Session(scene, file.robot, voxel_size=file.voxel_size, autoplan=False)
-        except SessionError:
-            raise
-        except HyperGuiderError as exc:
-            raise SessionError(f"{file.path}: cannot open the saved session: {exc}") from exc
+    return open_session(path, session_factory or _session_for, autoplan=autoplan)
+
+
+def _session_for(file: SessionFile) -> Session:
+    """A fresh Session on a saved file's scene, robot and voxel size (no planning yet)."""
     try:
-        resume_into(session, file, history=True)
-        session.autoplan = autoplan
-        if autoplan:
-            session.plan()
-    except BaseException:
-        session.close()  # never handed out, so nobody else would close it
+        scene = open_saved_scene(file)
+        return Session(scene, file.robot, voxel_size=file.voxel_size, autoplan=False)
+    except SessionError:
         raise
-    return session
+    except HyperGuiderError as exc:
+        raise SessionError(f"{file.path}: cannot open the saved session: {exc}") from exc
 
 
 __all__ = ["PlanResult", "Session", "SessionSnapshot", "Status", "load_session"]

@@ -48,6 +48,14 @@ class Ticket:
     result: LearningResult | GlobalPlan | None = None
     error: BaseException | None = None
 
+    def wait(self) -> LearningResult | GlobalPlan | None:
+        """Block until the job is done; its result (None when a newer request replaced it),
+        or raise the error it failed with."""
+        self.done.wait()
+        if self.error is not None:
+            raise self.error
+        return self.result
+
 
 @dataclass
 class Job:

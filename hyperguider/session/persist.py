@@ -10,9 +10,10 @@ from __future__ import annotations
 import logging
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any, Protocol, TypeVar
 
 from ..errors import SessionError, StorageError
 from ..mapping.weights import ActionWeights, PositionWeights
@@ -28,6 +29,14 @@ from .state import EditState
 log = logging.getLogger(__name__)
 
 
+class EditsLike(Protocol):
+    """What resuming needs of a session's edit log (`Session.edits`, durable.py)."""
+
+    def resume(self, undo, state: EditState, redo, iterations=()) -> None: ...
+
+    def replay(self, records: list[dict[str, Any]], *, source: str = "journal") -> int: ...
+
+
 class SessionLike(Protocol):
     """What saving and resuming need of a session."""
 
@@ -35,15 +44,14 @@ class SessionLike(Protocol):
     robot: Quadruped
     world: PlanningWorld
 
+    @property
+    def edits(self) -> EditsLike: ...
+
     def snapshot(self) -> Any: ...
 
     def set_weights(self, position: PositionWeights, action: ActionWeights) -> None: ...
 
     def restore(self, state: EditState, what: EditKind = EditKind.RESTORE) -> None: ...
-
-    def resume_history(self, undo, state: EditState, redo, iterations=()) -> None: ...
-
-    def replay(self, records: list[dict[str, Any]], *, source: str = "journal") -> int: ...
 
 
 @dataclass(frozen=True)
@@ -135,10 +143,45 @@ def resume_into(
         )
     session.set_weights(file.position_weights, file.action_weights)
     if history:
-        session.resume_history(file.undo, file.state, file.redo, file.history)
+        session.edits.resume(file.undo, file.state, file.redo, file.history)
     else:
         session.restore(file.state, EditKind.RESUME)
     return replay_journal(session, file)
+
+
+S = TypeVar("S", bound="OpenableSession")
+
+
+class OpenableSession(SessionLike, Protocol):
+    """What `open_session` needs beyond saving and resuming: planning switched on, and closing."""
+
+    autoplan: bool
+
+    def plan(self) -> None: ...
+
+    def close(self) -> None: ...
+
+
+def open_session(
+    path: SessionFile | str | os.PathLike[str],
+    factory: Callable[[SessionFile], S],
+    *,
+    autoplan: bool = False,
+) -> S:
+    """A new session resumed from a session file: `factory(file)` opens it on the file's scene
+    and robot, then the file's whole history and weights go in (`resume_into`). The session is
+    closed again when resuming fails (nobody else holds it to close it)."""
+    file = path if isinstance(path, SessionFile) else read_session_file(Path(path))
+    session = factory(file)
+    try:
+        resume_into(session, file, history=True)
+        session.autoplan = autoplan
+        if autoplan:
+            session.plan()
+    except BaseException:
+        session.close()
+        raise
+    return session
 
 
 def replay_journal(session: SessionLike, file: SessionFile) -> Replay:
@@ -170,7 +213,7 @@ def replay_journal(session: SessionLike, file: SessionFile) -> Replay:
             note = f"record {expect} is missing"
             break
         try:
-            session.replay([rec], source=str(path))
+            session.edits.replay([rec], source=str(path))
         except SessionError as exc:
             note = str(exc)
             break
@@ -186,6 +229,7 @@ __all__ = [
     "Replay",
     "SessionLike",
     "open_saved_scene",
+    "open_session",
     "read_session_file",
     "replay_journal",
     "resume_into",

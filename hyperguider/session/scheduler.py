@@ -36,7 +36,7 @@ from .events import (
 )
 from .jobs import Job, JobKind, Progress, Status, Ticket
 from .pipeline import Pipeline, Speculation
-from .previews import PreviewQueue
+from .previews import Previews
 from .state import EditState
 
 log = logging.getLogger(__name__)
@@ -82,7 +82,7 @@ class StandableMap:
     synced; a snapshot's `state` may be newer while its job is still syncing)."""
 
 
-class Scheduler(PreviewQueue):
+class Scheduler:
     """Owns the planner thread, the queue of (at most one pending) job, and what planning
     publishes: committed weights, the latest result, the run's history, status and progress.
 
@@ -117,10 +117,10 @@ class Scheduler(PreviewQueue):
         self.standable = self._publish_standable(current_state().version)
         self._speculation: Speculation | None = None
         self._pending: Job | None = None
-        self._pending_preview: Job | None = None
         self._running: Job | None = None
-        self.preview_seq = 0
-        """Counts previews (`PreviewReady.seq`)."""
+        version, running = (lambda: self._state().version), (lambda: self._running)
+        self.previews = Previews(self._wake, hub.emit, version, running, self._preempt)
+        """Previews of drags in progress (previews.py), queued ahead of other work."""
         self.learn_on_edit = 0
         """Iterations of learning a committed edit starts (0: a single plan that learns
         nothing, the default for scripted sessions; the operator app learns on every commit)."""
@@ -135,7 +135,7 @@ class Scheduler(PreviewQueue):
         """Under the lock: drop results of the old state, cancel stale work, ask for a replan
         (a learning run of `learn_on_edit` iterations when `edit` is an operator's commit)."""
         self.result = None
-        self._drop_preview()
+        self.previews.drop()
         running = self._running
         if running is not None:
             running.cancel[0] = 1
@@ -204,7 +204,7 @@ class Scheduler(PreviewQueue):
         with self._lock:
             while (
                 self._pending is not None
-                or self._pending_preview is not None
+                or self.previews.pending is not None
                 or self._running is not None
             ):
                 left = None if deadline is None else deadline - time.monotonic()
@@ -224,13 +224,22 @@ class Scheduler(PreviewQueue):
             if self._pending is not None:
                 self._pending.ticket.done.set()
                 self._pending = None
-            self._drop_preview()
+            self.previews.drop()
             self._wake.notify_all()
         self._thread.join(timeout=10)
 
     def ensure_open(self) -> None:
         if self._closed:
             raise SessionError("the session is closed")
+
+    def _preempt(self, running: Job) -> None:
+        """Under the lock: stop a committed plan or learning run for a preview, and queue what
+        it had left again (its edit state is unchanged, so nothing it computed is stale)."""
+        if not running.cancel[0] and self._pending is None:
+            left = max(1, running.max_iterations - running.completed)
+            again = running.kind is JobKind.LEARN and (running.continues or running.completed)
+            self._pending = Job(running.kind, left, running.ticket, bool(again))
+        running.cancel[0] = 1
 
     def _submit(self, job: Job) -> None:
         """Under the lock: make `job` the next one (it replaces any pending job)."""
@@ -262,14 +271,15 @@ class Scheduler(PreviewQueue):
     def _worker(self) -> None:
         while True:
             with self._lock:
-                while self._pending is None and self._pending_preview is None and not self._closed:
+                while self._pending is None and self.previews.pending is None and not self._closed:
                     self._wake.wait()
                 if self._closed:
                     self._running = None
                     self._wake.notify_all()
                     return
-                if self._pending_preview is not None:  # the hand leads
-                    job, self._pending_preview = self._pending_preview, None
+                preview = self.previews.take()  # the hand leads
+                if preview is not None:
+                    job = preview
                 else:
                     job, self._pending = self._pending, None
                 self._running = job

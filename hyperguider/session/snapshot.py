@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -11,6 +12,10 @@ from .fileformat import JournalMark
 from .jobs import Progress, Status
 from .scheduler import PlanResult, StandableMap
 from .state import EditState
+
+if TYPE_CHECKING:
+    from .history import EditHistory
+    from .scheduler import Scheduler
 
 
 @dataclass(frozen=True)
@@ -41,6 +46,27 @@ class SessionSnapshot:
     """The states redo leads forward to, oldest first."""
     journal: JournalMark | None = None
     """The edit journal this snapshot is consistent with (its id and last record), if any."""
+
+    @classmethod
+    def take(
+        cls, history: EditHistory, scheduler: Scheduler, journal: JournalMark | None
+    ) -> SessionSnapshot:
+        """Under the session's lock: the snapshot of these components at this instant."""
+        undo, redo = history.stacks()
+        return cls(
+            state=history.state,
+            status=scheduler.status[0],
+            detail=scheduler.status[1],
+            result=scheduler.result,
+            history=tuple(scheduler.history),
+            position_weights=scheduler.learned_pos.to_arrays(),
+            action_weights=scheduler.learned_act.to_arrays(),
+            standable=scheduler.standable,
+            progress=scheduler.progress,
+            undo=undo,
+            redo=redo,
+            journal=journal,
+        )
 
 
 __all__ = ["SessionSnapshot"]
