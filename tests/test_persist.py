@@ -21,6 +21,8 @@ from _proc import Lines, popen
 from hyperguider import Session, SessionError
 from hyperguider.atomic import atomic_write, temp_files
 from hyperguider.mapping import ActionWeights, PositionWeights
+from hyperguider.planning.learning import IterationStats
+from hyperguider.planning.reasons import StopReason
 from hyperguider.scene import load_scene
 from hyperguider.session import (
     EditState,
@@ -202,6 +204,67 @@ def test_in_memory_scene_needs_a_factory(fresh, tmp_path):
         assert read_session_file(path).result is None
 
 
+# ================================================================== stop reasons
+_ROW = {
+    "index": 1,
+    "time_s": 0.5,
+    "path_states": 40,
+    "requests": 3,
+    "position_weights": 2,
+    "action_weights": 2,
+    "reached_goal": False,
+    "path_length_m": 0.4,
+}
+
+
+def test_stop_reasons_are_saved_by_name_and_read_back_as_enums(fresh, tmp_path):
+    cut = IterationStats(
+        **_ROW,
+        partial_reason="gave up after 3 global plan requests (max_requests)",
+        stop_reason=StopReason.MAX_REQUESTS,
+    )
+    fresh.edits.resume((), fresh.state, (), (cut,))
+    path = tmp_path / "named.hgsession"
+    save_session(fresh, path)
+    (saved,) = json.loads(path.read_text())["history"]
+    assert saved["stop_reason"] == "max_requests" and saved["partial_reason"].startswith("gave up")
+    (back,) = read_session_file(path).history
+    assert back == cut and back.stop_reason is StopReason.MAX_REQUESTS
+
+
+def test_a_file_from_before_stop_reasons_had_names_still_loads(fresh, tmp_path):
+    doc = _valid_doc(fresh, tmp_path)
+    texts = {
+        "stopped after 40 propagated states (max_states)": StopReason.MAX_STATES,
+        "stopped after the iteration's 2 s time budget": StopReason.TIME_BUDGET,
+        "gave up after 3 global plan requests (max_requests)": StopReason.MAX_REQUESTS,
+        "the global search budget ran out before the goal": StopReason.SEARCH_BUDGET,
+        "the robot cannot stand at the goal (1.0, 0.1, 0.28) (trunk); move the goal": (
+            StopReason.GOAL_BLOCKED
+        ),
+        "no global path after learning around (0.2, 0.0, 0.3): no path": StopReason.NO_GLOBAL_PATH,
+        "stopped (collision)": StopReason.STUCK,
+        "a sentence no planner wrote": StopReason.UNKNOWN,
+    }
+    doc["history"] = [dict(_ROW, index=i + 1, partial_reason=t) for i, t in enumerate(texts)]
+    doc["history"].append(dict(_ROW, index=len(texts) + 1, reached_goal=True))
+    path = tmp_path / "old.hgsession"
+    path.write_text(json.dumps(doc))
+    history = read_session_file(path).history
+    assert [h.stop_reason for h in history] == [*texts.values(), StopReason.REACHED]
+    with load_session(path) as s:
+        assert s.snapshot().history == history
+
+
+def test_an_unknown_stop_reason_is_one_error_naming_the_field(fresh, tmp_path):
+    doc = _valid_doc(fresh, tmp_path)
+    doc["history"] = [dict(_ROW, partial_reason="", stop_reason="tired")]
+    path = tmp_path / "bad.hgsession"
+    path.write_text(json.dumps(doc))
+    with pytest.raises(SessionError, match=r"history\[0\]\.stop_reason: must be one of .*'tired'"):
+        read_session_file(path)
+
+
 # ================================================================== damaged files
 def _valid_doc(session, tmp_path) -> dict:
     _edit(session)
@@ -375,6 +438,8 @@ _WRITER = textwrap.dedent(
     """
     import os, sys
     from hyperguider.mapping import ActionWeights, PositionWeights
+from hyperguider.planning.learning import IterationStats
+from hyperguider.planning.reasons import StopReason
     from hyperguider.mapping.obstacles import BoxObstacle
     from hyperguider.pose import Pose
     from hyperguider.session import EditState

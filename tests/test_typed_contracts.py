@@ -7,9 +7,19 @@ import json
 import numpy as np
 import pytest
 
+from hyperguider.errors import SessionError
 from hyperguider.planning.reasons import Reason
 from hyperguider.planning.validity import Verdict
 from hyperguider.session import Edit, EditKind
+
+
+@pytest.fixture(scope="module")
+def tiny_toml(tmp_path_factory):
+    from _kill_harness import TINY_TOML
+
+    path = tmp_path_factory.mktemp("scene") / "tiny.toml"
+    path.write_text(TINY_TOML)
+    return path
 
 
 def test_a_verdict_reason_is_a_reason_that_still_reads_as_its_text():
@@ -91,3 +101,68 @@ def test_a_journal_text_reads_back_as_the_edit_that_wrote_it():
     for bad in ("edit", "set_goal 3", "move_obstacle x", ""):
         with pytest.raises(ValueError):
             Edit.from_text(bad)
+
+
+def test_a_termination_condition_names_why_it_stops():
+    from hyperguider.planning.problem import TerminationCondition
+    from hyperguider.planning.reasons import Stop, StopReason
+
+    term = TerminationCondition(max_states=40, max_requests=3)
+    assert term.check(10, 10, 1) is None and term.may_request(2) is None
+    stop = term.check(40, 12, 1)
+    assert isinstance(stop, Stop) and stop.reason is StopReason.MAX_STATES
+    assert "max_states" in str(stop) and stop.reason == "max_states"  # the sentence, the name
+    assert term.may_request(3).reason is StopReason.MAX_REQUESTS
+
+
+def test_an_iteration_cut_short_says_why_by_name_to_the_events_and_the_xr_row(tiny_toml):
+    from hyperguider import Session
+    from hyperguider.planning.local_planner import LocalPlannerParams
+    from hyperguider.planning.reasons import LearningStop, StopReason
+    from hyperguider.session import IterationFinished, LearningFinished
+    from hyperguider.xr import payloads
+
+    events: list = []
+    params = LocalPlannerParams(max_states=12, time_budget_s=None)
+    with Session(str(tiny_toml), autoplan=False, params=params) as s:
+        s.subscribe(events.append)
+        result = s.learn(2)
+    it = result.iterations[-1]
+    assert not it.reached_goal and it.stop_reason is StopReason.MAX_STATES
+    assert "max_states" in it.partial_reason  # the operator's sentence is kept beside it
+    assert result.stop is LearningStop.ITERATIONS and not result.converged
+    finished = [e for e in events if isinstance(e, IterationFinished)]
+    assert finished and all(e.stats.stop_reason is StopReason.MAX_STATES for e in finished)
+    (done,) = [e for e in events if isinstance(e, LearningFinished)]
+    assert done.stop is LearningStop.ITERATIONS
+    row = payloads._row(it)
+    assert row is not None and row.stop_reason is StopReason.MAX_STATES
+    assert result.to_dict()["iterations"][-1]["stop_reason"] == "max_states"
+    assert json.loads(json.dumps(result.to_dict()))["stop"] == "iterations"
+
+
+def test_a_converged_run_says_so_by_name(tiny_toml):
+    from hyperguider import Session
+    from hyperguider.planning.reasons import LearningStop, StopReason
+    from hyperguider.session import LearningFinished
+
+    events: list = []
+    with Session(str(tiny_toml), autoplan=False) as s:
+        s.subscribe(events.append)
+        result = s.learn(6)
+    assert result.converged and result.stop is LearningStop.CONVERGED
+    assert result.iterations[-1].stop_reason is StopReason.REACHED
+    assert [e.stop for e in events if isinstance(e, LearningFinished)] == [LearningStop.CONVERGED]
+
+
+def test_the_old_session_methods_moved_to_the_edits_group_warn_and_still_work(tiny_toml):
+    from hyperguider import Session
+
+    with Session(str(tiny_toml), autoplan=False) as s:
+        assert s.edits.detach_journal() is None
+        with pytest.warns(DeprecationWarning, match="Session.edits.detach_journal"):
+            assert s.detach_journal() is None
+        with pytest.warns(DeprecationWarning, match="Session.edits.refuse"):
+            s.refuse_edits("shutting down")
+        with pytest.raises(SessionError, match="shutting down"):
+            s.add_obstacle([0.0, 0.0, 0.1], [0.2, 0.2, 0.2])

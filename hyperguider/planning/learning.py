@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .local_planner import LocalResult, path_length
+from .reasons import LearningStop, StopReason
 
 
 @dataclass(frozen=True)
@@ -32,7 +33,12 @@ class IterationStats:
     path_length_m: float = 0.0
     """Trunk path length in metres."""
     partial_reason: str = ""
-    """Why the iteration stopped short of the goal ('' when it reached it)."""
+    """Why the iteration stopped short of the goal, for the operator ('' when it reached it)."""
+    stop_reason: StopReason = StopReason.REACHED
+    """Why the iteration ended, as a name (a session file's text becomes the enum here)."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "stop_reason", StopReason(self.stop_reason))
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -45,6 +51,8 @@ class LearningResult:
     iterations: list[IterationStats] = field(default_factory=list)
     converged: bool = False
     """True when the path length stopped changing with the goal reached."""
+    stop: LearningStop = LearningStop.ITERATIONS
+    """Why the run ended (converged, out of iterations, cancelled)."""
     total_time_s: float = 0.0
     final: LocalResult | None = None
     """The last iteration's local result (its states are the path to show)."""
@@ -59,9 +67,11 @@ class LearningResult:
             "position_weights",
             "action_weights",
             "reached_goal",
+            "stop_reason",
         )
         return {
             "converged": self.converged,
+            "stop": self.stop.value,
             "total_time_s": self.total_time_s,
             "iterations": [{k: getattr(it, k) for k in keys} for it in self.iterations],
         }
@@ -122,15 +132,17 @@ def learn(
             reached_goal=local.reached_goal,
             path_length_m=path_length(local.states),
             partial_reason=local.partial_reason,
+            stop_reason=local.stop_reason,
         )
         result.iterations.append(stats)
         result.final = local
         if on_iteration is not None:
             on_iteration(stats, local)
         if is_converged(result.iterations):
-            result.converged = True
+            result.converged, result.stop = True, LearningStop.CONVERGED
             break
         if cancel is not None and cancel[0]:
+            result.stop = LearningStop.CANCELLED
             break
     result.total_time_s = time.perf_counter() - t_start
     return result

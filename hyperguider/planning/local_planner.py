@@ -49,7 +49,7 @@ from .local_types import (
     path_length,
 )
 from .problem import PlanningProblem, TerminationCondition
-from .reasons import Reason
+from .reasons import Reason, Stop, StopReason
 from .terrain import TerrainModel, yaw_frame, yaw_of
 from .validity import StateValidityChecker, Verdict
 
@@ -394,7 +394,7 @@ class LocalPlanner(CrawlGait):
         failures_at: dict[tuple[int, int, int], int] = {}
         invalidations: list[Invalidation] = []
         attempts = 0
-        reason = ""
+        reason: Stop | None = None
         last_reason = ""
         final_reached = False
 
@@ -437,7 +437,10 @@ class LocalPlanner(CrawlGait):
                     if reached and dr_norm < prm.rot_max and cand.swing < 0:
                         final_reached = not plan.partial
                         if plan.partial:
-                            reason = "the global search budget ran out before the goal"
+                            reason = Stop(
+                                StopReason.SEARCH_BUDGET,
+                                "the global search budget ran out before the goal",
+                            )
                         break
                 elif reached:
                     achieved.append((_cell(plan.cells[i]), int(plan.segment[i]), len(states) - 1))
@@ -486,9 +489,10 @@ class LocalPlanner(CrawlGait):
             failures_at[gi] = failures_at.get(gi, 0) + 1
             if last and not plan.partial and failures_at[gi] >= prm.goal_failures:
                 what = ", ".join(links) if links else verdict.reason
-                reason = (
+                reason = Stop(
+                    StopReason.GOAL_BLOCKED,
                     f"the robot cannot stand at the goal {tuple(np.round(goal.xyz, 2).tolist())}"
-                    f" ({what}); move the goal or the obstacles near it"
+                    f" ({what}); move the goal or the obstacles near it",
                 )
                 break
             j = prm.backup
@@ -503,7 +507,10 @@ class LocalPlanner(CrawlGait):
                 plan = request(from_cell, segment)
             except NoPathError as exc:
                 where = tuple(np.round(spec.index_to_world(np.array(gi)), 2).tolist())
-                reason = f"no global path after learning around {where}: {exc}"
+                reason = Stop(
+                    StopReason.NO_GLOBAL_PATH,
+                    f"no global path after learning around {where}: {exc}",
+                )
                 break
             requests += 1
             plan_base = back
@@ -515,7 +522,8 @@ class LocalPlanner(CrawlGait):
             fails = 0
 
         if not final_reached and not reason:
-            reason = f"stopped ({last_reason or 'unknown'})"
+            reason = Stop(StopReason.STUCK, f"stopped ({last_reason or 'unknown'})")
+        stop = Stop(StopReason.REACHED) if final_reached or reason is None else reason
         base = min(plan_base, len(achieved))
         followed = followed_path(
             [a[0] for a in achieved[:base]], achieved_by[:base], plan, requests
@@ -527,7 +535,8 @@ class LocalPlanner(CrawlGait):
             global_plan=plan,
             invalidations=invalidations,
             attempts=attempts,
-            partial_reason="" if final_reached else reason,
+            partial_reason=stop.detail,
+            stop_reason=stop.reason,
             time_s=time.perf_counter() - t0,
             followed=followed,
         )

@@ -13,7 +13,7 @@ import numpy as np
 import pinocchio as pin
 
 from .global_planner import GlobalPlan
-from .reasons import Reason
+from .reasons import Reason, StopReason
 
 
 @dataclass(frozen=True)
@@ -251,12 +251,12 @@ class LocalResult:
     attempts: int = 0
     """States propagated, valid or not."""
     partial_reason: str = ""
-    """Why the iteration stopped short of the goal ('' when it reached it)."""
+    """Why the iteration stopped short of the goal, for the operator ('' when it reached it)."""
+    stop_reason: StopReason = StopReason.REACHED
+    """Why the iteration ended, as a name to branch on (`partial_reason` is its sentence)."""
     time_s: float = 0.0
     followed: FollowedPath | None = None
     """The whole global path the local path followed, with its replanned pieces."""
-
-
 
 
 def path_length(states: Sequence[RobotState]) -> float:

@@ -12,6 +12,7 @@ import numpy as np
 from ..errors import PlanningCancelled
 from ..pose import Pose
 from .global_planner import GlobalPlanner
+from .reasons import Stop, StopReason
 
 
 @dataclass(frozen=True)
@@ -51,22 +52,30 @@ class TerminationCondition:
     def cancelled(self) -> bool:
         return self.cancel is not None and bool(self.cancel[0])
 
-    def check(self, attempts: int, states: int, requests: int) -> str:
-        """'' while the iteration may go on, else why it stops. Raises PlanningCancelled."""
+    def check(self, attempts: int, states: int, requests: int) -> Stop | None:
+        """None while the iteration may go on, else why it stops. Raises PlanningCancelled."""
         if self.cancelled():
             raise PlanningCancelled("cancelled")
         if self.max_states is not None and max(attempts, states) >= self.max_states:
-            return f"stopped after {attempts} propagated states (max_states)"
+            return Stop(
+                StopReason.MAX_STATES, f"stopped after {attempts} propagated states (max_states)"
+            )
         if self.time_budget_s is not None:
             if time.perf_counter() - self.started > self.time_budget_s:
-                return f"stopped after the iteration's {self.time_budget_s:g} s time budget"
-        return ""
+                return Stop(
+                    StopReason.TIME_BUDGET,
+                    f"stopped after the iteration's {self.time_budget_s:g} s time budget",
+                )
+        return None
 
-    def may_request(self, requests: int) -> str:
-        """'' when another global plan may be requested, else why not."""
+    def may_request(self, requests: int) -> Stop | None:
+        """None when another global plan may be requested, else why not."""
         if self.max_requests is not None and requests >= self.max_requests:
-            return f"gave up after {requests} global plan requests (max_requests)"
-        return ""
+            return Stop(
+                StopReason.MAX_REQUESTS,
+                f"gave up after {requests} global plan requests (max_requests)",
+            )
+        return None
 
 
 __all__ = ["PlanningProblem", "TerminationCondition"]

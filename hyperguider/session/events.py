@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..planning.learning import IterationStats
+from ..planning.reasons import LearningStop
 from .edits import Edit
 from .jobs import Status
 
@@ -106,6 +107,8 @@ class LearningFinished:
     """Whether the path length stopped changing with the goal reached."""
     iterations: tuple[IterationStats, ...]
     """All iterations of the run."""
+    stop: LearningStop = LearningStop.ITERATIONS
+    """Why the run ended (`converged` is `stop is LearningStop.CONVERGED`)."""
 
 
 @dataclass(frozen=True)

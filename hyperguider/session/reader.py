@@ -17,6 +17,7 @@ from ..atomic import os_reason
 from ..errors import SessionError, type_name
 from ..mapping.weights import N_ACTIONS, ActionWeights, PositionWeights
 from ..planning.learning import IterationStats
+from ..planning.reasons import StopReason
 from ..pose import Pose
 from .delta import unchain
 from .fileformat import (
@@ -148,6 +149,15 @@ class _Reader:
         if not isinstance(value, str):
             raise self.error(where, f"must be a string, got {_kind(value)}")
         return value
+
+    def choice(self, value: Any, where: str, names: type[StopReason]) -> StopReason:
+        """One of a str enum's values (a stop reason), or a one-line error listing them."""
+        text = self.string(value, where)
+        try:
+            return names(text)
+        except ValueError:
+            known = ", ".join(repr(n.value) for n in names)
+            raise self.error(where, f"must be one of {known}, got {text[:40]!r}") from None
 
     def boolean(self, value: Any, where: str) -> bool:
         if not isinstance(value, bool):
@@ -329,7 +339,9 @@ class _Reader:
             if raw is None and has_default:
                 continue
             kind = f.type if isinstance(f.type, str) else getattr(f.type, "__name__", "")
-            if kind == "int":
+            if kind == "StopReason":
+                kwargs[f.name] = self.choice(raw, sub, StopReason)
+            elif kind == "int":
                 kwargs[f.name] = self.integer(raw, sub)
             elif kind == "float":
                 kwargs[f.name] = self.number(raw, sub)
@@ -337,6 +349,9 @@ class _Reader:
                 kwargs[f.name] = self.boolean(raw, sub)
             else:
                 kwargs[f.name] = self.string(raw, sub)
+        if "stop_reason" not in kwargs:  # written before stop reasons had names
+            text, reached = kwargs.get("partial_reason", ""), kwargs["reached_goal"]
+            kwargs["stop_reason"] = StopReason.from_legacy(text, reached)
         return IterationStats(**kwargs)
 
     def result(self, value: Any) -> ResultSummary:

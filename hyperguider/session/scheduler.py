@@ -407,7 +407,8 @@ class Scheduler:
         )
         job.ticket.result = result
         if learning:
-            self._hub.emit(LearningFinished(version, result.converged, tuple(result.iterations)))
+            its = tuple(result.iterations)
+            self._hub.emit(LearningFinished(version, result.converged, its, result.stop))
         final = result.iterations[-1]
         if not final.reached_goal:
             message = f"goal not reached: {final.partial_reason}"

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import msgspec
 
+from ..planning.reasons import StopReason
 from ..session.jobs import Status
 
 Vec3 = tuple[float, float, float]
@@ -61,6 +62,9 @@ class IterationRow(msgspec.Struct, frozen=True, forbid_unknown_fields=True):
     length_m: float
     reached_goal: bool
     partial_reason: str
+    """The operator's sentence for why the goal was not reached ('' when it was)."""
+    stop_reason: StopReason = StopReason.REACHED
+    """Why the iteration ended, as a name a client may branch on."""
 
 
 class LocalCounts(msgspec.Struct, frozen=True, forbid_unknown_fields=True):

@@ -116,6 +116,7 @@ def _row(stats) -> messages.IterationRow | None:
         length_m=float(stats.path_length_m),
         reached_goal=bool(stats.reached_goal),
         partial_reason=str(stats.partial_reason),
+        stop_reason=stats.stop_reason,
     )
 
 
