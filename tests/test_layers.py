@@ -50,7 +50,8 @@ def test_a_forbidden_import_breaks_them(tmp_path):
     editlog.write_text(editlog.read_text() + "\nfrom .core import Session  # noqa\n")
     run = _lint(tmp_path)
     assert run.returncode != 0
-    assert "never import the Session facade: each gets what it needs passed in BROKEN" in run.stdout
+    assert "Session components never import the Session facade (core) BROKEN" in run.stdout
+    assert "hyperguider.session.durable -> hyperguider.session.core" in run.stdout
     assert "app and xr never import each other BROKEN" in run.stdout
     assert "hyperguider.xr.payloads -> hyperguider.app._path_layer" in run.stdout
     assert "hyperguider.planning.guide -> hyperguider.serve" in run.stdout

@@ -353,8 +353,9 @@ class Session:
         result = ticket.wait() if wait else None
         return result if isinstance(result, LearningResult) else None
 
-    def iterate(self) -> LearningResult:
-        """Run exactly one learning iteration and wait for it."""
+    def iterate(self) -> LearningResult | None:
+        """Run exactly one learning iteration and wait for it (None, as from `learn`, when a
+        newer request replaced it before it ran)."""
         return self.learn(1)
 
     def wait(self, timeout: float | None = None) -> bool:

@@ -13,6 +13,7 @@ from __future__ import annotations
 import threading
 import warnings
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 from ..errors import InvalidPoseError, SessionError, StorageError
@@ -193,7 +194,7 @@ class EditLog:
                     edit = Edit.from_text(what)
                 except ValueError:
                     raise SessionError(f"{where}: unknown edit {what[:60]!r}") from None
-                self.apply(edit, lambda s, d=d, w=where: apply_delta(s, d, where=w))
+                self.apply(edit, partial(apply_delta, d=d, where=where))
             elif op in ("undo", "redo"):
                 if not self.step(EditKind(op)):
                     raise SessionError(f"{where}: nothing to {op}")
