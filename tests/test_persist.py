@@ -438,8 +438,6 @@ _WRITER = textwrap.dedent(
     """
     import os, sys
     from hyperguider.mapping import ActionWeights, PositionWeights
-from hyperguider.planning.learning import IterationStats
-from hyperguider.planning.reasons import StopReason
     from hyperguider.mapping.obstacles import BoxObstacle
     from hyperguider.pose import Pose
     from hyperguider.session import EditState
