@@ -15,6 +15,7 @@ import dataclasses
 
 import numpy as np
 
+from ..planning.reasons import StopReason
 from ..view.footholds import footholds
 from ._links import link_transforms, link_tree
 from ._plan import (
@@ -54,7 +55,8 @@ ITERATION_SCHEMA = {
         "action_weights": {"type": "integer", "description": "learned action weights"},
         "reached_goal": {"type": "boolean"},
         "path_length_m": {"type": "number", "description": "trunk path length"},
-        "partial_reason": {"type": "string"},
+        "partial_reason": {"type": "string", "description": "why the goal was not reached"},
+        "stop_reason": {"type": "string", "enum": [r.value for r in StopReason]},
     },
 }
 
