@@ -166,3 +166,36 @@ def test_the_old_session_methods_moved_to_the_edits_group_warn_and_still_work(ti
             s.refuse_edits("shutting down")
         with pytest.raises(SessionError, match="shutting down"):
             s.add_obstacle([0.0, 0.0, 0.1], [0.2, 0.2, 0.2])
+
+
+class _Recorder:
+    """Stands in for a Session: records the edits an edit layer sends."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple] = []
+
+    def set_goal(self, position, yaw, *, preview: bool) -> None:
+        self.calls.append(("set_goal", tuple(position), preview))
+
+
+def test_the_edit_layer_works_on_what_it_is_handed_not_on_the_app():
+    from hyperguider.app._edit_layer import EditHooks, EditLayer
+    from hyperguider.app._gizmo_key import GOAL
+
+    session, done, failed, redraws = _Recorder(), [], [], []
+    hooks = EditHooks(
+        session=lambda: session,
+        edit_done=lambda: done.append(1),
+        edit_failed=failed.append,
+        redraw=redraws.append,
+    )
+    layer = EditLayer(None, hooks)
+    try:
+        layer.drag(GOAL, (1.0, 0.5, 0.3), (1.0, 0.0, 0.0, 0.0), "end")
+        assert layer.flush(10) and not layer.busy()
+        assert session.calls == [("set_goal", (1.0, 0.5, 0.3), False)] and done == [1]
+        layer.drag(GOAL, (float("nan"), 0.0, 0.3), (1.0, 0.0, 0.0, 0.0), "end")
+        assert layer.flush(10)
+        assert len(failed) == 1 and failed[0].startswith("goal") and redraws
+    finally:
+        layer.close()

@@ -45,7 +45,7 @@ from ..session import (
 from . import _export, _wslog
 from ._actions import OperatorActions
 from ._controls import Controls
-from ._edit_layer import EditLayer
+from ._edit_layer import EditHooks, EditLayer
 from ._files import SESSION_SUFFIX as SESSION_SUFFIX
 from ._files import SaveAndExport
 from ._gate import TokenGate, admit_gate_only
@@ -143,7 +143,15 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
         self.preview_layer = PreviewLayer(self.server)
         self.passage_layer = PassageLayer(self.server)
         self.robot_layer = RobotLayer(self.server)
-        self.edit_layer = EditLayer(self.server, self)
+        self.edit_layer = EditLayer(
+            self.server,
+            EditHooks(
+                session=lambda: self.session,
+                edit_done=self.clear_edit_error,
+                edit_failed=lambda message: self.report_error(message, notify=True),
+                redraw=self.request_redraw,
+            ),
+        )
         self.controls = Controls(self)
         self.robot_layer.on_frame = self._player_frame
         self.edit_layer.on_select = self.controls.show_selected
@@ -363,7 +371,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
             if (
                 self.redraws.settled()
                 and shown
-                and self.edit_layer.pump.flush(0.0)
+                and self.edit_layer.flush(0.0)
                 and self.session.wait(0)
             ):
                 return True

@@ -14,6 +14,8 @@ import math
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import viser
@@ -168,12 +170,26 @@ class EditPump:
                     self._cond.notify_all()
 
 
+@dataclass(frozen=True)
+class EditHooks:
+    """What the edit layer needs of the app, handed in as callables (not the app itself)."""
+
+    session: Callable[[], Any]
+    """The Session on show now (the app swaps it when the operator loads another)."""
+    edit_done: Callable[[], None]
+    """A committed edit went in (the app clears its last refusal)."""
+    edit_failed: Callable[[str], None]
+    """A committed edit was refused: the message to report (notified and in the status)."""
+    redraw: Callable[[Redraw], None]
+    """Ask the draw thread to redraw these flags."""
+
+
 class EditLayer:
     """Draws the edit state as gizmos and turns gizmo drags into session edits."""
 
-    def __init__(self, server: viser.ViserServer, app) -> None:
+    def __init__(self, server: viser.ViserServer, hooks: EditHooks) -> None:
         self.server = server
-        self.app = app
+        self.hooks = hooks
         self.pump = EditPump(self._edit_failed)
         self.dragging: set[GizmoKey] = set()
         self._lock = threading.RLock()
@@ -197,7 +213,7 @@ class EditLayer:
                 return
             if phase == "end":
                 self.dragging.discard(key)
-        session = self.app.session
+        session = self.hooks.session()
         final = phase == "end"
         try:
             pos = finite_vector(position, 3, f"{key} position")
@@ -207,7 +223,7 @@ class EditLayer:
             return
 
         def send(preview: bool) -> None:
-            if self.app.session is not session:
+            if self.hooks.session() is not session:
                 return  # the scene was switched meanwhile
             if key.handle is Handle.START:
                 session.set_start(pos, yaw, preview=preview)
@@ -218,7 +234,7 @@ class EditLayer:
             elif key.handle is Handle.WAYPOINT and key.id is not None:
                 session.move_waypoint(key.id, pos, preview=preview)
             if not preview:
-                self.app.clear_edit_error()
+                self.hooks.edit_done()
 
         if final:
             self.pump.submit(key, lambda: send(False), final=True)
@@ -232,9 +248,9 @@ class EditLayer:
             # says quietly what is wrong there; nothing flashes for a pose passed through.
             log.debug("mid-drag edit of %s refused: %s", key, exc)
             return
-        self.app.report_error(f"{key}: {exc}", notify=True)
+        self.hooks.edit_failed(f"{key}: {exc}")
         self.drawn.pop(key, None)  # put the gizmo back where the session has it
-        self.app.request_redraw(Redraw.STATE)
+        self.hooks.redraw(Redraw.STATE)
 
     def _gizmo(
         self, key: GizmoKey, name: str, pose_pos, yaw: float, **kw
@@ -256,6 +272,15 @@ class EditLayer:
 
         self.gizmos[key] = g
         return g
+
+    def busy(self) -> bool:
+        """A drag is in progress, or one just let go whose commit the pump has not sent yet
+        (either still counts as a drag for what is drawn)."""
+        return bool(self.dragging) or not self.pump.flush(0.0)
+
+    def flush(self, timeout: float = 5.0) -> bool:
+        """Wait until every edit the gizmos queued was sent to the session (tests, render)."""
+        return self.pump.flush(timeout)
 
     # ------------------------------------------------------------------ state → drawing
     def clear(self) -> None:
@@ -292,7 +317,7 @@ class EditLayer:
             self._remove(key)
             if key.handle is Handle.OBSTACLE and key.id is not None:
                 self.boxes.pop(key.id, None)
-            self.app.request_redraw(Redraw.STATE)
+            self.hooks.redraw(Redraw.STATE)
             return False
         return True
 

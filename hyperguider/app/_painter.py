@@ -84,8 +84,7 @@ class Painter:
             app.controls.show_saved(app.saved_sessions())
         shown = app.preview_layer.shown
         drawn = None if self.drawn_result is None else self.drawn_result.version
-        # A drag just let go whose commit the pump has not sent yet still counts as a drag.
-        dragging = bool(app.edit_layer.dragging) or not app.edit_layer.pump.flush(0.0)
+        dragging = app.edit_layer.busy()
         if shown is not None and preview_done(shown, snap, drawn, dragging):
             app.preview_layer.clear()
         app.flush_notices()
