@@ -50,7 +50,7 @@ from ._files import SESSION_SUFFIX as SESSION_SUFFIX
 from ._files import SaveAndExport
 from ._gate import TokenGate, admit_gate_only
 from ._map_layer import MapLayer
-from ._painter import Painter
+from ._painter import Layers, Painter, PaintSources
 from ._passage_layer import PassageLayer
 from ._path_layer import PathLayer
 from ._preview_layer import PreviewLayer
@@ -113,8 +113,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
         self._unsubscribe: Callable[[], None] | None = None
         self._switching = False
         self._closed = False
-        self.painter = Painter(self)
-        self.redraws = DrawScheduler(self.painter.draw)
+        self.redraws = DrawScheduler(lambda dirty: self.painter.draw(dirty))
 
         _wslog.install()
         with _quiet_rich():  # viser's banner names its inner port, which refuses browsers
@@ -153,6 +152,27 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
             ),
         )
         self.controls = Controls(self)
+        self.painter = Painter(
+            Layers(
+                self.scene_layer,
+                self.map_layer,
+                self.path_layer,
+                self.preview_layer,
+                self.passage_layer,
+                self.robot_layer,
+                self.edit_layer,
+            ),
+            self.controls,
+            PaintSources(
+                session=lambda: self.session,
+                preview=self.preview,
+                drag_preview=self.drag_preview,
+                notes=self.notes,
+                flush_notices=self.flush_notices,
+                saved_sessions=self.saved_sessions,
+                atomic=self.server.atomic,
+            ),
+        )
         self.robot_layer.on_frame = self._player_frame
         self.edit_layer.on_select = self.controls.show_selected
         if look == "report":
