@@ -199,3 +199,20 @@ def test_the_edit_layer_works_on_what_it_is_handed_not_on_the_app():
         assert len(failed) == 1 and failed[0].startswith("goal") and redraws
     finally:
         layer.close()
+
+
+def test_the_session_switcher_works_on_what_it_is_handed_not_on_the_app():
+    from hyperguider.app._switch import SessionSwitcher
+
+    class Current:
+        class scene:  # noqa: N801 (stands in for a Scene)
+            name = "stairs10"
+
+        def close(self) -> None:
+            raise AssertionError("a failed switch keeps the old session")
+
+    installed, errors, redraws = [], [], []
+    switcher = SessionSwitcher(lambda: Current(), installed.append, errors.append, redraws.append)
+    switcher.switch("no-such-scene", wait=True)
+    assert not installed and len(errors) == 1 and "no-such-scene" in errors[0]
+    assert not switcher.switching and len(redraws) == 2  # on, then off again

@@ -10,7 +10,6 @@ call session edits. The rooms: `_redraw.py` (flags, draw thread), `_painter.py` 
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import logging
 import secrets
@@ -22,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rich
 import viser
 
 from ..access import new_token
@@ -58,7 +56,7 @@ from ._redraw import DrawScheduler, Redraw
 from ._robot_layer import RobotLayer
 from ._scene_layer import SceneLayer
 from ._simulate import Simulation
-from ._switch import SessionSwitching
+from ._switch import SessionSwitcher
 
 log = logging.getLogger(__name__)
 
@@ -66,7 +64,7 @@ Notice = tuple[str, str, str, "viser.ClientHandle | None"]
 """(title, body, colour, client or None for everyone)."""
 
 
-class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
+class OperatorApp(OperatorActions, SaveAndExport, Simulation):
     """The viser front end of one Session, behind its gate on `host:port` (`url` opens it).
     `close()` stops it (also on `with`)."""
 
@@ -111,12 +109,11 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
         self._edit_error = ""
         self._session: Session | None = None
         self._unsubscribe: Callable[[], None] | None = None
-        self._switching = False
         self._closed = False
         self.redraws = DrawScheduler(lambda dirty: self.painter.draw(dirty))
 
         _wslog.install()
-        with _quiet_rich():  # viser's banner names its inner port, which refuses browsers
+        with _wslog.quiet_rich():  # viser's banner names its inner port, which refuses browsers
             self.server = viser.ViserServer(
                 host="127.0.0.1", port=0, label="HyperGuider", verbose=False
             )
@@ -172,6 +169,9 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
                 saved_sessions=self.saved_sessions,
                 atomic=self.server.atomic,
             ),
+        )
+        self.switcher = SessionSwitcher(
+            lambda: self.session, self.install, self.report_error, self.request_redraw
         )
         self.robot_layer.on_frame = self._player_frame
         self.edit_layer.on_select = self.controls.show_selected
@@ -292,7 +292,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
     def notes(self) -> tuple[str, bool]:
         """(last refused edit, whether a session is being loaded), for the status panel."""
         with self._lock:
-            return self._edit_error, self._switching
+            return self._edit_error, self.switcher.switching
 
     def preview(self) -> tuple[int, np.ndarray] | None:
         """(version, points) of the latest global plan of the iteration under way."""
@@ -304,13 +304,12 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
         with self._lock:
             return self._drag_preview
 
-    def _set_switching(self, on: bool) -> bool:
-        with self._lock:
-            if on and self._switching:
-                return False
-            self._switching = on
-        self.request_redraw(Redraw.STATUS)
-        return True
+    def switch(
+        self, scene=None, robot: str | None = None, voxel_size: float | None = None, *, wait=False
+    ) -> threading.Thread:
+        """Build a new Session (another scene, robot or voxel size) in the background and swap it
+        in; the old one is closed. Errors keep the old session and are reported."""
+        return self.switcher.switch(scene, robot, voxel_size, wait=wait)
 
     # ================================================================== session events
     def install(self, session: Session) -> None:
@@ -400,14 +399,3 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
 
     def _player_frame(self, k: int) -> None:
         self.controls.frame.value = int(k)
-
-
-@contextlib.contextmanager
-def _quiet_rich():
-    """Silence rich's console (only viser prints through it) for a moment."""
-    console = rich.get_console()
-    before, console.quiet = console.quiet, True
-    try:
-        yield
-    finally:
-        console.quiet = before

@@ -5,11 +5,15 @@ client) makes viser's connection handler raise; the `websockets` library then lo
 "connection handler failed" with a full traceback and drops that client. Dropping it is right,
 and the server keeps serving everyone else, but a traceback per bad client floods the log. The
 handler is a closure inside viser's server, so instead of wrapping it this filter rewrites that
-one log record into one line naming the client's address and the error."""
+one log record into one line naming the client's address and the error. `quiet_rich` hushes
+viser's start banner (it names the inner port, which refuses browsers)."""
 
 from __future__ import annotations
 
+import contextlib
 import logging
+
+import rich
 
 _LOGGER = "websockets.server"
 _MESSAGE = "connection handler failed"
@@ -40,4 +44,15 @@ def install() -> None:
         logger.addFilter(OneLinePerBadClient())
 
 
-__all__ = ["OneLinePerBadClient", "install"]
+@contextlib.contextmanager
+def quiet_rich():
+    """Silence rich's console (only viser prints through it) for a moment."""
+    console = rich.get_console()
+    before, console.quiet = console.quiet, True
+    try:
+        yield
+    finally:
+        console.quiet = before
+
+
+__all__ = ["OneLinePerBadClient", "install", "quiet_rich"]
