@@ -49,8 +49,10 @@ def test_plan_prints_table_and_writes_json(tmp_path, capsys):
         "position_weights",
         "action_weights",
         "reached_goal",
+        "stop_reason",
     }
     assert doc["converged"] and doc["iterations"][-1]["requests"] == 1
+    assert doc["stop"] == "converged" and doc["iterations"][-1]["stop_reason"] == "reached"
 
 
 def test_plan_with_an_obstacle_changes_the_path(capsys):
