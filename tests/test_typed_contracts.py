@@ -119,7 +119,7 @@ def test_an_iteration_cut_short_says_why_by_name_to_the_events_and_the_xr_row(ti
     from hyperguider import Session
     from hyperguider.planning.local_planner import LocalPlannerParams
     from hyperguider.planning.reasons import LearningStop, StopReason
-    from hyperguider.session import IterationFinished, LearningFinished
+    from hyperguider.session import IterationFinished, LearningFinished, PlanningFailed
     from hyperguider.xr import payloads
 
     events: list = []
@@ -135,6 +135,9 @@ def test_an_iteration_cut_short_says_why_by_name_to_the_events_and_the_xr_row(ti
     assert finished and all(e.stats.stop_reason is StopReason.MAX_STATES for e in finished)
     (done,) = [e for e in events if isinstance(e, LearningFinished)]
     assert done.stop is LearningStop.ITERATIONS
+    failed = [e for e in events if isinstance(e, PlanningFailed)]
+    assert failed and failed[-1].kind == "PartialPath"
+    assert failed[-1].stop is StopReason.MAX_STATES
     row = payloads._row(it)
     assert row is not None and row.stop_reason is StopReason.MAX_STATES
     assert result.to_dict()["iterations"][-1]["stop_reason"] == "max_states"

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..planning.learning import IterationStats
-from ..planning.reasons import LearningStop
+from ..planning.reasons import LearningStop, StopReason
 from .edits import Edit
 from .jobs import Status
 
@@ -120,7 +120,10 @@ class PlanningFailed:
     message: str
     """What went wrong, for the operator."""
     kind: str
-    """The error's class name (NoPathError, InvalidPoseError, ...)."""
+    """The error's class name (NoPathError, InvalidPoseError, ...; PartialPath for a path
+    that stops short of the goal)."""
+    stop: StopReason | None = None
+    """For a PartialPath: why the iteration stopped short, by name (None otherwise)."""
 
 
 @dataclass(frozen=True)

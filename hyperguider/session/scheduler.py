@@ -412,7 +412,7 @@ class Scheduler:
         final = result.iterations[-1]
         if not final.reached_goal:
             message = f"goal not reached: {final.partial_reason}"
-            self._hub.emit(PlanningFailed(version, message, "PartialPath"))
+            self._hub.emit(PlanningFailed(version, message, "PartialPath", final.stop_reason))
             self.set_status(Status.ERROR, message, version)
 
 
