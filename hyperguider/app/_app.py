@@ -45,7 +45,7 @@ from ._actions import OperatorActions
 from ._controls import Controls
 from ._edit_layer import EditHooks, EditLayer
 from ._files import SESSION_SUFFIX as SESSION_SUFFIX
-from ._files import SaveAndExport
+from ._files import SessionFiles
 from ._gate import TokenGate, admit_gate_only
 from ._map_layer import MapLayer
 from ._painter import Layers, Painter, PaintSources
@@ -64,7 +64,7 @@ Notice = tuple[str, str, str, "viser.ClientHandle | None"]
 """(title, body, colour, client or None for everyone)."""
 
 
-class OperatorApp(OperatorActions, SaveAndExport, Simulation):
+class OperatorApp(OperatorActions, Simulation):
     """The viser front end of one Session, behind its gate on `host:port` (`url` opens it).
     `close()` stops it (also on `with`)."""
 
@@ -149,6 +149,13 @@ class OperatorApp(OperatorActions, SaveAndExport, Simulation):
             ),
         )
         self.controls = Controls(self)
+        self.files = files = SessionFiles(
+            lambda: self.session, self.server.scene.as_html, self.export_dir, self.request_redraw
+        )
+        # The file actions are the app's own (the panel, hotkeys and tests call them so).
+        self.save, self.load, self.saved_sessions = files.save, files.load, files.saved_sessions
+        self.screenshot, self.export_html = files.screenshot, files.export_html
+        self.export_path = files.export_path
         self.painter = Painter(
             Layers(
                 self.scene_layer,

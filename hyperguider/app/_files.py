@@ -4,6 +4,7 @@ snapshot and the path document, all into the export folder."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import viser
@@ -21,15 +22,27 @@ def _stamp() -> str:
     return time.strftime("%Y%m%d-%H%M%S") + f"-{int(time.time() * 1000) % 1000:03d}"
 
 
-class SaveAndExport:
-    """Files the operator writes; mixed into OperatorApp, which provides the attributes."""
+class SessionFiles:
+    """Files the operator writes, into the export folder. Handed the session getter, the
+    server's `as_html`, the folder and redraw (not the app); the app offers its methods as
+    its own (`app.save`, `app.export_path`, ...)."""
 
-    session: Session
-    server: viser.ViserServer
-    export_dir: Path
+    def __init__(
+        self,
+        session: Callable[[], Session],
+        as_html: Callable[[], str],
+        export_dir: Path,
+        redraw: Callable[[Redraw], None],
+    ) -> None:
+        self._session = session
+        self._as_html = as_html
+        self.export_dir = Path(export_dir)
+        self._redraw = redraw
 
-    def request_redraw(self, flags: Redraw) -> None:  # provided by OperatorApp
-        raise NotImplementedError
+    @property
+    def session(self) -> Session:
+        """The session on show now."""
+        return self._session()
 
     def saved_sessions(self) -> list[str]:
         """Names of the session files in the export folder."""
@@ -44,7 +57,7 @@ class SaveAndExport:
         path = self.export_dir / f"{stem}{SESSION_SUFFIX}"
         self.export_dir.mkdir(parents=True, exist_ok=True)
         save_session(self.session, path)
-        self.request_redraw(Redraw.SAVED)
+        self._redraw(Redraw.SAVED)
         return path
 
     def load(self, path: str | Path) -> None:
@@ -79,7 +92,7 @@ class SaveAndExport:
         """The scene as drawn now, as one self-contained offline HTML file."""
         path = self.export_dir / f"scene-{self.session.scene.name}-{_stamp()}.html"
         path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(self.server.scene.as_html())
+        path.write_text(self._as_html())
         self._offer(client, path)
         return path
 
@@ -91,4 +104,4 @@ class SaveAndExport:
         return path
 
 
-__all__ = ["SESSION_SUFFIX", "SaveAndExport"]
+__all__ = ["SESSION_SUFFIX", "SessionFiles"]
