@@ -326,7 +326,7 @@ def test_uploading_a_scene_a_zip_with_its_mesh_a_scan_and_a_session(app):
     ups.accept("up2.zip", data)
     _switched(app, old, "up2")
     assert [m.name for m in app.session.scene.meshes][-1] == "step"
-    top = app.session.scene_hit((0.5, -0.4, 3.0), DOWN)
+    top = app.session.model.scene_hit((0.5, -0.4, 3.0), DOWN)
     assert top[2] == pytest.approx(0.1)
     # A scan alone opens as that scan's scene (start and goal over its middle: place them).
     g = np.mgrid[-1:1:0.02, -1:1:0.02].reshape(2, -1).T

@@ -165,6 +165,11 @@ def test_the_old_session_methods_moved_to_the_edits_group_warn_and_still_work(ti
         assert s.edits.detach_journal() is None
         with pytest.warns(DeprecationWarning, match="Session.edits.detach_journal"):
             assert s.detach_journal() is None
+        down = ((0.0, 0.0, 2.0), (0.0, 0.0, -1.0))
+        with pytest.warns(DeprecationWarning, match="Session.model.scene_hit"):
+            assert np.array_equal(s.scene_hit(*down), s.model.scene_hit(*down))
+        with pytest.warns(DeprecationWarning, match="Session.model.ground_below"):
+            assert s.ground_below((0.0, 0.0)) == s.model.ground_below((0.0, 0.0))
         with pytest.warns(DeprecationWarning, match="Session.edits.refuse"):
             s.refuse_edits("shutting down")
         with pytest.raises(SessionError, match="shutting down"):

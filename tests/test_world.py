@@ -36,8 +36,8 @@ def test_the_model_is_frozen_and_its_arrays_read_only(session):
         with pytest.raises(ValueError):
             arr.flat[0] = arr.flat[0]
     # Ray and surface queries answer from the model alone.
-    hit = session.scene_hit((0.0, 0.0, 2.0), (0.0, 0.0, -1.0))
-    assert hit is not None and abs(hit[2] - session.ground_below((0.0, 0.0))) < 1e-6
+    hit = session.model.scene_hit((0.0, 0.0, 2.0), (0.0, 0.0, -1.0))
+    assert hit is not None and abs(hit[2] - session.model.ground_below((0.0, 0.0))) < 1e-6
 
 
 def test_a_box_reaches_the_snapshot_not_the_model(session):

@@ -90,18 +90,16 @@ class OperatorActions:
             except (AssertionError, SessionError):
                 client = None
         if client is not None:
-            hit = session.scene_hit(origin, look - origin)
+            hit = session.model.scene_hit(origin, look - origin)
             if hit is not None:
                 return hit
             xy = look[:2]
         else:
             st = session.state
             xy = (np.asarray(st.start.position[:2]) + np.asarray(st.goal.position[:2])) / 2
-        return np.array([xy[0], xy[1], session.ground_below(xy)])
+        return np.array([xy[0], xy[1], session.model.ground_below(xy)])
 
-    def add_box(
-        self, center=None, size=(0.3, 0.3, 0.3), yaw: float = 0.0, *, client=None
-    ) -> int:
+    def add_box(self, center=None, size=(0.3, 0.3, 0.3), yaw: float = 0.0, *, client=None) -> int:
         """A virtual obstacle box; without a centre it is put on the ground in front of the
         client's camera (or between start and goal); returns its id."""
         size = finite_vector(size, 3, "box size")

@@ -75,7 +75,7 @@ class ClickTools:
         o = finite_vector(origin, 3, "click ray origin")
         d = finite_vector(direction, 3, "click ray direction")
         session = self.app.session
-        hit = session.scene_hit(o, d)
+        hit = session.model.scene_hit(o, d)
         if hit is None:
             raise SessionError("the click hit no scene geometry")
         if tool == "box":

@@ -31,7 +31,7 @@ from ..robot import load_robot
 from ..scene import Scene, load_scene
 from . import verbs
 from .autosave import Autosaver
-from .durable import EditLog, Make, MovedToEdits
+from .durable import EditLog, Make, Moved
 from .edits import Edit, EditKind
 from .events import EventHub, Subscriber
 from .fileformat import SessionFile
@@ -162,14 +162,9 @@ class Session:
         """Call `callback(event)` for every event from now on; returns the unsubscribe function."""
         return self._events.subscribe(callback)
 
-    # ================================================================== scene queries
-    def scene_hit(self, origin, direction) -> np.ndarray | None:
-        """Where a ray first meets the scene (a click, the camera's view centre), or None."""
-        return self.model.scene_hit(origin, direction)
-
-    def ground_below(self, xy) -> float:
-        """Height of the highest scene surface below (x, y); the scene's floor when none."""
-        return self.model.ground_below(xy)
+    # Scene queries are the model's (`session.model.scene_hit`, `.ground_below`).
+    scene_hit = Moved("model", "scene_hit")
+    ground_below = Moved("model", "ground_below")
 
     # ================================================================== persistence
     def save(self, path: str | os.PathLike[str], *, meta: dict[str, Any] | None = None) -> None:
@@ -312,11 +307,11 @@ class Session:
         self.edits.replace_weights(position, action, EditKind.SET_WEIGHTS)
 
     # Moved into the `edits` group; the old names warn (DeprecationWarning) and still work.
-    attach_journal = MovedToEdits("attach_journal")
-    detach_journal = MovedToEdits("detach_journal")
-    refuse_edits = MovedToEdits("refuse")
-    resume_history = MovedToEdits("resume")
-    replay = MovedToEdits("replay")
+    attach_journal = Moved("edits", "attach_journal")
+    detach_journal = Moved("edits", "detach_journal")
+    refuse_edits = Moved("edits", "refuse")
+    resume_history = Moved("edits", "resume")
+    replay = Moved("edits", "replay")
 
     # ================================================================== planning requests
     def plan(self) -> None:

@@ -208,11 +208,13 @@ class EditLog:
         return len(records)
 
 
-class MovedToEdits:
-    """A Session method that moved into its `edits` group: the old name still works, with a
-    DeprecationWarning that names the new one (nothing is deprecated silently)."""
+class Moved:
+    """A Session member that moved into one of its groups (`edits`, `model`): the old name
+    still works, with a DeprecationWarning that names the new one (nothing is deprecated
+    silently)."""
 
-    def __init__(self, new_name: str) -> None:
+    def __init__(self, group: str, new_name: str) -> None:
+        self.group = group
         self.new_name = new_name
         self.old_name = new_name
 
@@ -222,12 +224,11 @@ class MovedToEdits:
     def __get__(self, obj: Any, owner: type | None = None) -> Any:
         if obj is None:
             return self
+        new = f"Session.{self.group}.{self.new_name}"
         warnings.warn(
-            f"Session.{self.old_name} is deprecated; use Session.edits.{self.new_name}",
-            DeprecationWarning,
-            stacklevel=2,
+            f"Session.{self.old_name} is deprecated; use {new}", DeprecationWarning, stacklevel=2
         )
-        return getattr(obj.edits, self.new_name)
+        return getattr(getattr(obj, self.group), self.new_name)
 
 
-__all__ = ["EditLog", "Make", "MovedToEdits"]
+__all__ = ["EditLog", "Make", "Moved"]
