@@ -10,7 +10,6 @@ call session edits. The rooms: `_redraw.py` (flags, draw thread), `_painter.py` 
 
 from __future__ import annotations
 
-import contextlib
 import functools
 import logging
 import secrets
@@ -22,7 +21,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import rich
 import viser
 
 from ..access import new_token
@@ -45,12 +43,12 @@ from ..session import (
 from . import _export, _wslog
 from ._actions import OperatorActions
 from ._controls import Controls
-from ._edit_layer import EditLayer
+from ._edit_layer import EditHooks, EditLayer
 from ._files import SESSION_SUFFIX as SESSION_SUFFIX
-from ._files import SaveAndExport
+from ._files import SessionFiles
 from ._gate import TokenGate, admit_gate_only
 from ._map_layer import MapLayer
-from ._painter import Painter
+from ._painter import Layers, Painter, PaintSources
 from ._passage_layer import PassageLayer
 from ._path_layer import PathLayer
 from ._preview_layer import PreviewLayer
@@ -58,7 +56,7 @@ from ._redraw import DrawScheduler, Redraw
 from ._robot_layer import RobotLayer
 from ._scene_layer import SceneLayer
 from ._simulate import Simulation
-from ._switch import SessionSwitching
+from ._switch import SessionSwitcher
 
 log = logging.getLogger(__name__)
 
@@ -66,7 +64,7 @@ Notice = tuple[str, str, str, "viser.ClientHandle | None"]
 """(title, body, colour, client or None for everyone)."""
 
 
-class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
+class OperatorApp(OperatorActions, Simulation):
     """The viser front end of one Session, behind its gate on `host:port` (`url` opens it).
     `close()` stops it (also on `with`)."""
 
@@ -111,13 +109,11 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
         self._edit_error = ""
         self._session: Session | None = None
         self._unsubscribe: Callable[[], None] | None = None
-        self._switching = False
         self._closed = False
-        self.painter = Painter(self)
-        self.redraws = DrawScheduler(self.painter.draw)
+        self.redraws = DrawScheduler(lambda dirty: self.painter.draw(dirty))
 
         _wslog.install()
-        with _quiet_rich():  # viser's banner names its inner port, which refuses browsers
+        with _wslog.quiet_rich():  # viser's banner names its inner port, which refuses browsers
             self.server = viser.ViserServer(
                 host="127.0.0.1", port=0, label="HyperGuider", verbose=False
             )
@@ -143,8 +139,47 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
         self.preview_layer = PreviewLayer(self.server)
         self.passage_layer = PassageLayer(self.server)
         self.robot_layer = RobotLayer(self.server)
-        self.edit_layer = EditLayer(self.server, self)
+        self.edit_layer = EditLayer(
+            self.server,
+            EditHooks(
+                session=lambda: self.session,
+                edit_done=self.clear_edit_error,
+                edit_failed=lambda message: self.report_error(message, notify=True),
+                redraw=self.request_redraw,
+            ),
+        )
         self.controls = Controls(self)
+        self.files = files = SessionFiles(
+            lambda: self.session, self.server.scene.as_html, self.export_dir, self.request_redraw
+        )
+        # The file actions are the app's own (the panel, hotkeys and tests call them so).
+        self.save, self.load, self.saved_sessions = files.save, files.load, files.saved_sessions
+        self.screenshot, self.export_html = files.screenshot, files.export_html
+        self.export_path = files.export_path
+        self.painter = Painter(
+            Layers(
+                self.scene_layer,
+                self.map_layer,
+                self.path_layer,
+                self.preview_layer,
+                self.passage_layer,
+                self.robot_layer,
+                self.edit_layer,
+            ),
+            self.controls,
+            PaintSources(
+                session=lambda: self.session,
+                preview=self.preview,
+                drag_preview=self.drag_preview,
+                notes=self.notes,
+                flush_notices=self.flush_notices,
+                saved_sessions=self.saved_sessions,
+                atomic=self.server.atomic,
+            ),
+        )
+        self.switcher = SessionSwitcher(
+            lambda: self.session, self.install, self.report_error, self.request_redraw
+        )
         self.robot_layer.on_frame = self._player_frame
         self.edit_layer.on_select = self.controls.show_selected
         if look == "report":
@@ -264,7 +299,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
     def notes(self) -> tuple[str, bool]:
         """(last refused edit, whether a session is being loaded), for the status panel."""
         with self._lock:
-            return self._edit_error, self._switching
+            return self._edit_error, self.switcher.switching
 
     def preview(self) -> tuple[int, np.ndarray] | None:
         """(version, points) of the latest global plan of the iteration under way."""
@@ -276,13 +311,12 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
         with self._lock:
             return self._drag_preview
 
-    def _set_switching(self, on: bool) -> bool:
-        with self._lock:
-            if on and self._switching:
-                return False
-            self._switching = on
-        self.request_redraw(Redraw.STATUS)
-        return True
+    def switch(
+        self, scene=None, robot: str | None = None, voxel_size: float | None = None, *, wait=False
+    ) -> threading.Thread:
+        """Build a new Session (another scene, robot or voxel size) in the background and swap it
+        in; the old one is closed. Errors keep the old session and are reported."""
+        return self.switcher.switch(scene, robot, voxel_size, wait=wait)
 
     # ================================================================== session events
     def install(self, session: Session) -> None:
@@ -363,7 +397,7 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
             if (
                 self.redraws.settled()
                 and shown
-                and self.edit_layer.pump.flush(0.0)
+                and self.edit_layer.flush(0.0)
                 and self.session.wait(0)
             ):
                 return True
@@ -372,14 +406,3 @@ class OperatorApp(OperatorActions, SaveAndExport, SessionSwitching, Simulation):
 
     def _player_frame(self, k: int) -> None:
         self.controls.frame.value = int(k)
-
-
-@contextlib.contextmanager
-def _quiet_rich():
-    """Silence rich's console (only viser prints through it) for a moment."""
-    console = rich.get_console()
-    before, console.quiet = console.quiet, True
-    try:
-        yield
-    finally:
-        console.quiet = before

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..planning.learning import IterationStats
+from ..planning.reasons import LearningStop, StopReason
 from .edits import Edit
 from .jobs import Status
 
@@ -106,6 +107,8 @@ class LearningFinished:
     """Whether the path length stopped changing with the goal reached."""
     iterations: tuple[IterationStats, ...]
     """All iterations of the run."""
+    stop: LearningStop = LearningStop.ITERATIONS
+    """Why the run ended (`converged` is `stop is LearningStop.CONVERGED`)."""
 
 
 @dataclass(frozen=True)
@@ -117,7 +120,10 @@ class PlanningFailed:
     message: str
     """What went wrong, for the operator."""
     kind: str
-    """The error's class name (NoPathError, InvalidPoseError, ...)."""
+    """The error's class name (NoPathError, InvalidPoseError, ...; PartialPath for a path
+    that stops short of the goal)."""
+    stop: StopReason | None = None
+    """For a PartialPath: why the iteration stopped short, by name (None otherwise)."""
 
 
 @dataclass(frozen=True)
