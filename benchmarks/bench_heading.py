@@ -6,7 +6,8 @@
 For each scene, with go1 at the scene's voxel size: one PlanningWorld, then the first global
 plan start -> goal with the position-only search (`grid_astar` through `GlobalPlanner`) and
 with the heading-aware one (`heading_astar`), each timed on its own after a warm-up plan on a
-3x3x3 grid (so numba's compilation is not counted), with the expansions, the backward
+3x3x3 grid and a first untimed plan on the scene itself (so numba's compilation is not
+counted; the second plan of each is timed), with the expansions, the backward
 heuristic search's expansions, the plan's cost (voxels) and its cell count. The heading
 search is bounded by `--max-expansions` (a bounded run ends as partial and says so). The
 building is `hyperguider.scene.building`'s generated two-storey building (as in
@@ -21,7 +22,7 @@ import time
 
 import numpy as np
 
-SCENES = ("stairs10", "doorway", "corridor", "trap", "two-level")
+SCENES = ("stairs10", "doorway", "corridor", "trap", "two-level", "apartment", "office")
 
 
 def _one(name: str, world, scene, max_expansions: int) -> dict:
@@ -37,11 +38,12 @@ def _one(name: str, world, scene, max_expansions: int) -> dict:
         kw = {}
         if mode == "heading":
             kw = dict(start_heading=heading_of_yaw(start.yaw, world.footprints().headings))
-        t, c = time.perf_counter(), time.process_time()
-        plan = planner.plan(
-            cells[0], cells[1], position_weights=world.weights_for_search(_no_weights()),
-            max_expansions=max_expansions, **kw,
-        )  # fmt: skip
+        for _ in range(2):  # the first call may still compile for this scene's array types
+            t, c = time.perf_counter(), time.process_time()
+            plan = planner.plan(
+                cells[0], cells[1], position_weights=world.weights_for_search(_no_weights()),
+                max_expansions=max_expansions, **kw,
+            )  # fmt: skip
         row[mode] = dict(
             s=time.perf_counter() - t,
             cpu_s=time.process_time() - c,

@@ -232,6 +232,35 @@ def astar_search(
         heap = _grow(heap, 3 * size)
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def in_grid(ci, cj, ck, actions, a, nx, ny, nz):
+    """Whether move `a` from cell (ci, cj, ck) stays on the grid."""
+    ni = ci + actions[a, 0]
+    nj = cj + actions[a, 1]
+    nk = ck + actions[a, 2]
+    return 0 <= ni < nx and 0 <= nj < ny and 0 <= nk < nz
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def step_cost(
+    cost, row, a, act_table, nbr, pos_keys, pos_rows, pos_bits, pos_values, has_pos, in_cost
+):  # fmt: skip
+    """(cost, positional weight) of a move `a` into cell `nbr` that costs `cost` so far (g
+    plus the move's length): the action weight of the cell's table `row` (-1: none) is added,
+    and the positional weight of `nbr` too with `in_cost` (else it belongs to the heuristic).
+    Shared by the position-only and the heading-aware searches, so both weigh alike."""
+    if row >= 0:
+        cost += act_table[row, a]
+    extra = 0.0
+    if has_pos:
+        r = _hash_find(pos_keys, pos_rows, pos_bits, nbr)
+        if r >= 0:
+            extra = pos_values[r]
+    if in_cost:
+        cost += extra
+    return cost, extra
+
+
 _GROW = -1
 """Internal status of `_search`: the heap needs more room before the next expansion."""
 
@@ -334,28 +363,18 @@ def _search(
         if has_action_weight:
             row = _hash_find(act_keys, act_rows, act_bits, cur)
         for a in range(26):
-            if not interior:
-                ni = ci + actions[a, 0]
-                nj = cj + actions[a, 1]
-                nk = ck + actions[a, 2]
-                if not (0 <= ni < nx and 0 <= nj < ny and 0 <= nk < nz):
-                    continue
+            if not interior and not in_grid(ci, cj, ck, actions, a, nx, ny, nz):
+                continue
             nbr = cur + offsets[a]
             if not trav[nbr]:
                 continue
             v = state[nbr]
             seen = (v >> 32) == gen
             p = (v & 0xFFFFFFFF) - 1 if seen else -2
-            cost = gcur + lengths[a]
-            if row >= 0:
-                cost += act_table[row, a]
-            extra = 0.0
-            if has_pos_weight:
-                r = _hash_find(pos_keys, pos_rows, pos_bits, nbr)
-                if r >= 0:
-                    extra = pos_values[r]
-            if pos_in_cost:
-                cost += extra
+            cost, extra = step_cost(
+                gcur + lengths[a], row, a, act_table, nbr, pos_keys, pos_rows, pos_bits,
+                pos_values, has_pos_weight, pos_in_cost,
+            )  # fmt: skip
             # A closed cell is reopened when a cheaper way to it turns up: with positional
             # weights in the heuristic, h is inconsistent and the first closing may be wrong.
             if seen and cost >= g[nbr] - (1e-9 if p == CLOSED else 0.0):

@@ -26,7 +26,7 @@ import threading
 from collections.abc import Mapping
 from dataclasses import dataclass
 from itertools import chain
-from typing import Any
+from typing import Any, TypedDict, Unpack
 
 import numpy as np
 
@@ -34,7 +34,7 @@ from hyperguider.errors import InvalidPoseError, NoPathError, PlanningCancelled,
 from hyperguider.mapping.actions import ACTION_LENGTHS, ACTIONS
 from hyperguider.planning import _astar_kernel as _k
 
-__all__ = ["GridPath", "PlanningCancelled", "grid_astar"]
+__all__ = ["GridPath", "PlanningCancelled", "SearchOptions", "grid_astar"]
 
 _CANCEL_POLL = 4096
 """Expansions between two reads of the cancel flag (a read costs nothing next to 4096 pops)."""
@@ -57,17 +57,80 @@ class GridPath:
     """True when `max_expansions` ran out: `cells` ends at the expanded cell nearest the goal."""
 
 
+class SearchOptions(TypedDict, total=False):
+    """The keyword arguments of both global searches (`grid_astar`, `heading_astar`); what
+    each means is said in `grid_astar`."""
+
+    action_weights: Any
+    position_weights: Any
+    max_expansions: int | None
+    cancel: np.ndarray | None
+    position_in_cost: bool
+    guide: tuple[np.ndarray, np.ndarray, int] | None
+
+
+@dataclass(frozen=True)
+class Search:
+    """A search's checked inputs in the kernels' form (`prepare_search`)."""
+
+    start: tuple[int, int, int]
+    goal: tuple[int, int, int]
+    dims: np.ndarray
+    strides: np.ndarray
+    offsets: np.ndarray
+    trav: np.ndarray
+    weights: tuple
+    """(pos keys, pos rows, pos bits, pos values, has pos, position_in_cost, act keys, act
+    rows, act bits, act table, has act): the kernels' weight arguments, in their order."""
+    limit: int
+    cancel: np.ndarray
+    guide: tuple
+    """(distances, next cells, coarse shape, factor, use) from `_guide_arrays`."""
+
+    @property
+    def n_cells(self) -> int:
+        return int(np.prod(self.dims))
+
+    def flat(self, cell: tuple[int, int, int]) -> int:
+        return int(np.asarray(cell) @ self.strides)
+
+
+def prepare_search(traversable: Any, start: Any, goal: Any, options: dict) -> Search:
+    """Check a search's grid, cells and `SearchOptions` (raising as `grid_astar` documents)
+    and put them in the kernels' form: O(weights), not O(grid)."""
+    unknown = set(options) - set(SearchOptions.__annotations__)
+    if unknown:
+        raise TypeError(f"unexpected keyword argument(s) {', '.join(sorted(unknown))}")
+    grid = _check_grid(traversable)
+    shape = grid.shape
+    s = _check_cell("start", start, grid)
+    t = _check_cell("goal", goal, grid)
+    limit = _check_max_expansions(options.get("max_expansions"))
+    flag = _check_cancel(options.get("cancel"))
+    dims = np.array(shape, dtype=np.int64)
+    if int(np.prod(dims + 2)) > _MAX_PADDED_CELLS:
+        raise PlanningError(f"grid of shape {shape} is too large for the planner (2^31 cells)")
+    strides = np.array([dims[1] * dims[2], dims[2], 1], dtype=np.int64)
+    pos_hash, pos_values, has_pos = _position_table(options.get("position_weights"), shape, strides)
+    act_hash, act_table, has_act = _action_tables(options.get("action_weights"), shape, strides)
+    in_cost = bool(options.get("position_in_cost", False))
+    return Search(
+        start=s,
+        goal=t,
+        dims=dims,
+        strides=strides,
+        offsets=ACTIONS @ strides,
+        # A view for C-contiguous grids (the common case); other layouts are copied once here.
+        trav=np.ascontiguousarray(grid).reshape(-1),
+        weights=(*pos_hash, pos_values, has_pos, in_cost, *act_hash, act_table, has_act),
+        limit=limit,
+        cancel=flag,
+        guide=_guide_arrays(options.get("guide"), shape),
+    )
+
+
 def grid_astar(
-    traversable: np.ndarray,
-    start: Any,
-    goal: Any,
-    *,
-    action_weights: Any = None,
-    position_weights: Any = None,
-    max_expansions: int | None = None,
-    cancel: np.ndarray | None = None,
-    position_in_cost: bool = False,
-    guide: tuple[np.ndarray, np.ndarray, int] | None = None,
+    traversable: np.ndarray, start: Any, goal: Any, **options: Unpack[SearchOptions]
 ) -> GridPath:
     """Plan on the cells where `traversable` (3D bool) is True, from `start` to `goal` (i, j, k).
 
@@ -88,75 +151,22 @@ def grid_astar(
     Raises `InvalidPoseError` for a start/goal outside the grid or on a blocked cell,
     `NoPathError` when the goal is unreachable and `PlanningError` for malformed inputs.
     """
-    grid = _check_grid(traversable)
-    shape = grid.shape
-    s = _check_cell("start", start, grid)
-    t = _check_cell("goal", goal, grid)
-    limit = _check_max_expansions(max_expansions)
-    flag = _check_cancel(cancel)
-
-    dims = np.array(shape, dtype=np.int64)
-    if int(np.prod(dims + 2)) > _MAX_PADDED_CELLS:
-        raise PlanningError(f"grid of shape {shape} is too large for the planner (2^31 cells)")
-    n_cells = int(np.prod(dims))
-    strides = np.array([dims[1] * dims[2], dims[2], 1], dtype=np.int64)
-    offsets = ACTIONS @ strides
-    # A view for C-contiguous grids (the common case); other layouts are copied once here.
-    trav = np.ascontiguousarray(grid).reshape(-1)
-
-    pos_hash, pos_values, has_pos_w = _position_table(position_weights, shape, strides)
-    act_hash, act_table, has_act_w = _action_tables(action_weights, shape, strides)
-
-    g_table, g_next, g_dims, g_fac, use_guide = _guide_arrays(guide, shape)
-    bufs = _buffers(n_cells)
+    q = prepare_search(traversable, start, goal, options)
+    bufs = _buffers(q.n_cells)
     try:
-        return _run(bufs, trav, dims, shape, s, t, strides, offsets, pos_hash, pos_values,
-                    has_pos_w, position_in_cost, act_hash, act_table, has_act_w, limit, flag,
-                    g_table, g_next, g_dims, g_fac, use_guide)  # fmt: skip
+        return _run(bufs, q, traversable.shape)
     finally:
         bufs.release()
 
 
-def _run(bufs, trav, dims, shape, s, t, strides, offsets, pos_hash, pos_values, has_pos_w,
-         position_in_cost, act_hash, act_table, has_act_w, limit, flag, g_table, g_next,
-         g_dims, g_fac, use_guide) -> GridPath:  # fmt: skip
+def _run(bufs, q: Search, shape) -> GridPath:
     """The kernel call and its result, on this thread's buffers."""
-    start_flat = int(np.asarray(s) @ strides)
-    goal_flat = int(np.asarray(t) @ strides)
-    status, end, expansions, bufs.heap = _k.astar_search(
-        trav,
-        dims,
-        bufs.g,
-        bufs.parent,
-        bufs.state,
-        bufs.gen,
-        bufs.heap,
-        offsets,
-        ACTIONS,
-        ACTION_LENGTHS,
-        start_flat,
-        goal_flat,
-        *pos_hash,
-        pos_values,
-        has_pos_w,
-        bool(position_in_cost),
-        *act_hash,
-        act_table,
-        has_act_w,
-        limit,
-        flag,
-        _CANCEL_POLL,
-        g_table,
-        g_next,
-        g_dims,
-        g_fac,
-        use_guide,
-    )
+    status, end, expansions, bufs.heap = astar_on(bufs, q, q.flat(q.start), q.flat(q.goal))
     if status == _k.CANCELLED:
         raise PlanningCancelled(f"cancelled after {expansions} expansions")
     if status == _k.NO_PATH:
         raise NoPathError(
-            f"goal {t} is unreachable from start {s} on the traversable cells "
+            f"goal {q.goal} is unreachable from start {q.start} on the traversable cells "
             f"({expansions} cells reachable)"
         )
     flat = _k.trace_path(bufs.parent, end)
@@ -167,6 +177,18 @@ def _run(bufs, trav, dims, shape, s, t, strides, offsets, pos_hash, pos_values, 
         expansions=int(expansions),
         partial=status == _k.PARTIAL,
     )
+
+
+def astar_on(bufs, q: Search, start: int, goal: int, *, weighted: bool = True, limit=None):
+    """`_astar_kernel.astar_search` of `q` between flat cells on `bufs` (without `weighted`:
+    no weights, as for a connectivity check; `limit`: another expansion budget)."""
+    weights = q.weights if weighted else (*_NO_HASH, np.zeros(1), False, False, *_NO_HASH,
+                                          np.zeros((1, 26)), False)  # fmt: skip
+    return _k.astar_search(
+        q.trav, q.dims, bufs.g, bufs.parent, bufs.state, bufs.gen, bufs.heap, q.offsets,
+        ACTIONS, ACTION_LENGTHS, start, goal, *weights, q.limit if limit is None else limit,
+        q.cancel, _CANCEL_POLL, *q.guide,
+    )  # fmt: skip
 
 
 _SPARSE_BYTES = 1 << 26

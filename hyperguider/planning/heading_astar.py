@@ -11,13 +11,14 @@ non-circular footprint per heading bin.
 Moves: the 26 neighbour moves keeping the heading, costing ‖a‖ (1 + LATERAL |sin|) of the
 angle between the move and the heading (a quadruped walks sideways, but slower), plus the
 action weight; and turning on the spot by one bin, costing TURN_COST voxels, wherever the body
-fits at the new heading. Every cost is at least the position-only cost of the same cells,
-so the position-only distance to the goal is an admissible heuristic: a backward search of
-`_astar_kernel` from the goal to the start closes the cells around the way with their exact
-distance (without a coarse guide; with one, as on large buildings, the guided distance the
-position-only search itself uses), and elsewhere the octile distance stands in. `weight`
-> 1 makes it weighted A*; `GlobalPlanner` uses the guide's factor where the grid is guided.
-Positional weights enter as in `grid_astar` (heuristic, or with `position_in_cost` the cost
+fits at the new heading. The heuristic is the exact cost-to-go of a relaxed position-only
+graph, whose moves join two cells only where some heading fits at both (`_heading_kernel`):
+admissible and consistent, it knows the passages the body cannot pass at any heading or
+cannot carry one heading through, and it is computed lazily by a backward search from the
+goal, resumed for each cell the forward search reaches (with a coarse guide, as on large
+buildings, that search is guided as the position-only search is, and so approximate).
+`weight` > 1 makes it weighted A*; `GlobalPlanner` uses the guide's factor where the grid is
+guided. Positional weights enter as in `grid_astar` (heuristic, or with `position_in_cost` the cost
 of moves).
 """
 
@@ -25,7 +26,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Unpack
 
 import numpy as np
 
@@ -35,14 +36,11 @@ from hyperguider.mapping.footprint import HeadingFootprints
 from hyperguider.planning import _astar_kernel as _k
 from hyperguider.planning import _heading_kernel as _hk
 from hyperguider.planning.grid_astar import (
-    _action_tables,
+    SearchOptions,
     _buffers,
-    _check_cancel,
-    _check_cell,
     _check_grid,
-    _check_max_expansions,
-    _guide_arrays,
-    _position_table,
+    astar_on,
+    prepare_search,
 )
 
 TURN_COST = 0.5
@@ -102,31 +100,26 @@ def heading_astar(
     goal: Any,
     *,
     start_heading: int | None = None,
-    action_weights: Any = None,
-    position_weights: Any = None,
-    max_expansions: int | None = None,
-    cancel: np.ndarray | None = None,
-    position_in_cost: bool = False,
-    guide: tuple[np.ndarray, np.ndarray, int] | None = None,
     turn_cost: float = TURN_COST,
     lateral: float = LATERAL,
     exact_heuristic: bool = True,
     weight: float = 1.0,
+    **options: Unpack[SearchOptions],
 ) -> HeadingPath:
     """Plan from `start` to `goal` (cells) over the standable `traversable` cells with the
     body's footprint checked per heading in `occupied` (same shape). `start_heading`: the
     robot's heading bin at the start (taken as it stands, unchecked); None starts at every bin
-    whose footprint fits there. Any heading at the goal will do. `guide`: a coarse guide
-    field *towards the start* (`CoarseGuide.for_goal(start)`) for the backward heuristic
-    search on large grids. `exact_heuristic=False` uses the octile distance alone (for tests
-    and benchmarks). `weight` > 1 scales the heuristic (weighted A*: fewer expansions, a path
-    at most that factor dearer; 1 keeps it optimal). The other arguments are `grid_astar`'s.
-    Raises as `grid_astar` does, and `BodyBlockedError` when the cells join start and goal
-    but the body fits nowhere along the way."""
-    grid = _check_grid(traversable)
+    whose footprint fits there. Any heading at the goal will do. The `options` are
+    `grid_astar`'s; a `guide` must be the coarse guide field *towards the start*
+    (`CoarseGuide.for_goal(start)`), for the backward heuristic search on large grids.
+    `exact_heuristic=False` uses the octile distance alone (for tests and benchmarks).
+    `weight` > 1 scales the heuristic (weighted A*: fewer expansions, a path at most that
+    factor dearer; 1 keeps it optimal). Raises as `grid_astar` does, and `BodyBlockedError`
+    when the cells join start and goal but the body fits nowhere along the way."""
+    q = prepare_search(traversable, start, goal, options)
     occ = _check_grid(occupied)
-    if occ.shape != grid.shape:
-        raise PlanningError(f"occupied has shape {occ.shape}, traversable {grid.shape}")
+    if occ.shape != traversable.shape:
+        raise PlanningError(f"occupied has shape {occ.shape}, traversable {traversable.shape}")
     if not isinstance(footprints, HeadingFootprints):
         raise PlanningError(
             f"footprints must be HeadingFootprints, got {type(footprints).__name__}"
@@ -139,112 +132,68 @@ def heading_astar(
         )
     if not (math.isfinite(weight) and weight >= 1):
         raise PlanningError(f"weight must be a finite number >= 1, got {weight}")
-    shape = grid.shape
-    s = _check_cell("start", start, grid)
-    t = _check_cell("goal", goal, grid)
     nh = footprints.headings
+    if nh > 28:
+        raise PlanningError(f"at most 28 heading bins (a mask is 31 bits), got {nh}")
     if start_heading is not None and not (
         isinstance(start_heading, int | np.integer) and 0 <= start_heading < nh
     ):
         raise PlanningError(
             f"start_heading must be a bin in 0..{nh - 1} or None, got {start_heading!r}"
         )
-    limit = _check_max_expansions(max_expansions)
-    flag = _check_cancel(cancel)
-    dims = np.array(shape, dtype=np.int64)
-    strides = np.array([dims[1] * dims[2], dims[2], 1], dtype=np.int64)
-    offsets = ACTIONS @ strides
-    trav = np.ascontiguousarray(grid).reshape(-1)
     occ = np.ascontiguousarray(occ)
-    pos_hash, pos_values, has_pos = _position_table(position_weights, shape, strides)
-    act_hash, act_table, has_act = _action_tables(action_weights, shape, strides)
-    s_flat = int(np.asarray(s) @ strides)
-    t_flat = int(np.asarray(t) @ strides)
-
-    bufs = _buffers(int(np.prod(dims)))
+    s_flat, t_flat = q.flat(q.start), q.flat(q.goal)
+    if start_heading is None:
+        starts, s_bits = s_flat * nh + np.arange(nh, dtype=np.int64), 0
+    else:
+        starts, s_bits = np.array([s_flat * nh + int(start_heading)], np.int64), 1 << start_heading
+    fp = (
+        footprints.offsets, footprints.start, _union(footprints), footprints.rise_n,
+        footprints.above_n, footprints.trunk_lo, s_flat, s_bits,
+    )  # fmt: skip
+    bufs = _buffers(q.n_cells)
     try:
-        back = 0
-        if exact_heuristic:
-            back = _backward(bufs, trav, occ, dims, offsets, t_flat, s, strides, flag, guide)
-        if start_heading is None:
-            starts = s_flat * nh + np.arange(nh, dtype=np.int64)
-        else:
-            starts = np.array([s_flat * nh + int(start_heading)], dtype=np.int64)
-        mult = move_multipliers(nh, lateral)
-        status, end, expansions, keys, g, parent, bits = _hk.search(
-            trav, occ, dims, nh, footprints.offsets, footprints.start, footprints.rise_n,
-            footprints.above_n, footprints.trunk_lo, starts, start_heading is None, t_flat,
-            offsets, ACTIONS, mult, float(turn_cost), bufs.g, bufs.state, bufs.gen,
-            bool(exact_heuristic), float(weight), *pos_hash, pos_values, has_pos,
-            bool(position_in_cost), *act_hash, act_table, has_act, limit, flag, _CANCEL_POLL,
-            _TABLE_START,
+        status, end, expansions, keys, g, parent, bits, back, bufs.heap = _hk.search(
+            q.trav, occ, q.dims, fp, starts, t_flat, q.offsets, ACTIONS, ACTION_LENGTHS,
+            move_multipliers(nh, lateral), float(turn_cost), bufs.g, bufs.state, bufs.parent,
+            bufs.gen, bufs.heap, bool(exact_heuristic), float(weight), q.guide, *q.weights,
+            q.limit, q.cancel, _CANCEL_POLL, _TABLE_START,
         )  # fmt: skip
+        if status == _hk.NO_PATH:
+            _next_generation(bufs)
+            joined = astar_on(bufs, q, s_flat, t_flat, weighted=False)[0] == _k.FOUND
     finally:
         bufs.release()
     if status == _hk.CANCELLED:
         raise PlanningCancelled(f"cancelled after {expansions} expansions")
     if status == _hk.NO_PATH:
+        if not joined:
+            raise NoPathError(
+                f"goal {q.goal} is unreachable from start {q.start} on the traversable cells"
+            )
         why = " (no heading fits at the start)" if expansions == 0 else ""
         raise BodyBlockedError(
-            f"the body's footprint fits at no heading along any way from {s} to {t}{why} "
-            f"({expansions} cell-heading states reachable)"
+            f"the body's footprint fits at no heading along any way from {q.start} to "
+            f"{q.goal}{why} ({expansions} cell-heading states reachable)"
         )
     nodes = _hk.trace(keys, parent, bits, end)
     flat, heading = np.divmod(nodes, nh)
-    cells = np.stack(np.unravel_index(flat, shape), axis=1).astype(np.int64)
-    row = _hk._row(keys, bits, end)
+    cells = np.stack(np.unravel_index(flat, traversable.shape), axis=1).astype(np.int64)
     return HeadingPath(
         cells=cells,
         headings=heading.astype(np.int64),
-        cost=float(g[row]),
+        cost=float(g[_hk._row(keys, bits, end)]),
         expansions=int(expansions),
         heuristic_expansions=int(back),
         partial=status == _hk.PARTIAL,
     )
 
 
-_NO_HASH = (np.full(1, -1, dtype=np.int64), np.full(1, -1, dtype=np.int32), 0)
-
-EXTEND = 4
-"""After the backward search reaches the start (n expansions), it is run again for EXTEND x n
-expansions past it, so that the cells beside the way, where the heading search goes round a
-body-sized obstacle or turns, have their exact distance too: on octile estimates there the
-search floods every heading of every cell nearer than the true cost (10x the expansions on
-two-level; on the 50 m building, guided, 20k node expansions with it against over 1M
-without)."""
-
-
-def _backward(bufs, trav, occ, dims, offsets, goal, start, strides, flag, guide) -> int:
-    """The heuristic field: a search from `goal` towards `start` on `bufs`, whose closed
-    cells hold their exact distance to the goal. Returns its expansions; raises NoPathError
-    when the start is unreachable. The second run aims at the start's supporting voxel (never
-    traversable, so never reached) and stops after its budget."""
-    field = _guide_arrays(guide, tuple(int(v) for v in dims))
-    s_flat = int(np.asarray(start) @ strides)
-
-    def run(target: int, budget: int) -> tuple[int, int]:
-        status, _, n, bufs.heap = _k.astar_search(
-            trav, dims, bufs.g, bufs.parent, bufs.state, bufs.gen, bufs.heap, offsets, ACTIONS,
-            ACTION_LENGTHS, goal, target, *_NO_HASH, np.zeros(1), False, False, *_NO_HASH,
-            np.zeros((1, 26)), False, budget, flag, _CANCEL_POLL, *field,
-        )  # fmt: skip
-        if status == _k.CANCELLED:
-            raise PlanningCancelled(f"cancelled after {n} heuristic expansions")
-        return status, n
-
-    status, first = run(s_flat, np.iinfo(np.int64).max)
-    if status == _k.NO_PATH:
-        raise NoPathError(
-            f"goal {tuple(np.unravel_index(goal, occ.shape))} is unreachable from start "
-            f"{start} on the traversable cells"
-        )
-    i, j, k = start
-    below = np.flatnonzero(occ[i, j, :k])
-    if EXTEND <= 0 or len(below) == 0:
-        return first
-    _next_generation(bufs)
-    _, more = run(s_flat - (k - int(below[-1])), EXTEND * first)
-    return first + more
+def _union(footprints: HeadingFootprints) -> np.ndarray:
+    """(U, 3) rows (di, dj, 2) of every column some heading's mask covers: one check of them
+    over both bands stands for all headings where the body is in the open."""
+    cols = np.unique(footprints.offsets[:, :2], axis=0)
+    return np.concatenate([cols, np.full((len(cols), 1), 2, np.int64)], axis=1)
 
 
 def _next_generation(bufs) -> None:
@@ -253,6 +202,7 @@ def _next_generation(bufs) -> None:
     if bufs.gen > 2**31 - 1:
         bufs.state.fill(0)
         bufs.gen = 1
+
 
 __all__ = [
     "LATERAL",
