@@ -181,3 +181,17 @@ def test_stairs10_heading_aware_plan():
     world.heading_aware = False
     disk = world.plan_global(world.seat(scene.start), world.seat(scene.goal))
     assert disk.headings is None and plan.cost >= disk.cost - 1e-9
+
+
+def test_relaxed_heuristic_knows_a_corner_the_body_cannot_turn():
+    """The L-bend with its bay: the body-aware cost-to-go finds the same optimum as the
+    octile distance with far fewer node expansions; without the bay the backward search
+    alone proves the corner impassable, so the forward search expands only the start."""
+    spec, occ, std, fp, start, goal = _l_bend(bay=True)
+    exact = heading_astar(std, occ, fp, start, goal, start_heading=0)
+    octile = heading_astar(std, occ, fp, start, goal, start_heading=0, exact_heuristic=False)
+    assert exact.cost == pytest.approx(octile.cost, abs=1e-9)
+    assert 3 * exact.expansions < octile.expansions
+    spec, occ, std, fp, start, goal = _l_bend(bay=False)
+    with pytest.raises(BodyBlockedError, match=r"\(1 cell-heading states"):
+        heading_astar(std, occ, fp, start, goal, start_heading=0)

@@ -104,11 +104,10 @@ def _mask(occ, i, j, k, offs, hstart, union, rise_n, above_n, trunk_lo):
     return m
 
 
-@nb.njit(cache=True, nogil=True, inline="always")
-def _known_mask(c, occ, plane, nz, fp, bstate, bmask, base):
-    """The heading mask of cell c, computed and stamped (unqueued) when first asked for."""
-    if (bstate[c] >> 32) == (base >> 32):
-        return bmask[c]
+@nb.njit(cache=True, nogil=True)
+def _new_mask(c, occ, plane, nz, fp, bstate, bmask, base):
+    """The heading mask of cell c, computed and stamped (unqueued): `_known_mask`'s slow
+    path, a call of its own so that the fast path touches no footprint array."""
     offs, hstart, union, rise_n, above_n, trunk_lo, s_flat, s_bits = fp
     ci = c // plane
     cj = (c - ci * plane) // nz
@@ -119,6 +118,14 @@ def _known_mask(c, occ, plane, nz, fp, bstate, bmask, base):
     bmask[c] = m
     bstate[c] = base + _UNQUEUED
     return m
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _known_mask(c, occ, plane, nz, fp, bstate, bmask, base):
+    """The heading mask of cell c, computed when first asked for."""
+    if (bstate[c] >> 32) == (base >> 32):
+        return bmask[c]
+    return _new_mask(c, occ, plane, nz, fp, bstate, bmask, base)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")

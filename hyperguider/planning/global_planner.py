@@ -17,7 +17,7 @@ from ..mapping.grid import GridSpec
 from ._astar_kernel import GUIDE_WEIGHT
 from .components import unreachable_message, where
 from .grid_astar import GridPath, grid_astar
-from .heading_astar import BodyBlockedError, heading_astar
+from .heading_astar import BodyBlockedError, heading_astar, heading_of_yaw
 
 
 @dataclass(frozen=True)
@@ -127,6 +127,12 @@ class GlobalPlanner:
         self.explain = explain
         """(start cell, goal cell) -> one clause saying what separates them, or None: added
         to the error when no path joins two waypoints (`PlanningWorld.separation_clause`)."""
+
+    def heading_of(self, yaw: float) -> int | None:
+        """The heading bin of a yaw (rad) for a heading-aware planner, else None."""
+        if self.footprints is None:
+            return None
+        return heading_of_yaw(yaw, self.footprints.headings)
 
     def plan(
         self,

@@ -361,11 +361,12 @@ class LocalPlanner(CrawlGait):
         goal = problem.goal
         standable = planner.standable
 
-        def request(cell, segment) -> GlobalPlan:
+        def request(cell, segment, yaw: float) -> GlobalPlan:
             plan = planner.plan(
                 cell,
                 problem.targets,
                 first_segment=segment,
+                start_heading=planner.heading_of(yaw),  # None for the position-only search
                 action_weights=action_weights,
                 position_weights=position_weights,
                 max_expansions=prm.max_expansions,
@@ -377,7 +378,7 @@ class LocalPlanner(CrawlGait):
             return plan
 
         s0 = self.initial_state(problem.start)
-        plan = request(problem.start_cell, 0)
+        plan = request(problem.start_cell, 0, problem.start.yaw)
         requests = 1
         term.scale_budget(_cells_length(plan.cells) * vox, prm.time_budget_ref_m)
         states: list[RobotState] = [s0]
@@ -386,6 +387,7 @@ class LocalPlanner(CrawlGait):
         achieved_by = [1]  # the request whose plan each achieved cell was reached on
         plan_base = 0  # achieved[plan_base] is where the plan followed now begins
         centres = spec.index_to_world(plan.cells)
+        yaws = plan.yaws()  # the body's heading along a heading-aware plan, else None
         n_cells = len(plan.cells)
         i = 1 if n_cells > 1 else 0
         d = np.zeros(3)
@@ -421,6 +423,8 @@ class LocalPlanner(CrawlGait):
                     if np.hypot(*heading) > 1e-6
                     else yaw_of(s.rotation)
                 )
+                if yaws is not None:  # the heading the global search found the body fits at
+                    yaw = float(yaws[i])
             target, frame = self._pose_over_ground(target_xy, g[2], yaw)
             target[2] += d[2]
             cand, new_acc, swing_path, dp_norm, dr_norm = self.propagate(s, target, frame, acc)
@@ -500,7 +504,7 @@ class LocalPlanner(CrawlGait):
             del achieved_by[back + 1 :]
             del states[state_index + 1 :]
             try:
-                plan = request(from_cell, segment)
+                plan = request(from_cell, segment, yaw_of(states[state_index].rotation))
             except NoPathError as exc:
                 where = tuple(np.round(spec.index_to_world(np.array(gi)), 2).tolist())
                 reason = f"no global path after learning around {where}: {exc}"
@@ -508,6 +512,7 @@ class LocalPlanner(CrawlGait):
             requests += 1
             plan_base = back
             centres = spec.index_to_world(plan.cells)
+            yaws = plan.yaws()  # the body's heading along a heading-aware plan, else None
             n_cells = len(plan.cells)
             i = 1 if n_cells > 1 else 0
             d = np.zeros(3)
