@@ -129,10 +129,8 @@ def _known_mask(c, occ, plane, nz, fp, bstate, bmask, base):
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
-def _edge(m, a, full, lengths, mult):
-    """Relaxed cost of move `a` between cells whose masks share the headings `m`."""
-    if m == full:
-        return lengths[a]
+def _edge(m, a, mult):
+    """Relaxed cost of move `a` keeping one of the headings `m`: the cheapest of them."""
     best = np.inf
     for h in range(mult.shape[0]):
         if (m >> h) & 1 and mult[h, a] < best:
@@ -140,43 +138,69 @@ def _edge(m, a, full, lengths, mult):
     return best
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def _run_of(mask, h, nh):
+    """(first bin, bits) of the run of consecutive headings of `mask` holding bin h: the body
+    turns on the spot only within such a run. A full mask is one run from bin 0."""
+    if mask == (1 << nh) - 1:
+        return 0, mask
+    first = h
+    while (mask >> ((first - 1) % nh)) & 1:
+        first = (first - 1) % nh
+    bits = 0
+    b = first
+    while (mask >> b) & 1:
+        bits |= 1 << b
+        b = (b + 1) % nh
+    return first, bits
+
+
 @nb.njit(cache=True, nogil=True)
-def _resume(target, trav, occ, shape, fp, offsets, actions, lengths, mult, bg, bstate, bmask,
-            base, bheap, bsize, bexp, si, sj, sk, guide, cancel, poll):  # fmt: skip
-    """Run the backward search until cell `target` is closed. Returns (status, size,
-    expansions): FOUND (closed), NO_PATH (the open heap ran dry first), CANCELLED, or _GROW
-    (the heap needs room). Predecessors are relaxed: a move a from p into the expanded cell."""
+def _resume(target, trav, occ, shape, fp, offsets, actions, mult, bstate, bmask, base, back,
+            si, sj, sk, guide, cancel, poll):  # fmt: skip
+    """Run the backward search until node `target` (cell * H + first bin of its run) is
+    closed. `back` = (keys, g, parent, slot, bits, heap, size, count, expansions), a hash
+    table and heap as the forward search's, over (cell, run) nodes. Returns (status, back):
+    FOUND (closed), NO_PATH (the heap ran dry first) or CANCELLED. Predecessors are relaxed:
+    the cells p from which a move a leads into the expanded cell, each run of p's mask that
+    shares a heading with the expanded run."""
+    keys, g, parent, slot, bits, heap, size, count, bexp = back
     nx = shape[0]
     ny = shape[1]
     nz = shape[2]
     plane = ny * nz
-    full = (1 << mult.shape[0]) - 1
+    nh = mult.shape[0]
     gtab, gnext, gdims, gfac, use_guide = guide
-    capacity = len(bheap) // 3
     while True:
-        v = bstate[target]
-        if (v >> 32) == (base >> 32) and (v & _LOW) == 0:
-            return FOUND, bsize, bexp
-        if bsize == 0:
-            return NO_PATH, bsize, bexp
-        if bsize + 26 > capacity:
-            return _GROW, bsize, bexp
+        r = _row_or(keys, bits, target)
+        if r >= 0 and slot[r] == 0:
+            status = FOUND
+            break
+        if size == 0:
+            status = NO_PATH
+            break
         if bexp % poll == 0 and cancel[0] != 0:
-            return CANCELLED, bsize, bexp
-        cur = int(bheap[2])
-        bsize -= 1
-        if bsize > 0:
-            bheap[0] = bheap[3 * bsize]
-            bheap[1] = bheap[3 * bsize + 1]
-            bheap[2] = bheap[3 * bsize + 2]
-            _sift_down(0, bsize, bheap, bstate, base)
-        bstate[cur] = base
+            status = CANCELLED
+            break
+        if 2 * (count + 26 * nh) > len(keys):
+            keys, g, parent, slot, bits = _rehash(keys, g, parent, slot, heap, size)
+        if 3 * (size + 26 * nh) > len(heap):
+            heap = _grow(heap, 3 * size)
+        row = int(heap[2])
+        size -= 1
+        if size > 0:
+            heap[0] = heap[3 * size]
+            heap[1] = heap[3 * size + 1]
+            heap[2] = heap[3 * size + 2]
+            _sift_down(0, size, heap, slot, 0)
+        slot[row] = 0
         bexp += 1
+        cur = keys[row] // nh
+        run = _run_of(bmask[cur], keys[row] - cur * nh, nh)[1]
         ci = cur // plane
         cj = (cur - ci * plane) // nz
         ck = cur - ci * plane - cj * nz
-        mcur = bmask[cur]
-        gcur = bg[cur]
+        gcur = g[row]
         for a in range(26):  # p = cur - actions[a]
             pi = ci - actions[a, 0]
             pj = cj - actions[a, 1]
@@ -186,28 +210,59 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, lengths, mult, bg, b
             p = cur - offsets[a]
             if not trav[p]:
                 continue
-            common = _known_mask(p, occ, plane, nz, fp, bstate, bmask, base) & mcur
-            if common == 0:
-                continue
-            low = bstate[p] & _LOW
-            if low == 0:
-                continue  # closed: exact (consistent ordering) or guided (never reopened)
-            cost = gcur + _edge(common, a, full, lengths, mult)
-            if low != _UNQUEUED and cost >= bg[p]:
-                continue
-            h = _octile(float(si - pi), float(sj - pj), float(sk - pk))
-            if use_guide:
-                h = GUIDE_WEIGHT * max(h, _guided(gtab, gnext, gdims, gfac, pi, pj, pk))
-            bg[p] = cost
-            if low == _UNQUEUED:
-                i = bsize
-                bsize += 1
-            else:
-                i = low - 1
-            bheap[3 * i] = cost + h
-            bheap[3 * i + 1] = cost
-            bheap[3 * i + 2] = p
-            _sift_up(i, bheap, bstate, base)
+            pm = _known_mask(p, occ, plane, nz, fp, bstate, bmask, base)
+            left = pm & run
+            while left:  # each run of p's mask that shares a heading with `run`
+                h0 = 0
+                while not (left >> h0) & 1:
+                    h0 += 1
+                first, prun = _run_of(pm, h0, nh)
+                left &= ~prun
+                cost = gcur + _edge(prun & run, a, mult)
+                q, new = _find_or_add(keys, bits, p * nh + first)
+                if new:
+                    count += 1
+                elif slot[q] == 0 or cost >= g[q]:
+                    continue  # closed: exact (consistent order) or guided (never reopened)
+                h = _octile(float(si - pi), float(sj - pj), float(sk - pk))
+                if use_guide:
+                    h = GUIDE_WEIGHT * max(h, _guided(gtab, gnext, gdims, gfac, pi, pj, pk))
+                g[q] = cost
+                if new:
+                    i = size
+                    size += 1
+                else:
+                    i = slot[q] - 1
+                heap[3 * i] = cost + h
+                heap[3 * i + 1] = cost
+                heap[3 * i + 2] = q
+                _sift_up(i, heap, slot, 0)
+    return status, (keys, g, parent, slot, bits, heap, size, count, bexp)
+
+
+@nb.njit(cache=True, nogil=True)
+def _table(capacity):
+    """An empty (keys, g, parent, slot, bits) hash table of at least `capacity` rows."""
+    bits = 1
+    while (1 << bits) < capacity:
+        bits += 1
+    n = 1 << bits
+    return (np.full(n, -1, np.int64), np.empty(n, np.float64), np.empty(n, np.int64),
+            np.zeros(n, np.int64), bits)  # fmt: skip
+
+
+@nb.njit(cache=True, nogil=True)
+def _row_or(keys, bits, key):
+    """Row of `key` in the table, -1 when absent."""
+    mask = len(keys) - 1
+    s = _hash_slot(key, bits)
+    while True:
+        k = keys[s]
+        if k == key:
+            return s
+        if k == -1:
+            return -1
+        s = (s + 1) & mask
 
 
 @nb.njit(cache=True, nogil=True)
@@ -251,8 +306,8 @@ def _rehash(keys, g, parent, slot, heap, size):
 
 @nb.njit(cache=True, nogil=True)
 def search(
-    trav, occ, shape, fp, starts, goal, offsets, actions, lengths, mult, turn_cost,
-    bg, bstate, bmask, bgen, bheap, use_field, weight, guide,
+    trav, occ, shape, fp, starts, goal, offsets, actions, mult, turn_cost,
+    bstate, bmask, bgen, use_field, weight, guide,
     pos_keys, pos_rows, pos_bits, pos_values, has_pos, pos_in_cost,
     act_keys, act_rows, act_bits, act_table, has_act,
     max_expansions, cancel, poll, capacity,
@@ -263,7 +318,7 @@ def search(
     its cell's mask (the start cell's mask includes the start bits: the robot stands there as
     it is). `use_field`: the relaxed cost-to-go heuristic (module docstring), else the octile
     distance. Returns (status, end key, expansions, table keys, g, parent keys, table bits,
-    backward expansions, backward heap)."""
+    backward expansions)."""
     nx = shape[0]
     ny = shape[1]
     nz = shape[2]
@@ -277,15 +332,25 @@ def search(
     sj = (s_flat - si * plane) // nz
     sk = s_flat - si * plane - sj * nz
     base = bgen << 32
+    bkeys, bg, bpar, bslot, bbits = _table(capacity)
+    bheap = np.empty(3 * 4096, np.float64)
     bsize = 0
-    bexp = 0
-    if use_field and _known_mask(goal, occ, plane, nz, fp, bstate, bmask, base) != 0:
-        bg[goal] = 0.0
-        bheap[0] = _octile(float(si - gi), float(sj - gj), float(sk - gk))
-        bheap[1] = 0.0
-        bheap[2] = goal
-        _sift_up(0, bheap, bstate, base)
-        bsize = 1
+    gm = _known_mask(goal, occ, plane, nz, fp, bstate, bmask, base)
+    left = gm if use_field else 0
+    while left:  # the backward search starts at every run of the goal's mask
+        h0 = 0
+        while not (left >> h0) & 1:
+            h0 += 1
+        first, run = _run_of(gm, h0, nh)
+        left &= ~run
+        q, _ = _find_or_add(bkeys, bbits, goal * nh + first)
+        bg[q] = 0.0
+        bheap[3 * bsize] = _octile(float(si - gi), float(sj - gj), float(sk - gk))
+        bheap[3 * bsize + 1] = 0.0
+        bheap[3 * bsize + 2] = q
+        bsize += 1
+        _sift_up(bsize - 1, bheap, bslot, 0)
+    back = (bkeys, bg, bpar, bslot, bbits, bheap, bsize, bsize, 0)
     bits = 1
     while (1 << bits) < capacity:
         bits += 1
@@ -317,9 +382,9 @@ def search(
         if 3 * (size + 28) > len(heap):
             heap = _grow(heap, 3 * size)
         if expansions % poll == 0 and cancel[0] != 0:
-            return CANCELLED, -1, expansions, keys, g, parent, bits, bexp, bheap
+            return CANCELLED, -1, expansions, keys, g, parent, bits, back[8]
         if expansions >= max_expansions:
-            return PARTIAL, best, expansions, keys, g, parent, bits, bexp, bheap
+            return PARTIAL, best, expansions, keys, g, parent, bits, back[8]
         r = int(heap[2])
         size -= 1
         if size > 0:
@@ -336,7 +401,7 @@ def search(
         ck = c - ci * plane - cj * nz
         expansions += 1
         if c == goal:
-            return FOUND, key, expansions, keys, g, parent, bits, bexp, bheap
+            return FOUND, key, expansions, keys, g, parent, bits, back[8]
         d2 = (gi - ci) ** 2 + (gj - cj) ** 2 + (gk - ck) ** 2
         if d2 < best_d2:
             best_d2 = d2
@@ -364,22 +429,23 @@ def search(
                     gcur + turn_cost, -1, 0, act_table, nc, pos_keys, pos_rows, pos_bits,
                     pos_values, has_pos, False,
                 )  # fmt: skip
-            if not (_known_mask(nc, occ, plane, nz, fp, bstate, bmask, base) >> nhd) & 1:
+            mask = _known_mask(nc, occ, plane, nz, fp, bstate, bmask, base)
+            if not (mask >> nhd) & 1:
                 continue  # the body does not fit there at that heading
             if use_field:
-                st = _GROW if bstate[nc] & _LOW else FOUND  # not closed backwards yet
-                while st == _GROW:
-                    st, bsize, bexp = _resume(
-                        nc, trav, occ, shape, fp, offsets, actions, lengths, mult, bg, bstate,
-                        bmask, base, bheap, bsize, bexp, si, sj, sk, guide, cancel, poll,
+                r = _row_or(back[0], back[4], nc * nh + _run_of(mask, nhd, nh)[0])
+                if r < 0 or back[3][r] != 0:  # not closed backwards yet
+                    st, back = _resume(
+                        nc * nh + _run_of(mask, nhd, nh)[0], trav, occ, shape, fp, offsets,
+                        actions, mult, bstate, bmask, base, back, si, sj, sk, guide, cancel,
+                        poll,
                     )  # fmt: skip
-                    if st == _GROW:
-                        bheap = _grow(bheap, 3 * bsize)
-                if st == CANCELLED:
-                    return CANCELLED, -1, expansions, keys, g, parent, bits, bexp, bheap
-                if st == NO_PATH:
-                    continue  # the goal is out of the body's reach from there
-                hv = bg[nc]
+                    if st == CANCELLED:
+                        return CANCELLED, -1, expansions, keys, g, parent, bits, back[8]
+                    if st == NO_PATH:
+                        continue  # the goal is out of the body's reach from there
+                    r = _row_or(back[0], back[4], nc * nh + _run_of(mask, nhd, nh)[0])
+                hv = back[1][r]
             else:
                 ni = nc // plane
                 nj = (nc - ni * plane) // nz
@@ -403,7 +469,7 @@ def search(
             heap[3 * i + 1] = cost
             heap[3 * i + 2] = s
             _sift_up(i, heap, slot, 0)
-    return NO_PATH, -1, expansions, keys, g, parent, bits, bexp, bheap
+    return NO_PATH, -1, expansions, keys, g, parent, bits, back[8]
 
 
 @nb.njit(cache=True, nogil=True)

@@ -153,11 +153,11 @@ def heading_astar(
     )  # fmt: skip
     bufs = _buffers(q.n_cells)
     try:
-        status, end, expansions, keys, g, parent, bits, back, bufs.heap = _hk.search(
-            q.trav, occ, q.dims, fp, starts, t_flat, q.offsets, ACTIONS, ACTION_LENGTHS,
-            move_multipliers(nh, lateral), float(turn_cost), bufs.g, bufs.state, bufs.parent,
-            bufs.gen, bufs.heap, bool(exact_heuristic), float(weight), q.guide, *q.weights,
-            q.limit, q.cancel, _CANCEL_POLL, _TABLE_START,
+        status, end, expansions, keys, g, parent, bits, back = _hk.search(
+            q.trav, occ, q.dims, fp, starts, t_flat, q.offsets, ACTIONS,
+            move_multipliers(nh, lateral), float(turn_cost), bufs.state, bufs.parent, bufs.gen,
+            bool(exact_heuristic), float(weight), q.guide, *q.weights, q.limit, q.cancel,
+            _CANCEL_POLL, _TABLE_START,
         )  # fmt: skip
         if status == _hk.NO_PATH:
             _next_generation(bufs)
