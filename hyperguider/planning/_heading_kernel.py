@@ -307,7 +307,7 @@ def _rehash(keys, g, parent, slot, heap, size):
 @nb.njit(cache=True, nogil=True)
 def search(
     trav, occ, shape, fp, starts, goal, offsets, actions, mult, turn_cost,
-    bstate, bmask, bgen, use_field, weight, guide,
+    bstate, bmask, bgen, use_field, weight, guide, corridor,
     pos_keys, pos_rows, pos_bits, pos_values, has_pos, pos_in_cost,
     act_keys, act_rows, act_bits, act_table, has_act,
     max_expansions, cancel, poll, capacity,
@@ -317,8 +317,10 @@ def search(
     start heading bits) of the footprint: a node is generated only where its heading is in
     its cell's mask (the start cell's mask includes the start bits: the robot stands there as
     it is). `use_field`: the relaxed cost-to-go heuristic (module docstring), else the octile
-    distance. Returns (status, end key, expansions, table keys, g, parent keys, table bits,
-    backward expansions)."""
+    distance. `corridor` (large guided grids): the backward search runs once, to the start,
+    and the forward one keeps to the nodes it reached, open ones at their (upper bound) g.
+    Returns (status, end key, expansions, table keys, g, parent keys, table bits, backward
+    expansions)."""
     nx = shape[0]
     ny = shape[1]
     nz = shape[2]
@@ -351,6 +353,16 @@ def search(
         bsize += 1
         _sift_up(bsize - 1, bheap, bslot, 0)
     back = (bkeys, bg, bpar, bslot, bbits, bheap, bsize, bsize, 0)
+    sm = _known_mask(s_flat, occ, plane, nz, fp, bstate, bmask, base)
+    for n in range(len(starts) if corridor else 0):  # once to the start, then no more
+        h0 = starts[n] - s_flat * nh
+        if (sm >> h0) & 1:
+            st, back = _resume(
+                s_flat * nh + _run_of(sm, h0, nh)[0], trav, occ, shape, fp, offsets, actions,
+                mult, bstate, bmask, base, back, si, sj, sk, guide, cancel, poll,
+            )  # fmt: skip
+            if st == CANCELLED:
+                return CANCELLED, -1, 0, np.full(1, -1, np.int64), bg, bpar, 1, back[8]
     bits = 1
     while (1 << bits) < capacity:
         bits += 1
@@ -433,18 +445,21 @@ def search(
             if not (mask >> nhd) & 1:
                 continue  # the body does not fit there at that heading
             if use_field:
-                r = _row_or(back[0], back[4], nc * nh + _run_of(mask, nhd, nh)[0])
-                if r < 0 or back[3][r] != 0:  # not closed backwards yet
+                bkey = nc * nh + _run_of(mask, nhd, nh)[0]
+                r = _row_or(back[0], back[4], bkey)
+                if corridor:  # the backward search's cells only, open ones at their g
+                    if r < 0:
+                        continue
+                elif r < 0 or back[3][r] != 0:  # not closed backwards yet
                     st, back = _resume(
-                        nc * nh + _run_of(mask, nhd, nh)[0], trav, occ, shape, fp, offsets,
-                        actions, mult, bstate, bmask, base, back, si, sj, sk, guide, cancel,
-                        poll,
+                        bkey, trav, occ, shape, fp, offsets, actions, mult, bstate, bmask, base,
+                        back, si, sj, sk, guide, cancel, poll,
                     )  # fmt: skip
                     if st == CANCELLED:
                         return CANCELLED, -1, expansions, keys, g, parent, bits, back[8]
                     if st == NO_PATH:
                         continue  # the goal is out of the body's reach from there
-                    r = _row_or(back[0], back[4], nc * nh + _run_of(mask, nhd, nh)[0])
+                    r = _row_or(back[0], back[4], bkey)
                 hv = back[1][r]
             else:
                 ni = nc // plane

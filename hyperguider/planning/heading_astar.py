@@ -153,12 +153,16 @@ def heading_astar(
     )  # fmt: skip
     bufs = _buffers(q.n_cells)
     try:
-        status, end, expansions, keys, g, parent, bits, back = _hk.search(
-            q.trav, occ, q.dims, fp, starts, t_flat, q.offsets, ACTIONS,
-            move_multipliers(nh, lateral), float(turn_cost), bufs.state, bufs.parent, bufs.gen,
-            bool(exact_heuristic), float(weight), q.guide, *q.weights, q.limit, q.cancel,
-            _CANCEL_POLL, _TABLE_START,
-        )  # fmt: skip
+        for corridor in (True, False) if q.guide[4] and exact_heuristic else (False,):
+            status, end, expansions, keys, g, parent, bits, back = _hk.search(
+                q.trav, occ, q.dims, fp, starts, t_flat, q.offsets, ACTIONS,
+                move_multipliers(nh, lateral), float(turn_cost), bufs.state, bufs.parent,
+                bufs.gen, bool(exact_heuristic), float(weight), q.guide, corridor, *q.weights,
+                q.limit, q.cancel, _CANCEL_POLL, _TABLE_START,
+            )  # fmt: skip
+            if status != _hk.NO_PATH:
+                break  # else, in a corridor, try again without
+            _next_generation(bufs)
         if status == _hk.NO_PATH:
             _next_generation(bufs)
             joined = astar_on(bufs, q, s_flat, t_flat, weighted=False)[0] == _k.FOUND
