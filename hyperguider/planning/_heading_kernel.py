@@ -7,17 +7,18 @@ g, parent key, heap slot), grown by the caller's loop (`search`) when half full.
 `_astar_kernel`'s interleaved (f, g, table row) heap with its sift functions, on the table's
 slot array with base 0 (slot + 1 while open, 0 once closed).
 
-Per cell (the per-thread buffers of `grid_astar`, indexed by flat cell, gen-stamped) the
-kernel keeps the cell's heading mask (bit h: the body's footprint fits at heading h; in the
-int32 `parent` buffer) and the heuristic: the exact cost-to-go of a relaxed, position-only
-graph in which a move between two cells is allowed only when some heading fits at both, at
-the cheapest such heading's cost. Every heading-aware move keeps its heading, so it is such a
-move, and turns cost >= 0: the relaxed distance is admissible and consistent, and it already
-knows the passages the body fits at no heading or cannot carry one heading through (a
-dog-leg whose arms share none), where the plain position-only distance lets the search flood
-every heading of every cell nearer than the detour. It is computed lazily, as in reverse
-resumable A* (Silver 2005): a search from the goal towards the start, resumed whenever the
-forward search asks for a cell it has not closed yet.
+The heuristic is the exact cost-to-go of a relaxed, position-only graph whose nodes are
+(cell, run): a run is a maximal arc of consecutive headings at which the body fits in the cell
+(`_mask_kernel`), within which it could turn on the spot. A move joins (p, run P) to
+(c, run C) where P and C share a heading, at the cheapest shared heading's cost. Every
+heading-aware move keeps its heading and every turn stays within its run, so the relaxed
+distance is admissible and consistent, and it knows the passages the body fits at no heading
+or cannot carry a heading through (a dog-leg whose arms share no turnable run), where the
+plain position-only distance lets the search flood every heading of every cell nearer than
+the detour. It is computed lazily, as in reverse resumable A* (Silver 2005): a search from
+the goal towards the start, over a hash table like the forward one, resumed whenever the
+forward search reaches a node it has not closed. On large guided grids (`corridor`) it runs
+once, to the start, and the forward search keeps to the nodes it reached.
 """
 
 from __future__ import annotations
@@ -41,91 +42,9 @@ from ._astar_kernel import (
     in_grid,
     step_cost,
 )
+from ._mask_kernel import fits, known_mask, run_of
 
 __all__ = ["CANCELLED", "FOUND", "NO_PATH", "PARTIAL", "fits", "search", "trace"]
-
-_GROW = -1
-_LOW = 0xFFFFFFFF
-_UNQUEUED = 0xFFFFFFFF
-"""Low half of a cell's state: seen (its mask is known), never queued by the backward search."""
-
-
-@nb.njit(cache=True, nogil=True, inline="always")
-def _bands(occ, i, j, k, rise_n, above_n, trunk_lo):
-    """(lowest stance layer, lowest trunk layer, top layer) checked around trunk cell (i, j, k)."""
-    nz = occ.shape[2]
-    below = -1
-    for z in range(k - 1, -1, -1):
-        if occ[i, j, z]:
-            below = z
-            break
-    return min(below + 1 + rise_n, k), max(k - trunk_lo, 0), min(k + above_n, nz - 1)
-
-
-@nb.njit(cache=True, nogil=True)
-def _free(occ, i, j, offs, lo_row, hi_row, lo_s, lo_t, hi):
-    """Whether the footprint rows offs[lo_row:hi_row] (di, dj, kind) around column (i, j) are
-    free over their bands; columns outside the grid count as free, as in the standable map.
-    Kind 2 (the union mask) checks both bands."""
-    nx, ny, _ = occ.shape
-    for r in range(lo_row, hi_row):
-        a = i + offs[r, 0]
-        b = j + offs[r, 1]
-        if a < 0 or a >= nx or b < 0 or b >= ny:
-            continue
-        kind = offs[r, 2]
-        lo = lo_s if kind == 0 else (lo_t if kind == 1 else min(lo_s, lo_t))
-        for z in range(lo, hi + 1):
-            if occ[a, b, z]:
-                return False
-    return True
-
-
-@nb.njit(cache=True, nogil=True)
-def fits(occ, i, j, k, offs, lo_row, hi_row, rise_n, above_n, trunk_lo):
-    """Whether the footprint rows offs[lo_row:hi_row] (di, dj, kind) around trunk cell
-    (i, j, k) are free of occupied voxels over their bands (see `mapping.footprint`)."""
-    lo_s, lo_t, hi = _bands(occ, i, j, k, rise_n, above_n, trunk_lo)
-    return _free(occ, i, j, offs, lo_row, hi_row, lo_s, lo_t, hi)
-
-
-@nb.njit(cache=True, nogil=True)
-def _mask(occ, i, j, k, offs, hstart, union, rise_n, above_n, trunk_lo):
-    """Bit h set where the footprint fits at heading h. The union of all headings' columns
-    is tried first: in the open it fits, and one check stands for all of them."""
-    nh = len(hstart) - 1
-    lo_s, lo_t, hi = _bands(occ, i, j, k, rise_n, above_n, trunk_lo)
-    if _free(occ, i, j, union, 0, len(union), lo_s, lo_t, hi):
-        return (1 << nh) - 1
-    m = 0
-    for h in range(nh):
-        if _free(occ, i, j, offs, hstart[h], hstart[h + 1], lo_s, lo_t, hi):
-            m |= 1 << h
-    return m
-
-
-@nb.njit(cache=True, nogil=True)
-def _new_mask(c, occ, plane, nz, fp, bstate, bmask, base):
-    """The heading mask of cell c, computed and stamped (unqueued): `_known_mask`'s slow
-    path, a call of its own so that the fast path touches no footprint array."""
-    offs, hstart, union, rise_n, above_n, trunk_lo, s_flat, s_bits = fp
-    ci = c // plane
-    cj = (c - ci * plane) // nz
-    m = _mask(occ, ci, cj, c - ci * plane - cj * nz, offs, hstart, union, rise_n, above_n,
-              trunk_lo)  # fmt: skip
-    if c == s_flat:
-        m |= s_bits  # the robot stands there as it is
-    bmask[c] = m
-    bstate[c] = base + _UNQUEUED
-    return m
-
-
-@nb.njit(cache=True, nogil=True, inline="always")
-def _known_mask(c, occ, plane, nz, fp, bstate, bmask, base):
-    """The heading mask of cell c, computed when first asked for."""
-    if (bstate[c] >> 32) == (base >> 32):
-        return bmask[c]
-    return _new_mask(c, occ, plane, nz, fp, bstate, bmask, base)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -136,23 +55,6 @@ def _edge(m, a, mult):
         if (m >> h) & 1 and mult[h, a] < best:
             best = mult[h, a]
     return best
-
-
-@nb.njit(cache=True, nogil=True, inline="always")
-def _run_of(mask, h, nh):
-    """(first bin, bits) of the run of consecutive headings of `mask` holding bin h: the body
-    turns on the spot only within such a run. A full mask is one run from bin 0."""
-    if mask == (1 << nh) - 1:
-        return 0, mask
-    first = h
-    while (mask >> ((first - 1) % nh)) & 1:
-        first = (first - 1) % nh
-    bits = 0
-    b = first
-    while (mask >> b) & 1:
-        bits |= 1 << b
-        b = (b + 1) % nh
-    return first, bits
 
 
 @nb.njit(cache=True, nogil=True)
@@ -196,7 +98,7 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, mult, bstate, bmask,
         slot[row] = 0
         bexp += 1
         cur = keys[row] // nh
-        run = _run_of(bmask[cur], keys[row] - cur * nh, nh)[1]
+        run = run_of(bmask[cur], keys[row] - cur * nh, nh)[1]
         ci = cur // plane
         cj = (cur - ci * plane) // nz
         ck = cur - ci * plane - cj * nz
@@ -210,13 +112,13 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, mult, bstate, bmask,
             p = cur - offsets[a]
             if not trav[p]:
                 continue
-            pm = _known_mask(p, occ, plane, nz, fp, bstate, bmask, base)
+            pm = known_mask(p, occ, plane, nz, fp, bstate, bmask, base)
             left = pm & run
             while left:  # each run of p's mask that shares a heading with `run`
                 h0 = 0
                 while not (left >> h0) & 1:
                     h0 += 1
-                first, prun = _run_of(pm, h0, nh)
+                first, prun = run_of(pm, h0, nh)
                 left &= ~prun
                 cost = gcur + _edge(prun & run, a, mult)
                 q, new = _find_or_add(keys, bits, p * nh + first)
@@ -337,13 +239,13 @@ def search(
     bkeys, bg, bpar, bslot, bbits = _table(capacity)
     bheap = np.empty(3 * 4096, np.float64)
     bsize = 0
-    gm = _known_mask(goal, occ, plane, nz, fp, bstate, bmask, base)
+    gm = known_mask(goal, occ, plane, nz, fp, bstate, bmask, base)
     left = gm if use_field else 0
     while left:  # the backward search starts at every run of the goal's mask
         h0 = 0
         while not (left >> h0) & 1:
             h0 += 1
-        first, run = _run_of(gm, h0, nh)
+        first, run = run_of(gm, h0, nh)
         left &= ~run
         q, _ = _find_or_add(bkeys, bbits, goal * nh + first)
         bg[q] = 0.0
@@ -353,12 +255,12 @@ def search(
         bsize += 1
         _sift_up(bsize - 1, bheap, bslot, 0)
     back = (bkeys, bg, bpar, bslot, bbits, bheap, bsize, bsize, 0)
-    sm = _known_mask(s_flat, occ, plane, nz, fp, bstate, bmask, base)
+    sm = known_mask(s_flat, occ, plane, nz, fp, bstate, bmask, base)
     for n in range(len(starts) if corridor else 0):  # once to the start, then no more
         h0 = starts[n] - s_flat * nh
         if (sm >> h0) & 1:
             st, back = _resume(
-                s_flat * nh + _run_of(sm, h0, nh)[0], trav, occ, shape, fp, offsets, actions,
+                s_flat * nh + run_of(sm, h0, nh)[0], trav, occ, shape, fp, offsets, actions,
                 mult, bstate, bmask, base, back, si, sj, sk, guide, cancel, poll,
             )  # fmt: skip
             if st == CANCELLED:
@@ -373,7 +275,7 @@ def search(
     heap = np.empty(3 * 4096, np.float64)
     size = 0
     count = 0
-    mask = _known_mask(s_flat, occ, plane, nz, fp, bstate, bmask, base)
+    mask = known_mask(s_flat, occ, plane, nz, fp, bstate, bmask, base)
     for n in range(len(starts)):  # f = 0: they are expanded first, all of them
         if (mask >> (starts[n] - s_flat * nh)) & 1:
             r, _ = _find_or_add(keys, bits, starts[n])
@@ -441,11 +343,11 @@ def search(
                     gcur + turn_cost, -1, 0, act_table, nc, pos_keys, pos_rows, pos_bits,
                     pos_values, has_pos, False,
                 )  # fmt: skip
-            mask = _known_mask(nc, occ, plane, nz, fp, bstate, bmask, base)
+            mask = known_mask(nc, occ, plane, nz, fp, bstate, bmask, base)
             if not (mask >> nhd) & 1:
                 continue  # the body does not fit there at that heading
             if use_field:
-                bkey = nc * nh + _run_of(mask, nhd, nh)[0]
+                bkey = nc * nh + run_of(mask, nhd, nh)[0]
                 r = _row_or(back[0], back[4], bkey)
                 if corridor:  # the backward search's cells only, open ones at their g
                     if r < 0:

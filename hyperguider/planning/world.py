@@ -42,10 +42,11 @@ of `planning.guide`; smaller ones keep the exact A*, whose cost there is a few m
 
 
 HEADING_AWARE = False
-"""Default of `PlanningWorld.heading_aware`. Off for now: on `corridor` and `trap` (the scenes
-where the body's way differs from the disk's) the heading search expands 15-64x the nodes of
-the position-only one, ~1 s of CPU (docs/benchmarks.md, "Heading-aware global search"), and
-the local planner does not follow the plan's headings yet."""
+"""Default of `PlanningWorld.heading_aware`. Off for now: with the body-aware heuristic the
+heading search is within 1-3.4x the position-only expansions on trap, doorway, two-level,
+apartment and office, but 7x on `corridor`, and its CPU time per expansion is higher, so on
+the 50 m building a first path costs ~4x the position-only search (2.2 s of CPU on a loaded
+machine against the issue's 1 s; stairs10 ~25 ms). benchmarks/bench_heading.py measures it."""
 
 
 class WorldData:

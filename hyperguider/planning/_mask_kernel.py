@@ -1,0 +1,111 @@
+"""The body's heading masks per cell, for the numba kernel of `heading_astar`.
+
+A cell's mask has bit h set where the body's footprint at heading h (`mapping.footprint`:
+stance rectangle over the swing band, trunk box over its own band) is free of occupied
+voxels. Masks are computed once per cell and search, when first asked for, and kept in the
+per-thread `parent` buffer of `grid_astar` (int32, indexed by flat cell), the cell's `state`
+entry stamped with the search's generation so nothing needs clearing between searches.
+"""
+
+from __future__ import annotations
+
+import numba as nb
+
+UNQUEUED = 0xFFFFFFFF
+"""Low half of a cell's state once its mask is known (the backward search keeps its own
+table; this only says "seen")."""
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _bands(occ, i, j, k, rise_n, above_n, trunk_lo):
+    """(lowest stance layer, lowest trunk layer, top layer) checked around trunk cell (i, j, k)."""
+    nz = occ.shape[2]
+    below = -1
+    for z in range(k - 1, -1, -1):
+        if occ[i, j, z]:
+            below = z
+            break
+    return min(below + 1 + rise_n, k), max(k - trunk_lo, 0), min(k + above_n, nz - 1)
+
+
+@nb.njit(cache=True, nogil=True)
+def _free(occ, i, j, offs, lo_row, hi_row, lo_s, lo_t, hi):
+    """Whether the footprint rows offs[lo_row:hi_row] (di, dj, kind) around column (i, j) are
+    free over their bands; columns outside the grid count as free, as in the standable map.
+    Kind 2 (the union mask) checks both bands."""
+    nx, ny, _ = occ.shape
+    for r in range(lo_row, hi_row):
+        a = i + offs[r, 0]
+        b = j + offs[r, 1]
+        if a < 0 or a >= nx or b < 0 or b >= ny:
+            continue
+        kind = offs[r, 2]
+        lo = lo_s if kind == 0 else (lo_t if kind == 1 else min(lo_s, lo_t))
+        for z in range(lo, hi + 1):
+            if occ[a, b, z]:
+                return False
+    return True
+
+
+@nb.njit(cache=True, nogil=True)
+def fits(occ, i, j, k, offs, lo_row, hi_row, rise_n, above_n, trunk_lo):
+    """Whether the footprint rows offs[lo_row:hi_row] (di, dj, kind) around trunk cell
+    (i, j, k) are free of occupied voxels over their bands (see `mapping.footprint`)."""
+    lo_s, lo_t, hi = _bands(occ, i, j, k, rise_n, above_n, trunk_lo)
+    return _free(occ, i, j, offs, lo_row, hi_row, lo_s, lo_t, hi)
+
+
+@nb.njit(cache=True, nogil=True)
+def _mask(occ, i, j, k, offs, hstart, union, rise_n, above_n, trunk_lo):
+    """Bit h set where the footprint fits at heading h. The union of all headings' columns
+    is tried first: in the open it fits, and one check stands for all of them."""
+    nh = len(hstart) - 1
+    lo_s, lo_t, hi = _bands(occ, i, j, k, rise_n, above_n, trunk_lo)
+    if _free(occ, i, j, union, 0, len(union), lo_s, lo_t, hi):
+        return (1 << nh) - 1
+    m = 0
+    for h in range(nh):
+        if _free(occ, i, j, offs, hstart[h], hstart[h + 1], lo_s, lo_t, hi):
+            m |= 1 << h
+    return m
+
+
+@nb.njit(cache=True, nogil=True)
+def _new_mask(c, occ, plane, nz, fp, bstate, bmask, base):
+    """The heading mask of cell c, computed and stamped: `known_mask`'s slow
+    path, a call of its own so that the fast path touches no footprint array."""
+    offs, hstart, union, rise_n, above_n, trunk_lo, s_flat, s_bits = fp
+    ci = c // plane
+    cj = (c - ci * plane) // nz
+    m = _mask(occ, ci, cj, c - ci * plane - cj * nz, offs, hstart, union, rise_n, above_n,
+              trunk_lo)  # fmt: skip
+    if c == s_flat:
+        m |= s_bits  # the robot stands there as it is
+    bmask[c] = m
+    bstate[c] = base + UNQUEUED
+    return m
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def known_mask(c, occ, plane, nz, fp, bstate, bmask, base):
+    """The heading mask of cell c, computed when first asked for."""
+    if (bstate[c] >> 32) == (base >> 32):
+        return bmask[c]
+    return _new_mask(c, occ, plane, nz, fp, bstate, bmask, base)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def run_of(mask, h, nh):
+    """(first bin, bits) of the run of consecutive headings of `mask` holding bin h: the body
+    turns on the spot only within such a run. A full mask is one run from bin 0."""
+    if mask == (1 << nh) - 1:
+        return 0, mask
+    first = h
+    while (mask >> ((first - 1) % nh)) & 1:
+        first = (first - 1) % nh
+    bits = 0
+    b = first
+    while (mask >> b) & 1:
+        bits |= 1 << b
+        b = (b + 1) % nh
+    return first, bits
