@@ -100,6 +100,21 @@ def _sift_down(i, size, heap, state, base):
     state[int(node)] = base + i + 1
 
 
+@nb.njit(cache=True, nogil=True, inline="always")
+def heap_pop(heap, size, state, base):
+    """Pop the best node of the (f, g, node) heap of `size` entries and mark it closed
+    (`state[node] = base`); returns (node, size left)."""
+    node = int(heap[2])
+    size -= 1
+    if size > 0:
+        heap[0] = heap[3 * size]
+        heap[1] = heap[3 * size + 1]
+        heap[2] = heap[3 * size + 2]
+        _sift_down(0, size, heap, state, base)
+    state[node] = base
+    return node, size
+
+
 @nb.njit(cache=True, nogil=True)
 def _hash_slot(key, bits):
     return ((key * _HASH_MULT) & 0xFFFFFFFF) >> (32 - bits)
@@ -337,15 +352,7 @@ def _search(
             return CANCELLED, goal, expansions, size, best, best_d2
         if expansions >= max_expansions:
             return PARTIAL, best, expansions, size, best, best_d2
-        # Pop the best open node.
-        cur = int(heap[2])
-        size -= 1
-        if size > 0:
-            heap[0] = heap[3 * size]
-            heap[1] = heap[3 * size + 1]
-            heap[2] = heap[3 * size + 2]
-            _sift_down(0, size, heap, state, base)
-        state[cur] = base  # closed
+        cur, size = heap_pop(heap, size, state, base)
         expansions += 1
         if cur == goal:
             return FOUND, goal, expansions, size, best, best_d2

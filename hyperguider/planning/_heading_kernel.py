@@ -37,8 +37,8 @@ from ._astar_kernel import (
     _hash_find,
     _hash_slot,
     _octile,
-    _sift_down,
     _sift_up,
+    heap_pop,
     in_grid,
     step_cost,
 )
@@ -84,18 +84,9 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, mult, bstate, bmask,
         if bexp % poll == 0 and cancel[0] != 0:
             status = CANCELLED
             break
-        if 2 * (count + 26 * nh) > len(keys):
-            keys, g, parent, slot, bits = _rehash(keys, g, parent, slot, heap, size)
-        if 3 * (size + 26 * nh) > len(heap):
-            heap = _grow(heap, 3 * size)
-        row = int(heap[2])
-        size -= 1
-        if size > 0:
-            heap[0] = heap[3 * size]
-            heap[1] = heap[3 * size + 1]
-            heap[2] = heap[3 * size + 2]
-            _sift_down(0, size, heap, slot, 0)
-        slot[row] = 0
+        if 2 * (count + 26 * nh) > len(keys) or 3 * (size + 26 * nh) > len(heap):
+            keys, g, parent, slot, bits, heap = _room(keys, g, parent, slot, heap, size, count)
+        row, size = heap_pop(heap, size, slot, 0)
         bexp += 1
         cur = keys[row] // nh
         run = run_of(bmask[cur], keys[row] - cur * nh, nh)[1]
@@ -153,23 +144,10 @@ def _table(capacity):
             np.zeros(n, np.int64), bits)  # fmt: skip
 
 
-@nb.njit(cache=True, nogil=True)
-def _row_or(keys, bits, key):
-    """Row of `key` in the table, -1 when absent."""
-    mask = len(keys) - 1
-    s = _hash_slot(key, bits)
-    while True:
-        k = keys[s]
-        if k == key:
-            return s
-        if k == -1:
-            return -1
-        s = (s + 1) & mask
-
-
-@nb.njit(cache=True, nogil=True)
-def _find_or_add(keys, bits, key):
-    """Row of `key` in the table and whether it was added now."""
+@nb.njit(cache=True, nogil=True, inline="always")
+def _probe(keys, bits, key, add):
+    """(row of `key` in the table, whether it was added now): with `add` an absent key is
+    inserted, else its row is -1."""
     mask = len(keys) - 1
     s = _hash_slot(key, bits)
     while True:
@@ -177,9 +155,23 @@ def _find_or_add(keys, bits, key):
         if k == key:
             return s, False
         if k == -1:
+            if not add:
+                return -1, False
             keys[s] = key
             return s, True
         s = (s + 1) & mask
+
+
+@nb.njit(cache=True, nogil=True)
+def _row_or(keys, bits, key):
+    """Row of `key` in the table, -1 when absent."""
+    return _probe(keys, bits, key, False)[0]
+
+
+@nb.njit(cache=True, nogil=True)
+def _find_or_add(keys, bits, key):
+    """Row of `key` in the table and whether it was added now."""
+    return _probe(keys, bits, key, True)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -204,6 +196,15 @@ def _rehash(keys, g, parent, slot, heap, size):
     for i in range(size):
         heap[3 * i + 2] = where[int(heap[3 * i + 2])]
     return nk, ng, npar, nslot, bits
+
+
+@nb.njit(cache=True, nogil=True)
+def _room(keys, g, parent, slot, heap, size, count):
+    """The table twice as large (`_rehash`) and the heap doubled: room for the next expansion
+    of either search. Both grow when either is nearly full: one path, amortised O(1), at most
+    twice the memory."""
+    keys, g, parent, slot, bits = _rehash(keys, g, parent, slot, heap, size)
+    return keys, g, parent, slot, bits, _grow(heap, 3 * size)
 
 
 @nb.njit(cache=True, nogil=True)
@@ -265,6 +266,7 @@ def search(
             )  # fmt: skip
             if st == CANCELLED:
                 return CANCELLED, -1, 0, np.full(1, -1, np.int64), bg, bpar, 1, back[8]
+    bkeys, bg, bslot, bbits = back[0], back[1], back[3], back[4]  # (the hot loop's locals)
     bits = 1
     while (1 << bits) < capacity:
         bits += 1
@@ -291,22 +293,13 @@ def search(
     best_d2 = (gi - si) ** 2 + (gj - sj) ** 2 + (gk - sk) ** 2
     expansions = 0
     while size > 0:
-        if 2 * (count + 28) > len(keys):
-            keys, g, parent, slot, bits = _rehash(keys, g, parent, slot, heap, size)
-        if 3 * (size + 28) > len(heap):
-            heap = _grow(heap, 3 * size)
+        if 2 * (count + 28) > len(keys) or 3 * (size + 28) > len(heap):
+            keys, g, parent, slot, bits, heap = _room(keys, g, parent, slot, heap, size, count)
         if expansions % poll == 0 and cancel[0] != 0:
             return CANCELLED, -1, expansions, keys, g, parent, bits, back[8]
         if expansions >= max_expansions:
             return PARTIAL, best, expansions, keys, g, parent, bits, back[8]
-        r = int(heap[2])
-        size -= 1
-        if size > 0:
-            heap[0] = heap[3 * size]
-            heap[1] = heap[3 * size + 1]
-            heap[2] = heap[3 * size + 2]
-            _sift_down(0, size, heap, slot, 0)
-        slot[r] = 0
+        r, size = heap_pop(heap, size, slot, 0)
         key = keys[r]
         c = key // nh
         h = key - c * nh
@@ -348,11 +341,11 @@ def search(
                 continue  # the body does not fit there at that heading
             if use_field:
                 bkey = nc * nh + run_of(mask, nhd, nh)[0]
-                r = _row_or(back[0], back[4], bkey)
+                r = _row_or(bkeys, bbits, bkey)
                 if corridor:  # the backward search's cells only, open ones at their g
                     if r < 0:
                         continue
-                elif r < 0 or back[3][r] != 0:  # not closed backwards yet
+                elif r < 0 or bslot[r] != 0:  # not closed backwards yet
                     st, back = _resume(
                         bkey, trav, occ, shape, fp, offsets, actions, mult, bstate, bmask, base,
                         back, si, sj, sk, guide, cancel, poll,
@@ -361,8 +354,9 @@ def search(
                         return CANCELLED, -1, expansions, keys, g, parent, bits, back[8]
                     if st == NO_PATH:
                         continue  # the goal is out of the body's reach from there
-                    r = _row_or(back[0], back[4], bkey)
-                hv = back[1][r]
+                    bkeys, bg, bslot, bbits = back[0], back[1], back[3], back[4]
+                    r = _row_or(bkeys, bbits, bkey)
+                hv = bg[r]
             else:
                 ni = nc // plane
                 nj = (nc - ni * plane) // nz
@@ -390,25 +384,16 @@ def search(
 
 
 @nb.njit(cache=True, nogil=True)
-def _row(keys, bits, key):
-    mask = len(keys) - 1
-    s = _hash_slot(key, bits)
-    while keys[s] != key:
-        s = (s + 1) & mask
-    return s
-
-
-@nb.njit(cache=True, nogil=True)
 def trace(keys, parent, bits, end):
     """Node keys from a start node to `end`, start first."""
     n = 0
     v = end
     while v != -1:
         n += 1
-        v = parent[_row(keys, bits, v)]
+        v = parent[_row_or(keys, bits, v)]
     out = np.empty(n, np.int64)
     v = end
     for i in range(n - 1, -1, -1):
         out[i] = v
-        v = parent[_row(keys, bits, v)]
+        v = parent[_row_or(keys, bits, v)]
     return out

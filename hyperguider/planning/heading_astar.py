@@ -186,7 +186,7 @@ def heading_astar(
     return HeadingPath(
         cells=cells,
         headings=heading.astype(np.int64),
-        cost=float(g[_hk._row(keys, bits, end)]),
+        cost=float(g[_hk._row_or(keys, bits, end)]),
         expansions=int(expansions),
         heuristic_expansions=int(back),
         partial=status == _hk.PARTIAL,
