@@ -197,3 +197,42 @@ def test_relaxed_heuristic_knows_a_corner_the_body_cannot_turn():
     octile = heading_astar(std, occ, fp, start, goal, start_heading=0, exact_heuristic=False)
     assert exact.cost == pytest.approx(octile.cost, abs=1e-9)
     assert exact.expansions < octile.expansions
+
+
+def test_local_planner_takes_the_plans_headings(monkeypatch):
+    """The local planner aims the trunk at the heading-aware plan's yaw at each cell (not at
+    the look-ahead direction) and asks for every plan with the body's heading: with the
+    plan's headings turned to 45° on stairs10's straight climb, the yaw targets are 45°
+    (the look-ahead direction is ~0°), and the first plan starts at the start's heading bin."""
+    import math
+    from dataclasses import replace
+
+    import hyperguider.planning.world as world_mod
+    from hyperguider.planning.global_planner import GlobalPlanner
+    from hyperguider.planning.local_planner import LocalPlanner
+    from hyperguider.planning.local_types import LocalPlannerParams
+    from hyperguider.session import Session
+
+    monkeypatch.setattr(world_mod, "HEADING_AWARE", True)
+    asked, yaws = [], []
+    plan = GlobalPlanner.plan
+
+    def turned(self, *args, **kw):
+        asked.append(kw.get("start_heading"))
+        out = plan(self, *args, **kw)
+        return replace(out, headings=np.full_like(out.headings, 2))
+
+    pose = LocalPlanner._pose_over_ground
+
+    def spy(self, xy, z, yaw):
+        yaws.append(yaw)
+        return pose(self, xy, z, yaw)
+
+    monkeypatch.setattr(GlobalPlanner, "plan", turned)
+    monkeypatch.setattr(LocalPlanner, "_pose_over_ground", spy)
+    with Session("stairs10", "go1", autoplan=False, params=LocalPlannerParams(max_states=40)) as s:
+        s.iterate()
+        start_bin = round(s.world.seat(s.scene.start).yaw / (2 * math.pi) * 16) % 16
+    assert asked and asked[0] == start_bin
+    assert len(yaws) >= 11  # the first places the start state, at the start pose's yaw
+    assert np.allclose(yaws[1:11], math.pi / 4)
