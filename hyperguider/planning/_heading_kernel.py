@@ -1,12 +1,24 @@
-"""The numba kernel of `heading_astar`: A* over (cell, heading) nodes.
+"""The numba kernel of `heading_astar`: A* over (cell, heading) nodes, with a body-aware
+position-only cost-to-go as its heuristic.
 
 Node key = flat cell index * H + heading. The grid may hold 10^8 cells and 16 headings, so
 nothing is per node: the nodes a search reaches live in an open-addressing hash table (keys,
 g, parent key, heap slot), grown by the caller's loop (`search`) when half full. The heap is
 `_astar_kernel`'s interleaved (f, g, table row) heap with its sift functions, on the table's
-slot array with base 0 (slot + 1 while open, 0 once closed); -2 marks a node whose footprint
-does not fit. A node's footprint is checked once, lazily, when it is first popped (most
-generated nodes are never popped, and a check reads ~70 columns).
+slot array with base 0 (slot + 1 while open, 0 once closed).
+
+The heuristic is the exact cost-to-go of a relaxed, position-only graph whose nodes are
+(cell, run): a run is a maximal arc of consecutive headings at which the body fits in the cell
+(`_mask_kernel`), within which it could turn on the spot. A move joins (p, run P) to
+(c, run C) where P and C share a heading, at the cheapest shared heading's cost. Every
+heading-aware move keeps its heading and every turn stays within its run, so the relaxed
+distance is admissible and consistent, and it knows the passages the body fits at no heading
+or cannot carry a heading through (a dog-leg whose arms share no turnable run), where the
+plain position-only distance lets the search flood every heading of every cell nearer than
+the detour. It is computed lazily, as in reverse resumable A* (Silver 2005): a search from
+the goal towards the start, over a hash table like the forward one, resumed whenever the
+forward search reaches a node it has not closed. On large guided grids (`corridor`) it runs
+once, to the start, and the forward search keeps to the nodes it reached.
 """
 
 from __future__ import annotations
@@ -17,50 +29,125 @@ import numpy as np
 from ._astar_kernel import (
     CANCELLED,
     FOUND,
+    GUIDE_WEIGHT,
     NO_PATH,
     PARTIAL,
+    _grow,
+    _guided,
     _hash_find,
     _hash_slot,
     _octile,
-    _sift_down,
     _sift_up,
+    heap_pop,
+    in_grid,
+    step_cost,
 )
+from ._mask_kernel import fits, known_mask, run_of
 
 __all__ = ["CANCELLED", "FOUND", "NO_PATH", "PARTIAL", "fits", "search", "trace"]
 
-BLOCKED = -2
-_GROW = -1
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _edge(m, a, mult):
+    """Relaxed cost of move `a` keeping one of the headings `m`: the cheapest of them."""
+    best = np.inf
+    for h in range(mult.shape[0]):
+        if (m >> h) & 1 and mult[h, a] < best:
+            best = mult[h, a]
+    return best
 
 
 @nb.njit(cache=True, nogil=True)
-def fits(occ, i, j, k, offs, lo_row, hi_row, rise_n, above_n, trunk_lo):
-    """Whether the footprint rows offs[lo_row:hi_row] (di, dj, kind) around trunk cell
-    (i, j, k) are free of occupied voxels over their bands (see `mapping.footprint`); columns
-    outside the grid count as free, as in the standable map."""
-    nx, ny, nz = occ.shape
-    below = -1
-    for z in range(k - 1, -1, -1):
-        if occ[i, j, z]:
-            below = z
+def _resume(target, trav, occ, shape, fp, offsets, actions, mult, bstate, bmask, base, back,
+            si, sj, sk, guide, cancel, poll):  # fmt: skip
+    """Run the backward search until node `target` (cell * H + first bin of its run) is
+    closed. `back` = (keys, g, parent, slot, bits, heap, size, count, expansions), a hash
+    table and heap as the forward search's, over (cell, run) nodes. Returns (status, back):
+    FOUND (closed), NO_PATH (the heap ran dry first) or CANCELLED. Predecessors are relaxed:
+    the cells p from which a move a leads into the expanded cell, each run of p's mask that
+    shares a heading with the expanded run."""
+    keys, g, parent, slot, bits, heap, size, count, bexp = back
+    nx = shape[0]
+    ny = shape[1]
+    nz = shape[2]
+    plane = ny * nz
+    nh = mult.shape[0]
+    gtab, gnext, gdims, gfac, use_guide = guide
+    while True:
+        r = _row_or(keys, bits, target)
+        if r >= 0 and slot[r] == 0:
+            status = FOUND
             break
-    hi = min(k + above_n, nz - 1)
-    lo_s = min(below + 1 + rise_n, k)
-    lo_t = max(k - trunk_lo, 0)
-    for r in range(lo_row, hi_row):
-        a = i + offs[r, 0]
-        b = j + offs[r, 1]
-        if a < 0 or a >= nx or b < 0 or b >= ny:
-            continue
-        lo = lo_s if offs[r, 2] == 0 else lo_t
-        for z in range(lo, hi + 1):
-            if occ[a, b, z]:
-                return False
-    return True
+        if size == 0:
+            status = NO_PATH
+            break
+        if bexp % poll == 0 and cancel[0] != 0:
+            status = CANCELLED
+            break
+        if 2 * (count + 26 * nh) > len(keys) or 3 * (size + 26 * nh) > len(heap):
+            keys, g, parent, slot, bits, heap = _room(keys, g, parent, slot, heap, size, count)
+        row, size = heap_pop(heap, size, slot, 0)
+        bexp += 1
+        cur = keys[row] // nh
+        run = run_of(bmask[cur], keys[row] - cur * nh, nh)[1]
+        ci = cur // plane
+        cj = (cur - ci * plane) // nz
+        ck = cur - ci * plane - cj * nz
+        gcur = g[row]
+        for a in range(26):  # p = cur - actions[a]
+            pi = ci - actions[a, 0]
+            pj = cj - actions[a, 1]
+            pk = ck - actions[a, 2]
+            if not (0 <= pi < nx and 0 <= pj < ny and 0 <= pk < nz):
+                continue
+            p = cur - offsets[a]
+            if not trav[p]:
+                continue
+            pm = known_mask(p, occ, plane, nz, fp, bstate, bmask, base)
+            left = pm & run
+            while left:  # each run of p's mask that shares a heading with `run`
+                h0 = 0
+                while not (left >> h0) & 1:
+                    h0 += 1
+                first, prun = run_of(pm, h0, nh)
+                left &= ~prun
+                cost = gcur + _edge(prun & run, a, mult)
+                q, new = _find_or_add(keys, bits, p * nh + first)
+                if new:
+                    count += 1
+                elif slot[q] == 0 or cost >= g[q]:
+                    continue  # closed: exact (consistent order) or guided (never reopened)
+                h = _octile(float(si - pi), float(sj - pj), float(sk - pk))
+                if use_guide:
+                    h = GUIDE_WEIGHT * max(h, _guided(gtab, gnext, gdims, gfac, pi, pj, pk))
+                g[q] = cost
+                if new:
+                    i = size
+                    size += 1
+                else:
+                    i = slot[q] - 1
+                heap[3 * i] = cost + h
+                heap[3 * i + 1] = cost
+                heap[3 * i + 2] = q
+                _sift_up(i, heap, slot, 0)
+    return status, (keys, g, parent, slot, bits, heap, size, count, bexp)
 
 
 @nb.njit(cache=True, nogil=True)
-def _find_or_add(keys, bits, key):
-    """Row of `key` in the table and whether it was added now."""
+def _table(capacity):
+    """An empty (keys, g, parent, slot, bits) hash table of at least `capacity` rows."""
+    bits = 1
+    while (1 << bits) < capacity:
+        bits += 1
+    n = 1 << bits
+    return (np.full(n, -1, np.int64), np.empty(n, np.float64), np.empty(n, np.int64),
+            np.zeros(n, np.int64), bits)  # fmt: skip
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _probe(keys, bits, key, add):
+    """(row of `key` in the table, whether it was added now): with `add` an absent key is
+    inserted, else its row is -1."""
     mask = len(keys) - 1
     s = _hash_slot(key, bits)
     while True:
@@ -68,13 +155,27 @@ def _find_or_add(keys, bits, key):
         if k == key:
             return s, False
         if k == -1:
+            if not add:
+                return -1, False
             keys[s] = key
             return s, True
         s = (s + 1) & mask
 
 
 @nb.njit(cache=True, nogil=True)
-def _rehash(keys, g, parent, slot, fit, heap, size):
+def _row_or(keys, bits, key):
+    """Row of `key` in the table, -1 when absent."""
+    return _probe(keys, bits, key, False)[0]
+
+
+@nb.njit(cache=True, nogil=True)
+def _find_or_add(keys, bits, key):
+    """Row of `key` in the table and whether it was added now."""
+    return _probe(keys, bits, key, True)
+
+
+@nb.njit(cache=True, nogil=True)
+def _rehash(keys, g, parent, slot, heap, size):
     """The table at twice the size; the heap's rows are renumbered (in place)."""
     n = 2 * len(keys)
     bits = 1
@@ -84,7 +185,6 @@ def _rehash(keys, g, parent, slot, fit, heap, size):
     ng = np.empty(n, np.float64)
     npar = np.empty(n, np.int64)
     nslot = np.zeros(n, np.int64)
-    nfit = np.zeros(n, np.int8)
     where = np.full(len(keys), -1, np.int64)
     for r in range(len(keys)):
         if keys[r] != -1:
@@ -92,56 +192,81 @@ def _rehash(keys, g, parent, slot, fit, heap, size):
             ng[s] = g[r]
             npar[s] = parent[r]
             nslot[s] = slot[r]
-            nfit[s] = fit[r]
             where[r] = s
     for i in range(size):
         heap[3 * i + 2] = where[int(heap[3 * i + 2])]
-    return nk, ng, npar, nslot, nfit, bits
-
-
-@nb.njit(cache=True, nogil=True, inline="always")
-def _decode(key, nh, plane, nz):
-    """(flat cell, heading, i, j, k) of a node key."""
-    c = key // nh
-    h = key - c * nh
-    ci = c // plane
-    cj = (c - ci * plane) // nz
-    return c, h, ci, cj, c - ci * plane - cj * nz
+    return nk, ng, npar, nslot, bits
 
 
 @nb.njit(cache=True, nogil=True)
-def _heuristic(c, gi, gj, gk, plane, nz, bg, bstate, bgen, use_field):
-    """Distance to the goal from cell c: the backward search's exact g where it closed c,
-    else the octile distance (both lower bounds of the position-only distance)."""
-    if use_field:
-        v = bstate[c]
-        if (v >> 32) == bgen and (v & 0xFFFFFFFF) == 0:
-            return bg[c]
-    ci = c // plane
-    cj = (c - ci * plane) // nz
-    ck = c - ci * plane - cj * nz
-    return _octile(float(gi - ci), float(gj - cj), float(gk - ck))
+def _room(keys, g, parent, slot, heap, size, count):
+    """The table twice as large (`_rehash`) and the heap doubled: room for the next expansion
+    of either search. Both grow when either is nearly full: one path, amortised O(1), at most
+    twice the memory."""
+    keys, g, parent, slot, bits = _rehash(keys, g, parent, slot, heap, size)
+    return keys, g, parent, slot, bits, _grow(heap, 3 * size)
 
 
 @nb.njit(cache=True, nogil=True)
 def search(
-    trav, occ, shape, nh, offs, hstart, rise_n, above_n, trunk_lo,
-    starts, start_checked, goal, offsets, actions, mult, turn_cost,
-    bg, bstate, bgen, use_field, weight,
+    trav, occ, shape, fp, starts, goal, offsets, actions, mult, turn_cost,
+    bstate, bmask, bgen, use_field, weight, guide, corridor,
     pos_keys, pos_rows, pos_bits, pos_values, has_pos, pos_in_cost,
     act_keys, act_rows, act_bits, act_table, has_act,
     max_expansions, cancel, poll, capacity,
 ):  # fmt: skip
-    """A* from the start nodes `starts` (node keys, cost 0; their footprints are checked when
-    `start_checked`) to any heading of cell `goal`. Returns (status, end key, expansions,
-    table keys, g, parent keys, table bits): trace the path with `trace`."""
+    """A* from the start nodes `starts` (node keys, cost 0) to any heading of cell `goal`.
+    `fp` = (offsets, heading row ranges, union rows, rise_n, above_n, trunk_lo, start cell,
+    start heading bits) of the footprint: a node is generated only where its heading is in
+    its cell's mask (the start cell's mask includes the start bits: the robot stands there as
+    it is). `use_field`: the relaxed cost-to-go heuristic (module docstring), else the octile
+    distance. `corridor` (large guided grids): the backward search runs once, to the start,
+    and the forward one keeps to the nodes it reached, open ones at their (upper bound) g.
+    Returns (status, end key, expansions, table keys, g, parent keys, table bits, backward
+    expansions)."""
     nx = shape[0]
     ny = shape[1]
     nz = shape[2]
     plane = ny * nz
+    nh = mult.shape[0]
     gi = goal // plane
     gj = (goal - gi * plane) // nz
     gk = goal - gi * plane - gj * nz
+    s_flat = fp[6]
+    si = s_flat // plane
+    sj = (s_flat - si * plane) // nz
+    sk = s_flat - si * plane - sj * nz
+    base = bgen << 32
+    bkeys, bg, bpar, bslot, bbits = _table(capacity)
+    bheap = np.empty(3 * 4096, np.float64)
+    bsize = 0
+    gm = known_mask(goal, occ, plane, nz, fp, bstate, bmask, base)
+    left = gm if use_field else 0
+    while left:  # the backward search starts at every run of the goal's mask
+        h0 = 0
+        while not (left >> h0) & 1:
+            h0 += 1
+        first, run = run_of(gm, h0, nh)
+        left &= ~run
+        q, _ = _find_or_add(bkeys, bbits, goal * nh + first)
+        bg[q] = 0.0
+        bheap[3 * bsize] = _octile(float(si - gi), float(sj - gj), float(sk - gk))
+        bheap[3 * bsize + 1] = 0.0
+        bheap[3 * bsize + 2] = q
+        bsize += 1
+        _sift_up(bsize - 1, bheap, bslot, 0)
+    back = (bkeys, bg, bpar, bslot, bbits, bheap, bsize, bsize, 0)
+    sm = known_mask(s_flat, occ, plane, nz, fp, bstate, bmask, base)
+    for n in range(len(starts) if corridor else 0):  # once to the start, then no more
+        h0 = starts[n] - s_flat * nh
+        if (sm >> h0) & 1:
+            st, back = _resume(
+                s_flat * nh + run_of(sm, h0, nh)[0], trav, occ, shape, fp, offsets, actions,
+                mult, bstate, bmask, base, back, si, sj, sk, guide, cancel, poll,
+            )  # fmt: skip
+            if st == CANCELLED:
+                return CANCELLED, -1, 0, np.full(1, -1, np.int64), bg, bpar, 1, back[8]
+    bkeys, bg, bslot, bbits = back[0], back[1], back[3], back[4]  # (the hot loop's locals)
     bits = 1
     while (1 << bits) < capacity:
         bits += 1
@@ -149,67 +274,41 @@ def search(
     g = np.empty(1 << bits, np.float64)
     parent = np.empty(1 << bits, np.int64)
     slot = np.zeros(1 << bits, np.int64)
-    fit = np.zeros(1 << bits, np.int8)  # 0 unchecked, 1 fits
     heap = np.empty(3 * 4096, np.float64)
-    count = 0
     size = 0
-    best = -1
-    best_d2 = 1 << 62
-    for s in range(len(starts)):
-        key = starts[s]
-        c, h, ci, cj, ck = _decode(key, nh, plane, nz)
-        r, _ = _find_or_add(keys, bits, key)
-        count += 1
-        fit[r] = 0 if start_checked else 1
-        g[r] = 0.0
-        parent[r] = -1
-        f = weight * _heuristic(c, gi, gj, gk, plane, nz, bg, bstate, bgen, use_field)
-        if has_pos and not pos_in_cost:
-            q = _hash_find(pos_keys, pos_rows, pos_bits, c)
-            if q >= 0:
-                f += pos_values[q]
-        heap[3 * size] = f
-        heap[3 * size + 1] = 0.0
-        heap[3 * size + 2] = r
-        size += 1
-        _sift_up(size - 1, heap, slot, 0)
-        d2 = (gi - ci) ** 2 + (gj - cj) ** 2 + (gk - ck) ** 2
-        if d2 < best_d2:
-            best_d2 = d2
-            best = key
+    count = 0
+    mask = known_mask(s_flat, occ, plane, nz, fp, bstate, bmask, base)
+    for n in range(len(starts)):  # f = 0: they are expanded first, all of them
+        if (mask >> (starts[n] - s_flat * nh)) & 1:
+            r, _ = _find_or_add(keys, bits, starts[n])
+            count += 1
+            g[r] = 0.0
+            parent[r] = -1
+            heap[3 * size] = 0.0
+            heap[3 * size + 1] = 0.0
+            heap[3 * size + 2] = r
+            size += 1
+            _sift_up(size - 1, heap, slot, 0)
+    best = starts[0]
+    best_d2 = (gi - si) ** 2 + (gj - sj) ** 2 + (gk - sk) ** 2
     expansions = 0
     while size > 0:
-        if 2 * (count + 28) > len(keys):
-            keys, g, parent, slot, fit, bits = _rehash(keys, g, parent, slot, fit, heap, size)
-        if 3 * (size + 28) > len(heap):
-            big = np.empty(2 * len(heap), np.float64)
-            for i in range(3 * size):
-                big[i] = heap[i]
-            heap = big
+        if 2 * (count + 28) > len(keys) or 3 * (size + 28) > len(heap):
+            keys, g, parent, slot, bits, heap = _room(keys, g, parent, slot, heap, size, count)
         if expansions % poll == 0 and cancel[0] != 0:
-            return CANCELLED, -1, expansions, keys, g, parent, bits
+            return CANCELLED, -1, expansions, keys, g, parent, bits, back[8]
         if expansions >= max_expansions:
-            return PARTIAL, best, expansions, keys, g, parent, bits
-        r = int(heap[2])
-        size -= 1
-        if size > 0:
-            heap[0] = heap[3 * size]
-            heap[1] = heap[3 * size + 1]
-            heap[2] = heap[3 * size + 2]
-            _sift_down(0, size, heap, slot, 0)
-        slot[r] = 0
+            return PARTIAL, best, expansions, keys, g, parent, bits, back[8]
+        r, size = heap_pop(heap, size, slot, 0)
         key = keys[r]
-        c, h, ci, cj, ck = _decode(key, nh, plane, nz)
-        if fit[r] == 0:
-            if not fits(
-                occ, ci, cj, ck, offs, hstart[h], hstart[h + 1], rise_n, above_n, trunk_lo
-            ):  # fmt: skip
-                slot[r] = BLOCKED
-                continue
-            fit[r] = 1
+        c = key // nh
+        h = key - c * nh
+        ci = c // plane
+        cj = (c - ci * plane) // nz
+        ck = c - ci * plane - cj * nz
         expansions += 1
         if c == goal:
-            return FOUND, key, expansions, keys, g, parent, bits
+            return FOUND, key, expansions, keys, g, parent, bits, back[8]
         d2 = (gi - ci) ** 2 + (gj - cj) ** 2 + (gk - ck) ** 2
         if d2 < best_d2:
             best_d2 = d2
@@ -220,42 +319,55 @@ def search(
             row = _hash_find(act_keys, act_rows, act_bits, c)
         for m in range(28):
             if m < 26:
-                ni = ci + actions[m, 0]
-                nj = cj + actions[m, 1]
-                nk = ck + actions[m, 2]
-                if not (0 <= ni < nx and 0 <= nj < ny and 0 <= nk < nz):
+                if not in_grid(ci, cj, ck, actions, m, nx, ny, nz):
                     continue
                 nc = c + offsets[m]
                 if not trav[nc]:
                     continue
                 nhd = h
-                cost = gcur + mult[h, m]
-                if row >= 0:
-                    cost += act_table[row, m]
+                cost, extra = step_cost(
+                    gcur + mult[h, m], row, m, act_table, nc, pos_keys, pos_rows, pos_bits,
+                    pos_values, has_pos, pos_in_cost,
+                )  # fmt: skip
             else:  # turn on the spot by one heading bin
                 nc = c
                 nhd = (h + (1 if m == 26 else nh - 1)) % nh
-                cost = gcur + turn_cost
-            extra = 0.0
-            if has_pos:
-                q = _hash_find(pos_keys, pos_rows, pos_bits, nc)
-                if q >= 0:
-                    extra = pos_values[q]
-            if pos_in_cost and m < 26:
-                cost += extra
-            nkey = nc * nh + nhd
-            s, new = _find_or_add(keys, bits, nkey)
+                cost, extra = step_cost(
+                    gcur + turn_cost, -1, 0, act_table, nc, pos_keys, pos_rows, pos_bits,
+                    pos_values, has_pos, False,
+                )  # fmt: skip
+            mask = known_mask(nc, occ, plane, nz, fp, bstate, bmask, base)
+            if not (mask >> nhd) & 1:
+                continue  # the body does not fit there at that heading
+            if use_field:
+                bkey = nc * nh + run_of(mask, nhd, nh)[0]
+                r = _row_or(bkeys, bbits, bkey)
+                if corridor:  # the backward search's cells only, open ones at their g
+                    if r < 0:
+                        continue
+                elif r < 0 or bslot[r] != 0:  # not closed backwards yet
+                    st, back = _resume(
+                        bkey, trav, occ, shape, fp, offsets, actions, mult, bstate, bmask, base,
+                        back, si, sj, sk, guide, cancel, poll,
+                    )  # fmt: skip
+                    if st == CANCELLED:
+                        return CANCELLED, -1, expansions, keys, g, parent, bits, back[8]
+                    if st == NO_PATH:
+                        continue  # the goal is out of the body's reach from there
+                    bkeys, bg, bslot, bbits = back[0], back[1], back[3], back[4]
+                    r = _row_or(bkeys, bbits, bkey)
+                hv = bg[r]
+            else:
+                ni = nc // plane
+                nj = (nc - ni * plane) // nz
+                hv = _octile(
+                    float(gi - ni), float(gj - nj), float(gk - (nc - ni * plane - nj * nz))
+                )
+            s, new = _find_or_add(keys, bits, nc * nh + nhd)
             if new:
                 count += 1
-            else:
-                p = slot[s]
-                if p == BLOCKED:
-                    continue
-                if cost >= g[s] - (1e-9 if p == 0 else 0.0):
-                    continue
-            hv = weight * _heuristic(nc, gi, gj, gk, plane, nz, bg, bstate, bgen, use_field)
-            if not pos_in_cost:
-                hv += extra
+            elif cost >= g[s] - (1e-9 if slot[s] == 0 else 0.0):
+                continue
             g[s] = cost
             parent[s] = key
             p = slot[s]
@@ -264,20 +376,11 @@ def search(
                 size += 1
             else:
                 i = p - 1
-            heap[3 * i] = cost + hv
+            heap[3 * i] = cost + weight * hv + (0.0 if pos_in_cost else extra)
             heap[3 * i + 1] = cost
             heap[3 * i + 2] = s
             _sift_up(i, heap, slot, 0)
-    return NO_PATH, -1, expansions, keys, g, parent, bits
-
-
-@nb.njit(cache=True, nogil=True)
-def _row(keys, bits, key):
-    mask = len(keys) - 1
-    s = _hash_slot(key, bits)
-    while keys[s] != key:
-        s = (s + 1) & mask
-    return s
+    return NO_PATH, -1, expansions, keys, g, parent, bits, back[8]
 
 
 @nb.njit(cache=True, nogil=True)
@@ -287,11 +390,10 @@ def trace(keys, parent, bits, end):
     v = end
     while v != -1:
         n += 1
-        v = parent[_row(keys, bits, v)]
+        v = parent[_row_or(keys, bits, v)]
     out = np.empty(n, np.int64)
     v = end
     for i in range(n - 1, -1, -1):
         out[i] = v
-        v = parent[_row(keys, bits, v)]
+        v = parent[_row_or(keys, bits, v)]
     return out
-
