@@ -17,7 +17,7 @@ from hyperguider.mapping import BoxObstacle
 from hyperguider.planning.balance import inward, stance_margin, support_margin
 from hyperguider.planning.local_planner import RobotState
 from hyperguider.planning.motion import pose_steps, swing_points
-from hyperguider.robot import list_robots, load_robot
+from hyperguider.robot import CollisionWorld, list_robots, load_robot
 
 CRAWL = LocalPlannerParams(gait="crawl", time_budget_s=None)
 """The crawl, bounded by states (`max_states`), never by the clock."""
@@ -82,6 +82,60 @@ def test_a_foot_with_no_ground_fails_the_state(go1):
     nowhere = RobotState(s0.position, s0.rotation, s0.joints, feet, on, 0, s0.feet[0], False)
     v = lp.check(nowhere, previous=s0)
     assert v.reason == "support" and v.legs == (0,)
+
+
+def test_a_planted_foot_that_slides_is_refused(go1):
+    """A state whose standing foot moved 3 cm from where it stood in the state before: the
+    joints would solve it, but a planted foot never slides."""
+    s, lp, s0 = go1
+    feet = s0.feet.copy()
+    feet[2, 0] += 0.03
+    slid = RobotState(s0.position, s0.rotation, s0.joints, feet, s0.on_surface.copy(), -1)
+    assert lp.check(slid).valid  # as a first state it stands
+    v = lp.check(slid, previous=s0)
+    assert v.reason == "support" and v.legs == (2,)
+
+
+def _flat_world(*extra):
+    import trimesh
+
+    ground = trimesh.creation.box(extents=(4, 4, 0.2))
+    ground.apply_translation((0, 0, -0.1))
+    return CollisionWorld(trimesh.util.concatenate([ground, *extra]))
+
+
+def _nominal_state(robot, ws) -> RobotState:
+    T, joints = robot.split_configuration(robot.nominal_q)
+    feet = ws.forward(np.array(robot.nominal_q))
+    return RobotState(T[:3, 3], T[:3, :3], np.asarray(joints).reshape(4, 3), feet,
+                      np.ones(4, dtype=bool), -1)  # fmt: skip
+
+
+def test_the_crawl_checker_refuses_a_foot_in_a_riser_and_crossed_legs():
+    """The crawl's checks (`check_crawl`) hold the strict-foot and self-collision rules: b1's
+    feet 1 cm inside a riser fail as 'foot'; go1's front feet put on each other's side fail
+    as 'self_collision'. Both stances pass on flat ground, uncrossed."""
+    import trimesh
+
+    from hyperguider.planning.validity import StateValidityChecker
+
+    b1 = load_robot("b1")
+    ws = b1.workspace()
+    s = _nominal_state(b1, ws)
+    assert StateValidityChecker(b1, ws, _flat_world()).check_crawl(s).valid
+    step = trimesh.creation.box(extents=(1, 4, 0.1))
+    step.apply_translation((s.feet[0, 0] + 0.03 + 0.5, 0, 0.05))  # riser 3 cm ahead, r = 4 cm
+    assert StateValidityChecker(b1, ws, _flat_world(step)).check_crawl(s).reason == "foot"
+
+    go1 = load_robot("go1")
+    ws = go1.workspace()
+    s = _nominal_state(go1, ws)
+    checker = StateValidityChecker(go1, ws, _flat_world())
+    assert checker.check_crawl(s).valid
+    feet = s.feet.copy()
+    feet[0, 1], feet[1, 1] = -0.05, 0.05
+    v = checker.check_crawl(dataclasses.replace(s, feet=feet))
+    assert v.reason == "self_collision" and v.legs == (0, 1)
 
 
 def test_a_knee_flip_of_a_planted_leg_is_refused():

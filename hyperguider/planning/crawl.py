@@ -24,6 +24,20 @@ def _clamp(v: np.ndarray, limit: float) -> np.ndarray:
     return v if n <= limit else v * (limit / n)
 
 
+def _sole_is_fixed(robot, data: pin.Data, gdata: pin.GeometryData) -> bool:
+    """Whether every foot's contact element reaches the same depth below its foot point
+    however the shank tilts (a ball centred on the foot point): then `sole_offset` is exact."""
+    T, joints = robot.split_configuration(robot.nominal_q)
+    base = robot.sole_drops(np.asarray(robot.nominal_q), data, gdata)
+    for bend in (-0.5, 0.5):
+        q = np.asarray(joints, dtype=float).reshape(4, 3).copy()
+        q[:, 1] += bend
+        drops = robot.sole_drops(robot.configuration(T, q.reshape(-1)), data, gdata)
+        if np.abs(drops - base).max() > 1e-4:
+            return False
+    return True
+
+
 class CrawlGait:
     """The crawl's propagation (see the module's docs), and the trunk's step (`_advance`) the
     paper's gait shares."""
@@ -148,6 +162,37 @@ class CrawlGait:
                 return T[:3, 3].copy()
         return position
 
+    def _on_sole(
+        self, p: np.ndarray, R: np.ndarray, leg: int, touchdown: np.ndarray, joints: np.ndarray
+    ) -> np.ndarray:
+        """`touchdown` raised or lowered so that the foot's contact element, not the nominal
+        `sole_offset` above the ground, meets the ground with the leg as IK puts it there:
+        where the foot point is not the centre of a round foot (ANYmal's lies 2.3 cm below
+        it), the sole's reach below the foot point changes with the shank's tilt, and a
+        tilted shank sank such a foot up to 6.6 mm into the tread (issue 20)."""
+        robot = self.robot
+        gdata = getattr(self, "_sole_gdata", None)
+        if gdata is None:
+            gdata = self._sole_gdata = pin.GeometryData(robot.geometry)
+            self._sole_fixed = _sole_is_fixed(robot, self.ws.data, gdata)
+        if self._sole_fixed:
+            return touchdown
+        ground = touchdown[2] - self._sole
+        out = touchdown.copy()
+        T = self.checker.trunk_pose(p, R)
+        q = np.asarray(joints, dtype=float).reshape(12).copy()
+        for _ in range(2):
+            q3, ok = self.ws.leg_ik(leg, R.T @ (out - p), q[3 * leg : 3 * leg + 3])
+            if not ok:
+                break
+            q[3 * leg : 3 * leg + 3] = q3
+            drop = robot.sole_drops(robot.configuration(T, q), self.ws.data, gdata)[leg]
+            z = ground + drop
+            if abs(z - out[2]) < 2e-4:
+                break
+            out[2] = z
+        return out
+
     def _swing_state(
         self, s: RobotState, p: np.ndarray, R: np.ndarray, leg: int, lead: np.ndarray
     ) -> RobotState:
@@ -159,6 +204,8 @@ class CrawlGait:
         if not touchdown_on:
             hip = p + R @ self._hips[leg]
             touchdown[2] = hip[2] - self.robot.standing_height
+        else:
+            touchdown = self._on_sole(p, R, leg, touchdown, s.joints)
         _, apex = self.terrain.swing_arc(
             s.feet[leg], touchdown, prm.swing_clearance, self._sole, 1
         )

@@ -7,8 +7,9 @@ that go to a robot. The crawl's rules, in the order `check_crawl` runs them (eac
 so a rule is one call to add):
 
 - support (`_support`): every foot that is not swinging stands on a surface (a foot with no
-  ground under it fails the state, it never hangs), a swing lands on a surface, and a swing
-  starts only from a state with all four feet down;
+  ground under it fails the state, it never hangs), a planted foot stays where it stood in
+  the state before (it never slides), a swing lands on a surface, and a swing starts only
+  from a state with all four feet down;
 - IK (`solve`), seeded with the state's joints (the previous state's, so a planted leg keeps
   its knee branch);
 - the swing (`_swing_chain`): the swing foot's whole way (lift-off, travel, drop) solved by
@@ -56,6 +57,8 @@ DEFAULT_MARGIN = 0.02
 """Balance margin (m) before scaling with the stance (`balance.stance_margin`)."""
 DEFAULT_JOINT_STEP = 0.3
 """Largest change (rad) of any joint of a planted leg between two checked configurations."""
+SLIP_TOLERANCE = 1e-6
+"""A planted foot moving more than this (m) between two states slides: the state fails."""
 DEFAULT_SPACING = 0.01
 """Largest move (m) of any robot point between two checked configurations of a motion."""
 
@@ -164,6 +167,13 @@ class StateValidityChecker(MotionRules):
         if len(hanging):  # a foot with no ground under it: move the trunk away from there
             i = int(hanging[0])
             return Verdict(None, Reason.SUPPORT, _flat(state.position - state.feet[i]), (), (i,))
+        if previous is not None:
+            # A planted foot (standing in both states) stays where it stands: it never slides.
+            planted = self._standing(state) & self._standing(previous)
+            moved = np.linalg.norm(np.asarray(state.feet) - previous.feet, axis=1) > SLIP_TOLERANCE
+            slid = np.flatnonzero(planted & moved)
+            if len(slid):
+                return Verdict(None, Reason.SUPPORT, np.zeros(3), (), tuple(int(i) for i in slid))
         if state.swing >= 0:
             if state.touchdown is None or not state.touchdown_on:
                 where = state.feet[state.swing] if state.touchdown is None else state.touchdown

@@ -212,6 +212,20 @@ class Quadruped:
         np.minimum.at(out, owner, z)
         return out
 
+    def sole_drops(self, q: np.ndarray, data: pin.Data, gdata: pin.GeometryData) -> np.ndarray:
+        """(4,) how far (m) each foot's contact element reaches below its foot point at
+        configuration q. `sole_offset` is this at the standing pose; where the foot point is
+        not the centre of a round foot (ANYmal's sits 2.3 cm below its sphere's centre) it
+        changes as the shank tilts, and a foothold planned with `sole_offset` sinks the foot
+        into the tread or lifts it off (`crawl` corrects each touch-down with this)."""
+        low = self._lowest_points(q, data, gdata)
+        out = np.empty(4)
+        for i, leg in enumerate(self.legs):
+            mine = self.geometry_is_foot & (self.geometry_leg == i)
+            z = pin.updateFramePlacement(self.model, data, leg.foot_frame).translation[2]
+            out[i] = z - (low[mine].min() if mine.any() else z)
+        return out
+
     def _build_stance(self) -> None:
         model = self.model
         data = model.createData()
