@@ -276,6 +276,31 @@ def test_the_crawl_shifts_the_body_before_a_leg_lifts(go1):
         assert (a == "swing") == (b == "down")
 
 
+def test_the_stride_rule_shortens_the_step_before_a_lagging_leg_runs_out_of_reach(go1):
+    """The trunk steps on only as far as every standing foot, `stride_margin` farther behind,
+    stays within reach (`CrawlGait._within_stride`): walking the trunk ahead of its feet, the
+    step shrinks while the legs still reach the feet, and never with the rule off."""
+    stairs, lp, s0 = go1
+    step = np.array([lp.params.step_max, 0.0, 0.0])
+    assert np.allclose(lp._within_stride(s0, s0.position + step, s0.rotation), s0.position + step)
+    shortened = None
+    for lag in np.arange(0.0, 0.4, 0.01):
+        ahead = dataclasses.replace(s0, position=s0.position + [lag, 0.0, 0.0])
+        joints, ok = lp.ws.full_ik(lp.checker.trunk_pose(ahead.position, s0.rotation), s0.feet,
+                                   s0.joints.reshape(-1))  # fmt: skip
+        assert ok.all(), f"the legs ran out of reach at a {lag:.2f} m lag before the rule acted"
+        ahead = dataclasses.replace(ahead, joints=joints.reshape(4, 3))
+        got = lp._within_stride(ahead, ahead.position + step, s0.rotation)
+        if not np.allclose(got, ahead.position + step):
+            shortened = got - ahead.position
+            break
+    assert shortened is not None and np.linalg.norm(shortened) < np.linalg.norm(step)
+    off = dataclasses.replace(lp.params, stride_margin=0.0)
+    lp_off = stairs.world.local_planner(off)
+    assert np.allclose(lp_off._within_stride(ahead, ahead.position + step, s0.rotation),
+                       ahead.position + step)  # fmt: skip
+
+
 def test_the_gait_is_one_parameter_the_cli_sets():
     from hyperguider.cli import build_parser
     from hyperguider.planning.local_types import CRAWL_TIME_BUDGET_S, gait_params

@@ -61,6 +61,7 @@ class CrawlGait:
         if s.swing >= 0:
             return self._touch_down(s), acc.copy(), dp_norm, dr_norm
         p, R, _, acc, lead = self._advance(s, dp, dr, acc)
+        p = self._within_stride(s, p, R)
         leg = s.next_swing if s.next_swing >= 0 else self._gait_leg(acc)
         if leg < 0:
             cand = RobotState(p, R, s.joints, s.feet.copy(), s.on_surface.copy(), -1)
@@ -86,6 +87,30 @@ class CrawlGait:
         hn = np.linalg.norm(horiz)
         lead = horiz / hn * prm.step_lead if hn > 1e-9 else np.zeros(3)
         return p, R, new_hips, acc, lead
+
+    def _within_stride(self, s: RobotState, p: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """The stride rule: the trunk's next position `p`, or a shorter step toward it (a
+        half, a quarter, none of it), so that every standing foot could still be reached with
+        the foot `stride_margin` farther behind it along the step. A foot lags farther behind
+        its hip with every step the trunk takes until its leg swings; a leg whose knee cannot
+        straighten far (go2's calf stops at -0.84 rad) runs out of reach before its turn
+        comes. The body shifts that follow still move the centre of mass sideways, and the
+        leg that is due swings, so the walk goes on."""
+        margin = self.params.stride_margin
+        step = p - s.position
+        flat = np.array([step[0], step[1], 0.0])
+        n = float(np.linalg.norm(flat))
+        if margin <= 0 or n < 1e-9:
+            return p
+        standing = np.flatnonzero(self.checker._standing(s))
+        behind = s.feet[standing] - margin * flat / n
+        seed = np.asarray(s.joints, dtype=float).reshape(4, 3)
+        for frac in (1.0, 0.5, 0.25):
+            q = s.position + frac * step
+            local = (behind - q) @ R
+            if all(self.ws.leg_ik(int(i), local[k], seed[i])[1] for k, i in enumerate(standing)):
+                return q
+        return s.position + np.array([0.0, 0.0, step[2]])
 
     def _gait_leg(self, acc: np.ndarray) -> int:
         """The paper's gait rule: the leg with the largest accumulated hip displacement, once

@@ -65,6 +65,10 @@ class LocalPlannerParams:
     while it shifts (go1 on stairs10: 782 states, converged); 0: it shifts sideways only, so the
     feet keep up with the trunk (go2, whose hind knees run out of range on stairs10 at 1: 400
     attempts without a failure at 0), at about three times the states (go1: ~2,600)."""
+    stride_margin: float = 0.03
+    """(Crawl only.) The stride rule (`CrawlGait._within_stride`): the trunk steps on only as
+    far as every standing foot, moved this much (m) farther behind along the step, stays
+    within its leg's reach; else a half, a quarter or none of the step. 0: no rule."""
     joint_step_max: float = 0.3
     """(Crawl only.) Largest change (rad) of a planted leg's joint between two checked
     configurations (states and the motion between them); a swing leg's between two swing
