@@ -136,6 +136,10 @@ def test_the_crawl_checker_refuses_a_foot_in_a_riser_and_crossed_legs():
     feet[0, 1], feet[1, 1] = -0.05, 0.05
     v = checker.check_crawl(dataclasses.replace(s, feet=feet))
     assert v.reason == "self_collision" and v.legs == (0, 1)
+    # With no scene contact to push from, the push leads back over the standing feet.
+    ahead = dataclasses.replace(s, feet=feet, position=s.position + [0.04, 0.0, 0.0])
+    v = checker.check_crawl(ahead)
+    assert v.reason == "self_collision" and v.push[0] < -0.9 and v.push[2] == 0
 
 
 def test_a_knee_flip_of_a_planted_leg_is_refused():

@@ -40,6 +40,7 @@ trunk the way that helps (`Verdict.push`)."""
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -113,7 +114,18 @@ class StateValidityChecker(MotionRules):
     # ---------------------------------------------------------------------------- check
     def check_crawl(self, state: RobotState, previous: RobotState | None = None) -> Verdict:
         """The crawl's checks: validate `state`, and, given the state before it, the motion
-        from there."""
+        from there. A self-collision, which has no contact with the scene to push away from,
+        pushes the trunk back over the middle of its standing feet: a body shift or a lagging
+        foot folded a leg against the trunk (laikago's hind thighs)."""
+        v = self._check_crawl(state, previous)
+        if v.reason == Reason.SELF_COLLISION and not v.push.any():
+            feet = np.asarray(state.feet)[self._standing(state)]
+            if len(feet):
+                centre = feet.mean(axis=0)
+                v = replace(v, push=_flat(centre - np.asarray(state.position)))
+        return v
+
+    def _check_crawl(self, state: RobotState, previous: RobotState | None) -> Verdict:
         v = self._support(state, previous)
         if v is not None:
             return v
