@@ -37,8 +37,8 @@ class LocalPlannerParams:
     swing at `swing_samples` points. "crawl": a quasi-static crawl (`crawl`): body shifts
     move the centre of mass over the three feet that stay before a leg lifts, and
     `StateValidityChecker.check_crawl` adds balance, joint continuity, the motion between
-    states and the whole swing sampled every `check_spacing`; verified to converge on go1
-    only, about 7x the cost of an iteration (docs/benchmarks.md)."""
+    states and the whole swing sampled every `check_spacing`; converges on stairs10 for go1
+    and a1 only (docs/robots.md, "Nine robots crawling stairs10"), at about 3x the states."""
     swing_trigger: float = 0.015
     """Accumulated hip displacement after which a leg is lifted (the gait rule)."""
     gait_tie: float = 0.03
