@@ -305,6 +305,37 @@ def test_the_stride_rule_shortens_the_step_before_a_lagging_leg_runs_out_of_reac
                        ahead.position + step)  # fmt: skip
 
 
+def test_a_touch_down_puts_anymals_sole_sphere_on_the_ground():
+    """ANYmal's foot frame lies 2.3 cm below its sphere's centre, so with a tilted shank a
+    foothold at the standing pose's `sole_offset` sinks the sphere or lifts it; the crawl's
+    touch-down is corrected so that the sphere's lowest point meets the ground."""
+    with Session("stairs10", "anymal_b", autoplan=False, params=CRAWL) as s:
+        lp = s.world.local_planner(s.params)
+        s0 = lp.initial_state(s.state.start)
+        robot, ws = lp.robot, lp.ws
+        data, gdata = robot.model.createData(), pin.GeometryData(robot.geometry)
+        R = s0.rotation @ pin.rpy.rpyToMatrix(0.0, 0.35, 0.0)  # pitched: the shanks tilt
+        T = lp.checker.trunk_pose(s0.position, R)
+        ground = s0.feet[0, 2] - robot.sole_offset
+
+        def sole_bottom(foot):
+            q3, ok = ws.leg_ik(0, R.T @ (foot - s0.position), s0.joints[0])
+            assert ok
+            joints = s0.joints.reshape(-1).copy()
+            joints[:3] = q3
+            return foot[2] - robot.sole_drops(robot.configuration(T, joints), data, gdata)[0]
+
+        assert abs(sole_bottom(s0.feet[0]) - ground) > 0.002  # uncorrected: off the ground
+        fixed = lp._on_sole(s0.position, R, 0, s0.feet[0], s0.joints)
+        assert np.allclose(fixed[:2], s0.feet[0, :2])
+        assert abs(sole_bottom(fixed) - ground) < 5e-4
+    # A foot centred on its frame (go1's) keeps its foothold as planned.
+    with Session("stairs10", autoplan=False, params=CRAWL) as s:
+        lp = s.world.local_planner(s.params)
+        s0 = lp.initial_state(s.state.start)
+        assert np.array_equal(lp._on_sole(s0.position, R, 0, s0.feet[0], s0.joints), s0.feet[0])
+
+
 def test_the_gait_is_one_parameter_the_cli_sets():
     from hyperguider.cli import build_parser
     from hyperguider.planning.local_types import CRAWL_TIME_BUDGET_S, gait_params

@@ -37,8 +37,8 @@ class LocalPlannerParams:
     swing at `swing_samples` points. "crawl": a quasi-static crawl (`crawl`): body shifts
     move the centre of mass over the three feet that stay before a leg lifts, and
     `StateValidityChecker.check_crawl` adds balance, joint continuity, the motion between
-    states and the whole swing sampled every `check_spacing`; converges on stairs10 for go1
-    and a1 only (docs/robots.md, "Nine robots crawling stairs10"), at about 3x the states."""
+    states and the whole swing sampled every `check_spacing`; converges on stairs10 for go1,
+    go2 and a1 only (docs/robots.md, "Nine robots crawling stairs10"), at about 3x the states."""
     swing_trigger: float = 0.015
     """Accumulated hip displacement after which a leg is lifted (the gait rule)."""
     gait_tie: float = 0.03
@@ -62,9 +62,9 @@ class LocalPlannerParams:
     shift_advance: float = 1.0
     """(Crawl only.) The share of the step along the path (eqs. 3–5) a body-shift state keeps
     besides moving the centre of mass into the next support triangle. 1: the trunk moves on
-    while it shifts (go1 on stairs10: 782 states, converged); 0: it shifts sideways only, so the
-    feet keep up with the trunk (go2, whose hind knees run out of range on stairs10 at 1: 400
-    attempts without a failure at 0), at about three times the states (go1: ~2,600)."""
+    while it shifts (go1 on stairs10: 782 states, converged); 0: it shifts sideways only, at
+    about three times the states (go1: ~2,600). Where a leg would run out of reach the
+    stride rule (`stride_margin`) shortens the step instead (go2's hind knees)."""
     stride_margin: float = 0.03
     """(Crawl only.) The stride rule (`CrawlGait._within_stride`): the trunk steps on only as
     far as every standing foot, moved this much (m) farther behind along the step, stays
