@@ -136,12 +136,21 @@ def test_exported_path_document_passes_the_validator(tmp_path, capsys):
     assert rc == (1 if report.failures else 0)
 
 
-def test_go1_crawls_stairs10_passing_every_rule(tmp_path):
-    """The quasi-static crawl (`gait="crawl"`, verified on go1 only): converged, and the
-    independent validator finds no failure of any of its rules, balance and joint jumps
-    included (the default gait fails `balance` in about half its states)."""
+@pytest.mark.parametrize(
+    "robot",
+    [
+        "go1",
+        pytest.param("go2", marks=pytest.mark.slow),
+        pytest.param("a1", marks=pytest.mark.slow),
+    ],
+)
+def test_go1_crawls_stairs10_passing_every_rule(tmp_path, robot):
+    """The quasi-static crawl (`gait="crawl"`, converges for go1, go2 and a1; docs/robots.md):
+    converged, and the independent validator finds no failure of any of its rules, balance
+    and joint jumps included (the default gait fails `balance` in about half its states).
+    go2 needs the stride rule: its hind knees ran out of range without it."""
     crawl = LocalPlannerParams(gait="crawl", time_budget_s=None)
-    with Session("stairs10", autoplan=False, params=crawl) as s:
+    with Session("stairs10", robot, autoplan=False, params=crawl) as s:
         report = _assert_walkable(s, s.learn(3), tmp_path)
         assert not report.failures, [str(f) for f in report.failures[:10]] + [report.summary()]
         assert report.worst_com_margin >= 0.02 - 1e-6
