@@ -17,7 +17,7 @@ from hyperguider.mapping import BoxObstacle
 from hyperguider.planning.balance import inward, stance_margin, support_margin
 from hyperguider.planning.local_planner import RobotState
 from hyperguider.planning.motion import pose_steps, swing_points
-from hyperguider.robot import list_robots, load_robot
+from hyperguider.robot import CollisionWorld, list_robots, load_robot
 
 CRAWL = LocalPlannerParams(gait="crawl", time_budget_s=None)
 """The crawl, bounded by states (`max_states`), never by the clock."""
@@ -82,6 +82,64 @@ def test_a_foot_with_no_ground_fails_the_state(go1):
     nowhere = RobotState(s0.position, s0.rotation, s0.joints, feet, on, 0, s0.feet[0], False)
     v = lp.check(nowhere, previous=s0)
     assert v.reason == "support" and v.legs == (0,)
+
+
+def test_a_planted_foot_that_slides_is_refused(go1):
+    """A state whose standing foot moved 3 cm from where it stood in the state before: the
+    joints would solve it, but a planted foot never slides."""
+    s, lp, s0 = go1
+    feet = s0.feet.copy()
+    feet[2, 0] += 0.03
+    slid = RobotState(s0.position, s0.rotation, s0.joints, feet, s0.on_surface.copy(), -1)
+    assert lp.check(slid).valid  # as a first state it stands
+    v = lp.check(slid, previous=s0)
+    assert v.reason == "support" and v.legs == (2,)
+
+
+def _flat_world(*extra):
+    import trimesh
+
+    ground = trimesh.creation.box(extents=(4, 4, 0.2))
+    ground.apply_translation((0, 0, -0.1))
+    return CollisionWorld(trimesh.util.concatenate([ground, *extra]))
+
+
+def _nominal_state(robot, ws) -> RobotState:
+    T, joints = robot.split_configuration(robot.nominal_q)
+    feet = ws.forward(np.array(robot.nominal_q))
+    return RobotState(T[:3, 3], T[:3, :3], np.asarray(joints).reshape(4, 3), feet,
+                      np.ones(4, dtype=bool), -1)  # fmt: skip
+
+
+def test_the_crawl_checker_refuses_a_foot_in_a_riser_and_crossed_legs():
+    """The crawl's checks (`check_crawl`) hold the strict-foot and self-collision rules: b1's
+    feet 1 cm inside a riser fail as 'foot'; go1's front feet put on each other's side fail
+    as 'self_collision'. Both stances pass on flat ground, uncrossed."""
+    import trimesh
+
+    from hyperguider.planning.validity import StateValidityChecker
+
+    b1 = load_robot("b1")
+    ws = b1.workspace()
+    s = _nominal_state(b1, ws)
+    assert StateValidityChecker(b1, ws, _flat_world()).check_crawl(s).valid
+    step = trimesh.creation.box(extents=(1, 4, 0.1))
+    step.apply_translation((s.feet[0, 0] + 0.03 + 0.5, 0, 0.05))  # riser 3 cm ahead, r = 4 cm
+    assert StateValidityChecker(b1, ws, _flat_world(step)).check_crawl(s).reason == "foot"
+
+    go1 = load_robot("go1")
+    ws = go1.workspace()
+    s = _nominal_state(go1, ws)
+    checker = StateValidityChecker(go1, ws, _flat_world())
+    assert checker.check_crawl(s).valid
+    feet = s.feet.copy()
+    feet[0, 1], feet[1, 1] = -0.05, 0.05
+    v = checker.check_crawl(dataclasses.replace(s, feet=feet))
+    assert v.reason == "self_collision" and v.legs == (0, 1)
+    # With no scene contact to push from, the push leads back over the standing feet.
+    ahead = dataclasses.replace(s, feet=feet, position=s.position + [0.04, 0.0, 0.0])
+    v = checker.check_crawl(ahead)
+    assert v.reason == "self_collision" and v.push[0] < -0.9 and v.push[2] == 0
 
 
 def test_a_knee_flip_of_a_planted_leg_is_refused():
@@ -220,6 +278,62 @@ def test_the_crawl_shifts_the_body_before_a_leg_lifts(go1):
     assert kinds[0] == "shift" and "swing" in kinds
     for a, b in zip(kinds, kinds[1:], strict=False):
         assert (a == "swing") == (b == "down")
+
+
+def test_the_stride_rule_shortens_the_step_before_a_lagging_leg_runs_out_of_reach(go1):
+    """The trunk steps on only as far as every standing foot, `stride_margin` farther behind,
+    stays within reach (`CrawlGait._within_stride`): walking the trunk ahead of its feet, the
+    step shrinks while the legs still reach the feet, and never with the rule off."""
+    stairs, lp, s0 = go1
+    step = np.array([lp.params.step_max, 0.0, 0.0])
+    assert np.allclose(lp._within_stride(s0, s0.position + step, s0.rotation), s0.position + step)
+    shortened = None
+    for lag in np.arange(0.0, 0.4, 0.01):
+        ahead = dataclasses.replace(s0, position=s0.position + [lag, 0.0, 0.0])
+        joints, ok = lp.ws.full_ik(lp.checker.trunk_pose(ahead.position, s0.rotation), s0.feet,
+                                   s0.joints.reshape(-1))  # fmt: skip
+        assert ok.all(), f"the legs ran out of reach at a {lag:.2f} m lag before the rule acted"
+        ahead = dataclasses.replace(ahead, joints=joints.reshape(4, 3))
+        got = lp._within_stride(ahead, ahead.position + step, s0.rotation)
+        if not np.allclose(got, ahead.position + step):
+            shortened = got - ahead.position
+            break
+    assert shortened is not None and np.linalg.norm(shortened) < np.linalg.norm(step)
+    off = dataclasses.replace(lp.params, stride_margin=0.0)
+    lp_off = stairs.world.local_planner(off)
+    assert np.allclose(lp_off._within_stride(ahead, ahead.position + step, s0.rotation),
+                       ahead.position + step)  # fmt: skip
+
+
+def test_a_touch_down_puts_anymals_sole_sphere_on_the_ground():
+    """ANYmal's foot frame lies 2.3 cm below its sphere's centre, so with a tilted shank a
+    foothold at the standing pose's `sole_offset` sinks the sphere or lifts it; the crawl's
+    touch-down is corrected so that the sphere's lowest point meets the ground."""
+    with Session("stairs10", "anymal_b", autoplan=False, params=CRAWL) as s:
+        lp = s.world.local_planner(s.params)
+        s0 = lp.initial_state(s.state.start)
+        robot, ws = lp.robot, lp.ws
+        data, gdata = robot.model.createData(), pin.GeometryData(robot.geometry)
+        R = s0.rotation @ pin.rpy.rpyToMatrix(0.0, 0.35, 0.0)  # pitched: the shanks tilt
+        T = lp.checker.trunk_pose(s0.position, R)
+        ground = s0.feet[0, 2] - robot.sole_offset
+
+        def sole_bottom(foot):
+            q3, ok = ws.leg_ik(0, R.T @ (foot - s0.position), s0.joints[0])
+            assert ok
+            joints = s0.joints.reshape(-1).copy()
+            joints[:3] = q3
+            return foot[2] - robot.sole_drops(robot.configuration(T, joints), data, gdata)[0]
+
+        assert abs(sole_bottom(s0.feet[0]) - ground) > 0.002  # uncorrected: off the ground
+        fixed = lp._on_sole(s0.position, R, 0, s0.feet[0], s0.joints)
+        assert np.allclose(fixed[:2], s0.feet[0, :2])
+        assert abs(sole_bottom(fixed) - ground) < 5e-4
+    # A foot centred on its frame (go1's) keeps its foothold as planned.
+    with Session("stairs10", autoplan=False, params=CRAWL) as s:
+        lp = s.world.local_planner(s.params)
+        s0 = lp.initial_state(s.state.start)
+        assert np.array_equal(lp._on_sole(s0.position, R, 0, s0.feet[0], s0.joints), s0.feet[0])
 
 
 def test_the_gait_is_one_parameter_the_cli_sets():

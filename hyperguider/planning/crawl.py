@@ -24,6 +24,20 @@ def _clamp(v: np.ndarray, limit: float) -> np.ndarray:
     return v if n <= limit else v * (limit / n)
 
 
+def _sole_is_fixed(robot, data: pin.Data, gdata: pin.GeometryData) -> bool:
+    """Whether every foot's contact element reaches the same depth below its foot point
+    however the shank tilts (a ball centred on the foot point): then `sole_offset` is exact."""
+    T, joints = robot.split_configuration(robot.nominal_q)
+    base = robot.sole_drops(np.asarray(robot.nominal_q), data, gdata)
+    for bend in (-0.5, 0.5):
+        q = np.asarray(joints, dtype=float).reshape(4, 3).copy()
+        q[:, 1] += bend
+        drops = robot.sole_drops(robot.configuration(T, q.reshape(-1)), data, gdata)
+        if np.abs(drops - base).max() > 1e-4:
+            return False
+    return True
+
+
 class CrawlGait:
     """The crawl's propagation (see the module's docs), and the trunk's step (`_advance`) the
     paper's gait shares."""
@@ -47,6 +61,7 @@ class CrawlGait:
         if s.swing >= 0:
             return self._touch_down(s), acc.copy(), dp_norm, dr_norm
         p, R, _, acc, lead = self._advance(s, dp, dr, acc)
+        p = self._within_stride(s, p, R)
         leg = s.next_swing if s.next_swing >= 0 else self._gait_leg(acc)
         if leg < 0:
             cand = RobotState(p, R, s.joints, s.feet.copy(), s.on_surface.copy(), -1)
@@ -72,6 +87,30 @@ class CrawlGait:
         hn = np.linalg.norm(horiz)
         lead = horiz / hn * prm.step_lead if hn > 1e-9 else np.zeros(3)
         return p, R, new_hips, acc, lead
+
+    def _within_stride(self, s: RobotState, p: np.ndarray, R: np.ndarray) -> np.ndarray:
+        """The stride rule: the trunk's next position `p`, or a shorter step toward it (a
+        half, a quarter, none of it), so that every standing foot could still be reached with
+        the foot `stride_margin` farther behind it along the step. A foot lags farther behind
+        its hip with every step the trunk takes until its leg swings; a leg whose knee cannot
+        straighten far (go2's calf stops at -0.84 rad) runs out of reach before its turn
+        comes. The body shifts that follow still move the centre of mass sideways, and the
+        leg that is due swings, so the walk goes on."""
+        margin = self.params.stride_margin
+        step = p - s.position
+        flat = np.array([step[0], step[1], 0.0])
+        n = float(np.linalg.norm(flat))
+        if margin <= 0 or n < 1e-9:
+            return p
+        standing = np.flatnonzero(self.checker._standing(s))
+        behind = s.feet[standing] - margin * flat / n
+        seed = np.asarray(s.joints, dtype=float).reshape(4, 3)
+        for frac in (1.0, 0.5, 0.25):
+            q = s.position + frac * step
+            local = (behind - q) @ R
+            if all(self.ws.leg_ik(int(i), local[k], seed[i])[1] for k, i in enumerate(standing)):
+                return q
+        return s.position + np.array([0.0, 0.0, step[2]])
 
     def _gait_leg(self, acc: np.ndarray) -> int:
         """The paper's gait rule: the leg with the largest accumulated hip displacement, once
@@ -148,6 +187,37 @@ class CrawlGait:
                 return T[:3, 3].copy()
         return position
 
+    def _on_sole(
+        self, p: np.ndarray, R: np.ndarray, leg: int, touchdown: np.ndarray, joints: np.ndarray
+    ) -> np.ndarray:
+        """`touchdown` raised or lowered so that the foot's contact element, not the nominal
+        `sole_offset` above the ground, meets the ground with the leg as IK puts it there:
+        where the foot point is not the centre of a round foot (ANYmal's lies 2.3 cm below
+        it), the sole's reach below the foot point changes with the shank's tilt, and a
+        tilted shank sank such a foot up to 6.6 mm into the tread (issue 20)."""
+        robot = self.robot
+        gdata = getattr(self, "_sole_gdata", None)
+        if gdata is None:
+            gdata = self._sole_gdata = pin.GeometryData(robot.geometry)
+            self._sole_fixed = _sole_is_fixed(robot, self.ws.data, gdata)
+        if self._sole_fixed:
+            return touchdown
+        ground = touchdown[2] - self._sole
+        out = touchdown.copy()
+        T = self.checker.trunk_pose(p, R)
+        q = np.asarray(joints, dtype=float).reshape(12).copy()
+        for _ in range(2):
+            q3, ok = self.ws.leg_ik(leg, R.T @ (out - p), q[3 * leg : 3 * leg + 3])
+            if not ok:
+                break
+            q[3 * leg : 3 * leg + 3] = q3
+            drop = robot.sole_drops(robot.configuration(T, q), self.ws.data, gdata)[leg]
+            z = ground + drop
+            if abs(z - out[2]) < 2e-4:
+                break
+            out[2] = z
+        return out
+
     def _swing_state(
         self, s: RobotState, p: np.ndarray, R: np.ndarray, leg: int, lead: np.ndarray
     ) -> RobotState:
@@ -159,6 +229,8 @@ class CrawlGait:
         if not touchdown_on:
             hip = p + R @ self._hips[leg]
             touchdown[2] = hip[2] - self.robot.standing_height
+        else:
+            touchdown = self._on_sole(p, R, leg, touchdown, s.joints)
         _, apex = self.terrain.swing_arc(
             s.feet[leg], touchdown, prm.swing_clearance, self._sole, 1
         )
