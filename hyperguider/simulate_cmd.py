@@ -35,7 +35,37 @@ def add_simulate(sub) -> None:
         metavar="M_S",
         help="upper bound on the trunk's speed when timing a plan (default 0.3 m/s)",
     )
+    p.add_argument(
+        "--time-scale",
+        type=_time_scale,
+        default=None,
+        metavar="K",
+        help="replay the time law's times stretched by K (default "
+        f"{_default_scale():g}: slower than the time law; docs/simulate.md)",
+    )
+    p.add_argument(
+        "--joint-linear",
+        action="store_true",
+        help="track the joints linearly from state to state (the exported trajectory as it "
+        "stands), not the motion the planner checked between them",
+    )
     p.set_defaults(func=run_simulate)
+
+
+def _default_scale() -> float:
+    from .sim import TIME_SCALE
+
+    return TIME_SCALE
+
+
+def _time_scale(text: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"time scale must be a number, got {text!r}") from None
+    if not (0.1 <= v <= 100):
+        raise argparse.ArgumentTypeError(f"time scale must be between 0.1 and 100, got {v:g}")
+    return v
 
 
 def _progress(fraction: float) -> None:
@@ -53,6 +83,9 @@ def run_simulate(args: argparse.Namespace) -> int:
 
     check_speed(args.speed)
     quiet = not sys.stderr.isatty()
+    replay = {"motion": not args.joint_linear}
+    if args.time_scale is not None:
+        replay["time_scale"] = args.time_scale
     progress = None if quiet else _progress
     if args.path:
         from .export import read_path_document
@@ -66,7 +99,7 @@ def run_simulate(args: argparse.Namespace) -> int:
         if planned_in and scene.name != planned_in:
             print(f"note: the path was planned in {planned_in!r}, replayed in {scene.name!r}")
         robot = load_robot(args.robot or doc.header.get("robot") or scene.robot)
-        report = simulate_document(doc, scene, robot, video=video, progress=progress)
+        report = simulate_document(doc, scene, robot, video=video, progress=progress, **replay)
         names = (scene.name, robot.name)
     else:
         from .planning.local_types import gait_params
@@ -81,7 +114,7 @@ def run_simulate(args: argparse.Namespace) -> int:
             if not result.iterations or not s.snapshot().result:
                 print("no plan to simulate", file=sys.stderr)
                 return 1
-            report = s.simulate(speed=args.speed, video=video, progress=progress)
+            report = s.simulate(speed=args.speed, video=video, progress=progress, **replay)
             names = (s.scene.name, s.robot.name)
     if progress is not None:
         print(file=sys.stderr)
@@ -92,7 +125,8 @@ def run_simulate(args: argparse.Namespace) -> int:
         f"{names[1]} on {names[0]}: {'reached' if r.reached else 'did not reach'} the goal"
         f" (error {r.goal_error_m:.3f} m), {'FELL: ' + r.fall_reason if r.fell else 'did not fall'}"
         f"; tilt error ≤ {r.max_tilt_error_deg:.1f}°, foot slip ≤ {r.max_foot_slip_m * 100:.1f} cm,"
-        f" {r.sim_time_s:.1f} s of {r.plan_time_s:.1f} s simulated in {r.wall_time_s:.1f} s"
+        f" {r.sim_time_s:.1f} s of {r.plan_time_s:.1f} s (time scale {r.time_scale:g})"
+        f" simulated in {r.wall_time_s:.1f} s"
         f" ({r.simulator['name']} {r.simulator['version']})"
     )
     if json_out is not None:

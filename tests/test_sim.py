@@ -184,3 +184,68 @@ def test_without_mujoco_the_error_is_one_line_naming_the_extra(monkeypatch, caps
     assert main(["simulate", "--scene", "stairs10"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "pip install 'hyperguider[sim]'" in err
+
+
+def _crawl(n_states: int):
+    """go1's crawl on stairs10's flat ground, `n_states` states from its start (the crawl's
+    own propagation and checks: body shifts, swings, touch-downs), and its time law."""
+    from hyperguider import LocalPlannerParams, Session
+    from hyperguider.planning.timing import state_times
+
+    params = LocalPlannerParams(gait="crawl", time_budget_s=None)
+    with Session("stairs10", autoplan=False, params=params) as s:
+        lp = s.world.local_planner(s.params)
+        state = lp.initial_state(s.state.start)
+        target, frame = state.position + [1.0, 0.0, 0.0], state.rotation
+        states, acc = [state], np.zeros(4)
+        while len(states) < n_states:
+            cand, acc, _, _, _ = lp.propagate(states[-1], target, frame, acc)
+            nxt, _, why = lp.validate(cand, states[-1])
+            assert nxt is not None, why
+            states.append(nxt)
+        return s.robot, s.scene, states, state_times(s.robot, states)
+
+
+@pytest.fixture(scope="module")
+def crawl():
+    return _crawl(26)
+
+
+def test_a_crawl_plan_walks_in_the_sim_without_falling(crawl):
+    """The crawl's states, tracked along the motion the planner checked: the trunk ends where
+    the plan does, upright, with the feet planted (no slip beyond a few millimetres)."""
+    robot, scene, states, times = crawl
+    assert sum(s.swing >= 0 for s in states) >= 4  # four legs swung at least once
+    moved = np.linalg.norm(states[-1].position - states[0].position)
+    assert moved > 0.08
+    rep = simulate(robot, scene, states, times)
+    assert not rep.fell, rep.fall_reason
+    assert rep.goal_error_m < 0.03 and rep.reached
+    assert rep.max_tilt_error_deg < 10.0 and rep.max_foot_slip_m < 0.02
+    assert rep.time_scale == 2.0 and rep.plan_time_s == pytest.approx(2 * times[-1], rel=1e-6)
+
+
+def test_a_crawl_tampered_to_stand_on_one_side_falls(crawl):
+    """The same plan with the other leg on the swing leg's side lifted too (8 cm straight up
+    from its foothold) in every swing state: the robot stands on the two feet of one side,
+    the centre of mass far outside them, and tips over."""
+    robot, scene, states, times = crawl
+    ws = robot.workspace()
+    tampered = []
+    for s in states:
+        if s.swing >= 0:
+            other = {0: 2, 2: 0, 1: 3, 3: 1}[s.swing]  # FL-RL, FR-RR
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = s.rotation, s.position
+            up = s.feet[other] + [0.0, 0.0, 0.08]
+            q3, ok = ws.leg_ik(other, (up - T[:3, 3]) @ T[:3, :3], s.joints[other])
+            assert ok
+            joints = np.array(s.joints, dtype=float).copy()
+            joints[other] = q3
+            feet = np.array(s.feet, dtype=float).copy()
+            feet[other] = up
+            s = RobotState(s.position, s.rotation, joints, feet, s.on_surface, s.swing,
+                           s.touchdown, s.touchdown_on)  # fmt: skip
+        tampered.append(s)
+    rep = simulate(robot, scene, tampered, times)
+    assert rep.fell and not rep.reached

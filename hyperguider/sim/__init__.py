@@ -10,6 +10,7 @@ from ._model import build_model as build_model
 from ._model import require_mujoco as require_mujoco
 from ._replay import FALL_TILT_DEG as FALL_TILT_DEG
 from ._replay import GOAL_TOLERANCE_M as GOAL_TOLERANCE_M
+from ._replay import TIME_SCALE as TIME_SCALE
 from ._replay import SimReport as SimReport
 from ._replay import simulate as simulate
 from ._replay import simulate_document as simulate_document
@@ -21,6 +22,7 @@ __all__ = [
     "GOAL_TOLERANCE_M",
     "SimModel",
     "SimReport",
+    "TIME_SCALE",
     "build_model",
     "require_mujoco",
     "simulate",

@@ -22,6 +22,23 @@ TIMESTEP = 0.001
 """Seconds per physics step (implicitfast integration, the servos' damping implicit)."""
 
 
+SOLREF = "0.005 1"
+"""The contacts' solref: a 5 ms time constant, critically damped (MuJoCo's default is 20 ms).
+With the default, go1's feet crept back under load on the stairs until a foot landed 7 cm
+short and a calf hit a riser; at 5 ms the same 240 states end 1.5 cm off (docs/simulate.md).
+Five physics steps per time constant keep it stable."""
+OPTIONS = {
+    "timestep": f"{TIMESTEP:g}",
+    "integrator": "implicitfast",
+    "gravity": "0 0 -9.81",
+    "cone": "elliptic",
+    "impratio": "10",
+}
+"""MuJoCo's <option>: elliptic friction cones with a friction impedance ratio of 10, so that a
+foot held by friction does not creep (the default pyramidal cone with ratio 1 let go1's feet
+drift back ~3 mm per gait cycle under the stance legs' internal forces)."""
+
+
 def require_mujoco():
     """The `mujoco` module, or a one-line SimulationError naming the extra. Without a display
     MuJoCo's offscreen renderer needs EGL: chosen here (MuJoCo reads MUJOCO_GL once, at
@@ -85,11 +102,12 @@ def build_model(robot, scene, *, pitch: float | None = None, obstacles=()) -> Si
         boundinertia="1e-8",
         balanceinertia="true",
     )
-    ET.SubElement(
-        root, "option", timestep=f"{TIMESTEP:g}", integrator="implicitfast", gravity="0 0 -9.81"
-    )
+    ET.SubElement(root, "option", **OPTIONS)
     default = ET.SubElement(root, "default")
-    ET.SubElement(default, "geom", friction=f"{FRICTION:g} 0.005 0.0001", condim="3")
+    geom_default = {"friction": f"{FRICTION:g} 0.005 0.0001", "condim": "3"}
+    if SOLREF:
+        geom_default["solref"] = SOLREF
+    ET.SubElement(default, "geom", **geom_default)
     visual = ET.SubElement(root, "visual")
     ET.SubElement(visual, "global", offwidth="1280", offheight="720")
     assets = ET.SubElement(root, "asset")

@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from ..errors import SimulationError
 from ._model import SimModel, build_model, require_mujoco
+from ._reference import build_reference
 from ._video import VIDEO_FPS, Video
 
 GOAL_TOLERANCE_M = 0.15
@@ -24,6 +25,11 @@ FALL_TILT_DEG = 30.0
 """`fell`: the trunk's up axis leaves the plan's by more than this."""
 SETTLE_S = 0.5
 """The robot holds the last state this long before the trunk's end position is taken."""
+TIME_SCALE = 2.0
+"""The replay's default stretch of the time law's times (see docs/simulate.md)."""
+START_S = 0.5
+"""The robot stands at the first state this long before the plan's clock starts: it is put
+there a few millimetres off the ground (the servos sag under the weight) and settles first."""
 CHECK_EVERY = 10
 """Physics steps between checks of tilt, contacts and feet (10 ms)."""
 
@@ -48,9 +54,17 @@ class SimReport:
     fall_reason: str | None = None
     fell_at_s: float | None = None
     plan_time_s: float = 0.0
-    """Length of the timed trajectory."""
+    """Length of the timed trajectory (after `time_scale`; the start settle not included)."""
+    time_scale: float = 1.0
+    """The plan's times were stretched by this."""
     trunk_trace: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
     """(N, 3) simulated trunk positions, one per check."""
+    tilt_trace: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """(N,) tilt off the plan (degrees) at each check: where a fall builds up."""
+    contact_trace: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), dtype=bool))
+    """(N, 4) which feet touched the scene at each check."""
+    feet_trace: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 3)))
+    """(N, 4, 3) the simulated foot points at each check."""
     notes: tuple[str, ...] = ()
     """One line each: what could not be done (no video renderer) or how the scene went in."""
 
@@ -66,6 +80,7 @@ class SimReport:
             "max_foot_slip_m": self.max_foot_slip_m,
             "sim_time_s": self.sim_time_s,
             "plan_time_s": self.plan_time_s,
+            "time_scale": self.time_scale,
             "wall_time_s": self.wall_time_s,
             "notes": list(self.notes),
             "trunk_trace": self.trunk_trace.round(4).tolist(),
@@ -93,14 +108,28 @@ def simulate(
     pitch: float | None = None,
     max_sim_s: float | None = None,
     settle_s: float = SETTLE_S,
+    start_s: float = START_S,
+    time_scale: float = TIME_SCALE,
+    motion: bool = True,
     video: str | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> SimReport:
     """Replay `states` at `times` (seconds) in MuJoCo and measure it against the plan.
     `goal` defaults to the last state's trunk position; `max_sim_s` stops early (tests);
+    `start_s` the robot stands at the first state before the plan's clock starts;
+    `time_scale` stretches the plan's times (2: half the pace); `motion` tracks the planner's
+    checked motion between states (`_reference`), False the joint-linear trajectory;
     `progress(fraction)` is called about every 0.1 simulated seconds."""
     mujoco = require_mujoco()
+    if not (math.isfinite(time_scale) and 0.1 <= time_scale <= 100):
+        raise SimulationError(f"time scale must be between 0.1 and 100, got {time_scale}")
+    if not (math.isfinite(start_s) and 0 <= start_s <= 60):
+        raise SimulationError(f"start settle must be between 0 and 60 s, got {start_s}")
     t_plan, q_plan = _check_trajectory(states, times)
+    t_plan = t_plan * float(time_scale) + float(start_s)
+    ref = build_reference(robot, states, t_plan - t_plan[0], motion=motion)
+    t_ref, q_ref_all = ref.t + t_plan[0], ref.q
+    t_plan = ref.state_t + t_plan[0]  # when the reference reaches each state
     sm: SimModel = build_model(robot, scene, pitch=pitch, obstacles=obstacles)
     m = sm.model
     d = mujoco.MjData(m)
@@ -111,18 +140,22 @@ def simulate(
     d.qpos[sm.joint_qpos] = q_plan[0]
     mujoco.mj_forward(m, d)
     kp, kv = sm.gains
+    distinct = np.concatenate([[True], np.diff(t_plan) > 1e-9])
     slerp = (
-        Slerp(t_plan, Rotation.from_matrix([s.rotation for s in states]))
-        if len(t_plan) > 1
+        Slerp(t_plan[distinct], Rotation.from_matrix([s.rotation for s in states])[distinct])
+        if distinct.sum() > 1
         else None
     )
+    plan_R0 = np.asarray(first.rotation, dtype=float)
     goal_p = np.asarray(states[-1].position if goal is None else goal, dtype=float)
     end = t_plan[-1] + float(settle_s)
     if max_sim_s is not None:
         end = min(end, float(max_sim_s))
     n_steps = int(math.ceil(end / m.opt.timestep))
     dq = (
-        np.diff(q_plan, axis=0) / np.diff(t_plan)[:, None] if len(t_plan) > 1 else np.zeros((0, 12))
+        np.diff(q_ref_all, axis=0) / np.diff(t_ref)[:, None]
+        if len(t_ref) > 1
+        else np.zeros((0, 12))
     )
     cam = Video(mujoco, m, video) if video else None
     next_frame = 0.0
@@ -130,17 +163,19 @@ def simulate(
     max_tilt, max_slip = 0.0, 0.0
     anchor: list[np.ndarray | None] = [None] * 4
     fell_reason, fell_at = None, None
-    trace = []
+    trace, tilts, feet_down, feet_at = [], [], [], []
     next_progress = 0.0
     t0 = time.perf_counter()
     for step in range(n_steps):
         t = d.time
-        k = int(np.searchsorted(t_plan, t, side="right")) - 1
-        if k >= len(t_plan) - 1:
-            q_ref, v_ref = q_plan[-1], np.zeros(12)
+        k = int(np.searchsorted(t_ref, t, side="right")) - 1
+        if k < 0:
+            q_ref, v_ref = q_ref_all[0], np.zeros(12)
+        elif k >= len(t_ref) - 1:
+            q_ref, v_ref = q_ref_all[-1], np.zeros(12)
         else:
-            a = (t - t_plan[k]) / (t_plan[k + 1] - t_plan[k])
-            q_ref, v_ref = q_plan[k] + a * (q_plan[k + 1] - q_plan[k]), dq[k]
+            a = (t - t_ref[k]) / (t_ref[k + 1] - t_ref[k])
+            q_ref, v_ref = q_ref_all[k] + a * (q_ref_all[k + 1] - q_ref_all[k]), dq[k]
         d.ctrl[:] = q_ref + (kv / kp) * v_ref  # kp(q_ref - q) + kv(v_ref - v)
         mujoco.mj_step(m, d)
         if cam is not None and d.time >= next_frame:
@@ -150,10 +185,14 @@ def simulate(
             continue
         trace.append(d.xpos[sm.trunk_body].copy())
         up_sim = d.xmat[sm.trunk_body].reshape(3, 3)[:, 2]
-        plan_R = slerp([min(d.time, t_plan[-1])]).as_matrix()[0] if slerp else first.rotation
+        tc = min(max(d.time, t_plan[0]), t_plan[-1])
+        plan_R = slerp([tc]).as_matrix()[0] if slerp else plan_R0
         tilt = math.degrees(math.acos(float(np.clip(up_sim @ plan_R[:, 2], -1.0, 1.0))))
         max_tilt = max(max_tilt, tilt)
         touching, bad = _contacts(m, d, sm)
+        tilts.append(tilt)
+        feet_down.append(touching)
+        feet_at.append(d.site_xpos[sm.foot_sites].copy())
         for leg in range(4):
             foot = d.site_xpos[sm.foot_sites[leg]][:2].copy()
             if not touching[leg]:
@@ -174,6 +213,8 @@ def simulate(
             next_progress += 0.1
     wall = time.perf_counter() - t0
     notes = [f"scene {k}: {v}" for k, v in sm.scene_parts.items()]
+    if ref.linear_intervals:
+        notes.append(f"{ref.linear_intervals} intervals joint-linear (IK failed along the motion)")
     if cam is not None:
         note = cam.close()
         if note:
@@ -193,8 +234,12 @@ def simulate(
         simulator={"name": "mujoco", "version": mujoco.__version__},
         fall_reason=fell_reason,
         fell_at_s=fell_at,
-        plan_time_s=round(float(t_plan[-1]), 3),
+        plan_time_s=round(float(t_plan[-1] - t_plan[0]), 3),
+        time_scale=float(time_scale),
         trunk_trace=np.array(trace).reshape(-1, 3),
+        tilt_trace=np.array(tilts, dtype=float),
+        contact_trace=np.array(feet_down, dtype=bool).reshape(-1, 4),
+        feet_trace=np.array(feet_at, dtype=float).reshape(-1, 4, 3),
         notes=tuple(notes),
     )
 
