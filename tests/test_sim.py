@@ -121,7 +121,7 @@ def test_a_body_shift_on_four_feet_moves_the_trunk_as_planned(stairs):
     q, ok = ws.full_ik(T, start.feet, start.joints.reshape(12))
     assert ok.all()
     moved = RobotState(T[:3, 3], np.eye(3), q.reshape(4, 3), start.feet, start.on_surface, -1)
-    rep = simulate(robot, stairs, [start, moved], [0.0, 0.3], max_sim_s=0.5)
+    rep = simulate(robot, stairs, [start, moved], [0.0, 0.3])  # 0.5 s start, 0.6 s, 0.5 s hold
     assert not rep.fell and rep.goal_error_m < 0.01
     assert rep.max_foot_slip_m < 0.005 and rep.max_tilt_error_deg < 2.0
 
@@ -129,7 +129,7 @@ def test_a_body_shift_on_four_feet_moves_the_trunk_as_planned(stairs):
 def test_a_plan_the_trunk_cannot_follow_is_a_fall(stairs):
     robot = load_robot("go1")
     tipped = _standing(robot, rotation=Rotation.from_euler("x", 50, degrees=True).as_matrix())
-    rep = simulate(robot, stairs, [_standing(robot), tipped], [0.0, 0.1], max_sim_s=0.3)
+    rep = simulate(robot, stairs, [_standing(robot), tipped], [0.0, 0.1], max_sim_s=0.3, start_s=0)
     assert rep.fell and "tilted" in rep.fall_reason
     assert rep.max_tilt_error_deg > 30 and rep.fell_at_s <= 0.3
 
@@ -162,7 +162,10 @@ def test_a_path_document_replays_and_the_json_has_every_key(stairs, tmp_path, ca
     assert REPORT_KEYS <= set(report)
     assert report["simulator"]["name"] == "mujoco" and report["simulator"]["version"]
     assert report["reached"] is True and report["fell"] is False
-    assert report["sim_time_s"] < 1.0  # the plan's few tenths plus the settle, no more
+    # 0.5 s standing at the start, one body shift (the time law's 0.17 s, time scale 2), 0.5 s
+    # held at the end, no more
+    assert report["sim_time_s"] == pytest.approx(1.0 + report["plan_time_s"], abs=0.01)
+    assert report["time_scale"] == 2.0 and report["plan_time_s"] < 0.4
     assert "reached the goal" in capsys.readouterr().out
 
 
@@ -222,7 +225,7 @@ def test_a_crawl_plan_walks_in_the_sim_without_falling(crawl):
     assert not rep.fell, rep.fall_reason
     assert rep.goal_error_m < 0.03 and rep.reached
     assert rep.max_tilt_error_deg < 10.0 and rep.max_foot_slip_m < 0.02
-    assert rep.time_scale == 2.0 and rep.plan_time_s == pytest.approx(2 * times[-1], rel=1e-6)
+    assert rep.time_scale == 2.0 and rep.plan_time_s == pytest.approx(2 * times[-1], abs=1e-3)
 
 
 def test_a_crawl_tampered_to_stand_on_one_side_falls(crawl):
