@@ -15,6 +15,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
 from ..errors import SimulationError
+from ._clearance import planned_clearance
 from ._model import SimModel, build_model, require_mujoco
 from ._reference import build_reference
 from ._video import VIDEO_FPS, Video
@@ -204,7 +205,14 @@ def simulate(
         if tilt > FALL_TILT_DEG:
             fell_reason = f"trunk tilted {tilt:.0f}° off the plan"
         elif bad is not None:
-            fell_reason = f"{bad} touched the scene"
+            k = int(np.searchsorted(t_plan, d.time, side="right")) - 1
+            shape = sm.shape_names.index(bad)
+            near = [states[j] for j in (k, k + 1) if 0 <= j < len(states)]
+            gap = min(planned_clearance(mujoco, sm, s, shape) for s in near)
+            fell_reason = (
+                f"{bad} touched the scene (the plan keeps it {gap * 1000:.1f} mm from the"
+                f" scene at states {k}–{k + 1})"
+            )
         if fell_reason is not None:
             fell_at = float(d.time)
             break

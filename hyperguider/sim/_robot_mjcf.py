@@ -20,10 +20,11 @@ ROBOT_GROUP = 1
 """contype of the robot's geoms; the scene's conaffinity. Robot pairs never collide (no
 self-collision: the planner does not check it yet either), the robot and the scene do."""
 ROBOT_RGBA = "0.25 0.35 0.6 1"
-HOLD_ERROR_RAD = 0.01
+HOLD_ERROR_RAD = 0.005
 """The joint PD's stiffness: the error at which it gives the torque that holds a quarter of
-the robot's weight at its standing height (a stiffer servo than this is not what the URDF's
-masses call for, a softer one sags)."""
+the robot's weight at its standing height. At 0.01 rad go1's trunk sagged ~3 mm on three
+feet, its knees bent more, and a calf that the plan keeps 0.1 mm off a stair nose touched it
+(docs/simulate.md); at 0.005 rad the same 200 states end 3.5 mm off, nothing touching."""
 DAMPING_TIME_S = 0.02
 """kv = kp · this: the servo's velocity gain as a time constant."""
 
