@@ -64,6 +64,8 @@ class SimReport:
     """(N,) tilt off the plan (degrees) at each check: where a fall builds up."""
     contact_trace: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), dtype=bool))
     """(N, 4) which feet touched the scene at each check."""
+    yaw_trace: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    """(N,) heading off the plan (degrees, signed) at each check: an open-loop walk drifts."""
     feet_trace: np.ndarray = field(default_factory=lambda: np.zeros((0, 4, 3)))
     """(N, 4, 3) the simulated foot points at each check."""
     notes: tuple[str, ...] = ()
@@ -164,7 +166,7 @@ def simulate(
     max_tilt, max_slip = 0.0, 0.0
     anchor: list[np.ndarray | None] = [None] * 4
     fell_reason, fell_at = None, None
-    trace, tilts, feet_down, feet_at = [], [], [], []
+    trace, tilts, yaws, feet_down, feet_at = [], [], [], [], []
     next_progress = 0.0
     t0 = time.perf_counter()
     for step in range(n_steps):
@@ -192,6 +194,8 @@ def simulate(
         max_tilt = max(max_tilt, tilt)
         touching, bad = _contacts(m, d, sm)
         tilts.append(tilt)
+        x_sim, x_plan = d.xmat[sm.trunk_body].reshape(3, 3)[:, 0], plan_R[:, 0]
+        yaws.append(math.degrees(math.atan2(x_sim[1], x_sim[0]) - math.atan2(x_plan[1], x_plan[0])))
         feet_down.append(touching)
         feet_at.append(d.site_xpos[sm.foot_sites].copy())
         for leg in range(4):
@@ -246,6 +250,7 @@ def simulate(
         time_scale=float(time_scale),
         trunk_trace=np.array(trace).reshape(-1, 3),
         tilt_trace=np.array(tilts, dtype=float),
+        yaw_trace=(np.array(yaws, dtype=float) + 180.0) % 360.0 - 180.0,
         contact_trace=np.array(feet_down, dtype=bool).reshape(-1, 4),
         feet_trace=np.array(feet_at, dtype=float).reshape(-1, 4, 3),
         notes=tuple(notes),
