@@ -252,3 +252,37 @@ def test_a_crawl_tampered_to_stand_on_one_side_falls(crawl):
         tampered.append(s)
     rep = simulate(robot, scene, tampered, times)
     assert rep.fell and not rep.reached
+
+
+def test_the_reference_is_the_motion_the_planner_checked(crawl):
+    """Between two states the servos track the planner's motion, not a joint-space line: the
+    standing feet stay on their footholds while the trunk moves, a lifting foot rises
+    straight up before it travels, and each phase starts and ends at its planned time."""
+    from hyperguider.sim._reference import build_reference
+
+    robot, _, states, times = crawl
+    ref = build_reference(robot, states, times)
+    assert ref.linear_intervals == 0 and len(ref.t) > 5 * len(states)
+    lifts = 0
+    for k in range(len(states) - 1):
+        a, b = states[k], states[k + 1]
+        rows = range(ref.state_index[k] + 1, ref.state_index[k + 1] + 1)
+        for i in rows:
+            world = robot.feet_in_trunk(ref.q[i].reshape(4, 3)) @ ref.trunk[i][:3, :3].T
+            world += ref.trunk[i][:3, 3]
+            for leg in range(4):
+                if a.swing != leg and b.swing != leg:  # standing at both ends
+                    np.testing.assert_allclose(world[leg], b.feet[leg], atol=2e-3)
+        if b.swing >= 0 and a.swing < 0:  # lift-off: the first samples go straight up
+            lifts += 1
+            i = ref.state_index[k] + 2
+            world = robot.feet_in_trunk(ref.q[i].reshape(4, 3)) @ ref.trunk[i][:3, :3].T
+            foot = world[b.swing] + ref.trunk[i][:3, 3]
+            assert foot[2] > a.feet[b.swing, 2] + 0.01
+            np.testing.assert_allclose(foot[:2], a.feet[b.swing, :2], atol=2e-3)
+    assert lifts >= 4
+    # a phase's ends keep their planned times (a phase: a run of body shifts, or a swing)
+    kind = [(a.swing >= 0) or (b.swing >= 0) for a, b in zip(states[:-1], states[1:], strict=True)]
+    ends = [k for k in range(1, len(kind)) if kind[k] != kind[k - 1]]
+    assert len(ends) >= 8
+    np.testing.assert_allclose(ref.state_t[ends], np.asarray(times)[ends], atol=1e-9)

@@ -39,6 +39,8 @@ class Reference:
     """(N,) seconds, strictly increasing, from 0."""
     q: np.ndarray
     """(N, 12) joint angles in the planner's order."""
+    trunk: np.ndarray
+    """(N, 4, 4) the trunk pose each sample's joints were solved for."""
     state_index: np.ndarray
     """(S,) the sample at which each planned state is reached."""
     state_t: np.ndarray
@@ -72,9 +74,10 @@ def _foot_paths(a, b) -> list[list[np.ndarray]]:
     return paths
 
 
-def _interval(ws, a, b, spacing: float) -> tuple[np.ndarray, float] | None:
+def _interval(ws, a, b, spacing: float) -> tuple[np.ndarray, float, np.ndarray] | None:
     """((n, 12) joints along the planner's motion from state a to b, the last row b's; the
-    longest way a point moves), or None when the IK fails on the way."""
+    longest way a point moves; (n, 4, 4) the trunk poses they are for), or None when the IK
+    fails on the way."""
     qa = np.asarray(a.joints, dtype=float).reshape(12)
     qb = np.asarray(b.joints, dtype=float).reshape(12)
     paths = _foot_paths(a, b)
@@ -88,9 +91,12 @@ def _interval(ws, a, b, spacing: float) -> tuple[np.ndarray, float] | None:
     s = np.linspace(0.0, 1.0, n + 1)[1:]
     feet = np.stack([_polyline(p, s) for p in paths], axis=1)  # (n, 4, 3)
     out = np.empty((n, 12))
+    poses = np.array(
+        [interpolate_pose(a.position, a.rotation, b.position, b.rotation, float(v)) for v in s]
+    )
     q = qa.copy()
     for i in range(n - 1):
-        T = interpolate_pose(a.position, a.rotation, b.position, b.rotation, float(s[i]))
+        T = poses[i]
         local = (feet[i] - T[:3, 3]) @ T[:3, :3]
         for leg in range(4):
             q3, ok = ws.leg_ik(leg, local[leg], q[3 * leg : 3 * leg + 3])
@@ -101,7 +107,7 @@ def _interval(ws, a, b, spacing: float) -> tuple[np.ndarray, float] | None:
     if n > 1 and np.abs(qb - out[n - 2]).max() > BRANCH_JUMP_RAD:
         return None  # the planned state is on another branch than the way there
     out[n - 1] = qb
-    return out, length
+    return out, length, poses
 
 
 def smooth_step(u: np.ndarray) -> np.ndarray:
@@ -135,6 +141,7 @@ def build_reference(
     times = np.asarray(times, dtype=float)
     ts = [np.zeros(1)]
     qs = [np.asarray(states[0].joints, dtype=float).reshape(1, 12)]
+    poses = [_pose(states[0])[None]]
     state_t = np.array(times, dtype=float)
     index = np.zeros(len(states), dtype=int)
     count, linear = 1, 0
@@ -150,12 +157,14 @@ def build_reference(
             for k in phase:  # joint-linear at the planned times
                 ts.append(times[k + 1 : k + 2].copy())
                 qs.append(np.asarray(states[k + 1].joints, dtype=float).reshape(1, 12))
+                poses.append(_pose(states[k + 1])[None])
                 count += 1
                 index[k + 1] = count - 1
             continue
         total = sum(p[1] for p in parts)
         done = 0.0
-        for k, (rows, length) in zip(phase, parts, strict=True):
+        for k, (rows, length, trunk) in zip(phase, parts, strict=True):
+            poses.append(trunk)
             frac = (done + length * np.linspace(0.0, 1.0, len(rows) + 1)[1:]) / total
             done += length
             u = np.array([_inverse_smooth_step(v) for v in frac])
@@ -168,7 +177,14 @@ def build_reference(
     q = np.concatenate(qs)
     keep = np.concatenate([[True], np.diff(t) > 1e-9])
     remap = np.cumsum(keep) - 1
-    return Reference(t[keep], q[keep], remap[index], state_t, linear)
+    trunk = np.concatenate(poses)
+    return Reference(t[keep], q[keep], trunk[keep], remap[index], state_t, linear)
+
+
+def _pose(state) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = state.rotation, state.position
+    return T
 
 
 def _inverse_smooth_step(s: float) -> float:
