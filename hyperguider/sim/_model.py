@@ -34,9 +34,9 @@ OPTIONS = {
     "cone": "elliptic",
     "impratio": "10",
 }
-"""MuJoCo's <option>: elliptic friction cones with a friction impedance ratio of 10, so that a
-foot held by friction does not creep (the default pyramidal cone with ratio 1 let go1's feet
-drift back ~3 mm per gait cycle under the stance legs' internal forces)."""
+"""MuJoCo's <option>: elliptic friction cones with a friction impedance ratio of 10 (with the
+default pyramidal cone and ratio 1 go1's crawl fell at 16.9 s, its feet drifting back ~3 mm
+per gait cycle; docs/simulate.md)."""
 
 
 def require_mujoco():
