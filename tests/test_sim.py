@@ -110,6 +110,18 @@ def test_a_robot_standing_still_at_its_first_state_does_not_fall(name, stairs):
     assert len(rep.trunk_trace) >= 25
 
 
+def test_feet_held_by_friction_do_not_creep(stairs):
+    """MuJoCo's contacts are soft: under the stance's internal forces a standing foot creeps
+    (go1 slid back 16 cm in 10 s with MuJoCo's default cone, 7 mm with the elliptic one).
+    With the noslip solver nothing moves once the robot has settled."""
+    robot = load_robot("go1")
+    s = _standing(robot)
+    rep = simulate(robot, stairs, [s, s], [0.0, 2.0])  # 0.5 s + 4 s + 0.5 s
+    settled = int(1.0 / 0.01)
+    drift = np.linalg.norm(rep.feet_trace[-1, :, :2] - rep.feet_trace[settled, :, :2], axis=1)
+    assert drift.max() < 5e-4, drift
+
+
 def test_a_body_shift_on_four_feet_moves_the_trunk_as_planned(stairs):
     """The servos, the feet's friction and the trunk's freedom together: a trunk shift the
     legs can do (IK with the feet kept) is done, feet planted."""

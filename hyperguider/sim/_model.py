@@ -33,10 +33,12 @@ OPTIONS = {
     "gravity": "0 0 -9.81",
     "cone": "elliptic",
     "impratio": "10",
+    "noslip_iterations": "10",
 }
-"""MuJoCo's <option>: elliptic friction cones with a friction impedance ratio of 10 (with the
-default pyramidal cone and ratio 1 go1's crawl fell at 16.9 s, its feet drifting back ~3 mm
-per gait cycle; docs/simulate.md)."""
+"""MuJoCo's <option>: elliptic friction cones with a friction impedance ratio of 10, and the
+noslip solver. MuJoCo's contacts are soft, and a foot held by friction creeps: go1 standing
+still slid back 16 cm in 10 s with the default pyramidal cone, 7 mm with the elliptic one,
+and 0 with the noslip solver on top (docs/simulate.md)."""
 
 
 def require_mujoco():
