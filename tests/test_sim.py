@@ -298,3 +298,13 @@ def test_the_reference_is_the_motion_the_planner_checked(crawl):
     ends = [k for k in range(1, len(kind)) if kind[k] != kind[k - 1]]
     assert len(ends) >= 8
     np.testing.assert_allclose(ref.state_t[ends], np.asarray(times)[ends], atol=1e-9)
+
+
+def test_a_bad_time_scale_is_one_line(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["simulate", "--time-scale", "0"])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert "time scale must be between 0.1 and 100, got 0" in err[-1]
+    with pytest.raises(SimulationError, match="time scale"):
+        simulate(load_robot("go1"), load_scene("stairs10"), [], [], time_scale=float("nan"))
