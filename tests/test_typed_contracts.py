@@ -224,3 +224,96 @@ def test_the_session_switcher_works_on_what_it_is_handed_not_on_the_app():
     switcher.switch("no-such-scene", wait=True)
     assert not installed and len(errors) == 1 and "no-such-scene" in errors[0]
     assert not switcher.switching and len(redraws) == 2  # on, then off again
+
+
+class _Visible:
+    """Stands in for a drawn layer: records the visibility it is given."""
+
+    def __init__(self) -> None:
+        self.shown: list[tuple] = []
+        self.selected = None
+
+    def set_visible(self, *args) -> None:
+        self.shown.append(args)
+
+
+class _Boxes:
+    """Stands in for a Session: records boxes and goals, hits the ground plane at z = 0."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple] = []
+        model = type("Model", (), {})()
+        model.scene_hit = lambda o, d: np.asarray(o) + d * (-o[2] / d[2])
+        model.ground_below = lambda xy: 0.0
+        self.model = model
+        self.robot = type("Robot", (), {"standing_height": 0.4})()
+
+    def add_obstacle(self, center, size, yaw) -> int:
+        self.calls.append(("add_obstacle", tuple(center), tuple(size), yaw))
+        return 7
+
+    def set_goal(self, position) -> None:
+        self.calls.append(("set_goal", tuple(position)))
+
+    def snapshot(self):
+        return type("Snapshot", (), {"standable": None})()
+
+
+def test_the_operator_actions_work_on_what_they_are_handed_not_on_the_app():
+    import threading
+
+    from hyperguider.app._actions import ActionLayers, OperatorActions
+
+    session, redraws, notices = _Boxes(), [], []
+    layers = ActionLayers(_Visible(), _Visible(), _Visible(), _Visible(), _Visible())
+    actions = OperatorActions(
+        lambda: session,
+        layers,
+        redraws.append,
+        lambda title, body, **kw: notices.append(title),
+        threading.Lock,
+    )
+    assert actions.add_box(center=(1.0, 0.0, 0.2)) == 7 and layers.edit.selected == 7
+    assert session.calls == [("add_obstacle", (1.0, 0.0, 0.2), (0.3, 0.3, 0.3), 0.0)]
+    assert notices == ["Box added"]
+    actions.set_layer("robot", False)
+    actions.set_layer("voxels", True)
+    assert layers.robot.shown == [(False,)] and len(layers.map.shown) == 1 and redraws
+    with pytest.raises(SessionError, match="unknown layer"):
+        actions.set_layer("no-such-layer", True)
+
+
+def test_the_click_tools_work_on_a_host_with_only_what_they_need():
+    from hyperguider.app._click_tools import ClickTools
+    from hyperguider.app._hosts import ClickHost
+
+    session, cleared = _Boxes(), []
+
+    class Host:  # the ClickHost members and nothing else of the app
+        server = None
+        session = None
+
+        def guard(self, what, fn):
+            return fn
+
+        def add_box(self, center=None, size=(0.3, 0.3, 0.3), yaw=0.0, *, client=None) -> int:
+            return session.add_obstacle(center, size, yaw)
+
+        def add_waypoint(self, position=None) -> int:
+            raise AssertionError("no waypoint placed here")
+
+        def clear_edit_error(self) -> None:
+            cleared.append(1)
+
+    host = Host()
+    host.session = session
+    assert isinstance(host, ClickHost)
+    pick = type("Pick", (), {"value": "none", "on_update": lambda self, fn: None})()
+    inputs = type("Inputs", (), {"dropdown": lambda self, *a: pick})()
+    tools = ClickTools(host, inputs)
+    pos = tools.place((1.0, 2.0, 3.0), (0.0, 0.0, -1.0), "goal")
+    assert np.allclose(pos, (1.0, 2.0, 0.4)) and session.calls[-1][0] == "set_goal"
+    assert tools.place((0.0, 0.0, 1.0), (0.0, 0.0, -1.0), "box") == 7
+    assert tools.placed == 2 and cleared == [1, 1]
+    with pytest.raises(SessionError, match="no click tool"):
+        tools.place((0.0, 0.0, 1.0), (0.0, 0.0, -1.0), "none")

@@ -3,6 +3,10 @@ checks its input and turns into one Session edit (the Session checks the rest)."
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from contextlib import AbstractContextManager
+from dataclasses import dataclass
+
 import numpy as np
 import viser
 
@@ -11,30 +15,68 @@ from ..session import Session
 from ._edit_layer import EditLayer, finite_vector
 from ._layer import Layer
 from ._map_layer import MapLayer
+from ._passage_layer import PassageLayer
 from ._path_layer import PathLayer
 from ._redraw import Redraw
 from ._robot_layer import RobotLayer
 
 
+@dataclass(frozen=True)
+class ActionLayers:
+    """The drawn layers the actions toggle, select in or read the shown path from."""
+
+    map: MapLayer
+    path: PathLayer
+    passage: PassageLayer
+    robot: RobotLayer
+    edit: EditLayer
+
+
 class OperatorActions:
-    """The operator's actions; mixed into OperatorApp, which provides the attributes below."""
+    """The operator's actions, on what they are handed: the current session (it changes when
+    the operator switches), the layers, a redraw request, a notice and the draw lock (a
+    toggle never lands between a pass's replacing a node and keeping it)."""
 
-    session: Session
-    map_layer: MapLayer
-    path_layer: PathLayer
-    robot_layer: RobotLayer
-    edit_layer: EditLayer
+    VERBS = (
+        "set_layer",
+        "toggle_play",
+        "learn",
+        "iterate",
+        "reset_weights",
+        "undo",
+        "redo",
+        "add_box",
+        "resize_obstacle",
+        "turn_obstacle",
+        "remove_obstacle",
+        "clear_obstacles",
+        "add_waypoint",
+        "remove_waypoint",
+    )
+    """The actions OperatorApp offers as its own methods (the panel, hotkeys and tests)."""
 
-    def request_redraw(self, flags: Redraw) -> None:  # provided by OperatorApp
-        raise NotImplementedError
+    def __init__(
+        self,
+        session: Callable[[], Session],
+        layers: ActionLayers,
+        redraw: Callable[[Redraw], None],
+        notify: Callable[..., None],
+        draw_lock: Callable[[], AbstractContextManager],
+    ) -> None:
+        self._session = session
+        self.layers = layers
+        self.request_redraw = redraw
+        self.notify = notify
+        self._draw_lock = draw_lock
 
-    def notify(self, title: str, body: str, *, client=None, color: str = "blue") -> None:
-        raise NotImplementedError
+    @property
+    def session(self) -> Session:
+        return self._session()
 
     # ------------------------------------------------------------------ layers and playback
     def set_layer(self, key: Layer | str, visible: bool) -> None:
         """Show or hide one drawn layer (the panel's toggles)."""
-        with self.painter.lock:  # never between a pass's replacing a node and keeping it
+        with self._draw_lock():  # never between a pass's replacing a node and keeping it
             self._set_layer(key, visible)
 
     def _set_layer(self, key: Layer | str, visible: bool) -> None:
@@ -43,23 +85,23 @@ class OperatorActions:
         except ValueError:
             raise SessionError(f"unknown layer {key!r}") from None
         if layer in (Layer.VOXELS, Layer.STANDABLE, Layer.WEIGHTS, Layer.ACTIONS):
-            self.map_layer.set_visible(layer, visible)
+            self.layers.map.set_visible(layer, visible)
             self.request_redraw(Redraw.LAYERS)
         elif layer is Layer.PRIOR:
-            self.map_layer.include_prior = bool(visible)
+            self.layers.map.include_prior = bool(visible)
             self.request_redraw(Redraw.WEIGHTS)
         elif layer in (Layer.GLOBAL, Layer.LOCAL, Layer.FOOTHOLDS):
-            self.path_layer.set_visible(layer, visible)
+            self.layers.path.set_visible(layer, visible)
         elif layer is Layer.ROBOT:
-            self.robot_layer.set_visible(visible)
+            self.layers.robot.set_visible(visible)
         elif layer is Layer.PASSAGE:
-            self.passage_layer.set_visible(layer, visible)
+            self.layers.passage.set_visible(layer, visible)
         else:
             raise SessionError(f"layer {key!r} has no toggle")
 
     def toggle_play(self) -> bool:
-        self.robot_layer.playing = not self.robot_layer.playing
-        return self.robot_layer.playing
+        self.layers.robot.playing = not self.layers.robot.playing
+        return self.layers.robot.playing
 
     # ------------------------------------------------------------------ planning
     def learn(self, max_iterations: int = 10) -> None:
@@ -107,7 +149,7 @@ class OperatorActions:
             ground = self._in_front_of_camera(client)
             center = ground + np.array([0.0, 0.0, size[2] / 2 + 1e-3])
         oid = self.session.add_obstacle(finite_vector(center, 3, "box centre"), size, float(yaw))
-        self.edit_layer.selected = oid
+        self.layers.edit.selected = oid
         self.notify(
             "Box added", f"box #{oid}: drag its gizmo, resize it in the panel", client=client
         )
@@ -129,7 +171,7 @@ class OperatorActions:
     def add_waypoint(self, position=None) -> int:
         """A point the path must pass; by default the middle of the global path on show."""
         if position is None:
-            pts = self.path_layer.global_points
+            pts = self.layers.path.global_points
             if len(pts):
                 position = pts[len(pts) // 2]
             else:
@@ -141,4 +183,4 @@ class OperatorActions:
         self.session.remove_waypoint(int(wid))
 
 
-__all__ = ["OperatorActions"]
+__all__ = ["ActionLayers", "OperatorActions"]

@@ -6,11 +6,11 @@ thread (`DrawScheduler` + `Painter`) redraws from `session.snapshot()`, so a vie
 two results; gizmo drags go through the edit pump; GUI callbacks run on viser's pool and only
 call session edits. The rooms: `_redraw.py` (flags, draw thread), `_painter.py` (one pass),
 `_status.py` (the status panel, pure), `_actions.py` (operator actions and placement),
-`_files.py` (save and export), `_switch.py` (swapping sessions)."""
+`_notices.py` (notices, errors, the guard), `_files.py` (save and export), `_switch.py`
+(swapping sessions), `_hosts.py` (what each panel component needs of the app)."""
 
 from __future__ import annotations
 
-import functools
 import logging
 import secrets
 import ssl
@@ -18,13 +18,11 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import viser
 
 from ..access import new_token
-from ..errors import HyperGuiderError
 from ..session import (
     EditApplied,
     Event,
@@ -41,13 +39,15 @@ from ..session import (
     resume_into,
 )
 from . import _export, _wslog
-from ._actions import OperatorActions
+from ._actions import ActionLayers, OperatorActions
 from ._controls import Controls
 from ._edit_layer import EditHooks, EditLayer
 from ._files import SESSION_SUFFIX as SESSION_SUFFIX
 from ._files import SessionFiles
 from ._gate import TokenGate, admit_gate_only
 from ._map_layer import MapLayer
+from ._notices import Notice as Notice
+from ._notices import Notices
 from ._painter import Layers, Painter, PaintSources
 from ._passage_layer import PassageLayer
 from ._path_layer import PathLayer
@@ -60,11 +60,8 @@ from ._switch import SessionSwitcher
 
 log = logging.getLogger(__name__)
 
-Notice = tuple[str, str, str, "viser.ClientHandle | None"]
-"""(title, body, colour, client or None for everyone)."""
 
-
-class OperatorApp(OperatorActions, Simulation):
+class OperatorApp(Simulation):
     """The viser front end of one Session, behind its gate on `host:port` (`url` opens it).
     `close()` stops it (also on `with`)."""
 
@@ -104,9 +101,7 @@ class OperatorApp(OperatorActions, Simulation):
         """Session file kept up to date after every edit and learning iteration (or None)."""
         self._autosaver = None
         self._lock = threading.RLock()
-        self._notices: list[Notice] = []
         self._preview: tuple[int, np.ndarray] | None = None
-        self._edit_error = ""
         self._session: Session | None = None
         self._unsubscribe: Callable[[], None] | None = None
         self._closed = False
@@ -132,6 +127,16 @@ class OperatorApp(OperatorActions, Simulation):
         except BaseException:
             self.server.stop()
             raise
+        self.notices = notices = Notices(
+            self.server, self.request_redraw, lambda: self.switcher.switching
+        )
+        self.guard, self.report_error, self.notify = (
+            notices.guard,
+            notices.report_error,
+            notices.notify,
+        )
+        self.clear_edit_error, self.notes = notices.clear_edit_error, notices.notes
+        self.flush_notices = notices.flush
         self.server.scene.set_up_direction("+z")
         self.scene_layer = SceneLayer(self.server)
         self.map_layer = MapLayer(self.server)
@@ -148,6 +153,33 @@ class OperatorApp(OperatorActions, Simulation):
                 redraw=self.request_redraw,
             ),
         )
+        self.actions = actions = OperatorActions(
+            lambda: self.session,
+            ActionLayers(
+                self.map_layer,
+                self.path_layer,
+                self.passage_layer,
+                self.robot_layer,
+                self.edit_layer,
+            ),
+            self.request_redraw,
+            self.notify,
+            lambda: self.painter.lock,
+        )
+        # The actions are the app's own methods (the panel, hotkeys and tests call them so).
+        self.set_layer, self.toggle_play, self.learn = (
+            actions.set_layer,
+            actions.toggle_play,
+            actions.learn,
+        )
+        self.iterate, self.reset_weights = actions.iterate, actions.reset_weights
+        self.undo, self.redo, self.add_box = actions.undo, actions.redo, actions.add_box
+        self.resize_obstacle, self.turn_obstacle = actions.resize_obstacle, actions.turn_obstacle
+        self.remove_obstacle, self.clear_obstacles = (
+            actions.remove_obstacle,
+            actions.clear_obstacles,
+        )
+        self.add_waypoint, self.remove_waypoint = actions.add_waypoint, actions.remove_waypoint
         self.controls = Controls(self)
         self.files = files = SessionFiles(
             lambda: self.session, self.server.scene.as_html, self.export_dir, self.request_redraw
@@ -171,8 +203,8 @@ class OperatorApp(OperatorActions, Simulation):
                 session=lambda: self.session,
                 preview=self.preview,
                 drag_preview=self.drag_preview,
-                notes=self.notes,
-                flush_notices=self.flush_notices,
+                notes=notices.notes,
+                flush_notices=notices.flush,
                 saved_sessions=self.saved_sessions,
                 atomic=self.server.atomic,
             ),
@@ -245,62 +277,7 @@ class OperatorApp(OperatorActions, Simulation):
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    # ================================================================== errors, notices
-    def guard(self, what: str, fn: Callable[[Any], Any]) -> Callable[[Any], Any]:
-        """Wrap a GUI callback: a HyperGuiderError becomes a notification (to the client that
-        clicked) and the status line; anything else is logged; nothing escapes to viser."""
-
-        @functools.wraps(fn)
-        def run(event):
-            try:
-                return fn(event)
-            except HyperGuiderError as exc:
-                self.report_error(
-                    f"{what}: {exc}", notify=True, client=getattr(event, "client", None)
-                )
-            except Exception as exc:
-                log.exception("GUI callback %s failed", what)
-                self.report_error(
-                    f"{what}: internal error {type(exc).__name__}: {exc}", notify=True
-                )
-
-        return run
-
-    def report_error(self, message: str, *, notify: bool = True, client=None) -> None:
-        with self._lock:
-            self._edit_error = message
-            if notify:
-                self._notices.append(("Error", message, "red", client))
-        self.request_redraw(Redraw.STATUS | (Redraw.NOTICES if notify else Redraw.NONE))
-
-    def clear_edit_error(self) -> None:
-        with self._lock:
-            had, self._edit_error = self._edit_error, ""
-        if had:
-            self.request_redraw(Redraw.STATUS)
-
-    def notify(self, title: str, body: str, *, client=None, color: str = "blue") -> None:
-        with self._lock:
-            self._notices.append((title, body, color, client))
-        self.request_redraw(Redraw.NOTICES)
-
-    def flush_notices(self) -> None:
-        """Draw thread: send the queued notifications."""
-        with self._lock:
-            notices, self._notices = self._notices, []
-        for title, body, color, client in notices:
-            targets = [client] if client is not None else list(self.server.get_clients().values())
-            for c in targets:
-                try:
-                    c.add_notification(title, body, auto_close_seconds=8.0, color=color)
-                except Exception:  # a client that just left
-                    log.debug("notification to a gone client dropped", exc_info=True)
-
-    def notes(self) -> tuple[str, bool]:
-        """(last refused edit, whether a session is being loaded), for the status panel."""
-        with self._lock:
-            return self._edit_error, self.switcher.switching
-
+    # ================================================================== previews, switching
     def preview(self) -> tuple[int, np.ndarray] | None:
         """(version, points) of the latest global plan of the iteration under way."""
         with self._lock:
@@ -369,12 +346,12 @@ class OperatorApp(OperatorActions, Simulation):
             elif isinstance(ev, LearningFinished):
                 n = len(ev.iterations)
                 word = "converged" if ev.converged else "stopped without converging"
-                self._notices.append(("Learning", f"{word} after {n} iteration(s)", "green", None))
+                self.notices.queue("Learning", f"{word} after {n} iteration(s)", "green")
                 flags = Redraw.PLOTS | Redraw.NOTICES
             elif isinstance(ev, PlanningFailed):
                 flags = Redraw.STATUS
                 if not self.edit_layer.dragging:  # a rested pose mid-drag: the status says it
-                    self._notices.append(("Planning failed", ev.message, "red", None))
+                    self.notices.queue("Planning failed", ev.message, "red")
                     flags |= Redraw.NOTICES
             elif isinstance(ev, PreviewReady):
                 old = self._drag_preview
@@ -382,7 +359,7 @@ class OperatorApp(OperatorActions, Simulation):
                     self._drag_preview = ev
                 flags = Redraw.PREVIEW
             elif isinstance(ev, OperatorNotice):
-                self._notices.append(("Note", ev.message, "yellow", None))
+                self.notices.queue("Note", ev.message, "yellow")
                 flags = Redraw.NOTICES
         self.request_redraw(flags)
 

@@ -20,6 +20,7 @@ import viser
 from ..errors import SessionError
 from ..planning.global_planner import snap_to_standable
 from ._edit_layer import finite_vector
+from ._hosts import ClickHost
 
 TOOLS = ("none", "goal", "start", "waypoint", "box")
 """What a click on the scene places ("none": nothing, clicks are not even sent)."""
@@ -30,11 +31,11 @@ BOX_SIZE = (0.3, 0.3, 0.3)
 class ClickTools:
     """The panel's "click places" selector and the scene click that acts on it."""
 
-    def __init__(self, app, inputs) -> None:
-        self.app = app
-        self.server: viser.ViserServer = app.server
+    def __init__(self, host: ClickHost, inputs) -> None:
+        self.host = host
+        self.server: viser.ViserServer = host.server
         self.pick = inputs.dropdown("click places", TOOLS, "none")
-        self.pick.on_update(app.guard("click tool", lambda e: self.choose(e.target.value)))
+        self.pick.on_update(host.guard("click tool", lambda e: self.choose(e.target.value)))
         self.placed = 0
         """Things placed by a click so far (tests read it)."""
         self._on = False
@@ -59,7 +60,7 @@ class ClickTools:
 
     def _clicked(self, event: viser.SceneClickEvent) -> None:
         # viser's pool thread: one guarded call, errors become the usual notice.
-        place = self.app.guard(
+        place = self.host.guard(
             f"place {self.tool}",
             lambda e: self.place(e.ray_origin, e.ray_direction, client=e.client),
         )
@@ -74,13 +75,13 @@ class ClickTools:
             raise SessionError(f"no click tool chosen (one of {', '.join(TOOLS[1:])})")
         o = finite_vector(origin, 3, "click ray origin")
         d = finite_vector(direction, 3, "click ray direction")
-        session = self.app.session
+        session = self.host.session
         hit = session.model.scene_hit(o, d)
         if hit is None:
             raise SessionError("the click hit no scene geometry")
         if tool == "box":
             lift = [0.0, 0.0, BOX_SIZE[2] / 2 + 1e-3]  # resting on the surface hit
-            out = self.app.add_box(center=hit + lift, size=BOX_SIZE, client=client)
+            out = self.host.add_box(center=hit + lift, size=BOX_SIZE, client=client)
         else:
             pos = np.asarray(hit, dtype=float) + [0.0, 0.0, session.robot.standing_height]
             standable = session.snapshot().standable
@@ -93,9 +94,9 @@ class ClickTools:
                 session.set_start(pos)
                 out = pos
             else:
-                out = self.app.add_waypoint(pos)
+                out = self.host.add_waypoint(pos)
         self.placed += 1
-        self.app.clear_edit_error()
+        self.host.clear_edit_error()
         return out
 
 

@@ -14,6 +14,7 @@ import viser
 from ..robot import list_robots
 from ..scene import list_scenes
 from ._click_tools import ClickTools
+from ._hosts import PanelHost
 from ._hotkeys import Hotkeys, hotkey_help
 from ._inputs import GuiInputs
 from ._plots import PlotsPanel
@@ -23,13 +24,13 @@ _NONE = "(none)"
 
 
 class Controls:
-    def __init__(self, app) -> None:
-        self.app = app
-        gui: viser.GuiApi = app.server.gui
+    def __init__(self, host: PanelHost) -> None:
+        self.host = host
+        gui: viser.GuiApi = host.server.gui
         self.gui = gui
-        self.inputs = inp = GuiInputs(app.server)  # every input element is made (checked) here
+        self.inputs = inp = GuiInputs(host.server)  # every input element is made (checked) here
         gui.configure_theme(control_width="medium", dark_mode=False, show_logo=False)
-        g = app.guard
+        g = host.guard
 
         with gui.add_folder("Status"):
             self.status = gui.add_markdown("**idle**")
@@ -45,12 +46,12 @@ class Controls:
             self.simulate = inp.button("Simulate (MuJoCo physics)", icon=viser.Icon.PLAYER_PLAY)
             self.sim_progress = gui.add_progress_bar(0.0, visible=False, animated=True)
             self.sim_result = gui.add_markdown("")
-        self.simulate.on_click(g("simulate", lambda e: app.simulate(e.client)))
-        self.learn.on_click(g("learn", lambda e: app.learn(_int(self.max_iter.value, 10))))
-        self.iterate.on_click(g("one iteration", lambda e: app.iterate()))
-        self.reset.on_click(g("reset weights", lambda e: app.reset_weights()))
+        self.simulate.on_click(g("simulate", lambda e: host.simulate(e.client)))
+        self.learn.on_click(g("learn", lambda e: host.learn(_int(self.max_iter.value, 10))))
+        self.iterate.on_click(g("one iteration", lambda e: host.iterate()))
+        self.reset.on_click(g("reset weights", lambda e: host.reset_weights()))
         self.undo_redo.on_click(
-            g("undo/redo", lambda e: app.undo() if e.target.value == "Undo" else app.redo())
+            g("undo/redo", lambda e: host.undo() if e.target.value == "Undo" else host.redo())
         )
 
         with gui.add_folder("Obstacles and waypoints"):
@@ -66,14 +67,14 @@ class Controls:
             self.add_wp = inp.button("Add waypoint", icon=viser.Icon.MAP_PIN)
             self.wp_pick = inp.dropdown("waypoint", (_NONE,))
             self.wp_delete = inp.button("Delete waypoint", icon=viser.Icon.X)
-            self.click = ClickTools(app, inp)
-        self.add_box.on_click(g("add box", lambda e: app.add_box(client=e.client)))
-        self.clear_boxes.on_click(g("clear obstacles", lambda e: app.clear_obstacles()))
+            self.click = ClickTools(host, inp)
+        self.add_box.on_click(g("add box", lambda e: host.add_box(client=e.client)))
+        self.clear_boxes.on_click(g("clear obstacles", lambda e: host.clear_obstacles()))
         self.box_pick.on_update(g("select box", lambda e: self._picked_box()))
         self.box_size.on_update(g("resize box", lambda e: self._resize_box(e)))
         self.box_yaw.on_update(g("turn box", lambda e: self._turn_box(e)))
         self.box_delete.on_click(g("delete box", lambda e: self._delete_box()))
-        self.add_wp.on_click(g("add waypoint", lambda e: app.add_waypoint()))
+        self.add_wp.on_click(g("add waypoint", lambda e: host.add_waypoint()))
         self.wp_delete.on_click(g("delete waypoint", lambda e: self._delete_waypoint()))
 
         with gui.add_folder("Layers"):
@@ -95,16 +96,16 @@ class Controls:
             self.terrain_legend = gui.add_html("")
         for key, box in self.toggles.items():
             box.on_update(
-                g(f"toggle {key}", lambda e, key=key: app.set_layer(key, bool(e.target.value)))
+                g(f"toggle {key}", lambda e, key=key: host.set_layer(key, bool(e.target.value)))
             )
 
-        self.cut.on_update(g("cut", lambda e: app.scene_layer.slide_cut(e.target.value)))
+        self.cut.on_update(g("cut", lambda e: host.scene_layer.slide_cut(e.target.value)))
 
         with gui.add_folder("Robot"):
             self.play = inp.button("Play / pause", icon=viser.Icon.PLAYER_PLAY)
             self.frame = inp.slider("state", min=0, max=1, step=1, initial=0)
-        self.play.on_click(g("play", lambda e: app.toggle_play()))
-        self.frame.on_update(g("scrub", lambda e: app.robot_layer.show(_int(e.target.value, 0))))
+        self.play.on_click(g("play", lambda e: host.toggle_play()))
+        self.frame.on_update(g("scrub", lambda e: host.robot_layer.show(_int(e.target.value, 0))))
 
         # A floating window (viser's add_panel): the plots stay in view while the operator
         # works in the folders, and can be moved, docked or minimised.
@@ -125,9 +126,7 @@ class Controls:
                 "robot", ("(scene default)", *(n for n, _ in list_robots()))
             )
             self.voxel = inp.number("voxel size (m)", 0.05, min=0.01, max=0.5, step=0.005)
-            self.rebuild = inp.button(
-                "Load scene / robot / voxel size", icon=viser.Icon.REFRESH
-            )
+            self.rebuild = inp.button("Load scene / robot / voxel size", icon=viser.Icon.REFRESH)
             self.save = inp.button("Save session", icon=viser.Icon.DEVICE_FLOPPY)
             self.load_pick = inp.dropdown("saved", (_NONE,))
             self.load = inp.button("Load saved session", icon=viser.Icon.FOLDER_OPEN)
@@ -135,15 +134,15 @@ class Controls:
             self.html = inp.button("Export HTML", icon=viser.Icon.FILE_CODE)
             self.path = inp.button("Export path (JSON)", icon=viser.Icon.ROUTE)
             self.mcap = inp.button("Export for Foxglove (MCAP)", icon=viser.Icon.MOVIE)
-            self.uploads = Uploads(app, inp)
+            self.uploads = Uploads(host, inp)
         self.rebuild.on_click(g("switch scene", lambda e: self._rebuild()))
         self.save.on_click(g("save session", lambda e: self._save(e)))
         self.load.on_click(g("load session", lambda e: self._load()))
-        self.shot.on_click(g("screenshot", lambda e: app.screenshot(e.client)))
-        self.html.on_click(g("export HTML", lambda e: app.export_html(e.client)))
-        self.path.on_click(g("export path", lambda e: app.export_path(e.client)))
-        self.mcap.on_click(g("export MCAP", lambda e: app.export_path(e.client, ".mcap")))
-        self.hotkeys = Hotkeys(app, self)
+        self.shot.on_click(g("screenshot", lambda e: host.screenshot(e.client)))
+        self.html.on_click(g("export HTML", lambda e: host.export_html(e.client)))
+        self.path.on_click(g("export path", lambda e: host.export_path(e.client)))
+        self.mcap.on_click(g("export MCAP", lambda e: host.export_path(e.client, ".mcap")))
+        self.hotkeys = Hotkeys(host, self)
 
     # ------------------------------------------------------------------ callbacks
     def _picked(self, handle) -> int | None:
@@ -158,50 +157,50 @@ class Controls:
     def _picked_box(self) -> None:
         oid = self._picked(self.box_pick)
         if oid is not None:
-            self.app.edit_layer.select(oid)
+            self.host.edit_layer.select(oid)
 
     def _resize_box(self, e) -> None:
         oid = self._picked(self.box_pick)
         if oid is not None and e.client is not None:
-            self.app.resize_obstacle(oid, self.box_size.value)
+            self.host.resize_obstacle(oid, self.box_size.value)
 
     def _turn_box(self, e) -> None:
         oid = self._picked(self.box_pick)
         if oid is not None and e.client is not None:
-            self.app.turn_obstacle(oid, math.radians(float(self.box_yaw.value)))
+            self.host.turn_obstacle(oid, math.radians(float(self.box_yaw.value)))
 
     def _delete_box(self) -> None:
         oid = self._picked(self.box_pick)
         if oid is not None:
-            self.app.remove_obstacle(oid)
+            self.host.remove_obstacle(oid)
 
     def _delete_waypoint(self) -> None:
         wid = self._picked(self.wp_pick)
         if wid is not None:
-            self.app.remove_waypoint(wid)
+            self.host.remove_waypoint(wid)
 
     def _rebuild(self) -> None:
         robot = self.robot_pick.value  # both values are among the options (GuiInputs)
-        current = self.app.session.scene
+        current = self.host.session.scene
         picked = self.scene_pick.value
-        self.app.switch(
+        self.host.switch(
             scene=current if picked == current.name else picked,
             robot=None if robot.startswith("(") else robot,
             voxel_size=float(self.voxel.value),
         )
 
     def _save(self, e) -> None:
-        path = self.app.save()
-        self.app.notify("Session saved", str(path), client=e.client)
+        path = self.host.save()
+        self.host.notify("Session saved", str(path), client=e.client)
 
     def _load(self) -> None:
         v = self.load_pick.value
         if v != _NONE:
-            self.app.load(self.app.export_dir / v)
+            self.host.load(self.host.export_dir / v)
 
     # ------------------------------------------------------------------ app → GUI
     def show_selected(self, oid: int) -> None:
-        box = self.app.session.state.obstacle(oid)
+        box = self.host.session.state.obstacle(oid)
         label = f"#{oid}"
         for opt in self.box_pick.options:
             if opt.startswith(label + " ") or opt == label:
@@ -249,7 +248,7 @@ class Controls:
         if session.robot.name in self.robot_pick.options:
             self.robot_pick.value = session.robot.name
         self.voxel.value = float(session.model.voxel_size)
-        self.cut.min, self.cut.max, self.cut.value = self.app.scene_layer.slider_range()
+        self.cut.min, self.cut.max, self.cut.value = self.host.scene_layer.slider_range()
 
     def set_frames(self, n: int) -> None:
         self.frame.max = max(1, n - 1)

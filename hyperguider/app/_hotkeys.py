@@ -15,6 +15,7 @@ from functools import partial
 import viser
 
 from ._click_tools import TOOLS
+from ._hosts import HotkeyHost
 
 
 @dataclass(frozen=True)
@@ -50,27 +51,27 @@ def key_text(h: Hotkey) -> str:
 class Hotkeys:
     """Registers HOTKEYS as palette commands wired to the app's actions."""
 
-    def __init__(self, app, controls) -> None:
-        self.app = app
+    def __init__(self, host: HotkeyHost, controls) -> None:
+        self.host = host
         self.controls = controls
         self._last_cut: float | None = None
         actions: dict[str, Callable[[], object]] = {
-            "Undo": app.undo,
-            "Redo": app.redo,
-            "Learn": lambda: app.learn(int(controls.max_iter.value)),  # checked by GuiInputs
+            "Undo": host.undo,
+            "Redo": host.redo,
+            "Learn": lambda: host.learn(int(controls.max_iter.value)),  # checked by GuiInputs
             "Toggle cutaway": self.toggle_cut,
-            "Play / pause": app.toggle_play,
+            "Play / pause": host.toggle_play,
             "Click places none (Esc)": lambda: controls.click.choose("none"),
         }
         for t in TOOLS:
             actions[f"Click places {t}"] = partial(controls.click.choose, t)
         self.commands: dict[str, viser.CommandHandle] = {}
         for h in HOTKEYS:
-            cmd = app.server.gui.add_command(
+            cmd = host.server.gui.add_command(
                 h.label, description=h.description, hotkey=h.key, modifier=h.modifier
             )
             fn = actions[h.label]
-            cmd.on_trigger(app.guard(h.label.lower(), lambda e, fn=fn: fn()))
+            cmd.on_trigger(host.guard(h.label.lower(), lambda e, fn=fn: fn()))
             self.commands[h.label] = cmd
 
     def toggle_cut(self) -> float | None:
@@ -82,7 +83,7 @@ class Hotkeys:
             self._last_cut = float(cut.value)
             cut.value = top  # the slider's own callback redraws (at the top: no cut)
             return None
-        scene_cut = getattr(self.app.session.scene, "cut_above", None)
+        scene_cut = getattr(self.host.session.scene, "cut_above", None)
         z = self._last_cut if self._last_cut is not None else scene_cut
         if z is None or not float(cut.min) <= z < top:
             z = (float(cut.min) + top) / 2

@@ -34,6 +34,7 @@ from ..errors import HyperGuiderError, SessionError
 from ..scene import file_scene, load_scene
 from ..scene._scan_formats import SCAN_SUFFIXES
 from ._files import SESSION_SUFFIX
+from ._hosts import UploadHost
 
 log = logging.getLogger(__name__)
 
@@ -48,23 +49,23 @@ KINDS = ".toml (a scene), .zip (a scene with its files), a scan file, or .hgsess
 class Uploads:
     """The upload button and the checks in front of viser's upload handling."""
 
-    def __init__(self, app, inputs) -> None:
-        self.app = app
+    def __init__(self, host: UploadHost, inputs) -> None:
+        self.host = host
         self.button = inputs.upload_button(
             "Upload scene / scan / session",
             icon=viser.Icon.UPLOAD,
             hint=f"{KINDS}; at most {MAX_UPLOAD_BYTES // 2**20} MiB",
         )
-        self.on_upload = app.guard("upload", self._uploaded)
+        self.on_upload = host.guard("upload", self._uploaded)
         """What viser calls with a finished upload (errors become the usual notice)."""
         self.button.on_upload(self.on_upload)
         self.refused = 0
         """Transfers refused for their size (tests read it)."""
-        server_gui = app.server.gui
+        server_gui = host.server.gui
         self._states = server_gui._current_file_upload_states
         self._start = server_gui._handle_file_transfer_start
         self._part = server_gui._handle_file_transfer_part
-        ws = app.server._websock_server
+        ws = host.server._websock_server
         ws.unregister_handler(_messages.FileTransferStartUpload, self._start)
         ws.register_handler(_messages.FileTransferStartUpload, self._on_start)
         ws.unregister_handler(_messages.FileTransferPart, self._part)
@@ -99,9 +100,9 @@ class Uploads:
         self.refused += 1
         shown = str(name)[:80]
         log.warning("refused client %s's upload %r: %s", client_id, shown, why)
-        client = self.app.server.get_clients().get(client_id)
+        client = self.host.server.get_clients().get(client_id)
         limit = f"{MAX_UPLOAD_BYTES // 2**20} MiB"
-        self.app.report_error(f"upload {shown}: {why} (limit {limit})", client=client)
+        self.host.report_error(f"upload {shown}: {why} (limit {limit})", client=client)
 
     # ------------------------------------------------------------------ the file
     def _uploaded(self, event) -> None:
@@ -118,7 +119,7 @@ class Uploads:
             return self._session(stem, content, Path(name).name, client)
         if suffix not in (".toml", ".zip", *SCAN_SUFFIXES):
             raise SessionError(f"{name}: not a file the app opens ({KINDS})")
-        uploads = self.app.export_dir / "uploads"
+        uploads = self.host.export_dir / "uploads"
         try:
             uploads.mkdir(parents=True, exist_ok=True)
             folder = Path(tempfile.mkdtemp(prefix=f"{stem}-{time.strftime('%Y%m%d-%H%M%S')}-",
@@ -141,12 +142,12 @@ class Uploads:
             if isinstance(exc, OSError):
                 raise SessionError(f"{name}: cannot store the upload: {exc}") from exc
             raise
-        self.app.switch(scene=scene)
-        self.app.notify("Upload", f"opening the scene {scene.name!r} from {name}", client=client)
+        self.host.switch(scene=scene)
+        self.host.notify("Upload", f"opening the scene {scene.name!r} from {name}", client=client)
         return f"scene {scene.name}"
 
     def _session(self, stem: str, content: bytes, shown: str, client) -> str:
-        root = self.app.export_dir
+        root = self.host.export_dir
         root.mkdir(parents=True, exist_ok=True)
         fd, name = tempfile.mkstemp(
             SESSION_SUFFIX, f"upload-{stem}-{time.strftime('%Y%m%d-%H%M%S')}-", root
@@ -155,13 +156,13 @@ class Uploads:
         with open(fd, "wb") as f:
             f.write(content)
         try:
-            self.app.load(path)
+            self.host.load(path)
         except BaseException as exc:
             path.unlink(missing_ok=True)
             if isinstance(exc, HyperGuiderError):
                 raise _renamed(exc, str(path), shown) from None
             raise
-        self.app.notify("Upload", f"resumed the session {path.name}", client=client)
+        self.host.notify("Upload", f"resumed the session {path.name}", client=client)
         return f"session {path.name}"
 
 
