@@ -139,6 +139,14 @@ def test_a_click_where_the_robot_cannot_stand_is_refused(app):
         _settle(app)
 
 
+def test_the_app_is_every_host_its_panel_parts_are_typed_against(app):
+    from hyperguider.app import _hosts
+
+    for host in (_hosts.ClickHost, _hosts.HotkeyHost, _hosts.UploadHost, _hosts.PanelHost):
+        assert isinstance(app, host), host.__name__
+    assert app.controls.click.host is app and app.controls.hotkeys.host is app
+
+
 def test_hotkeys_are_palette_commands_wired_to_the_actions(app):
     from hyperguider.app._hotkeys import HOTKEYS
 
