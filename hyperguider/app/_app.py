@@ -65,6 +65,9 @@ class OperatorApp(Simulation):
     """The viser front end of one Session, behind its gate on `host:port` (`url` opens it).
     `close()` stops it (also on `with`)."""
 
+    painter: Painter
+    switcher: SessionSwitcher
+
     def __init__(
         self,
         scene="stairs10",

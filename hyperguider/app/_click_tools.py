@@ -77,6 +77,7 @@ class ClickTools:
         d = finite_vector(direction, 3, "click ray direction")
         session = self.host.session
         hit = session.model.scene_hit(o, d)
+        out: int | np.ndarray
         if hit is None:
             raise SessionError("the click hit no scene geometry")
         if tool == "box":

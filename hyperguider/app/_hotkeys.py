@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import partial
+from typing import Any, cast
 
 import viser
 
@@ -68,10 +69,13 @@ class Hotkeys:
         self.commands: dict[str, viser.CommandHandle] = {}
         for h in HOTKEYS:
             cmd = host.server.gui.add_command(
-                h.label, description=h.description, hotkey=h.key, modifier=h.modifier
+                h.label,
+                description=h.description,
+                hotkey=cast(Any, h.key),
+                modifier=cast(Any, h.modifier),
             )
             fn = actions[h.label]
-            cmd.on_trigger(host.guard(h.label.lower(), lambda e, fn=fn: fn()))
+            cmd.on_trigger(host.guard(h.label.lower(), _ignoring_event(fn)))
             self.commands[h.label] = cmd
 
     def toggle_cut(self) -> float | None:
@@ -89,6 +93,11 @@ class Hotkeys:
             z = (float(cut.min) + top) / 2
         cut.value = round(float(z), 2)
         return float(cut.value)
+
+
+def _ignoring_event(fn: Callable[[], object]) -> Callable[[Any], object]:
+    """A palette trigger's callback: the action takes no event."""
+    return lambda event: fn()
 
 
 def hotkey_help() -> str:

@@ -7,7 +7,7 @@ import functools
 import logging
 import threading
 from collections.abc import Callable
-from typing import Any
+from typing import Any, cast
 
 import viser
 
@@ -86,7 +86,7 @@ class Notices:
             targets = [client] if client is not None else list(self._server.get_clients().values())
             for c in targets:
                 try:
-                    c.add_notification(title, body, auto_close_seconds=8.0, color=color)
+                    c.add_notification(title, body, auto_close_seconds=8.0, color=cast(Any, color))
                 except Exception:  # a client that just left
                     log.debug("notification to a gone client dropped", exc_info=True)
 

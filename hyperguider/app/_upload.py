@@ -26,6 +26,7 @@ import tempfile
 import time
 import zipfile
 from pathlib import Path
+from typing import Any, cast
 
 import viser
 from viser import _messages
@@ -83,7 +84,7 @@ class Uploads:
         if not ok:
             self._refuse(client_id, message.filename, f"declares {size!r} bytes")
             return
-        self._start(client_id, message)
+        self._start(cast(Any, client_id), message)
 
     def _on_part(self, client_id: int, message: _messages.FileTransferPart) -> None:
         state = self._states.get(message.transfer_uuid)
@@ -94,7 +95,7 @@ class Uploads:
             self._states.pop(message.transfer_uuid, None)  # the buffered parts are dropped
             self._refuse(client_id, state["filename"], "sent more than it declared")
             return
-        self._part(client_id, message)
+        self._part(cast(Any, client_id), message)
 
     def _refuse(self, client_id: int, name, why: str) -> None:
         self.refused += 1
