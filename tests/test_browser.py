@@ -1,28 +1,22 @@
-"""The operator app in a real headless Chromium (Playwright, software WebGL): the scene loads,
-dragging the goal's gizmo or a virtual box's replans, the GUI's Add box reaches the session, a
-second page sees the first page's edit, and a screenshot (a render, the Screenshot button) is
-not blank."""
+"""What the operator's browser shows, in a real headless Chromium (Playwright, software WebGL),
+with the app's own look (shadows, the environment map, the robot's meshes): the scene loads
+and a render of it is not blank, and the Screenshot button writes a PNG of the page and offers
+it. The edits made in a browser (gizmo drags, Add box, a second page) are in
+test_browser_edits.py, on a cheaper look, so that xdist's `--dist loadfile` can run the two
+files on two workers."""
 
 from __future__ import annotations
-
-import time
 
 import numpy as np
 import pytest
 from _app_scenes import tiny_scene
+from _browser_page import busy, open_page
 
 from hyperguider.app import OperatorApp, free_port
-from hyperguider.app._export import (
-    project,
-    render_client,
-    wait_for_client,
-)
-from hyperguider.app._gizmo_key import GOAL, GizmoKey
+from hyperguider.app._export import render_client
 from hyperguider.session import Session
 
 pytestmark = pytest.mark.browser
-
-VIEW = {"width": 1000, "height": 700}
 
 
 @pytest.fixture(scope="module")
@@ -35,165 +29,16 @@ def app(tmp_path_factory):
     a.close()
 
 
-def _open(browser, app, view: dict = VIEW):
-    known = set(app.server.get_clients())
-    page = browser.new_page(viewport=view)
-    page.goto(app.url)
-    client = wait_for_client(app.server, timeout=60, known=known)
-    return page, client
-
-
-def _look(client, target, offset=(-0.6, -1.0, 0.8)) -> None:
-    client.camera.up_direction = (0.0, 0.0, 1.0)
-    client.camera.position = tuple(np.asarray(target, float) + offset)
-    client.camera.look_at = tuple(np.asarray(target, float))
-    # A render is a barrier: the page has applied the camera once it answers.
-    client.get_render(height=60, width=80, timeout=120)
-    time.sleep(0.5)
-
-
-def _wait(pred, timeout=30.0) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if pred():
-            return True
-        time.sleep(0.05)
-    return False
-
-
-def _busy(img: np.ndarray) -> float:
-    """Fraction of pixels that are not the (transparent or white) background."""
-    rgb = img[:, :, :3].astype(int)
-    alpha = img[:, :, 3] if img.shape[2] == 4 else np.full(img.shape[:2], 255)
-    return float(np.mean((alpha > 0) & (np.abs(rgb - 255).sum(axis=2) > 30)))
-
-
 def test_scene_loads_and_a_screenshot_is_not_blank(browser, app):
-    page, client = _open(browser, app)
+    page, client = open_page(browser, app)
     try:
         img = render_client(client, 400, 300, settle=3)  # again until two frames agree: all loaded
         assert img.shape[:2] == (300, 400)
-        assert _busy(img) > 0.1, "the render shows almost nothing but background"
+        assert busy(img) > 0.1, "the render shows almost nothing but background"
         assert img[:, :, :3].std() > 10
         assert page.get_by_text("HyperGuider").first.is_visible()
     finally:
         page.close()
-
-
-def _pull_gizmo_x(page, client, app, key: GizmoKey, center) -> None:
-    """Grab gizmo `key`'s x arrow in the page and pull it about 0.25 m along +x, until the
-    app holds the pulled pose; then release. Every wait is on the app's state (the drag
-    began, the gizmo moved, the drag ended), never on time, so a loaded machine only makes
-    it slower."""
-    center = np.asarray(center, float)
-    s = app.edit_layer.scale
-    gizmo = app.edit_layer.gizmos[key]
-    grabbed = False
-    # Grab the gizmo's x arrow (a few spots along it, in case software rendering hit-tests a
-    # pixel off): the app tells when a drag began. If none took, the page may not have drawn
-    # the new camera yet (one CI run): set it again and retry once.
-    for offset in ((-0.6, -1.0, 0.8), (-0.5, -1.1, 0.7)):
-        _look(client, center, offset)
-        for frac in (0.55, 0.7, 0.4, 0.85):
-            a, b = project(
-                client.camera,
-                np.array([center + [frac * s, 0, 0], center + [frac * s + 0.25, 0, 0]]),
-            )
-            page.mouse.move(*a)
-            page.mouse.down()
-            page.mouse.move(*(a + (b - a) / 6))
-            if _wait(lambda: key in app.edit_layer.dragging, 20.0):
-                grabbed = True
-                break
-            page.mouse.up()
-        if grabbed:
-            break
-    assert grabbed, f"no spot along the {key} gizmo's x arrow started a drag"
-    for k in range(2, 7):
-        page.mouse.move(*(a + (b - a) * k / 6))
-    # The browser throttles gizmo updates; release once the app holds the pulled pose.
-    assert _wait(lambda: gizmo.position[0] > center[0] + 0.1, 60.0)
-    page.mouse.up()
-    assert _wait(lambda: key not in app.edit_layer.dragging, 60.0)
-
-
-def test_dragging_the_goal_gizmo_changes_the_planned_path(browser, app):
-    page, client = _open(browser, app)
-    try:
-        goal = np.array(app.session.state.goal.position)
-        end_before = app.path_layer.global_points[-1].copy()
-        v0 = app.session.state.version
-        _pull_gizmo_x(page, client, app, GOAL, goal)
-        assert _wait(lambda: app.session.state.goal.position[0] > goal[0] + 0.1, 60.0)
-        assert app.wait_drawn(300)
-        assert app.session.state.version > v0
-        new_goal = np.array(app.session.state.goal.position)
-        end_after = app.path_layer.global_points[-1]
-        assert np.linalg.norm(end_after[:2] - new_goal[:2]) < 0.1
-        assert np.linalg.norm(end_after - end_before) > 0.1
-        assert app.path_layer.drawn_version == app.session.state.version
-    finally:
-        page.close()
-
-
-def _box(app, oid: int):
-    return dict(app.session.state.obstacles)[oid]
-
-
-def test_dragging_a_virtual_box_moves_it_in_the_session_and_replans(browser, app):
-    """The operator's box edit, end to end: a box's gizmo pulled in the page moves the box in
-    the session, and the plan drawn is the one for its new place."""
-    app.controls.toggles["robot"].value = False  # software WebGL: go1's meshes slow each frame
-    app.set_layer("robot", False)
-    oid = app.session.add_obstacle((0.3, -0.45, 0.1), (0.2, 0.2, 0.2))
-    assert app.wait_drawn(300) and GizmoKey.obstacle(oid) in app.edit_layer.gizmos
-    page, client = _open(browser, app)
-    try:
-        box = _box(app, oid)
-        v0 = app.session.state.version
-        _pull_gizmo_x(page, client, app, GizmoKey.obstacle(oid), box.center)
-        assert _wait(lambda: _box(app, oid).center[0] > box.center[0] + 0.1, 60.0)
-        assert app.wait_drawn(300)
-        after = _box(app, oid)
-        assert after.size == box.size and after.center[1:] == pytest.approx(box.center[1:])
-        assert app.session.state.version > v0
-        assert app.path_layer.drawn_version == app.session.state.version
-        assert app.session.snapshot().state.obstacles == app.session.state.obstacles
-    finally:
-        page.close()
-        app.remove_obstacle(oid)
-        assert app.wait_drawn(300)
-
-
-def test_add_box_button_reaches_the_session_and_a_second_page_sees_it(browser, app):
-    # The go1 meshes are tens of thousands of triangles: in software WebGL with two pages they
-    # make every frame take seconds. The operator's own "robot" toggle hides them here.
-    app.controls.toggles["robot"].value = False
-    app.set_layer("robot", False)
-    page1, c1 = _open(browser, app)
-    page2, c2 = _open(browser, app)
-    try:
-        target = np.array([0.5, -0.3, 0.0])
-        for c in (c1, c2):
-            _look(c, target, offset=(-0.8, -1.4, 1.2))
-        before = render_client(c2, 320, 240, settle=3)
-        n = len(app.session.state.obstacles)
-        page1.get_by_role("button", name="Add box").click()
-        assert _wait(lambda: len(app.session.state.obstacles) == n + 1)
-        oid, box = app.session.state.obstacles[-1]
-        assert np.linalg.norm(np.asarray(box.center[:2]) - target[:2]) < 0.3  # in front of page 1
-        assert app.wait_drawn(300)
-        # GUI state is shared: the second page lists the new box ...
-        page2.get_by_text(f"box #{oid}:").first.wait_for(timeout=20_000)
-        # ... and draws it.
-        after = c2.get_render(height=240, width=320, transport_format="png", timeout=120)
-        diff = np.abs(after[:, :, :3].astype(int) - before[:, :, :3].astype(int)).sum(axis=2)
-        assert np.mean(diff > 30) > 0.005
-        app.remove_obstacle(oid)
-        assert app.wait_drawn(300)
-    finally:
-        page1.close()
-        page2.close()
 
 
 def test_the_screenshot_button_writes_a_png_of_the_page_and_offers_it(browser, app):
@@ -203,7 +48,7 @@ def test_the_screenshot_button_writes_a_png_of_the_page_and_offers_it(browser, a
     app.set_layer("robot", False)
     before = set(app.export_dir.glob("screenshot-*.png"))
     # A small page: the button renders the client's whole view, slow in software WebGL.
-    page, _ = _open(browser, app, {"width": 640, "height": 480})
+    page, _ = open_page(browser, app, {"width": 640, "height": 480})
     try:
         page.set_default_timeout(180_000)  # software WebGL on a loaded machine is slow to answer
         button = page.get_by_role("button", name="Screenshot (PNG)")
@@ -215,6 +60,6 @@ def test_the_screenshot_button_writes_a_png_of_the_page_and_offers_it(browser, a
         (shot,) = set(app.export_dir.glob("screenshot-*.png")) - before
         img = np.asarray(Image.open(shot).convert("RGBA"))
         assert img.shape[0] > 50 and img.shape[1] > 50
-        assert _busy(img) > 0.1 and img[:, :, :3].std() > 10  # the scene, not a blank frame
+        assert busy(img) > 0.1 and img[:, :, :3].std() > 10  # the scene, not a blank frame
     finally:
         page.close()
