@@ -5,12 +5,11 @@ batch goes on, and the CLI writes report folders (guided from the scene's script
 from __future__ import annotations
 
 import json
-import os
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
+from _misbehave import misbehave
 
 from hyperguider.cli import main
 from hyperguider.experiments import (
@@ -93,16 +92,23 @@ def tiny(tmp_path_factory) -> str:
     return str(path)
 
 
+# Global plan requests per iteration: 10 keep a trial about a second of planning on a quiet
+# machine, and the autonomous run still learns positional weights for the operators to aim at
+# (it does not reach the goal within them, which the study records and reports).
+MAX_REQUESTS = "max_requests=10"
+
+
 def _opts(out: Path, **kw) -> RunOptions:
-    # Requests per iteration capped so that every trial stays a few seconds long.
+    # One worker: each batch spawns one process, which pays seconds of imports and the robot's
+    # load before its first trial (two trials in a row cost less than a second process).
     base = dict(
         out=out,
-        workers=2,
+        workers=1,
         quiet=True,
         shots=False,
         max_iterations=2,
         timeout_s=300,
-        params={"max_requests": 30},
+        params={"max_requests": 10},
     )
     return RunOptions(**{**base, **kw})
 
@@ -117,15 +123,17 @@ def _by_name(doc: dict) -> dict[str, dict]:
 
 @pytest.mark.timeout(600)
 def test_study_local_resume_and_ray_agree(tiny, tmp_path):
-    local = study(tiny, None, None, 4, 3, _opts(tmp_path / "local"))
+    # Two operators: the local pool runs them one after the other, Ray on its two CPUs.
+    local = study(tiny, None, None, 2, 3, _opts(tmp_path / "local"))
     doc = _results(local)
     trials = _by_name(doc)
-    assert set(trials) == {"autonomous", "operator-01", "operator-02", "operator-03", "operator-04"}
+    assert set(trials) == {"autonomous", "operator-01", "operator-02"}
     assert all(t["status"] == "ok" for t in trials.values()), doc["notes"]
     auto = trials["autonomous"]["result"]
-    for k in range(1, 5):  # operators aim at learned weights; without any they place none
+    assert auto["position_weights"] > 0  # so the operators below have clusters to aim at
+    for k in range(1, 3):  # operators aim at learned weights
         boxes = trials[f"operator-0{k}"]["result"]["spec"]["boxes"]
-        assert 1 <= len(boxes) <= 3 if auto["position_weights"] else boxes == []
+        assert 1 <= len(boxes) <= 3
     assert doc["summary"]["figures"]["requests"]["guided"]["n"] == doc["summary"]["reached"]
     assert (local / "study.png").stat().st_size > 0
     assert "Fig. 9" in (local / "report.md").read_text()
@@ -133,7 +141,7 @@ def test_study_local_resume_and_ray_agree(tiny, tmp_path):
     # --resume: every trial is in the log, so none runs again and the figures stay.
     log = local / "trials.jsonl"
     lines = log.read_text().count("\n")
-    study(tiny, None, None, 4, 3, _opts(tmp_path / "local", resume=True))
+    study(tiny, None, None, 2, 3, _opts(tmp_path / "local", resume=True))
     assert log.read_text().count("\n") == lines
     assert _results(local)["summary"] == doc["summary"]
 
@@ -142,9 +150,9 @@ def test_study_local_resume_and_ray_agree(tiny, tmp_path):
     import ray
 
     remote = tmp_path / "ray"
-    argv = ["experiment", "study", "--scene", tiny, "--trials", "4", "--seed", "3"]
+    argv = ["experiment", "study", "--scene", tiny, "--trials", "2", "--seed", "3"]
     argv += ["--out", str(remote), "--executor", "ray", "--quiet", "--no-shots"]
-    argv += ["--max-iterations", "2", "--param", "max_requests=30", "--timeout", "300"]
+    argv += ["--max-iterations", "2", "--param", MAX_REQUESTS, "--timeout", "300"]
     try:
         assert main(argv) == 0
         assert ray.is_initialized()
@@ -177,7 +185,7 @@ def test_a_crashing_trial_is_recorded_and_the_sweep_goes_on(tiny, tmp_path):
         "--max-iterations",
         "2",
         "--param",
-        "max_requests=30",
+        MAX_REQUESTS,
     ]
     assert main(argv) == 0
     cells = _results(folder)["summary"]["cells"]
@@ -186,15 +194,6 @@ def test_a_crashing_trial_is_recorded_and_the_sweep_goes_on(tiny, tmp_path):
     assert 1 <= cells[1]["iterations"] <= 2 and cells[1]["voxel_size"] == 0.05
     report = (folder / "report.md").read_text()
     assert "trial no-such-scene/default/0.05 failed" in report
-
-
-def misbehave(spec: dict) -> dict:
-    """A trial function for the pool test: dies, hangs or returns, by name."""
-    if spec["name"] == "dies":
-        os._exit(3)
-    if spec["name"] == "hangs":
-        time.sleep(60)
-    return {"seed": spec["seed"]}
 
 
 def test_pool_records_dead_and_hung_workers_and_carries_on():
@@ -218,10 +217,12 @@ def test_cli_guided_uses_the_scene_files_boxes(tiny, tmp_path, capsys):
             str(out),
             "--quiet",
             "--no-shots",
+            "--workers",
+            "1",
             "--max-iterations",
             "2",
             "--param",
-            "max_requests=30",
+            MAX_REQUESTS,
         ]
     )
     assert rc == 0
