@@ -1,7 +1,9 @@
 """The app's viser tools in a real headless Chromium (one page, the tiny scene, robot hidden):
 a hotkey picks the click tool, a click on the canvas places the goal under the pointer,
 Ctrl+Z undoes it, the upload button sends a scene through viser's file transfer, and the
-plots panel floats."""
+plots panel floats. The app runs the report look (no shadow maps, no environment map), which
+software WebGL draws about ten times faster than the app's own (test_browser.py keeps that):
+the tools' traffic between page and session does not depend on the look."""
 
 from __future__ import annotations
 
@@ -41,7 +43,9 @@ def _camera_settled(client, timeout=60.0) -> bool:
 
 
 def test_hotkey_click_to_place_undo_and_upload_in_a_browser(browser, tmp_path):
-    app = OperatorApp(session=Session(tiny_scene()), port=free_port(), export_dir=tmp_path)
+    app = OperatorApp(
+        session=Session(tiny_scene()), port=free_port(), export_dir=tmp_path, look="report"
+    )
     try:
         assert app.wait_drawn(300)
         app.controls.toggles["robot"].value = False  # software WebGL: keep frames cheap
