@@ -32,7 +32,9 @@ def app(tmp_path_factory):
 def test_scene_loads_and_a_screenshot_is_not_blank(browser, app):
     page, client = open_page(browser, app)
     try:
-        img = render_client(client, 400, 300, settle=3)  # again until two frames agree: all loaded
+        # Again until two frames agree: all loaded. The first frame compiles the look's shadow
+        # and PBR shaders and the robot's meshes in software WebGL: over 60 s at load 9 here.
+        img = render_client(client, 400, 300, settle=3, timeout=240)
         assert img.shape[:2] == (300, 400)
         assert busy(img) > 0.1, "the render shows almost nothing but background"
         assert img[:, :, :3].std() > 10

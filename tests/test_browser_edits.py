@@ -130,7 +130,7 @@ def test_add_box_button_reaches_the_session_and_a_second_page_sees_it(browser, a
         target = np.array([0.5, -0.3, 0.0])
         for c in (c1, c2):
             look(c, target, offset=(-0.8, -1.4, 1.2))
-        before = render_client(c2, 320, 240, settle=3)
+        before = render_client(c2, 320, 240, settle=3, timeout=120)  # as the render below
         n = len(app.session.state.obstacles)
         page1.get_by_role("button", name="Add box").click()
         assert wait(lambda: len(app.session.state.obstacles) == n + 1)

@@ -50,6 +50,7 @@ def _wait_line(q: queue.Queue, prefix: str, seen: list[str], timeout: float) -> 
     raise AssertionError(f"no line starting {prefix!r} within {timeout} s:\n" + "\n".join(seen))
 
 
+@pytest.mark.timeout(600)
 def test_the_printed_url_opens_the_app_in_one_click(browser, tmp_path):
     (tmp_path / "tiny.toml").write_text(TINY_TOML)
     port = free_port()
@@ -67,7 +68,9 @@ def test_the_printed_url_opens_the_app_in_one_click(browser, tmp_path):
     seen: list[str] = []
     try:
         q = _lines(proc)
-        line = _wait_line(q, "HyperGuider: ", seen, 180)
+        # serve imports the package, loads the robot and plans before it prints the URL: over
+        # 180 s at load 14 on two cores (CI's run of 2026-12-18), hence a deadline, not a goal.
+        line = _wait_line(q, "HyperGuider: ", seen, 400)
         url = line.rsplit(" at ", 1)[1]
         assert url.startswith(f"http://127.0.0.1:{port}/?token=") and len(url) > 40, line
         with pytest.raises(urllib.error.HTTPError) as refused:
