@@ -25,13 +25,8 @@ HEAD = np.array([0.0, 1.6, 0.0])
 
 @pytest.fixture(scope="module")
 def app(tmp_path_factory):
-    # The report look (no shadow maps, no environment map): the desktop page opened below
-    # only lists the XR edit, and software WebGL draws the app's own look ~10x slower.
     a = OperatorApp(
-        session=Session(tiny_scene()),
-        port=free_port(),
-        export_dir=tmp_path_factory.mktemp("ex"),
-        look="report",
+        session=Session(tiny_scene()), port=free_port(), export_dir=tmp_path_factory.mktemp("ex")
     )
     a.set_layer("robot", False)  # the desktop page's robot is slow in software WebGL
     oid = a.session.add_obstacle([0.5, 0.0, 0.16], [0.3, 0.3, 0.3])
