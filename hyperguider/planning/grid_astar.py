@@ -95,7 +95,9 @@ class Search:
         return int(np.asarray(cell) @ self.strides)
 
 
-def prepare_search(traversable: Any, start: Any, goal: Any, options: dict) -> Search:
+def prepare_search(
+    traversable: Any, start: Any, goal: Any, options: Mapping[str, Any]
+) -> Search:
     """Check a search's grid, cells and `SearchOptions` (raising as `grid_astar` documents)
     and put them in the kernels' form: O(weights), not O(grid)."""
     unknown = set(options) - set(SearchOptions.__annotations__)

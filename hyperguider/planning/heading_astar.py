@@ -154,7 +154,7 @@ def heading_astar(
     bufs = _buffers(q.n_cells)
     try:
         for corridor in (True, False) if q.guide[4] and exact_heuristic else (False,):
-            status, end, expansions, keys, g, parent, bits, back = _hk.search(
+            status, end, expansions, keys, g, parent, bits, back = _hk.search(  # type: ignore[call-arg]  # numba dispatcher
                 q.trav, occ, q.dims, fp, starts, t_flat, q.offsets, ACTIONS,
                 move_multipliers(nh, lateral), float(turn_cost), bufs.state, bufs.parent,
                 bufs.gen, bool(exact_heuristic), float(weight), q.guide, corridor, *q.weights,

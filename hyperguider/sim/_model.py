@@ -104,12 +104,12 @@ def build_model(robot, scene, *, pitch: float | None = None, obstacles=()) -> Si
         boundinertia="1e-8",
         balanceinertia="true",
     )
-    ET.SubElement(root, "option", **OPTIONS)
+    ET.SubElement(root, "option", dict(OPTIONS))
     default = ET.SubElement(root, "default")
     geom_default = {"friction": f"{FRICTION:g} 0.005 0.0001", "condim": "3"}
     if SOLREF:
         geom_default["solref"] = SOLREF
-    ET.SubElement(default, "geom", **geom_default)
+    ET.SubElement(default, "geom", geom_default)
     visual = ET.SubElement(root, "visual")
     ET.SubElement(visual, "global", offwidth="1280", offheight="720")
     assets = ET.SubElement(root, "asset")

@@ -153,7 +153,8 @@ def build_reference(
                 linear += 1
             parts.append(got)
         t0, t1 = float(times[phase[0]]), float(times[phase[-1] + 1])
-        if any(p is None for p in parts) or sum(p[1] for p in parts) <= 1e-9:
+        found = [p for p in parts if p is not None]
+        if len(found) < len(parts) or sum(p[1] for p in found) <= 1e-9:
             for k in phase:  # joint-linear at the planned times
                 ts.append(times[k + 1 : k + 2].copy())
                 qs.append(np.asarray(states[k + 1].joints, dtype=float).reshape(1, 12))
@@ -161,9 +162,9 @@ def build_reference(
                 count += 1
                 index[k + 1] = count - 1
             continue
-        total = sum(p[1] for p in parts)
+        total = sum(p[1] for p in found)
         done = 0.0
-        for k, (rows, length, trunk) in zip(phase, parts, strict=True):
+        for k, (rows, length, trunk) in zip(phase, found, strict=True):
             poses.append(trunk)
             frac = (done + length * np.linspace(0.0, 1.0, len(rows) + 1)[1:]) / total
             done += length
