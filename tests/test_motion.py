@@ -224,13 +224,14 @@ def test_the_crawl_shifts_the_body_before_a_leg_lifts(go1):
 
 def test_the_gait_is_one_parameter_the_cli_sets():
     from hyperguider.cli import build_parser
-    from hyperguider.planning.local_types import CRAWL_TIME_BUDGET_S, gait_params
+    from hyperguider.planning.local_types import CRAWL_TIME_BUDGET_S, GUARD_S, gait_params
 
-    assert LocalPlannerParams().gait == "paper" and LocalPlannerParams().time_budget_s == 20.0
+    assert LocalPlannerParams().gait == "paper" and LocalPlannerParams().time_budget_s is None
     with pytest.raises(ValueError, match="gait"):
         LocalPlannerParams(gait="trot")
     for cmd in ("plan", "simulate"):
         args = build_parser().parse_args([cmd, "--gait", "crawl"])
         prm = gait_params(args.gait)
         assert prm.gait == "crawl" and prm.time_budget_s == CRAWL_TIME_BUDGET_S
-        assert gait_params(build_parser().parse_args([cmd]).gait) == LocalPlannerParams()
+        paper = gait_params(build_parser().parse_args([cmd]).gait)
+        assert paper == LocalPlannerParams(time_budget_s=GUARD_S)

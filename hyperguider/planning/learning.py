@@ -33,6 +33,11 @@ class IterationStats:
     """Trunk path length in metres."""
     partial_reason: str = ""
     """Why the iteration stopped short of the goal ('' when it reached it)."""
+    stop: str = "goal"
+    """Why it ended, as a `problem.Stop` value ('goal', 'max_requests', 'impassable', ...)."""
+    escalations: int = 0
+    """Failures that repeated at one passage and taught nothing (the learning rule
+    escalated)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -48,6 +53,11 @@ class LearningResult:
     total_time_s: float = 0.0
     final: LocalResult | None = None
     """The last iteration's local result (its states are the path to show)."""
+
+    @property
+    def impassable(self):
+        """The `learning_rule.Impassable` verdict that ended the run, or None."""
+        return None if self.final is None else self.final.impassable
 
     def to_dict(self) -> dict:
         """The run as plain data (what `hyperguider plan --json` writes, less the header)."""
@@ -104,7 +114,8 @@ def learn(
     first_index: int = 1,
 ) -> LearningResult:
     """Run `run_iteration` (one global + local planning pass that learns into the given weight
-    maps) until convergence or `max_iterations`; the weight maps keep what was learned."""
+    maps) until convergence, an impassable verdict or `max_iterations`; the weight maps keep
+    what was learned."""
     if max_iterations < 1:
         raise ValueError(f"max_iterations must be at least 1, got {max_iterations}")
     result = LearningResult()
@@ -122,6 +133,8 @@ def learn(
             reached_goal=local.reached_goal,
             path_length_m=path_length(local.states),
             partial_reason=local.partial_reason,
+            stop=str(local.stop),
+            escalations=local.escalations,
         )
         result.iterations.append(stats)
         result.final = local
@@ -130,6 +143,8 @@ def learn(
         if is_converged(result.iterations):
             result.converged = True
             break
+        if local.impassable is not None:
+            break  # a verdict: it stands until an operator edits the scene or the poses
         if cancel is not None and cancel[0]:
             break
     result.total_time_s = time.perf_counter() - t_start

@@ -33,12 +33,12 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidPoseError, NoPathError
-from ..mapping.actions import action_index
 from ..mapping.grid import GridSpec
 from ..pose import Pose
 from .crawl import CrawlGait
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlan, GlobalPlanner
+from .learning_rule import Failure, LearningRule, Probe
 from .local_types import (
     FollowedPath,
     Invalidation,
@@ -48,13 +48,10 @@ from .local_types import (
     followed_path,
     path_length,
 )
-from .problem import PlanningProblem, TerminationCondition
+from .problem import PlanningProblem, Stop, Stopped, TerminationCondition
 from .reasons import Reason
 from .terrain import TerrainModel, yaw_frame, yaw_of
 from .validity import StateValidityChecker, Verdict
-
-MAX_SPREAD = 200
-"""At most this many cells are weighted around the contacts of one failure."""
 
 _START_FAILURES = {
     Reason.COLLISION: "the robot collides there",
@@ -84,7 +81,13 @@ class LocalPlanner(CrawlGait):
         surface: SurfaceQuery,
         spec: GridSpec,
         params: LocalPlannerParams | None = None,
+        *,
+        checker: StateValidityChecker | None = None,
+        probe: Probe | None = None,
     ) -> None:
+        """`checker`: the state validity checker, built by the caller as OMPL's planners are
+        given theirs (None: one on `world` with `params`' tuning); `probe`: what the map
+        measures at a failing place, for the learning rule's impassable verdict."""
         self.robot = robot
         self.ws = workspace
         self.world = world
@@ -92,10 +95,7 @@ class LocalPlanner(CrawlGait):
         self.spec = spec
         self.params = params or LocalPlannerParams()
         prm = self.params
-        self.checker = StateValidityChecker(
-            robot, workspace, world, margin=prm.balance_margin,
-            joint_step_max=prm.joint_step_max, spacing=prm.check_spacing,
-        )  # fmt: skip
+        self.checker = checker or validity_checker(robot, workspace, world, prm)
         self._hips = np.array([leg.hip_in_trunk for leg in robot.legs], dtype=float)
         self._sole = float(robot.sole_offset)
         h_min, h_max = robot.height_band()
@@ -112,6 +112,8 @@ class LocalPlanner(CrawlGait):
         # (radius, depth below the trunk, height above it) of the body envelope, for spreading
         # what a contact teaches to every cell whose envelope holds it.
         self._envelope = (float(robot.body_half_width), float(h_max), float(robot.trunk_top))
+        self.learning = LearningRule(prm, spec, self._envelope, probe)
+        """The learning rule (`learning_rule`): weights, back-up and escalation on failure."""
 
     # ----------------------------------------------------------------- state construction
     def _pose_over_ground(
@@ -286,38 +288,6 @@ class LocalPlanner(CrawlGait):
             return np.array([0.0, 0.0, -0.05 * self.h_th])
         return prm.repulsion_gain * self.spec.voxel_size * v.push
 
-    # ----------------------------------------------------------------- learning
-    def _spread(self, contacts, standable: np.ndarray, position_weights) -> int:
-        """Weight every standable cell whose body envelope holds a contact point."""
-        prm = self.params
-        spec = self.spec
-        radius, depth, height = self._envelope
-        seen: dict[tuple[int, int, int], float] = {}
-        for c in contacts:
-            p = np.asarray(c.point, dtype=float)
-            lo = spec.world_to_index(p - [radius, radius, height])
-            hi = spec.world_to_index(p + [radius, radius, depth]) + 1
-            lo = np.maximum(lo, 0)
-            hi = np.minimum(hi, standable.shape)
-            if np.any(hi <= lo):
-                continue
-            block = standable[lo[0] : hi[0], lo[1] : hi[1], lo[2] : hi[2]]
-            idx = np.argwhere(block) + lo
-            if not len(idx):
-                continue
-            centres = spec.index_to_world(idx)
-            dist = np.hypot(centres[:, 0] - p[0], centres[:, 1] - p[1])
-            keep = dist <= radius
-            w = prm.spread_penalty * (1.0 - 0.8 * dist[keep] / radius)
-            for cell, wi in zip(map(_cell, idx[keep]), w, strict=True):
-                if wi > seen.get(cell, 0.0):
-                    seen[cell] = float(wi)
-        # The heaviest first, at most MAX_SPREAD cells per failure.
-        best = sorted(seen.items(), key=lambda kv: -kv[1])[:MAX_SPREAD]
-        for cell, wi in best:
-            position_weights.add(cell, wi)
-        return len(best)
-
     # ----------------------------------------------------------------- one iteration
     def run(
         self,
@@ -391,16 +361,18 @@ class LocalPlanner(CrawlGait):
         d = np.zeros(3)
         acc = np.zeros(4)
         fails = 0
-        failures_at: dict[tuple[int, int, int], int] = {}
         invalidations: list[Invalidation] = []
         attempts = 0
-        reason = ""
+        escalations = 0
+        stopped: Stopped | None = None
+        impassable = None
         last_reason = ""
         final_reached = False
+        self.learning.begin()
 
         while True:
-            reason = term.check(attempts, len(states), requests)
-            if reason:
+            stopped = term.check(attempts, len(states), requests)
+            if stopped:
                 break
             last = i >= n_cells - 1
             g = centres[i].copy()
@@ -437,7 +409,10 @@ class LocalPlanner(CrawlGait):
                     if reached and dr_norm < prm.rot_max and cand.swing < 0:
                         final_reached = not plan.partial
                         if plan.partial:
-                            reason = "the global search budget ran out before the goal"
+                            stopped = Stopped(
+                                Stop.SEARCH_BUDGET,
+                                "the global search budget ran out before the goal",
+                            )
                         break
                 elif reached:
                     achieved.append((_cell(plan.cells[i]), int(plan.segment[i]), len(states) - 1))
@@ -467,33 +442,17 @@ class LocalPlanner(CrawlGait):
 
             # The global path is invalid around g_i: learn, back up, request a new plan.
             prev = _cell(plan.cells[i - 1]) if i > 0 else gi
-            dn = float(np.linalg.norm(d)) / vox
-            if prev != gi:
-                action_weights.add(
-                    (prev, action_index(np.subtract(gi, prev))), prm.action_penalty + dn
-                )
-            position_weights.add(gi, prm.position_penalty + dn)
-            spread = 0
-            if not prm.paper_rules and verdict.contacts:
-                spread = self._spread(verdict.contacts, standable, position_weights)
-            links = tuple(sorted({c.link for c in verdict.contacts}))
-            invalidations.append(
-                Invalidation(gi, prev, d.copy(), verdict.reason, spread, links, verdict.legs)
+            failure = Failure(
+                gi, prev, d.copy(), verdict, last and not plan.partial, plan.cells, i, goal.xyz
             )
-            reason = term.may_request(requests)
-            if reason:
+            answer = self.learning.invalidate(failure, standable, position_weights, action_weights)
+            invalidations.append(answer.invalidation)
+            escalations += answer.escalation > 0
+            stopped = term.may_request(requests) or answer.stop
+            if stopped:
+                impassable = answer.impassable if stopped is answer.stop else None
                 break
-            failures_at[gi] = failures_at.get(gi, 0) + 1
-            if last and not plan.partial and failures_at[gi] >= prm.goal_failures:
-                what = ", ".join(links) if links else verdict.reason
-                reason = (
-                    f"the robot cannot stand at the goal {tuple(np.round(goal.xyz, 2).tolist())}"
-                    f" ({what}); move the goal or the obstacles near it"
-                )
-                break
-            j = prm.backup
-            if not prm.paper_rules:
-                j = min(prm.backup + failures_at[gi] - 1, prm.max_backup)
+            j = answer.backup
             back = max(0, len(achieved) - 1 - j)
             from_cell, segment, state_index = achieved[back]
             del achieved[back + 1 :]
@@ -503,7 +462,9 @@ class LocalPlanner(CrawlGait):
                 plan = request(from_cell, segment)
             except NoPathError as exc:
                 where = tuple(np.round(spec.index_to_world(np.array(gi)), 2).tolist())
-                reason = f"no global path after learning around {where}: {exc}"
+                stopped = Stopped(
+                    Stop.NO_PATH, f"no global path after learning around {where}: {exc}"
+                )
                 break
             requests += 1
             plan_base = back
@@ -514,8 +475,10 @@ class LocalPlanner(CrawlGait):
             acc = np.zeros(4)
             fails = 0
 
-        if not final_reached and not reason:
-            reason = f"stopped ({last_reason or 'unknown'})"
+        if final_reached:
+            stopped = Stopped(Stop.GOAL, "")
+        elif stopped is None:
+            stopped = Stopped(Stop.STUCK, f"stopped ({last_reason or 'unknown'})")
         base = min(plan_base, len(achieved))
         followed = followed_path(
             [a[0] for a in achieved[:base]], achieved_by[:base], plan, requests
@@ -527,9 +490,12 @@ class LocalPlanner(CrawlGait):
             global_plan=plan,
             invalidations=invalidations,
             attempts=attempts,
-            partial_reason="" if final_reached else reason,
+            partial_reason=stopped.text,
             time_s=time.perf_counter() - t0,
             followed=followed,
+            stop=stopped.stop,
+            impassable=impassable,
+            escalations=escalations,
         )
 
 
@@ -541,7 +507,17 @@ __all__ = [
     "LocalResult",
     "RobotState",
     "path_length",
+    "validity_checker",
 ]
+
+
+def validity_checker(robot, workspace, world, params: LocalPlannerParams) -> StateValidityChecker:
+    """The validity checker a local planner with `params` uses on `world` (callers that build
+    their own pass it to `LocalPlanner`)."""
+    return StateValidityChecker(
+        robot, workspace, world, margin=params.balance_margin,
+        joint_step_max=params.joint_step_max, spacing=params.check_spacing,
+    )  # fmt: skip
 
 
 def _accepted(cand: RobotState, verdict: Verdict) -> RobotState:

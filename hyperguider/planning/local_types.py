@@ -7,13 +7,17 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pinocchio as pin
 
 from .global_planner import GlobalPlan
+from .problem import Stop
 from .reasons import Reason
+
+if TYPE_CHECKING:
+    from .learning_rule import Impassable
 
 
 @dataclass(frozen=True)
@@ -102,14 +106,26 @@ class LocalPlannerParams:
     """States per iteration before the iteration stops as partial."""
     max_expansions: int | None = 5_000_000
     """A* budget per request."""
-    time_budget_s: float | None = 20.0
-    """Wall-clock budget of one iteration; past it the iteration stops as partial. A safety
-    net: with `gait="crawl"` a stairs10 iteration takes ~15–45 s on a 2-core machine shared by
-    nine, so give the crawl more (the CLI's `--gait crawl` gives it 60 s)."""
+    time_budget_s: float | None = None
+    """Wall-clock guard of one iteration, an outer safety net only (None: off, the default,
+    and so in tests, benchmarks and experiments). Iterations are bounded by work
+    (`max_states`, `max_requests`), which gives the same result at any load; when the guard
+    fires the result says so (`Stop.WALL_CLOCK`) and depends on the load. The CLI's `plan`
+    and `serve` set it (`gait_params`: `GUARD_S`, the crawl `CRAWL_TIME_BUDGET_S`)."""
     time_budget_ref_m: float | None = 10.0
     """`time_budget_s` is for a first global path up to this long; a longer one scales the
     budget in proportion (a 117 m walk across a 50 m building gets 234 s, not a room's 20 s).
     None: the plain budget whatever the length."""
+    escalations: int | None = 3
+    """Repeats of a failure at one passage that taught nothing new before it is declared
+    impassable for this robot (`learning_rule`); each repeat first spreads the weights over the
+    passage, blocks the failing heading band and backs up further. None: never escalate (the
+    weights grow until `max_requests`)."""
+    escalation_penalty: float = 20.0
+    """Weight (voxel units, times the repeat count) an escalation puts on the passage's cells
+    and on the failing band of moves into them."""
+    heading_band_deg: float = 45.0
+    """Moves within this angle of the failing move into the passage form the blocked band."""
     paper_rules: bool = False
     """Learn exactly as the paper says (positional weights in the heuristic, one weighted
     cell per failure, d stops at g_i's cell border, fixed j, the paper's eq. 6 gains: 5 mm
@@ -123,16 +139,22 @@ class LocalPlannerParams:
 GAITS = ("paper", "crawl")
 """The gaits `LocalPlannerParams.gait` may name."""
 
-CRAWL_TIME_BUDGET_S = 60.0
-"""The crawl's iteration budget where a front end picks the gait (`gait_params`): a stairs10
-crawl iteration took 15–45 s on the loaded 2-core machine, past the default 20 s."""
+GUARD_S = 120.0
+"""The wall-clock guard of one iteration where a front end picks the gait (`gait_params`):
+far past what a work-bounded iteration takes, so that it fires only on a machine that is
+stuck, and the result then says so."""
+
+CRAWL_TIME_BUDGET_S = 300.0
+"""The crawl's guard (`gait_params`): a stairs10 crawl iteration took 15–45 s on the loaded
+2-core machine."""
 
 
 def gait_params(gait: str) -> LocalPlannerParams:
-    """The default tuning for `gait` ("paper" or "crawl"), as the CLI's `--gait` gives it."""
+    """The default tuning for `gait` ("paper" or "crawl"), as the CLI's `--gait` gives it: the
+    library's, plus the wall-clock guard as an outer safety net."""
     if gait == "crawl":
         return LocalPlannerParams(gait="crawl", time_budget_s=CRAWL_TIME_BUDGET_S)
-    return LocalPlannerParams(gait=gait)  # type: ignore[arg-type]
+    return LocalPlannerParams(gait=gait, time_budget_s=GUARD_S)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -255,8 +277,12 @@ class LocalResult:
     time_s: float = 0.0
     followed: FollowedPath | None = None
     """The whole global path the local path followed, with its replanned pieces."""
-
-
+    stop: Stop = Stop.GOAL
+    """Why the iteration ended (`Stop.GOAL` when it reached the goal)."""
+    impassable: Impassable | None = None
+    """The verdict when learning declared a passage impassable (`stop` is IMPASSABLE)."""
+    escalations: int = 0
+    """Escalations of the learning rule in this iteration (repeats that taught nothing)."""
 
 
 def path_length(states: Sequence[RobotState]) -> float:

@@ -1,17 +1,54 @@
 """What one planning iteration is asked to solve, and when it must stop (OMPL's split of a
-problem definition from the planner and its termination condition)."""
+problem definition from the planner and its termination condition).
+
+An iteration is bounded by work (states and global plan requests), so that the same inputs
+give the same result at any load; the wall-clock budget is only an outer safety net (off by
+default), and when it fires the result says so (`Stop.WALL_CLOCK`)."""
 
 from __future__ import annotations
 
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
 from ..errors import PlanningCancelled
 from ..pose import Pose
 from .global_planner import GlobalPlanner
+
+
+class Stop(StrEnum):
+    """Why an iteration ended: the one typed answer a caller branches on (the text beside it
+    is for people)."""
+
+    GOAL = "goal"
+    """The local path reached the goal."""
+    MAX_STATES = "max_states"
+    """The state budget (`LocalPlannerParams.max_states`) ran out: a work bound."""
+    MAX_REQUESTS = "max_requests"
+    """The request budget (`LocalPlannerParams.max_requests`) ran out: a work bound."""
+    WALL_CLOCK = "wall_clock"
+    """The outer wall-clock guard fired: the result depends on the machine's load."""
+    SEARCH_BUDGET = "search_budget"
+    """The global search's expansion budget ran out before the goal (a partial plan)."""
+    GOAL_BLOCKED = "goal_blocked"
+    """The robot cannot stand at the goal."""
+    NO_PATH = "no_path"
+    """No global path is left after learning."""
+    IMPASSABLE = "impassable"
+    """Learning escalated at one passage and declared it impassable for this robot."""
+    STUCK = "stuck"
+    """The walk stopped for another reason (the last failed rule is in the text)."""
+
+
+@dataclass(frozen=True)
+class Stopped:
+    """A stop: its typed reason and one line for people."""
+
+    stop: Stop
+    text: str
 
 
 @dataclass(frozen=True)
@@ -51,22 +88,30 @@ class TerminationCondition:
     def cancelled(self) -> bool:
         return self.cancel is not None and bool(self.cancel[0])
 
-    def check(self, attempts: int, states: int, requests: int) -> str:
-        """'' while the iteration may go on, else why it stops. Raises PlanningCancelled."""
+    def check(self, attempts: int, states: int, requests: int) -> Stopped | None:
+        """None while the iteration may go on, else why it stops. Raises PlanningCancelled."""
         if self.cancelled():
             raise PlanningCancelled("cancelled")
         if self.max_states is not None and max(attempts, states) >= self.max_states:
-            return f"stopped after {attempts} propagated states (max_states)"
+            return Stopped(
+                Stop.MAX_STATES, f"stopped after {attempts} propagated states (max_states)"
+            )
         if self.time_budget_s is not None:
             if time.perf_counter() - self.started > self.time_budget_s:
-                return f"stopped after the iteration's {self.time_budget_s:g} s time budget"
-        return ""
+                return Stopped(
+                    Stop.WALL_CLOCK,
+                    f"stopped by the wall-clock guard after the iteration's "
+                    f"{self.time_budget_s:g} s time budget (a load-dependent result)",
+                )
+        return None
 
-    def may_request(self, requests: int) -> str:
-        """'' when another global plan may be requested, else why not."""
+    def may_request(self, requests: int) -> Stopped | None:
+        """None when another global plan may be requested, else why not."""
         if self.max_requests is not None and requests >= self.max_requests:
-            return f"gave up after {requests} global plan requests (max_requests)"
-        return ""
+            return Stopped(
+                Stop.MAX_REQUESTS, f"gave up after {requests} global plan requests (max_requests)"
+            )
+        return None
 
 
-__all__ = ["PlanningProblem", "TerminationCondition"]
+__all__ = ["PlanningProblem", "Stop", "Stopped", "TerminationCondition"]

@@ -31,7 +31,8 @@ from ..pose import Pose
 from .global_planner import GlobalPlanner, snap_to_standable
 from .guide import CoarseGuide
 from .heading_astar import heading_of_yaw
-from .local_planner import LocalPlanner, LocalPlannerParams
+from .learning_rule import passage_probe
+from .local_planner import LocalPlanner, LocalPlannerParams, validity_checker
 from .passability import Passage, narrowest_passages
 from .separation import Separation, separation
 from .world_model import CombinedPositionWeights, WorldModel, planning_grid, scene_surface
@@ -285,9 +286,14 @@ class PlanningWorld:
 
     def local_planner(self, params: LocalPlannerParams | None = None) -> LocalPlanner:
         """A local planner with its own robot workspace (one per planning thread)."""
+        prm = params or LocalPlannerParams()
+        ws = self.robot.workspace()
+        checker = validity_checker(self.robot, ws, self.collision, prm)
+        probe = passage_probe(lambda: self.occupied, self.spec, self.standability, self.needs())
         return LocalPlanner(
-            self.robot, self.robot.workspace(), self.collision, self.surface, self.spec, params
-        )
+            self.robot, ws, self.collision, self.surface, self.spec, prm,
+            checker=checker, probe=probe,
+        )  # fmt: skip
 
 
 class _Background:

@@ -18,6 +18,7 @@ from ..mapping import ActionWeights, PositionWeights
 from ..planning.global_planner import GlobalPlan, snap_notice
 from ..planning.learning import IterationStats, LearningResult, learn
 from ..planning.local_planner import LocalPlanner, LocalPlannerParams, LocalResult
+from ..planning.problem import PlanningProblem, TerminationCondition
 from ..planning.world import PlanningWorld
 from .events import Event, GlobalPathReady, LocalProgress, OperatorNotice, PreviewReady
 from .jobs import Job, JobKind, Progress
@@ -155,6 +156,12 @@ class Pipeline:
             ok, message = False, f"internal error {type(exc).__name__}"
         return PreviewReady(version, request.seq, request.what, points, ok, message, request.focus)
 
+    def termination(self, job: Job) -> TerminationCondition:
+        """When one of `job`'s iterations stops: cancelled, or out of work (states, requests),
+        or past the wall-clock guard where the params set one."""
+        prm = self.params
+        return TerminationCondition(job.cancel, prm.time_budget_s, prm.max_states, prm.max_requests)
+
     def run(
         self,
         job: Job,
@@ -208,7 +215,10 @@ class Pipeline:
                 )
             )
 
-        search_pos = world.weights_for_search(pos)
+        problem = PlanningProblem(
+            state.start, state.goal, tuple(start_cell), tuple(targets), planner,
+            world.weights_for_search(pos), act,
+        )  # fmt: skip
         adopted = [adopt]
 
         def run_iteration() -> LocalResult:
@@ -217,17 +227,8 @@ class Pipeline:
                 _overwrite(pos, adopted[0].position)
                 _overwrite(act, adopted[0].action)
                 return adopted[0].local
-            return local.run(
-                state.start,
-                state.goal,
-                planner,
-                targets,
-                start_cell,
-                search_pos,
-                act,
-                cancel=job.cancel,
-                progress=on_progress,
-                on_global_plan=on_plan,
+            return local.solve(
+                problem, self.termination(job), progress=on_progress, on_global_plan=on_plan
             )
 
         def each(stats: IterationStats, res: LocalResult) -> None:
