@@ -1,5 +1,6 @@
-"""The narrowest passage of the path on show, or the place that separates start and goal: a
-marker in the scene and one line under the status summary.
+"""The narrowest passage of the path on show, the place that separates start and goal, or the
+passage learning declared impassable: a marker in the scene and one line under the status
+summary.
 
 Measured on the draw thread from the scene's own (read-only) voxels and the snapshot's
 obstacle boxes, never from the occupancy the planner thread edits."""
@@ -11,7 +12,7 @@ import viser
 
 from ..planning.passability import passages_with_boxes
 from ..planning.separation import place_in
-from ..session import SessionSnapshot, Status
+from ..session import SessionSnapshot, Status, verdict_in_force
 from ._layer import HandleLayer, Layer
 
 COLOR = (230, 120, 20)
@@ -43,7 +44,11 @@ class PassageLayer(HandleLayer):
             return self.line
         self._remove_handles()
         self._key, self.line = key, ""
-        if snap.status == Status.ERROR:
+        verdict = verdict_in_force(result, snap.state.version)
+        if verdict is not None:  # the next edit makes the result stale, and clears it
+            self.line = f"⛔ {verdict.text}"
+            self._marker(world, verdict.position, "no way through")
+        elif snap.status == Status.ERROR:
             xy = place_in(snap.detail)
             if xy is not None:
                 self._marker(world, np.array([xy[0], xy[1], np.nan]), "what separates them")

@@ -215,7 +215,7 @@ class LearningRule:
         ok = norm > 0
         cos = np.full(len(moves), -1.0)
         cos[ok] = moves[ok] @ heading / norm[ok]
-        band = _OFFSETS[cos >= math.cos(math.radians(prm.heading_band_deg))]
+        band = _OFFSETS[cos >= math.cos(math.radians(prm.heading_band_deg)) - 1e-9]
         for c in cells:
             for a in band:
                 act_w.add((_cell(c - a), action_index(a)), prm.escalation_penalty * k)

@@ -13,6 +13,7 @@ from .events import IterationFinished as IterationFinished
 from .events import LearningFinished as LearningFinished
 from .events import LocalProgress as LocalProgress
 from .events import OperatorNotice as OperatorNotice
+from .events import PassageImpassable as PassageImpassable
 from .events import PlanningFailed as PlanningFailed
 from .events import PreviewReady as PreviewReady
 from .events import StandableChanged as StandableChanged
@@ -27,5 +28,6 @@ from .persist import resume_into as resume_into
 from .persist import save_session as save_session
 from .reader import read_session_file as read_session_file
 from .scheduler import StandableMap as StandableMap
+from .scheduler import verdict_in_force as verdict_in_force
 from .snapshot import SessionSnapshot as SessionSnapshot
 from .state import EditState as EditState

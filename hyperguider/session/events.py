@@ -121,6 +121,26 @@ class PlanningFailed:
 
 
 @dataclass(frozen=True)
+class PassageImpassable:
+    """Learning declared a passage impassable for this robot (`learning_rule.Impassable`):
+    the verdict of the edit state `version`, which the next edit clears (front ends drop it
+    once their state's version is past it; learning resumes on the new state)."""
+
+    version: int
+    """Edit-state version the verdict belongs to."""
+    position: np.ndarray
+    """(3,) world position of the place (m), for a marker."""
+    cause: str
+    """'width', 'turn', 'headroom' or the failed rule."""
+    measured: float
+    """The measured free width there (m)."""
+    needed: float
+    """What the robot needs for `cause` (m; nan for a rule)."""
+    text: str
+    """One line: 'no way through at (x, y) m: free width ... where go1 needs ... to turn'."""
+
+
+@dataclass(frozen=True)
 class OperatorNotice:
     """Something the operator should know that is not an error, e.g. a pose that was moved to
     the nearest standable cell (sent once per edit state, when it first applies)."""
@@ -172,6 +192,7 @@ Event = (
     | IterationFinished
     | LearningFinished
     | PlanningFailed
+    | PassageImpassable
     | OperatorNotice
     | PreviewReady
     | StandableChanged

@@ -24,12 +24,14 @@ from ..errors import HyperGuiderError, PlanningCancelled, SessionError
 from ..mapping import ActionWeights, PositionWeights
 from ..planning.global_planner import GlobalPlan
 from ..planning.learning import IterationStats, LearningResult
+from ..planning.learning_rule import Impassable
 from ..planning.local_planner import FollowedPath, LocalPlannerParams, LocalResult, RobotState
 from ..planning.world import PlanningWorld
 from .events import (
     EventHub,
     IterationFinished,
     LearningFinished,
+    PassageImpassable,
     PlanningFailed,
     StandableChanged,
     StatusChanged,
@@ -56,6 +58,9 @@ class PlanResult:
     """Its row of the paper's Table I."""
     followed: FollowedPath | None = None
     """The whole global path the local path followed, with its replanned pieces."""
+    impassable: Impassable | None = None
+    """The verdict when learning declared a passage impassable in this iteration: it holds
+    for `version` only (an edit makes the result stale, and the verdict with it)."""
 
     def global_cells(self) -> np.ndarray | None:
         """(M, 3) int cells of the whole global path the local path followed, start to goal
@@ -66,6 +71,14 @@ class PlanResult:
         if self.global_plan is None:
             return None
         return np.asarray(self.global_plan.cells, dtype=np.int64).reshape(-1, 3)
+
+
+def verdict_in_force(result: PlanResult | None, version: int) -> Impassable | None:
+    """The impassable verdict that holds for edit-state `version`: the result's, while no edit
+    came after it (an operator's edit clears the verdict, and learning resumes)."""
+    if result is None or result.version != version:
+        return None
+    return result.impassable
 
 
 @dataclass(frozen=True)
@@ -354,10 +367,17 @@ class Scheduler(PreviewQueue):
             pos, act = self.learned_pos.copy(), self.learned_act.copy()
             generation = self.generation
             spec = self._speculation
-            adopt = spec if learning and spec and (spec.version, spec.generation) == (
-                version,
-                generation,
-            ) else None
+            adopt = (
+                spec
+                if learning
+                and spec
+                and (spec.version, spec.generation)
+                == (
+                    version,
+                    generation,
+                )
+                else None
+            )
             self.progress = Progress(version, job.kind, 1, job.max_iterations)
         if learning:
             self.set_status(busy, f"iteration {first_index}", version)
@@ -379,10 +399,23 @@ class Scheduler(PreviewQueue):
                     )
                 self.history.append(stats)
                 self.result = PlanResult(
-                    version, res.global_plan, tuple(res.states), stats, res.followed
-                )
+                    version, res.global_plan, tuple(res.states), stats, res.followed,
+                    res.impassable,
+                )  # fmt: skip
             trunk = np.array([s.position for s in res.states])
             self._hub.emit(IterationFinished(version, stats, trunk))
+            verdict = res.impassable
+            if verdict is not None:
+                self._hub.emit(
+                    PassageImpassable(
+                        version,
+                        verdict.position,
+                        verdict.cause,
+                        verdict.measured,
+                        verdict.needed,
+                        verdict.text,
+                    )  # fmt: skip
+                )
             if learning and stats.index < first_index + job.max_iterations - 1:
                 self.set_status(busy, f"iteration {stats.index + 1}", version)
 
@@ -405,4 +438,4 @@ class Scheduler(PreviewQueue):
             self.set_status(Status.ERROR, message, version)
 
 
-__all__ = ["PlanResult", "Scheduler", "StandableMap"]
+__all__ = ["PlanResult", "Scheduler", "StandableMap", "verdict_in_force"]
