@@ -309,7 +309,7 @@ def test_iteration_budget_returns_the_partial_path_reported_as_partial():
         result = s.learn(1)
         it = result.iterations[0]
         assert not it.reached_goal
-        assert "max_states" in it.partial_reason
+        assert "max_states" in it.partial_reason and it.stop == "max_states"
         # The best path so far is kept and shown, and the session says it is partial.
         assert 1 < it.path_states == len(s.result.states)
         assert s.status[0] == "error" and "goal not reached" in s.status[1]
@@ -346,6 +346,7 @@ def test_the_time_budget_grows_with_the_first_global_paths_length(monkeypatch):
         tight = dataclasses.replace(s.params, time_budget_s=0.01, time_budget_ref_m=None)
         res = _run(s, s.world.local_planner(tight), PositionWeights(), ActionWeights())
         assert not res.reached_goal and "time budget" in res.partial_reason
+        assert res.stop == "wall_clock" and "wall-clock guard" in res.partial_reason
         scaled = dataclasses.replace(tight, time_budget_ref_m=1e-7)
         res = _run(s, s.world.local_planner(scaled), PositionWeights(), ActionWeights())
         assert res.reached_goal, res.partial_reason

@@ -147,3 +147,67 @@ def test_a_cancelled_iteration_leaves_no_weights(monkeypatch):
         assert s.wait(300)
         assert len(s.position_weights) == 0 and len(s.action_weights) == 0
         assert s.result is not None and s.snapshot().history[-1].requests > 1
+
+
+class _SlowMachine:
+    """A stand-in for the `time` module the termination condition reads, and a checker wrapper
+    that makes every validity check sleep a little and move that clock on by `step_s`: the
+    planner thread of a machine about a thousand times slower than this one."""
+
+    def __init__(self, step_s: float) -> None:
+        self.offset, self.step_s, self.checks = 0.0, step_s, 0
+
+    def perf_counter(self) -> float:
+        return time.perf_counter() + self.offset
+
+    def delay(self) -> None:
+        time.sleep(0.0005)
+        self.checks += 1
+        self.offset += self.step_s
+
+    def wrap(self, checker):
+        machine = self
+
+        class Delayed:
+            def check(self, *args, **kwargs):
+                machine.delay()
+                return checker.check(*args, **kwargs)
+
+            def check_crawl(self, *args, **kwargs):
+                machine.delay()
+                return checker.check_crawl(*args, **kwargs)
+
+            def __getattr__(self, name):
+                return getattr(checker, name)
+
+        return Delayed()
+
+
+def _learn_once(**kwargs) -> tuple:
+    with Session(SCENE, autoplan=False, **kwargs) as s:
+        s.add_obstacle(*BOX_ON_PATH)
+        rows = s.learn(10).iterations
+        snap = s.snapshot()
+        path = np.array([st.position for st in snap.result.states])
+        return rows, snap.position_weights, snap.action_weights, path
+
+
+def test_a_delayed_planner_thread_gets_the_same_path_and_weights(monkeypatch):
+    """Iterations are bounded by work (states, requests), not by the clock: the default
+    session gives the identical result when its planner thread is slowed down."""
+    from hyperguider.planning import problem, world
+
+    quiet = _learn_once()
+    machine = _SlowMachine(step_s=1.0)
+    build = world.validity_checker
+    monkeypatch.setattr(world, "validity_checker", lambda *a: machine.wrap(build(*a)))
+    monkeypatch.setattr(problem, "time", machine)
+    slow = _learn_once()
+    # The checks ran through the wrapper, for far longer than any wall-clock budget of the
+    # old default (20 s an iteration) would have let them.
+    assert machine.checks > 100 and machine.offset > 100.0
+    _same_rows(quiet[0], slow[0])
+    assert all(it.stop == "goal" for it in slow[0]) and quiet[0][0].requests > 1
+    for mine, theirs in zip(quiet[1:3], slow[1:3], strict=True):
+        assert np.array_equal(mine[0], theirs[0]) and np.array_equal(mine[1], theirs[1])
+    assert np.array_equal(quiet[3], slow[3])
