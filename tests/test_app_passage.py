@@ -38,3 +38,34 @@ def test_the_narrowest_passage_and_then_the_separating_gap_are_marked(tmp_path):
         assert all(h.visible for h in app.passage_layer.handles.values())
     finally:
         app.close()
+
+
+def test_an_impassable_verdict_is_marked_until_an_edit_clears_it(tmp_path):
+    from hyperguider.session import verdict_in_force
+
+    session = Session("corridor", autoplan=False)
+    # Shut the first barrier's wall gap: only its S-passage is left, too tight for go1 to turn.
+    box = session.add_obstacle((1.6, 1.125, 0.4), (1.0, 0.75, 0.8))
+    session.set_goal((2.8, 0.0, 0.28))
+    app = OperatorApp(session=session, port=free_port(), export_dir=tmp_path)
+    try:
+        result = session.learn(10)
+        verdict = result.impassable
+        assert verdict is not None
+        assert app.wait_drawn(300)
+        assert verdict.text in app.controls.status.content
+        assert verdict.text in app.controls.summary.content
+        marker = np.asarray(app.passage_layer.handles["passage/marker"].position)
+        assert np.linalg.norm(marker[:2] - verdict.position[:2]) < 1e-6, marker
+        # The operator's edit clears it: the marker goes, the line with it.
+        session.remove_obstacle(box)
+        assert app.wait_drawn(300)
+        snap = session.snapshot()
+        assert verdict_in_force(snap.result, snap.state.version) is None
+        assert "⛔" not in app.controls.summary.content
+        handle = app.passage_layer.handles.get("passage/marker")
+        if handle is not None:
+            assert np.linalg.norm(np.asarray(handle.position)[:2] - verdict.position[:2]) > 1e-6
+    finally:
+        app.close()
+        session.close()

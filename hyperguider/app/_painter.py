@@ -139,6 +139,8 @@ class Painter:
         passage = self.app.passage_layer.update(snap, self.app.session.model)
         if view.summary is not None:
             controls.summary.content = view.summary + (f"  \n{passage}" if passage else "")
+        elif controls.summary.content:  # the result was dropped (an edit): so is its line
+            controls.summary.content = passage
 
 
 __all__ = ["Painter"]
