@@ -94,7 +94,15 @@ def measure(scene: str, robot: str, iterations: int, budget: float, routes: list
                     states=[it.path_states for it in its],
                     reached=[it.reached_goal for it in its],
                     why=its[-1].partial_reason if its else "",
+                    stop=its[-1].stop if its else "",
+                    escalations=[it.escalations for it in its],
                 )
+                if res.impassable is not None:
+                    v = res.impassable
+                    row["verdict"] = dict(
+                        at=[round(float(c), 2) for c in v.position], cause=v.cause,
+                        measured=round(v.measured, 3), needed=round(v.needed, 3),
+                    )  # fmt: skip
             except Exception as exc:  # a report row, not a crash: the next route still runs
                 row["error"] = f"{type(exc).__name__}: {exc}"
             print(json.dumps(row), flush=True)
