@@ -170,3 +170,29 @@ def test_an_edit_clears_the_verdict_and_learning_resumes(closed):
     assert result.converged and result.impassable is None, result.table()
     snap = s.snapshot()
     assert verdict_in_force(snap.result, snap.state.version) is None
+
+
+def test_a_passage_that_stalls_iteration_after_iteration_escalates_across_them():
+    prm = LocalPlannerParams(escalations=2)
+    rule = _rule(prm)
+    standable = np.zeros((40, 40, 6), bool)
+    standable[:, :, 2] = True
+    pos, act = PositionWeights(), ActionWeights()
+    # Each iteration fails once at the same place and then gets through (the office's
+    # kitchenette-store route did so for 10 iterations, 2 requests each, never converging).
+    seen = []
+    memory = None
+    for _ in range(4):
+        rule.begin(memory)
+        seen.append(rule.invalidate(_failure(), standable, pos, act))
+        memory = rule.memory(reached_goal=True)
+    assert [a.escalation for a in seen] == [0, 1, 2, 2]
+    # The goal was reached past it: it escalates, but is never declared impassable.
+    assert all(a.stop is None for a in seen)
+    # Without an iteration that got through, the same repeats end in the verdict.
+    rule.begin(None)
+    answers = [rule.invalidate(_failure(), standable, pos, act) for _ in range(4)]
+    assert answers[-1].impassable is not None
+    # A fresh run (no memory) starts the count again.
+    rule.begin(None)
+    assert rule.invalidate(_failure(), standable, pos, act).escalation == 0

@@ -10,8 +10,10 @@ there is blocked, and the walk backs up further. After `LocalPlannerParams.escal
 repeats the passage is declared impassable for this robot, with one line that names the
 place, the cause and what was measured there (`Impassable`).
 
-The planner holds one rule and calls `begin` at the start of each iteration and `invalidate`
-at each failure: that is the whole interface."""
+The planner holds one rule and calls `begin` at the start of each iteration (with the
+previous iteration's `RuleMemory`, so that a passage that stalls iteration after iteration
+escalates too), `invalidate` at each failure and `memory` at the end: that is the whole
+interface."""
 
 from __future__ import annotations
 
@@ -95,6 +97,19 @@ class Impassable:
 
 
 @dataclass(frozen=True)
+class RuleMemory:
+    """What the rule carries from one iteration of a learning run to the next (on the
+    iteration's `LocalResult`, so that it is a function of the run, never of which thread
+    computed what): the place of the last failure, how many fruitless repeats it has had, and
+    whether an iteration got through to the goal since (then the place is passable: the rule
+    keeps escalating there, to make the first plan avoid it, but never calls it impassable)."""
+
+    place: Cell | None = None
+    repeats: int = 0
+    got_through: bool = False
+
+
+@dataclass(frozen=True)
 class Response:
     """What the planner does after a failure."""
 
@@ -125,11 +140,19 @@ class LearningRule:
         self.probe = probe
         self.begin()
 
-    def begin(self) -> None:
-        """Forget the previous iteration's failures (its weights stay in the maps)."""
+    def begin(self, memory: RuleMemory | None = None) -> None:
+        """Start an iteration: the back-up counts start afresh; the escalation goes on from
+        `memory` (the previous iteration's `LocalResult.memory`; None: a fresh run)."""
+        memory = memory or RuleMemory()
         self._failures_at: dict[Cell, int] = {}
-        self._place: Cell | None = None
-        self._repeats = 0
+        self._place = memory.place
+        self._repeats = memory.repeats
+        self._got_through = memory.got_through
+
+    def memory(self, reached_goal: bool) -> RuleMemory:
+        """What the next iteration starts from, after one that did (or did not) reach the
+        goal."""
+        return RuleMemory(self._place, self._repeats, self._got_through or reached_goal)
 
     # ----------------------------------------------------------------- the rule
     def invalidate(self, f: Failure, standable: np.ndarray, pos_w, act_w) -> Response:
@@ -167,7 +190,9 @@ class LearningRule:
         k = self._escalation(gi, learned)
         if k == 0:
             return Response(inv, j)
-        if k > prm.escalations:
+        if k > prm.escalations and self._got_through:
+            k = prm.escalations  # the goal was reached past it: keep pushing the plan away
+        elif k > prm.escalations:
             verdict_ = self._impassable(f, links)
             return Response(
                 inv, j, k, stop=Stopped(Stop.IMPASSABLE, verdict_.text), impassable=verdict_
@@ -180,7 +205,7 @@ class LearningRule:
         place = self._place
         near = place is not None and self._near(place, gi)
         if not near:
-            self._place, self._repeats = gi, 0
+            self._place, self._repeats, self._got_through = gi, 0, False
             return 0
         if not learned:
             self._repeats += 1
@@ -328,5 +353,6 @@ __all__ = [
     "Measured",
     "Probe",
     "Response",
+    "RuleMemory",
     "passage_probe",
 ]

@@ -38,7 +38,7 @@ from ..pose import Pose
 from .crawl import CrawlGait
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlan, GlobalPlanner
-from .learning_rule import Failure, LearningRule, Probe
+from .learning_rule import Failure, LearningRule, Probe, RuleMemory
 from .local_types import (
     FollowedPath,
     Invalidation,
@@ -319,8 +319,10 @@ class LocalPlanner(CrawlGait):
         *,
         progress: ProgressCallback | None = None,
         on_global_plan: Callable[[GlobalPlan], None] | None = None,
+        memory: RuleMemory | None = None,
     ) -> LocalResult:
-        """One iteration on a problem until it is solved or `term` says stop."""
+        """One iteration on a problem until it is solved or `term` says stop; `memory`: the
+        previous iteration's `LocalResult.memory` in a learning run (None: a fresh run)."""
         t0 = time.perf_counter()
         prm = self.params
         spec = self.spec
@@ -368,7 +370,7 @@ class LocalPlanner(CrawlGait):
         impassable = None
         last_reason = ""
         final_reached = False
-        self.learning.begin()
+        self.learning.begin(memory)
 
         while True:
             stopped = term.check(attempts, len(states), requests)
@@ -496,6 +498,7 @@ class LocalPlanner(CrawlGait):
             stop=stopped.stop,
             impassable=impassable,
             escalations=escalations,
+            memory=self.learning.memory(final_reached),
         )
 
 

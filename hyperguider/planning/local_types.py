@@ -17,7 +17,7 @@ from .problem import Stop
 from .reasons import Reason
 
 if TYPE_CHECKING:
-    from .learning_rule import Impassable
+    from .learning_rule import Impassable, RuleMemory
 
 
 @dataclass(frozen=True)
@@ -283,6 +283,8 @@ class LocalResult:
     """The verdict when learning declared a passage impassable (`stop` is IMPASSABLE)."""
     escalations: int = 0
     """Escalations of the learning rule in this iteration (repeats that taught nothing)."""
+    memory: RuleMemory | None = None
+    """What the learning rule hands the next iteration of the run (`learning_rule`)."""
 
 
 def path_length(states: Sequence[RobotState]) -> float:

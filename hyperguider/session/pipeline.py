@@ -220,6 +220,7 @@ class Pipeline:
             world.weights_for_search(pos), act,
         )  # fmt: skip
         adopted = [adopt]
+        previous: list[LocalResult | None] = [None]  # the run's last iteration
 
         def run_iteration() -> LocalResult:
             request_no[0] = 0
@@ -228,8 +229,9 @@ class Pipeline:
                 _overwrite(act, adopted[0].action)
                 return adopted[0].local
             return local.solve(
-                problem, self.termination(job), progress=on_progress, on_global_plan=on_plan
-            )
+                problem, self.termination(job), progress=on_progress, on_global_plan=on_plan,
+                memory=previous[0].memory if previous[0] is not None else None,
+            )  # fmt: skip
 
         def each(stats: IterationStats, res: LocalResult) -> None:
             if adopted[0] is not None:
@@ -237,6 +239,7 @@ class Pipeline:
                 stats = replace(stats, time_s=adopted[0].stats.time_s)
                 adopted[0] = None
             on_iteration(stats, res, pos, act)
+            previous[0] = res
             iteration[0] = stats.index + 1
 
         result = learn(
