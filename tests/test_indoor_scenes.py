@@ -102,3 +102,17 @@ def test_the_ajar_bathroom_door_keeps_go1_out(session):
         s.set_start(start.xyz)
         s.set_goal(goal.xyz)
     assert math.isfinite(s.plan_global().cost)
+
+
+def test_a_start_on_a_scan_floor_bump_says_which_link_touches_what(session):
+    # office-scan's kitchenette start: the 1 cm noise leaves one-voxel bumps on the floor
+    # (boxes whose tops stand ~3 cm above it); the right rear shank touches one there.
+    from hyperguider.errors import InvalidPoseError
+    from hyperguider.pose import Pose
+
+    s = session("office-scan")
+    lp = s.world.local_planner(s.params)
+    with pytest.raises(InvalidPoseError, match=r"collides there \(RR_calf touches the scene "
+                       r"at z = 0\.0[0-9]+ m, [0-9]+ mm deep\)"):  # fmt: skip
+        lp.initial_state(s.world.seat(Pose((10.4, 2.6, 0.28), 0.0)))
+    lp.initial_state(s.world.seat(Pose((10.3, 2.6, 0.28), 0.0)))  # 0.1 m west it stands

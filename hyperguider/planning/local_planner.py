@@ -154,7 +154,7 @@ class LocalPlanner(CrawlGait):
         if not v.valid:
             why = _START_FAILURES.get(v.reason)
             if why is not None:
-                raise InvalidPoseError(f"{where}: {why}")
+                raise InvalidPoseError(f"{where}: {why}{_touching(v)}")
             raise InvalidPoseError(
                 f"{where}: the legs cannot reach the ground from there "
                 f"(trunk height band {self.robot.height_band()[0]:.2f}..{self.h_th:.2f} m)"
@@ -521,6 +521,16 @@ def validity_checker(robot, workspace, world, params: LocalPlannerParams) -> Sta
         robot, workspace, world, margin=params.balance_margin,
         joint_step_max=params.joint_step_max, spacing=params.check_spacing,
     )  # fmt: skip
+
+
+def _touching(v: Verdict) -> str:
+    """' (RR_calf touches the scene at z = 0.028 m, 3 mm deep)': the deepest contact of a
+    failed start, so that a bump in a scan's floor reads as one."""
+    if not v.contacts:
+        return ""
+    c = max(v.contacts, key=lambda c: c.depth)
+    what = "the scene" if c.obstacle is None else f"obstacle {c.obstacle}"
+    return f" ({c.link} touches {what} at z = {c.point[2]:.3f} m, {1000 * c.depth:.0f} mm deep)"
 
 
 def _accepted(cand: RobotState, verdict: Verdict) -> RobotState:
