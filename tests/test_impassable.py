@@ -196,3 +196,24 @@ def test_a_passage_that_stalls_iteration_after_iteration_escalates_across_them()
     # A fresh run (no memory) starts the count again.
     rule.begin(None)
     assert rule.invalidate(_failure(), standable, pos, act).escalation == 0
+
+
+def test_a_passage_the_map_leaves_room_in_is_never_called_impassable():
+    # office-scan's meeting door (0.54 m free, go1 needs 0.48 m to turn) stalled an iteration
+    # with shank contacts on floor bumps, after two iterations that had reached the goal.
+    prm = LocalPlannerParams(escalations=2)
+    rule = _rule(prm, measured=0.54)
+    standable = np.zeros((40, 40, 6), bool)
+    standable[:, :, 2] = True
+    pos, act = PositionWeights(), ActionWeights()
+    answers = [rule.invalidate(_failure(), standable, pos, act) for _ in range(8)]
+    assert [a.escalation for a in answers] == [0, 1, 2, 2, 2, 2, 2, 2]
+    assert all(a.stop is None and a.impassable is None for a in answers)
+    # A run that reached the goal once calls nothing impassable, wherever it fails later.
+    narrow = _rule(prm, measured=0.30)
+    narrow.begin(None)
+    narrow.invalidate(_failure((5, 5, 2), (4, 5, 2)), standable, pos, act)
+    memory = narrow.memory(reached_goal=True)
+    narrow.begin(memory)
+    later = [narrow.invalidate(_failure(), standable, pos, act) for _ in range(6)]
+    assert all(a.impassable is None for a in later)

@@ -8,7 +8,10 @@ body's width), whose plain learning taught nothing new (no weight the maps did n
 escalates: the weights are spread over the failing passage, the band of headings that failed
 there is blocked, and the walk backs up further. After `LocalPlannerParams.escalations` such
 repeats the passage is declared impassable for this robot, with one line that names the
-place, the cause and what was measured there (`Impassable`).
+place, the cause and what was measured there (`Impassable`) — but only where the map confirms
+it (narrower than the robot needs to pass or to turn, or too low) and in a run where no
+iteration reached the goal; elsewhere the rule keeps escalating and work bounds end the
+iteration.
 
 The planner holds one rule and calls `begin` at the start of each iteration (with the
 previous iteration's `RuleMemory`, so that a passage that stalls iteration after iteration
@@ -34,6 +37,10 @@ Cell = tuple[int, int, int]
 
 MAX_SPREAD = 200
 """At most this many cells are weighted around the contacts of one failure."""
+
+GEOMETRIC = ("width", "turn", "headroom")
+"""Causes the map measures: only these end learning with a verdict (a passage the map leaves
+room in, where the body still fails, is not called impassable: the plan is pushed away)."""
 
 _OFFSETS = np.array(
     [(dx, dy, dz) for dx in (-1, 0, 1) for dy in (-1, 0, 1) for dz in (-1, 0, 1)
@@ -101,8 +108,8 @@ class RuleMemory:
     """What the rule carries from one iteration of a learning run to the next (on the
     iteration's `LocalResult`, so that it is a function of the run, never of which thread
     computed what): the place of the last failure, how many fruitless repeats it has had, and
-    whether an iteration got through to the goal since (then the place is passable: the rule
-    keeps escalating there, to make the first plan avoid it, but never calls it impassable)."""
+    whether an iteration of the run got through to the goal (then the rule keeps escalating,
+    to make the first plan avoid the place, but calls nothing impassable in this run)."""
 
     place: Cell | None = None
     repeats: int = 0
@@ -190,13 +197,15 @@ class LearningRule:
         k = self._escalation(gi, learned)
         if k == 0:
             return Response(inv, j)
-        if k > prm.escalations and self._got_through:
-            k = prm.escalations  # the goal was reached past it: keep pushing the plan away
-        elif k > prm.escalations:
-            verdict_ = self._impassable(f, links)
-            return Response(
-                inv, j, k, stop=Stopped(Stop.IMPASSABLE, verdict_.text), impassable=verdict_
-            )
+        if k > prm.escalations:
+            # A verdict only where the map confirms it (too narrow to pass or to turn, too
+            # low), and never in a run that reached the goal: else keep pushing the plan away.
+            verdict_ = None if self._got_through else self._impassable(f, links)
+            if verdict_ is not None and verdict_.cause in GEOMETRIC:
+                return Response(
+                    inv, j, k, stop=Stopped(Stop.IMPASSABLE, verdict_.text), impassable=verdict_
+                )
+            k = prm.escalations
         self._escalate(f, k, standable, pos_w, act_w)
         return Response(inv, prm.max_backup + k, k)
 
@@ -205,7 +214,7 @@ class LearningRule:
         place = self._place
         near = place is not None and self._near(place, gi)
         if not near:
-            self._place, self._repeats, self._got_through = gi, 0, False
+            self._place, self._repeats = gi, 0
             return 0
         if not learned:
             self._repeats += 1
