@@ -176,6 +176,8 @@ class Painter:
         passage = self.layers.passage.update(snap, self.sources.session().model)
         if view.summary is not None:
             controls.summary.content = view.summary + (f"  \n{passage}" if passage else "")
+        elif controls.summary.content:  # the result was dropped (an edit): so is its line
+            controls.summary.content = passage
 
 
 __all__ = ["Layers", "PaintSources", "Painter"]

@@ -39,6 +39,9 @@ class IterationStats:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "stop_reason", StopReason(self.stop_reason))
+    escalations: int = 0
+    """Failures that repeated at one passage and taught nothing (the learning rule
+    escalated)."""
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -56,6 +59,11 @@ class LearningResult:
     total_time_s: float = 0.0
     final: LocalResult | None = None
     """The last iteration's local result (its states are the path to show)."""
+
+    @property
+    def impassable(self):
+        """The `learning_rule.Impassable` verdict that ended the run, or None."""
+        return None if self.final is None else self.final.impassable
 
     def to_dict(self) -> dict:
         """The run as plain data (what `hyperguider plan --json` writes, less the header)."""
@@ -114,7 +122,8 @@ def learn(
     first_index: int = 1,
 ) -> LearningResult:
     """Run `run_iteration` (one global + local planning pass that learns into the given weight
-    maps) until convergence or `max_iterations`; the weight maps keep what was learned."""
+    maps) until convergence, an impassable verdict or `max_iterations`; the weight maps keep
+    what was learned."""
     if max_iterations < 1:
         raise ValueError(f"max_iterations must be at least 1, got {max_iterations}")
     result = LearningResult()
@@ -133,6 +142,7 @@ def learn(
             path_length_m=path_length(local.states),
             partial_reason=local.partial_reason,
             stop_reason=local.stop_reason,
+            escalations=local.escalations,
         )
         result.iterations.append(stats)
         result.final = local
@@ -141,6 +151,8 @@ def learn(
         if is_converged(result.iterations):
             result.converged, result.stop = True, LearningStop.CONVERGED
             break
+        if local.impassable is not None:
+            break  # a verdict: it stands until an operator edits the scene or the poses
         if cancel is not None and cancel[0]:
             result.stop = LearningStop.CANCELLED
             break

@@ -1,5 +1,9 @@
 """What one planning iteration is asked to solve, and when it must stop (OMPL's split of a
-problem definition from the planner and its termination condition)."""
+problem definition from the planner and its termination condition).
+
+An iteration is bounded by work (states and global plan requests), so that the same inputs
+give the same result at any load; the wall-clock budget is only an outer safety net (off by
+default), and when it fires the result says so (`StopReason.TIME_BUDGET`)."""
 
 from __future__ import annotations
 
@@ -64,7 +68,8 @@ class TerminationCondition:
             if time.perf_counter() - self.started > self.time_budget_s:
                 return Stop(
                     StopReason.TIME_BUDGET,
-                    f"stopped after the iteration's {self.time_budget_s:g} s time budget",
+                    f"stopped by the wall-clock guard after the iteration's "
+                    f"{self.time_budget_s:g} s time budget (a load-dependent result)",
                 )
         return None
 

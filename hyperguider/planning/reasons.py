@@ -51,7 +51,8 @@ class StopReason(enum.StrEnum):
     MAX_STATES = "max_states"
     """`LocalPlannerParams.max_states` propagated states were used up."""
     TIME_BUDGET = "time_budget"
-    """The iteration's time budget ran out."""
+    """The outer wall-clock guard (`LocalPlannerParams.time_budget_s`, off by default) fired:
+    unlike every other reason, a result that depends on the machine's load."""
     MAX_REQUESTS = "max_requests"
     """`LocalPlannerParams.max_requests` global plans were requested without reaching the goal."""
     SEARCH_BUDGET = "search_budget"
@@ -60,6 +61,9 @@ class StopReason(enum.StrEnum):
     """The robot cannot stand at the goal (it failed there again and again)."""
     NO_GLOBAL_PATH = "no_global_path"
     """No global path is left after learning around a failure."""
+    IMPASSABLE = "impassable"
+    """Learning escalated at one passage until it declared it impassable for this robot
+    (`LocalResult.impassable` holds the verdict: where, why, what was measured)."""
     STUCK = "stuck"
     """The local planner stopped for another reason (its last validity `Reason` in the text)."""
     UNKNOWN = "unknown"
