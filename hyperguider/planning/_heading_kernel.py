@@ -216,10 +216,11 @@ def search(
     max_expansions, cancel, poll, capacity,
 ):  # fmt: skip
     """A* from the start nodes `starts` (node keys, cost 0) to any heading of cell `goal`.
-    `fp` = (offsets, heading row ranges, union rows, rise_n, above_n, trunk_lo, start cell,
-    start heading bits) of the footprint: a node is generated only where its heading is in
-    its cell's mask (the start cell's mask includes the start bits: the robot stands there as
-    it is). `use_field`: the relaxed cost-to-go heuristic (module docstring), else the octile
+    `fp` = (column words per heading, union columns, scratch, rise_n, above_n, trunk_lo,
+    start cell, start heading bits) of the footprint (`_mask_kernel._mask`): a node is
+    generated only where its heading is in its cell's mask (the start cell's mask includes
+    the start bits: the robot stands there as it is). `use_field`: the relaxed cost-to-go
+    heuristic (module docstring), else the octile
     distance. `corridor` (large guided grids): the backward search runs once, to the start,
     and the forward one keeps to the nodes it reached, open ones at their (upper bound) g.
     Returns (status, end key, expansions, table keys, g, parent keys, table bits, backward

@@ -10,6 +10,7 @@ entry stamped with the search's generation so nothing needs clearing between sea
 from __future__ import annotations
 
 import numba as nb
+import numpy as np
 
 UNQUEUED = 0xFFFFFFFF
 """Low half of a cell's state once its mask is known (the backward search keeps its own
@@ -56,16 +57,46 @@ def fits(occ, i, j, k, offs, lo_row, hi_row, rise_n, above_n, trunk_lo):
 
 
 @nb.njit(cache=True, nogil=True)
-def _mask(occ, i, j, k, offs, hstart, union, rise_n, above_n, trunk_lo):
-    """Bit h set where the footprint fits at heading h. The union of all headings' columns
-    is tried first: in the open it fits, and one check stands for all of them."""
-    nh = len(hstart) - 1
+def _mask(occ, i, j, k, need, union, blocked, rise_n, above_n, trunk_lo):
+    """Bit h set where the footprint fits at heading h. One pass over the union of all
+    headings' columns notes which are blocked in the stance band and which in the trunk band
+    (bit u of word u // 64); heading h fits where none of the columns `need[h]` (stance, trunk
+    words) asks for is blocked in its band. In the open nothing is blocked: all headings.
+    `blocked` (2, words) uint64 is the search's scratch for those two bit sets."""
+    nh = need.shape[0]
+    nw = need.shape[2]
+    nx, ny, _ = occ.shape
     lo_s, lo_t, hi = _bands(occ, i, j, k, rise_n, above_n, trunk_lo)
-    if _free(occ, i, j, union, 0, len(union), lo_s, lo_t, hi):
+    lo = min(lo_s, lo_t)
+    bs = blocked[0]
+    bt = blocked[1]
+    bs[:] = 0
+    bt[:] = 0
+    any_blocked = False
+    for u in range(len(union)):
+        a = i + union[u, 0]
+        b = j + union[u, 1]
+        if a < 0 or a >= nx or b < 0 or b >= ny:
+            continue  # outside the grid: free, as in the standable map
+        for z in range(hi, lo - 1, -1):  # the highest occupied voxel decides both bands
+            if occ[a, b, z]:
+                bit = np.uint64(1) << np.uint64(u & 63)
+                if z >= lo_s:
+                    bs[u >> 6] |= bit
+                if z >= lo_t:
+                    bt[u >> 6] |= bit
+                any_blocked = True
+                break
+    if not any_blocked:
         return (1 << nh) - 1
     m = 0
     for h in range(nh):
-        if _free(occ, i, j, offs, hstart[h], hstart[h + 1], lo_s, lo_t, hi):
+        ok = True
+        for w in range(nw):
+            if (need[h, 0, w] & bs[w]) != 0 or (need[h, 1, w] & bt[w]) != 0:
+                ok = False
+                break
+        if ok:
             m |= 1 << h
     return m
 
@@ -74,11 +105,12 @@ def _mask(occ, i, j, k, offs, hstart, union, rise_n, above_n, trunk_lo):
 def _new_mask(c, occ, plane, nz, fp, bstate, bmask, base):
     """The heading mask of cell c, computed and stamped: `known_mask`'s slow
     path, a call of its own so that the fast path touches no footprint array."""
-    offs, hstart, union, rise_n, above_n, trunk_lo, s_flat, s_bits = fp
+    need, union, blocked, rise_n, above_n, trunk_lo, s_flat, s_bits = fp
     ci = c // plane
     cj = (c - ci * plane) // nz
-    m = _mask(occ, ci, cj, c - ci * plane - cj * nz, offs, hstart, union, rise_n, above_n,
-              trunk_lo)  # fmt: skip
+    m = _mask(
+        occ, ci, cj, c - ci * plane - cj * nz, need, union, blocked, rise_n, above_n, trunk_lo
+    )
     if c == s_flat:
         m |= s_bits  # the robot stands there as it is
     bmask[c] = m

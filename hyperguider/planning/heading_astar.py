@@ -147,10 +147,10 @@ def heading_astar(
         starts, s_bits = s_flat * nh + np.arange(nh, dtype=np.int64), 0
     else:
         starts, s_bits = np.array([s_flat * nh + int(start_heading)], np.int64), 1 << start_heading
-    fp = (
-        footprints.offsets, footprints.start, _union(footprints), footprints.rise_n,
-        footprints.above_n, footprints.trunk_lo, s_flat, s_bits,
-    )  # fmt: skip
+    union, need = _columns(footprints)
+    blocked = np.zeros((2, need.shape[2]), np.uint64)  # the mask's scratch, this search's own
+    fp = (need, union, blocked, footprints.rise_n, footprints.above_n, footprints.trunk_lo,
+          s_flat, s_bits)  # fmt: skip
     bufs = _buffers(q.n_cells)
     try:
         for corridor in (True, False) if q.guide[4] and exact_heuristic else (False,):
@@ -193,11 +193,23 @@ def heading_astar(
     )
 
 
-def _union(footprints: HeadingFootprints) -> np.ndarray:
-    """(U, 3) rows (di, dj, 2) of every column some heading's mask covers: one check of them
-    over both bands stands for all headings where the body is in the open."""
-    cols = np.unique(footprints.offsets[:, :2], axis=0)
-    return np.concatenate([cols, np.full((len(cols), 1), 2, np.int64)], axis=1)
+def _columns(footprints: HeadingFootprints) -> tuple[np.ndarray, np.ndarray]:
+    """(union, need): the (U, 2) columns (di, dj) some heading's footprint covers, and
+    (H, 2, ceil(U / 64)) uint64 words, bit u of need[h, kind] set where heading h's rows of
+    that kind (0 stance, 1 trunk) cover column u: one pass over the union per cell then
+    gives every heading's fit (`_mask_kernel._mask`)."""
+    offs = footprints.offsets
+    union, col = np.unique(offs[:, :2], axis=0, return_inverse=True)
+    col = col.reshape(-1)
+    nh = footprints.headings
+    need = np.zeros((nh, 2, (len(union) + 63) // 64), np.uint64)
+    heading = np.repeat(np.arange(nh), np.diff(footprints.start))
+    np.bitwise_or.at(
+        need,
+        (heading, offs[:, 2], col // 64),
+        np.left_shift(np.uint64(1), (col % 64).astype(np.uint64)),
+    )
+    return np.ascontiguousarray(union, np.int64), need
 
 
 def _next_generation(bufs) -> None:
