@@ -236,3 +236,35 @@ def test_local_planner_takes_the_plans_headings(monkeypatch):
     assert asked and asked[0] == start_bin
     assert len(yaws) >= 11  # the first places the start state, at the start pose's yaw
     assert np.allclose(yaws[1:11], math.pi / 4)
+
+
+def test_one_pass_masks_match_each_headings_footprint_check():
+    """The mask a search computes (one pass over the union of the headings' columns, bit
+    words per band) is, bit for bit, the per-heading footprint check, on seeded fields of
+    pillars, low steps and overhangs, with a trunk longer than the stance so that both bands
+    are asked for."""
+    from hyperguider.planning import _mask_kernel as mk
+    from hyperguider.planning.heading_astar import _columns
+
+    body = BodyShape((-0.2, 0.2, -0.1, 0.1), (-0.35, 0.35, -0.06, 0.06), -0.05)
+    rng = np.random.default_rng(7)
+    partial = 0
+    for _ in range(6):
+        spec, occ = _room(30, 30, 10)
+        for _ in range(12):
+            i, j = rng.integers(0, 28, size=2)
+            a, b = rng.integers(1, 4, size=2)
+            z0 = int(rng.integers(1, 8))
+            occ[i : i + a, j : j + b, z0 : z0 + int(rng.integers(1, 4))] = True
+        std = standable_cells(occ, spec, PARAMS)
+        fp = heading_footprints(body, spec, PARAMS)
+        assert set(np.unique(fp.offsets[:, 2])) == {0, 1}
+        union, need = _columns(fp)
+        blocked = np.zeros((2, need.shape[2]), np.uint64)
+        full = (1 << fp.headings) - 1
+        for i, j, k in np.argwhere(std):
+            m = mk._mask(occ, i, j, k, need, union, blocked, fp.rise_n, fp.above_n, fp.trunk_lo)
+            ref = sum(1 << h for h in range(fp.headings) if _fits(occ, fp, (i, j, k), h))
+            assert m == ref, (i, j, k)
+            partial += 0 < ref < full
+    assert partial > 50  # the fields do block some headings but not all

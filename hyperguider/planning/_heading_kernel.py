@@ -58,10 +58,11 @@ def _edge(m, a, mult):
 
 
 @nb.njit(cache=True, nogil=True)
-def _resume(target, trav, occ, shape, fp, offsets, actions, mult, bstate, bmask, base, back,
+def _resume(target, trav, occ, shape, fp, offsets, actions, mult, lo, bstate, bmask, base, back,
             si, sj, sk, guide, cancel, poll):  # fmt: skip
     """Run the backward search until node `target` (cell * H + first bin of its run) is
-    closed. `back` = (keys, g, parent, slot, bits, heap, size, count, expansions), a hash
+    closed. `lo`: each move's cost at its cheapest heading (where both runs are full).
+    `back` = (keys, g, parent, slot, bits, heap, size, count, expansions), a hash
     table and heap as the forward search's, over (cell, run) nodes. Returns (status, back):
     FOUND (closed), NO_PATH (the heap ran dry first) or CANCELLED. Predecessors are relaxed:
     the cells p from which a move a leads into the expanded cell, each run of p's mask that
@@ -73,6 +74,7 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, mult, bstate, bmask,
     plane = ny * nz
     nh = mult.shape[0]
     gtab, gnext, gdims, gfac, use_guide = guide
+    full = (1 << nh) - 1
     while True:
         r = _row_or(keys, bits, target)
         if r >= 0 and slot[r] == 0:
@@ -111,7 +113,8 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, mult, bstate, bmask,
                     h0 += 1
                 first, prun = run_of(pm, h0, nh)
                 left &= ~prun
-                cost = gcur + _edge(prun & run, a, mult)
+                both = prun & run
+                cost = gcur + (lo[a] if both == full else _edge(both, a, mult))
                 q, new = _find_or_add(keys, bits, p * nh + first)
                 if new:
                     count += 1
@@ -238,6 +241,9 @@ def search(
     sj = (s_flat - si * plane) // nz
     sk = s_flat - si * plane - sj * nz
     base = bgen << 32
+    lo = np.empty(26)  # each move's cheapest heading: its relaxed cost where all headings fit
+    for a in range(26):
+        lo[a] = _edge((1 << nh) - 1, a, mult)
     bkeys, bg, bpar, bslot, bbits = _table(capacity)
     bheap = np.empty(3 * 4096, np.float64)
     bsize = 0
@@ -263,7 +269,7 @@ def search(
         if (sm >> h0) & 1:
             st, back = _resume(
                 s_flat * nh + run_of(sm, h0, nh)[0], trav, occ, shape, fp, offsets, actions,
-                mult, bstate, bmask, base, back, si, sj, sk, guide, cancel, poll,
+                mult, lo, bstate, bmask, base, back, si, sj, sk, guide, cancel, poll,
             )  # fmt: skip
             if st == CANCELLED:
                 return CANCELLED, -1, 0, np.full(1, -1, np.int64), bg, bpar, 1, back[8]
@@ -348,8 +354,8 @@ def search(
                         continue
                 elif r < 0 or bslot[r] != 0:  # not closed backwards yet
                     st, back = _resume(
-                        bkey, trav, occ, shape, fp, offsets, actions, mult, bstate, bmask, base,
-                        back, si, sj, sk, guide, cancel, poll,
+                        bkey, trav, occ, shape, fp, offsets, actions, mult, lo, bstate, bmask,
+                        base, back, si, sj, sk, guide, cancel, poll,
                     )  # fmt: skip
                     if st == CANCELLED:
                         return CANCELLED, -1, expansions, keys, g, parent, bits, back[8]
