@@ -192,10 +192,11 @@ def test_a_scene_cut_into_tiles_collides_like_one_bvh(go1, ws, monkeypatch):
     )
     whole = CollisionWorld(ground)
     monkeypatch.setattr(_collision_world, "TILE_TRIANGLES", 50)
-    tiles = _collision_world._tiles(np.asarray(ground.vertices), np.asarray(ground.faces))
+    split = _collision_world._split_large(np.asarray(ground.vertices), np.asarray(ground.faces))
+    tiles = _collision_world._tiles(*split)
     assert len(tiles) >= 9
     corners = np.concatenate([v[f].reshape(-1, 9) for v, f in tiles])
-    ref = np.asarray(ground.triangles).reshape(-1, 9)
+    ref = split[0][split[1]].reshape(-1, 9)
     assert len(corners) == len(ref)
     assert np.array_equal(np.unique(corners, axis=0), np.unique(ref, axis=0))
     tiled = CollisionWorld(ground)
@@ -210,6 +211,44 @@ def test_a_scene_cut_into_tiles_collides_like_one_bvh(go1, ws, monkeypatch):
             assert {c.link for c in a} == {c.link for c in b}, (dz, feet)
             deep = max((c.depth for c in a), default=0.0)
             assert max((c.depth for c in b), default=0.0) == pytest.approx(deep, abs=1e-9)
+
+
+def test_large_triangles_are_split_for_the_bvh(go1, ws, monkeypatch):
+    """A scene's long triangles (a 4 m tread) are split until no edge is longer than
+    SPLIT_EDGE_M, so the BVH's leaves are robot-sized and cull: the surface stays the same
+    (area, bounds) and the robot touches the same links as without the split; a
+    scene past SPLIT_BUDGET is split coarser to stay within it."""
+    from hyperguider.robot import _collision_world
+
+    ground = trimesh.creation.box(extents=(4, 4, 0.2))
+    ground.apply_translation((0, 0, -0.1))
+    v, f = _collision_world._split_large(np.asarray(ground.vertices), np.asarray(ground.faces))
+    assert len(f) > 100 * len(ground.faces)
+    tri = v[f]
+    edges = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2)
+    assert edges.max() <= _collision_world.SPLIT_EDGE_M + 1e-9
+    split = trimesh.Trimesh(v, f, process=False)
+    assert split.area == pytest.approx(ground.area)
+    assert np.allclose(split.bounds, ground.bounds)
+    world = CollisionWorld(ground)
+    assert world._snapshot()[1][0][1].num_tris == len(f)
+    monkeypatch.setattr(_collision_world, "SPLIT_EDGE_M", 100.0)
+    whole = CollisionWorld(ground)
+    assert whole._snapshot()[1][0][1].num_tris == len(ground.faces)
+    ws2 = go1.workspace()
+    for dz in (0.0, -0.06, -0.12, -0.2):
+        q = np.array(go1.nominal_q)
+        q[2] += dz
+        for feet in (True, False):
+            a = ws.collide(whole, q, ignore_feet=feet)
+            b = ws2.collide(world, q, ignore_feet=feet)
+            # The same links; not the same depths: a deep shape escapes a small triangle
+            # sideways sooner than a large one, and nothing but reports reads a depth.
+            assert {c.link for c in a} == {c.link for c in b}, (dz, feet)
+    monkeypatch.setattr(_collision_world, "SPLIT_EDGE_M", 0.25)
+    monkeypatch.setattr(_collision_world, "SPLIT_BUDGET", 1000)
+    v, f = _collision_world._split_large(np.asarray(ground.vertices), np.asarray(ground.faces))
+    assert len(ground.faces) < len(f) <= 1000
 
 
 def _foot_links(robot):

@@ -52,7 +52,7 @@ class CollisionWorld:
             if len(f) and (f.min() < 0 or f.max() >= len(v)):
                 raise RobotError("scene faces index vertices that do not exist")
             if len(f):
-                tiles = _tiles(v, f)
+                tiles = _tiles(*_split_large(v, f))
                 self._scene = [_bvh(tv, tf) for tv, tf in tiles]
                 self._normals = [_face_normals(tv, tf) for tv, tf in tiles]
         self._boxes: dict[str, tuple[Any, pin.SE3, np.ndarray, np.ndarray]] = {}
@@ -150,6 +150,42 @@ TILE_TRIANGLES = 131_072
 BVH. coal holds the GIL while it builds one (4 s for a 1M-triangle building), which froze
 every other thread that long; between tiles the others run. A robot shape far from a tile
 costs one bounding-volume test there."""
+
+
+SPLIT_EDGE_M = 0.25
+"""Scene triangles with an edge longer than this are split (for the collision BVH only) until
+none is. A BVH culls by its leaves' bounding volumes, and a leaf is one triangle: a 4 m stair
+tread's leaf overlaps every robot shape over the stair, so each of them ran the narrow phase
+against it and its neighbours. Split to robot scale, a shape meets only the few triangles
+under it (stairs10: 96 -> 10k triangles; go1's crawl path collides in 97 us a state against
+271, CPU, loaded; 0.1 m splits to 64k and is no faster)."""
+
+SPLIT_BUDGET = 400_000
+"""At most this many triangles after the split: a large scene's long edges are split to a
+coarser size instead (doubled until the count fits), so a building's BVH stays buildable."""
+
+
+def _split_large(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(vertices, faces) with every edge at most SPLIT_EDGE_M (or a coarser size, see
+    SPLIT_BUDGET); the scene's surface unchanged, only cut into smaller triangles."""
+    from trimesh.remesh import subdivide_to_size
+
+    tri = vertices[faces]
+    longest = np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2).max(axis=1)
+    edge = SPLIT_EDGE_M
+    while True:
+        big = longest > edge
+        if not big.any():
+            return vertices, faces
+        # Splitting until every edge <= edge cuts a triangle into ~(longest / edge)^2 pieces.
+        estimate = len(faces) + float(np.sum(np.ceil(longest[big] / edge) ** 2))
+        if estimate <= SPLIT_BUDGET or edge >= float(longest.max()):
+            break
+        edge *= 2
+    iterations = int(np.ceil(np.log2(float(longest.max()) / edge))) + 1
+    v, f = subdivide_to_size(vertices, faces[big], edge, max_iter=max(iterations, 1))
+    kept = faces[~big]
+    return np.vstack([vertices, v]), np.vstack([kept, np.asarray(f) + len(vertices)])
 
 
 def _tiles(vertices: np.ndarray, faces: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
