@@ -305,28 +305,6 @@ def test_the_stride_rule_shortens_the_step_before_a_lagging_leg_runs_out_of_reac
                        ahead.position + step)  # fmt: skip
 
 
-def test_a_touch_down_is_placed_from_where_the_trunk_will_stand(go1):
-    """A body shift moves the trunk back off the path before a front leg lifts; the touch-down
-    is placed under the hip of the trunk where it will stand again (`_standing_at`), so the
-    foot lands a lead ahead of where it was, not under the hip of the shifted-back trunk
-    (hyq walked in place that way, issue 20)."""
-    stairs, lp, s0 = go1
-    back = 0.1
-    p = s0.position - [back, 0.0, 0.0]
-    joints, ok = lp.ws.full_ik(lp.checker.trunk_pose(p, s0.rotation), s0.feet,
-                               s0.joints.reshape(-1))  # fmt: skip
-    assert ok.all()
-    shifted = dataclasses.replace(s0, position=p, joints=joints.reshape(4, 3))
-    lead = np.array([lp.params.step_lead, 0.0, 0.0])
-    assert np.allclose(lp._standing_at(shifted, p, s0.rotation, lead), s0.position)
-    assert np.allclose(lp._standing_at(s0, s0.position, s0.rotation, lead), s0.position)
-    swing = lp._swing_state(shifted, p, s0.rotation, 0, lead)
-    gained = swing.touchdown[0] - s0.feet[0, 0]
-    assert gained > 0.5 * lp.params.step_lead, gained
-    under_shifted = lp._touchdown(p, s0.rotation, 0, lead, shifted.joints)
-    assert under_shifted[0] < swing.touchdown[0] - 0.5 * back
-
-
 def test_a_touch_down_puts_anymals_sole_sphere_on_the_ground():
     """ANYmal's foot frame lies 2.3 cm below its sphere's centre, so with a tilted shank a
     foothold at the standing pose's `sole_offset` sinks the sphere or lifts it; the crawl's

@@ -218,34 +218,13 @@ class CrawlGait:
             out[2] = z
         return out
 
-    def _standing_at(
-        self, s: RobotState, p: np.ndarray, R: np.ndarray, lead: np.ndarray
-    ) -> np.ndarray:
-        """Where the trunk will stand on the path once the swing is over: `p`, moved ahead
-        along the travel by as far as the feet lie ahead of their hips on average, beyond
-        where they lie in the standing pose. A body shift moves the trunk off the path (hyq's
-        front swings need it 10 cm back over the hind feet); a touch-down placed under the
-        hip of that shifted trunk lands no farther ahead than the foot was, and the robot
-        walked in place (issue 20)."""
-        n = float(np.linalg.norm(lead))
-        if n < 1e-9:
-            return p
-        u = lead / n
-        rest = getattr(self, "_feet_at_rest", None)
-        if rest is None:
-            joints = self.robot.split_configuration(self.robot.nominal_q)[1]
-            rest = self._feet_at_rest = np.mean(self.robot.feet_in_trunk(joints) - self._hips, 0)
-        hips = p + (R @ self._hips.T).T
-        ahead = float((np.mean(s.feet - hips, axis=0) - R @ rest) @ u)
-        return p + ahead * u if ahead > 0 else p
-
     def _swing_state(
         self, s: RobotState, p: np.ndarray, R: np.ndarray, leg: int, lead: np.ndarray
     ) -> RobotState:
         """Leg `leg` lifted from `s` toward its foothold, the trunk at (p, R), the foot shown
         at the swing's apex."""
         prm = self.params
-        touchdown = self._touchdown(p, R, leg, lead, s.joints, self._standing_at(s, p, R, lead))
+        touchdown = self._touchdown(p, R, leg, lead, s.joints)
         touchdown_on = bool(np.isfinite(touchdown[2]))
         if not touchdown_on:
             hip = p + R @ self._hips[leg]

@@ -222,22 +222,15 @@ class LocalPlanner(CrawlGait):
         return cand, acc, path, float(np.linalg.norm(dp)), float(np.linalg.norm(dr))
 
     def _touchdown(
-        self,
-        p: np.ndarray,
-        R: np.ndarray,
-        leg: int,
-        lead: np.ndarray,
-        joints: np.ndarray,
-        anchor: np.ndarray | None = None,
+        self, p: np.ndarray, R: np.ndarray, leg: int, lead: np.ndarray, joints: np.ndarray
     ) -> np.ndarray:
         """The swing leg's foothold: the first level candidate where the leg, standing there
         with the trunk at (p, R), reaches and touches nothing (a shank against a riser or
-        nosing); else the first level one; else the unshifted one. Candidates lie around the
-        hip of the trunk at `anchor` (default p; the crawl's: where the trunk will stand)."""
+        nosing); else the first level one; else the unshifted one."""
         prm = self.params
         cand, flat = self.terrain.foothold_candidates(
-            p if anchor is None else anchor, R, [leg], lead, np.asarray(prm.foothold_shifts),
-            prm.edge_margin, prm.flat_tolerance, self._sole,
+            p, R, [leg], lead, np.asarray(prm.foothold_shifts), prm.edge_margin,
+            prm.flat_tolerance, self._sole,
         )  # fmt: skip
         cand, flat = cand[0], flat[0]
         order = [k for k in range(len(cand)) if flat[k]]
