@@ -223,6 +223,29 @@ def test_scan_voxels_survive_voxelizing_the_surface_again(tmp_path):
     np.testing.assert_array_equal(occ, want)  # every scan voxel again, and nothing else
 
 
+@pytest.mark.parametrize("snap", [True, False])
+def test_a_noisy_scan_floor_has_no_bumps_and_a_real_3_cm_step_stays(tmp_path, snap):
+    # 1 cm noise spreads a floor at z = 0 across the voxel boundary at 2.5 cm: without
+    # snapping, the few points above it occupy one-voxel bumps whose tops stand ~3 cm up.
+    rng = np.random.default_rng(5)
+    xy = rng.uniform((-0.5, -1.0), (3.0, 1.0), (200000, 2))
+    z = np.where(xy[:, 0] > 1.2, 0.03, 0.0) + rng.normal(0.0, 0.01, len(xy))
+    trimesh.PointCloud(np.column_stack([xy, z])).export(tmp_path / "site.ply")
+    mesh = scan_scene(tmp_path, "site.ply", f"snap_surfaces = {str(snap).lower()}").meshes[0]
+    v = mesh.mesh.vertices
+    inner = np.abs(v[:, 1]) < 0.9
+    centre = inner & (v[:, 0] > -0.4) & (v[:, 0] < 1.0)
+    step = inner & (v[:, 0] > 1.4) & (v[:, 0] < 2.9)
+    if not snap:
+        assert v[centre, 2].max() > 0.025  # the bumps this fixes
+        return
+    assert mesh.info["snapped_voxels"] > 0
+    assert v[centre, 2].max() < 0.01  # the floor: no top above the noise band
+    z = v[step, 2]
+    assert np.median(z[z > 0.026]) == pytest.approx(0.03, abs=0.002)  # the tread's tops
+    assert z.min() > 0.02 and z.max() < 0.045  # one box a column, from 2.5 cm, no bumps
+
+
 def test_las_scan_with_height_crop_is_planned_end_to_end(tmp_path):
     """A LAS scan whose low ceiling (0.45 m, below go1's clearance) is cropped away."""
     ceiling = box([1.25, 0.0, 0.45], [3.5, 2.0, 0.02])

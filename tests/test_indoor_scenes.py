@@ -104,15 +104,26 @@ def test_the_ajar_bathroom_door_keeps_go1_out(session):
     assert math.isfinite(s.plan_global().cost)
 
 
-def test_a_start_on_a_scan_floor_bump_says_which_link_touches_what(session):
-    # office-scan's kitchenette start: the 1 cm noise leaves one-voxel bumps on the floor
-    # (boxes whose tops stand ~3 cm above it); the right rear shank touches one there.
+def test_the_kitchenette_start_stands_on_the_scan_and_a_floor_bump_says_what_it_touches(
+    session, tmp_path
+):
+    # office-scan's kitchenette start: the 1 cm noise spreads the floor across the voxel
+    # boundary at 2.5 cm; without snapping each noisy surface into one voxel a column that
+    # leaves one-voxel bumps (tops ~3 cm up), and the right rear shank touches one there.
     from hyperguider.errors import InvalidPoseError
     from hyperguider.pose import Pose
 
+    here = Pose((10.4, 2.6, 0.28), 0.0)
     s = session("office-scan")
-    lp = s.world.local_planner(s.params)
-    with pytest.raises(InvalidPoseError, match=r"collides there \(RR_calf touches the scene "
-                       r"at z = 0\.0[0-9]+ m, [0-9]+ mm deep\)"):  # fmt: skip
-        lp.initial_state(s.world.seat(Pose((10.4, 2.6, 0.28), 0.0)))
-    lp.initial_state(s.world.seat(Pose((10.3, 2.6, 0.28), 0.0)))  # 0.1 m west it stands
+    s.world.local_planner(s.params).initial_state(s.world.seat(here))  # stands: no bumps
+    text = (builtin_dir() / "office-scan.toml").read_text()
+    mesh = (builtin_dir() / "meshes" / "office-scan.ply").as_posix()
+    text = text.replace(
+        'file = "meshes/office-scan.ply"', f'file = "{mesh}"\nsnap_surfaces = false'
+    )
+    (tmp_path / "bumpy.toml").write_text(text)
+    with Session(load_scene(tmp_path / "bumpy.toml"), "go1", autoplan=False) as b:
+        lp = b.world.local_planner(b.params)
+        with pytest.raises(InvalidPoseError, match=r"collides there \(RR_calf touches the "
+                           r"scene at z = 0\.0[0-9]+ m, [0-9]+ mm deep\)"):  # fmt: skip
+            lp.initial_state(b.world.seat(here))

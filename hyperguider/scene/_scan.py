@@ -56,6 +56,8 @@ class Binned:
     """(M, 3) mean point of each voxel."""
     inverse: np.ndarray
     """(N,) the voxel of each point (of each splatted copy with a radius)."""
+    spread: np.ndarray | None = None
+    """(M,) sum of squared point heights about the voxel's mean (for a surface's noise)."""
 
 
 def _linear(keys: np.ndarray) -> np.ndarray:
@@ -87,7 +89,50 @@ def bin_points(points: np.ndarray, voxel: float, radius: float = 0.0) -> Binned:
     inverse = inverse.reshape(-1)
     sums = np.stack([np.bincount(inverse, weights=pts[:, a]) for a in range(3)], axis=1)
     centroids = sums / counts[:, None]
-    return Binned(keys[first], counts, centroids[:, 2].copy(), centroids, inverse)
+    dz = pts[:, 2] - centroids[inverse, 2]
+    spread = np.bincount(inverse, weights=dz * dz)
+    return Binned(keys[first], counts, centroids[:, 2].copy(), centroids, inverse, spread)
+
+
+_THIN = 0.3
+"""A run of voxels in a column whose points' height spread (standard deviation) is under this
+many voxels is one noisy surface (a floor, a step's tread), not a stack of things."""
+_THIN_RUN = 3
+"""Longest run of vertically adjacent voxels that can be one noisy surface (±1 voxel)."""
+
+
+def snap_surfaces(binned: Binned, voxel: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Keys, counts and mean heights with each noisy surface in one voxel per column.
+
+    A scanned floor's noise spreads its points across a voxel boundary: with 1 cm noise a
+    few points of a floor at z = 0 fall in the voxel above (from 2.5 cm), enough to occupy
+    it, and the floor grows one-voxel bumps a leg catches on. Here each run of at most
+    `_THIN_RUN` vertically adjacent voxels of a column whose points together spread less than
+    `_THIN` voxels (a surface, not a wall or a stack) becomes the one voxel holding the
+    points' mean, at that mean height. A real step keeps its tread: its points' mean is its
+    height, whichever voxels its noise touched; a wall's column is a long run and is kept."""
+    keys, counts, heights = binned.keys, binned.counts, binned.heights
+    spread = binned.spread if binned.spread is not None else np.zeros(len(keys))
+    order = np.lexsort((keys[:, 2], keys[:, 1], keys[:, 0]))
+    k, n, h, ss = keys[order], counts[order].astype(float), heights[order], spread[order]
+    new_run = np.ones(len(k), bool)
+    new_run[1:] = np.any(k[1:, :2] != k[:-1, :2], axis=1) | (k[1:, 2] != k[:-1, 2] + 1)
+    run = np.cumsum(new_run) - 1
+    total = np.bincount(run, weights=n)
+    mean = np.bincount(run, weights=n * h) / total
+    # Within-voxel spread plus the spread of the voxels' means about the run's mean.
+    var = np.bincount(run, weights=ss) + np.bincount(run, weights=n * (h - mean[run]) ** 2)
+    var /= total
+    length = np.bincount(run)
+    thin = (length > 1) & (length <= _THIN_RUN) & (np.sqrt(var) < _THIN * voxel)
+    keep = ~thin[run] | new_run
+    kk, nn, hh = k[keep].copy(), n[keep], h[keep].copy()
+    r = run[keep]
+    snap = thin[r]
+    kk[snap, 2] = np.floor(mean[r[snap]] / voxel + 0.5).astype(np.int64)
+    nn = np.where(snap, total[r], nn)
+    hh[snap] = mean[r[snap]]
+    return kk, nn.astype(np.int64), hh
 
 
 def voxel_outliers(binned: Binned, k: int, std: float) -> np.ndarray:
@@ -254,8 +299,13 @@ def import_scan(
         )
     if e["point_radius"] > 0 or drop.any():
         binned = bin_points(pts, voxel, e["point_radius"])
-    dense = binned.counts >= e["min_points"]
-    keys, heights, sparse = binned.keys[dense], binned.heights[dense], int((~dense).sum())
+    keys, counts, heights = binned.keys, binned.counts, binned.heights
+    if e["snap_surfaces"]:
+        n = len(keys)
+        keys, counts, heights = snap_surfaces(binned, voxel)
+        info["snapped_voxels"] = n - len(keys)
+    dense = counts >= e["min_points"]
+    keys, heights, sparse = keys[dense], heights[dense], int((~dense).sum())
     if len(keys) == 0:
         raise ctx.error(f"{path}.min_points", f"no voxel holds {e['min_points']} points")
     filled = 0
@@ -285,6 +335,7 @@ __all__ = [
     "fill_holes",
     "import_scan",
     "read_points",
+    "snap_surfaces",
     "voxel_outliers",
     "voxel_surface",
 ]

@@ -320,6 +320,9 @@ SCAN = {
     "min_points": Field("int", 1, "positive", maximum=10**6, doc="points for a voxel to count"),
     "point_radius": Field("float", 0.0, "nonneg", maximum=10.0, doc="horizontal splat, m"),
     "fill_holes": Field("bool", True, doc="fill voxels walled in by 3 of 4 side neighbours"),
+    "snap_surfaces": Field(
+        "bool", True, doc="a noisy floor in one voxel per column (no noise bumps)"
+    ),
     "terrain": _TERRAIN_FIELD,
     "regions": Field("tables", [], fields=SCAN_REGION, doc="terrain by region"),
 }
