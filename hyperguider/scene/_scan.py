@@ -109,8 +109,9 @@ def snap_surfaces(binned: Binned, voxel: float) -> tuple[np.ndarray, np.ndarray,
     it, and the floor grows one-voxel bumps a leg catches on. Here each run of at most
     `_THIN_RUN` vertically adjacent voxels of a column whose points together spread less than
     `_THIN` voxels (a surface, not a wall or a stack) becomes the one voxel holding the
-    points' mean, at that mean height. A real step keeps its tread: its points' mean is its
-    height, whichever voxels its noise touched; a wall's column is a long run and is kept."""
+    points' mean, at that mean height, then smoothed over its side neighbours of the same
+    surface (`_smooth_tops`). A real step keeps its tread: its points' mean is its height,
+    whichever voxels its noise touched; a wall's column is a long run and is kept."""
     keys, counts, heights = binned.keys, binned.counts, binned.heights
     spread = binned.spread if binned.spread is not None else np.zeros(len(keys))
     order = np.lexsort((keys[:, 2], keys[:, 1], keys[:, 0]))
@@ -124,7 +125,8 @@ def snap_surfaces(binned: Binned, voxel: float) -> tuple[np.ndarray, np.ndarray,
     var = np.bincount(run, weights=ss) + np.bincount(run, weights=n * (h - mean[run]) ** 2)
     var /= total
     length = np.bincount(run)
-    thin = (length > 1) & (length <= _THIN_RUN) & (np.sqrt(var) < _THIN * voxel)
+    surface = (length <= _THIN_RUN) & (np.sqrt(var) < _THIN * voxel)
+    thin = surface & (length > 1)
     keep = ~thin[run] | new_run
     kk, nn, hh = k[keep].copy(), n[keep], h[keep].copy()
     r = run[keep]
@@ -132,7 +134,36 @@ def snap_surfaces(binned: Binned, voxel: float) -> tuple[np.ndarray, np.ndarray,
     kk[snap, 2] = np.floor(mean[r[snap]] / voxel + 0.5).astype(np.int64)
     nn = np.where(snap, total[r], nn)
     hh[snap] = mean[r[snap]]
-    return kk, nn.astype(np.int64), hh
+    return kk, nn.astype(np.int64), _smooth_tops(kk, nn, hh, surface[r], _THIN * voxel)
+
+
+def _smooth_tops(keys, counts, heights, surface, near: float) -> np.ndarray:
+    """Each surface voxel's height as the point-weighted mean over itself and its 8 side
+    neighbours in the same layer that are surface too and within `near` of its height: a
+    sparse scan puts 2-3 points in a floor voxel, whose mean alone is off by the noise, while
+    a step (a different layer, or a height more than `near` away) is not blended."""
+    lin = _linear(keys)
+    order = np.argsort(lin)
+    sorted_lin = lin[order]
+    lo = keys.min(axis=0) - 1
+    dims = keys.max(axis=0) - lo + 2
+    strides = np.array([dims[1] * dims[2], dims[2], 1], dtype=np.int64)
+    idx = np.flatnonzero(surface)
+    w, wh = counts[idx].astype(float), (counts[idx] * heights[idx]).astype(float)
+    for di in (-1, 0, 1):
+        for dj in (-1, 0, 1):
+            if di == 0 and dj == 0:
+                continue
+            q = lin[idx] + di * strides[0] + dj * strides[1]
+            at = np.minimum(np.searchsorted(sorted_lin, q), len(lin) - 1)
+            hit = sorted_lin[at] == q
+            nb = order[at]
+            ok = hit & surface[nb] & (np.abs(heights[nb] - heights[idx]) < near)
+            w += np.where(ok, counts[nb], 0)
+            wh += np.where(ok, counts[nb] * heights[nb], 0.0)
+    out = heights.copy()
+    out[idx] = wh / w
+    return out
 
 
 def voxel_outliers(binned: Binned, k: int, std: float) -> np.ndarray:
