@@ -122,8 +122,8 @@ def snap_surfaces(binned: Binned, voxel: float) -> tuple[np.ndarray, np.ndarray,
     total = np.bincount(run, weights=n)
     mean = np.bincount(run, weights=n * h) / total
     # Within-voxel spread plus the spread of the voxels' means about the run's mean.
-    var = np.bincount(run, weights=ss) + np.bincount(run, weights=n * (h - mean[run]) ** 2)
-    var /= total
+    sq = np.bincount(run, weights=ss) + np.bincount(run, weights=n * (h - mean[run]) ** 2)
+    var = sq / total
     length = np.bincount(run)
     surface = (length <= _THIN_RUN) & (np.sqrt(var) < _THIN * voxel)
     thin = surface & (length > 1)
