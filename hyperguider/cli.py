@@ -102,13 +102,13 @@ def _cmd_robots(args: argparse.Namespace) -> int:
 
 
 def add_gait_argument(p: argparse.ArgumentParser) -> None:
-    """`--gait paper|crawl` (docs/robots.md: the crawl is verified on go1 only)."""
+    """`--gait paper|crawl` (docs/robots.md: the crawl passes every rule on go1, go2, a1 so far)."""
     p.add_argument(
         "--gait",
         choices=("paper", "crawl"),  # planning.local_types.GAITS, not imported at start-up
         default="paper",
         help="the paper's gait (default) or a quasi-static crawl that keeps the robot balanced "
-        "(verified on go1 only; ~7x the planning time)",
+        "(every validator rule passes on go1, go2, a1; ~6x the planning time)",
     )
 
 
