@@ -35,6 +35,9 @@ def _wall(occ: np.ndarray, i0: int, i1: int, j0: int, j1: int) -> None:
 
 
 def _maps(spec, occ):
+    # Read-only, as PlanningWorld hands the grid over: numba compiles a kernel once per array
+    # type, and a writeable grid would compile every search kernel a second time (~20 s).
+    occ.setflags(write=False)
     return standable_cells(occ, spec, PARAMS), heading_footprints(BODY, spec, PARAMS)
 
 
@@ -256,6 +259,7 @@ def test_one_pass_masks_match_each_headings_footprint_check():
             a, b = rng.integers(1, 4, size=2)
             z0 = int(rng.integers(1, 8))
             occ[i : i + a, j : j + b, z0 : z0 + int(rng.integers(1, 4))] = True
+        occ.setflags(write=False)  # as in _maps
         std = standable_cells(occ, spec, PARAMS)
         fp = heading_footprints(body, spec, PARAMS)
         assert set(np.unique(fp.offsets[:, 2])) == {0, 1}
