@@ -42,7 +42,7 @@ from ._astar_kernel import (
     in_grid,
     step_cost,
 )
-from ._mask_kernel import fits, known_mask, run_of
+from ._mask_kernel import add_runs, fits, known_mask, run_of, run_row
 
 __all__ = ["CANCELLED", "FOUND", "NO_PATH", "PARTIAL", "fits", "search", "trace"]
 
@@ -62,22 +62,25 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, mult, lo, bstate, bm
             si, sj, sk, guide, cancel, poll):  # fmt: skip
     """Run the backward search until node `target` (cell * H + first bin of its run) is
     closed. `lo`: each move's cost at its cheapest heading (where both runs are full).
-    `back` = (keys, g, parent, slot, bits, heap, size, count, expansions), a hash
-    table and heap as the forward search's, over (cell, run) nodes. Returns (status, back):
+    `back` = (keys, g, slot, heap, size, count, expansions): rows of (cell, run) nodes, a
+    cell's runs in consecutive rows found through its `bstate` word (`run_row`; g = inf
+    where not reached yet), and a heap as the forward search's. Returns (status, back):
     FOUND (closed), NO_PATH (the heap ran dry first) or CANCELLED. Predecessors are relaxed:
     the cells p from which a move a leads into the expanded cell, each run of p's mask that
     shares a heading with the expanded run."""
-    keys, g, parent, slot, bits, heap, size, count, bexp = back
+    keys, g, slot, heap, size, count, bexp = back
     nx = shape[0]
     ny = shape[1]
     nz = shape[2]
     plane = ny * nz
     nh = mult.shape[0]
+    tc = target // nh
+    tfirst = target - tc * nh
     gtab, gnext, gdims, gfac, use_guide = guide
     full = (1 << nh) - 1
     while True:
-        r = _row_or(keys, bits, target)
-        if r >= 0 and slot[r] == 0:
+        r = run_row(tc, tfirst, bmask[tc], nh, bstate)
+        if r >= 0 and slot[r] == 0 and g[r] < np.inf:
             status = FOUND
             break
         if size == 0:
@@ -86,8 +89,10 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, mult, lo, bstate, bm
         if bexp % poll == 0 and cancel[0] != 0:
             status = CANCELLED
             break
-        if 2 * (count + 26 * nh) > len(keys) or 3 * (size + 26 * nh) > len(heap):
-            keys, g, parent, slot, bits, heap = _room(keys, g, parent, slot, heap, size, count)
+        if count + 26 * nh > len(keys):
+            keys, g, slot = _grow(keys, count), _grow(g, count), _grow(slot, count)
+        if 3 * (size + 26 * nh) > len(heap):
+            heap = _grow(heap, 3 * size)
         row, size = heap_pop(heap, size, slot, 0)
         bexp += 1
         cur = keys[row] // nh
@@ -115,9 +120,16 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, mult, lo, bstate, bm
                 left &= ~prun
                 both = prun & run
                 cost = gcur + (lo[a] if both == full else _edge(both, a, mult))
-                q, new = _find_or_add(keys, bits, p * nh + first)
+                q = run_row(p, first, pm, nh, bstate)
+                if q < 0:  # p's first visit: rows for each of its runs
+                    q = count
+                    count = add_runs(p, pm, nh, bstate, base, count)
+                    for x in range(q, count):
+                        g[x] = np.inf
+                    q = run_row(p, first, pm, nh, bstate)
+                new = g[q] == np.inf
                 if new:
-                    count += 1
+                    keys[q] = p * nh + first
                 elif slot[q] == 0 or cost >= g[q]:
                     continue  # closed: exact (consistent order) or guided (never reopened)
                 h = _octile(float(si - pi), float(sj - pj), float(sk - pk))
@@ -133,18 +145,7 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, mult, lo, bstate, bm
                 heap[3 * i + 1] = cost
                 heap[3 * i + 2] = q
                 _sift_up(i, heap, slot, 0)
-    return status, (keys, g, parent, slot, bits, heap, size, count, bexp)
-
-
-@nb.njit(cache=True, nogil=True)
-def _table(capacity):
-    """An empty (keys, g, parent, slot, bits) hash table of at least `capacity` rows."""
-    bits = 1
-    while (1 << bits) < capacity:
-        bits += 1
-    n = 1 << bits
-    return (np.full(n, -1, np.int64), np.empty(n, np.float64), np.empty(n, np.int64),
-            np.zeros(n, np.int64), bits)  # fmt: skip
+    return status, (keys, g, slot, heap, size, count, bexp)
 
 
 @nb.njit(cache=True, nogil=True, inline="always")
@@ -244,25 +245,31 @@ def search(
     lo = np.empty(26)  # each move's cheapest heading: its relaxed cost where all headings fit
     for a in range(26):
         lo[a] = _edge((1 << nh) - 1, a, mult)
-    bkeys, bg, bpar, bslot, bbits = _table(capacity)
+    bkeys = np.empty(capacity, np.int64)
+    bg = np.empty(capacity, np.float64)
+    bslot = np.zeros(capacity, np.int64)
     bheap = np.empty(3 * 4096, np.float64)
     bsize = 0
     gm = known_mask(goal, occ, plane, nz, fp, bstate, bmask, base)
     left = gm if use_field else 0
+    bcount = add_runs(goal, gm, nh, bstate, base, 0) if left else 0
+    for x in range(bcount):
+        bg[x] = np.inf
     while left:  # the backward search starts at every run of the goal's mask
         h0 = 0
         while not (left >> h0) & 1:
             h0 += 1
         first, run = run_of(gm, h0, nh)
         left &= ~run
-        q, _ = _find_or_add(bkeys, bbits, goal * nh + first)
+        q = run_row(goal, first, gm, nh, bstate)
+        bkeys[q] = goal * nh + first
         bg[q] = 0.0
         bheap[3 * bsize] = _octile(float(si - gi), float(sj - gj), float(sk - gk))
         bheap[3 * bsize + 1] = 0.0
         bheap[3 * bsize + 2] = q
         bsize += 1
         _sift_up(bsize - 1, bheap, bslot, 0)
-    back = (bkeys, bg, bpar, bslot, bbits, bheap, bsize, bsize, 0)
+    back = (bkeys, bg, bslot, bheap, bsize, bcount, 0)
     sm = known_mask(s_flat, occ, plane, nz, fp, bstate, bmask, base)
     for n in range(len(starts) if corridor else 0):  # once to the start, then no more
         h0 = starts[n] - s_flat * nh
@@ -272,8 +279,8 @@ def search(
                 mult, lo, bstate, bmask, base, back, si, sj, sk, guide, cancel, poll,
             )  # fmt: skip
             if st == CANCELLED:
-                return CANCELLED, -1, 0, np.full(1, -1, np.int64), bg, bpar, 1, back[8]
-    bkeys, bg, bslot, bbits = back[0], back[1], back[3], back[4]  # (the hot loop's locals)
+                return CANCELLED, -1, 0, np.full(1, -1, np.int64), bg, bkeys, 1, back[6]
+    bg, bslot = back[1], back[2]  # (the hot loop's locals)
     bits = 1
     while (1 << bits) < capacity:
         bits += 1
@@ -303,9 +310,9 @@ def search(
         if 2 * (count + 28) > len(keys) or 3 * (size + 28) > len(heap):
             keys, g, parent, slot, bits, heap = _room(keys, g, parent, slot, heap, size, count)
         if expansions % poll == 0 and cancel[0] != 0:
-            return CANCELLED, -1, expansions, keys, g, parent, bits, back[8]
+            return CANCELLED, -1, expansions, keys, g, parent, bits, back[6]
         if expansions >= max_expansions:
-            return PARTIAL, best, expansions, keys, g, parent, bits, back[8]
+            return PARTIAL, best, expansions, keys, g, parent, bits, back[6]
         r, size = heap_pop(heap, size, slot, 0)
         key = keys[r]
         c = key // nh
@@ -315,7 +322,7 @@ def search(
         ck = c - ci * plane - cj * nz
         expansions += 1
         if c == goal:
-            return FOUND, key, expansions, keys, g, parent, bits, back[8]
+            return FOUND, key, expansions, keys, g, parent, bits, back[6]
         d2 = (gi - ci) ** 2 + (gj - cj) ** 2 + (gk - ck) ** 2
         if d2 < best_d2:
             best_d2 = d2
@@ -347,22 +354,22 @@ def search(
             if not (mask >> nhd) & 1:
                 continue  # the body does not fit there at that heading
             if use_field:
-                bkey = nc * nh + run_of(mask, nhd, nh)[0]
-                r = _row_or(bkeys, bbits, bkey)
+                first = run_of(mask, nhd, nh)[0]
+                r = run_row(nc, first, mask, nh, bstate)
                 if corridor:  # the backward search's cells only, open ones at their g
-                    if r < 0:
+                    if r < 0 or bg[r] == np.inf:
                         continue
-                elif r < 0 or bslot[r] != 0:  # not closed backwards yet
+                elif r < 0 or bg[r] == np.inf or bslot[r] != 0:  # not closed backwards yet
                     st, back = _resume(
-                        bkey, trav, occ, shape, fp, offsets, actions, mult, lo, bstate, bmask,
-                        base, back, si, sj, sk, guide, cancel, poll,
+                        nc * nh + first, trav, occ, shape, fp, offsets, actions, mult, lo, bstate,
+                        bmask, base, back, si, sj, sk, guide, cancel, poll,
                     )  # fmt: skip
                     if st == CANCELLED:
-                        return CANCELLED, -1, expansions, keys, g, parent, bits, back[8]
+                        return CANCELLED, -1, expansions, keys, g, parent, bits, back[6]
                     if st == NO_PATH:
                         continue  # the goal is out of the body's reach from there
-                    bkeys, bg, bslot, bbits = back[0], back[1], back[3], back[4]
-                    r = _row_or(bkeys, bbits, bkey)
+                    bg, bslot = back[1], back[2]
+                    r = run_row(nc, first, mask, nh, bstate)
                 hv = bg[r]
             else:
                 ni = nc // plane
@@ -387,7 +394,7 @@ def search(
             heap[3 * i + 1] = cost
             heap[3 * i + 2] = s
             _sift_up(i, heap, slot, 0)
-    return NO_PATH, -1, expansions, keys, g, parent, bits, back[8]
+    return NO_PATH, -1, expansions, keys, g, parent, bits, back[6]
 
 
 @nb.njit(cache=True, nogil=True)

@@ -141,3 +141,40 @@ def run_of(mask, h, nh):
         bits |= 1 << b
         b = (b + 1) % nh
     return first, bits
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def _starts(mask, nh):
+    """Bits where a run of `mask` begins (a full mask has none: one run from bin 0)."""
+    full = (1 << nh) - 1
+    return mask & ~(((mask << 1) | (mask >> (nh - 1))) & full)
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def run_row(c, first, mask, nh, bstate):
+    """The backward search's row of (cell c, the run of its `mask` beginning at `first`), -1
+    while c has none: a cell's runs get consecutive rows in bin order, the first in the low
+    half of c's `bstate` word (UNQUEUED until then), so a node costs no hash probe. c's mask
+    must be known in this generation."""
+    low = bstate[c] & 0xFFFFFFFF
+    if low == UNQUEUED:
+        return -1
+    s = _starts(mask, nh) & ((1 << first) - 1)
+    j = 0
+    while s:
+        s &= s - 1
+        j += 1
+    return low + j
+
+
+@nb.njit(cache=True, nogil=True, inline="always")
+def add_runs(c, mask, nh, bstate, base, count):
+    """Give cell c (mask known, no rows yet) one row per run of `mask` from row `count`;
+    returns the rows in use after it."""
+    s = _starts(mask, nh)
+    n = 1 if s == 0 else 0
+    while s:
+        s &= s - 1
+        n += 1
+    bstate[c] = base + count
+    return count + n
