@@ -113,10 +113,13 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, mult, lo, bstate, bm
             pm = known_mask(p, occ, plane, nz, fp, bstate, bmask, base)
             left = pm & run
             while left:  # each run of p's mask that shares a heading with `run`
-                h0 = 0
-                while not (left >> h0) & 1:
-                    h0 += 1
-                first, prun = run_of(pm, h0, nh)
+                if pm == full:  # the open: one run from bin 0, no bit scan
+                    first, prun = 0, full
+                else:
+                    h0 = 0
+                    while not (left >> h0) & 1:
+                        h0 += 1
+                    first, prun = run_of(pm, h0, nh)
                 left &= ~prun
                 both = prun & run
                 cost = gcur + (lo[a] if both == full else _edge(both, a, mult))
