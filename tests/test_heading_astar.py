@@ -268,3 +268,20 @@ def test_one_pass_masks_match_each_headings_footprint_check():
             assert m == ref, (i, j, k)
             partial += 0 < ref < full
     assert partial > 50  # the fields do block some headings but not all
+
+
+def test_backward_rows_follow_each_cells_runs():
+    """A cell's runs get consecutive backward rows in bin order, a run wrapping past bin 0
+    included; a full mask is one run (one row); a cell without rows answers -1."""
+    from hyperguider.planning._mask_kernel import UNQUEUED, add_runs, run_row
+
+    nh, base = 16, 7 << 32
+    state = np.full(3, base + UNQUEUED, np.int64)
+    wrap = (1 << 14) | (1 << 15) | 1 | 2 | (1 << 5) | (1 << 6)  # runs {5, 6} and {14..1}
+    assert run_row(0, 5, wrap, nh, state) == -1
+    assert add_runs(0, wrap, nh, state, base, 10) == 12
+    assert run_row(0, 5, wrap, nh, state) == 10
+    assert run_row(0, 14, wrap, nh, state) == 11
+    assert add_runs(1, (1 << nh) - 1, nh, state, base, 12) == 13
+    assert run_row(1, 0, (1 << nh) - 1, nh, state) == 12
+    assert (state[:2] >> 32 == 7).all()  # the generation stamp (the mask's "known") stays
