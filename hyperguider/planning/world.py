@@ -45,9 +45,10 @@ of `planning.guide`; smaller ones keep the exact A*, whose cost there is a few m
 HEADING_AWARE = False
 """Default of `PlanningWorld.heading_aware`. Off for now: with the body-aware heuristic the
 heading search is within 1-3.4x the position-only expansions on trap, doorway, two-level,
-apartment and office, but 7x on `corridor`, and its CPU time per expansion is higher, so on
-the 50 m building a first path costs ~4x the position-only search (2.2 s of CPU on a loaded
-machine against the issue's 1 s; stairs10 ~25 ms). benchmarks/bench_heading.py measures it."""
+apartment and office, but 7x on `corridor` (~1 s), and on the 50 m building a first path
+costs ~2.4x the position-only search's CPU (1.36 s on a quiet core before the backward search
+lost its hash table, ~1.18 s loaded after; the issue asks 1 s; stairs10 ~20 ms).
+benchmarks/bench_heading.py measures it."""
 
 
 class WorldData:
