@@ -10,10 +10,11 @@ import pinocchio as pin
 import pytest
 import trimesh
 
+from hyperguider.planning.local_types import RobotState
 from hyperguider.planning.validity import StateValidityChecker
 from hyperguider.robot import CollisionWorld, list_robots, load_robot
 from hyperguider.robot.self_collision import srdf_file
-from hyperguider.robot.sole import MAX_STANDING_TILT_DEG
+from hyperguider.robot.sole import MAX_STANCE_SOLE_DEPTH, MAX_STANDING_TILT_DEG
 
 NAMES = [n for n, _ in list_robots()]
 
@@ -288,3 +289,32 @@ def test_an_unreadable_srdf_is_a_clear_error(tmp_path):
     (tmp_path / "srdf" / "go1.srdf").write_text("<robot")
     with pytest.raises(RobotError, match=r"cannot read the SRDF .*go1\.srdf"):
         SelfCollisionPairs(go1.model, go1.geometry, go1.geometry_links, go1.geometry_leg, urdf, [])
+
+
+def test_a_planted_sole_sunk_past_the_crawl_limit_is_refused():
+    """The crawl refuses a standing sole deeper than MAX_STANCE_SOLE_DEPTH in the ground (a
+    tilting ANYmal shank sank a planted foot 9 mm, past the validator's 5 mm): the same
+    stance 1 mm shallower than the limit stands, and the trot's check forgives both."""
+    go1 = load_robot("go1")
+    ws = go1.workspace()
+    world = CollisionWorld(_ground())
+    checker = StateValidityChecker(go1, ws, world)
+    T, joints = go1.split_configuration(go1.nominal_q)
+    joints = np.asarray(joints, dtype=float).reshape(4, 3)
+    feet = ws.forward(np.array(go1.nominal_q))
+    on = np.ones(4, dtype=bool)
+    for sunk, ok in ((MAX_STANCE_SOLE_DEPTH - 0.001, True), (MAX_STANCE_SOLE_DEPTH + 0.001, False)):
+        q = np.array(go1.nominal_q)
+        q[2] -= sunk
+        assert ws.collide(world, q) == []
+        deep = ws.collide(world, q, sole_depth=MAX_STANCE_SOLE_DEPTH)
+        assert (deep == []) == ok, sunk
+        assert all(c.foot and c.depth > MAX_STANCE_SOLE_DEPTH for c in deep)
+        down = np.array([0.0, 0.0, sunk])
+        p, f = T[:3, 3] - down, feet - down
+        assert checker.check(p, T[:3, :3], f, on, joints.reshape(-1)).valid
+        state = RobotState(p, T[:3, :3], joints, f, on, -1)
+        v = checker.check_crawl(state)
+        assert v.valid == ok, (sunk, v.reason)
+        if not ok:
+            assert v.reason == "foot" and v.push[2] > 0  # pushed up, out of the ground

@@ -47,6 +47,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..robot import CollisionWorld, Contact, RobotWorkspace
+from ..robot.sole import MAX_STANCE_SOLE_DEPTH
 from .balance import inward, stance_margin, support_margin
 from .reasons import Reason
 from .validity_motion import MotionRules, Verdict, _flat, _unit
@@ -144,7 +145,9 @@ class StateValidityChecker(MotionRules):
                 return v
         T = self.trunk_pose(state.position, state.rotation)
         standing = self._standing(state)
-        joints, v = self._collisions(T, state.feet, joints, standing, flip=previous is None)
+        joints, v = self._collisions(
+            T, state.feet, joints, standing, flip=previous is None, sole_depth=MAX_STANCE_SOLE_DEPTH
+        )
         if v is not None:
             return v
         v = self._balance(T, joints, state.feet, standing)
@@ -269,20 +272,30 @@ class StateValidityChecker(MotionRules):
         return out
 
     def _collisions(
-        self, T: np.ndarray, feet: np.ndarray, joints: np.ndarray, standing: np.ndarray, *,
+        self,
+        T: np.ndarray,
+        feet: np.ndarray,
+        joints: np.ndarray,
+        standing: np.ndarray,
+        *,
         flip: bool,
+        sole_depth: float | None = None,
     ) -> tuple[np.ndarray, Verdict | None]:
         """(the joints, None) when the robot touches nothing, else the collision; with `flip`
-        (a first state, no leg planted yet) a colliding leg may take its other knee branch."""
+        (a first state, no leg planted yet) a colliding leg may take its other knee branch;
+        a planted sole deeper than `sole_depth` in the ground is a collision (the crawl's)."""
         robot = self.robot
-        contacts = self.ws.collide(self.world, robot.configuration(T, joints), standing=standing)
+        cfg = robot.configuration(T, joints)
+        contacts = self.ws.collide(self.world, cfg, standing=standing, sole_depth=sole_depth)
         if contacts and flip:
             legs = {c.leg for c in contacts if c.leg >= 0}
             if legs and any(self._flip[i] for i in legs):
                 flipped = self._flip_knee(T, feet, joints, legs)
                 if not np.array_equal(flipped, joints):
                     cfg = robot.configuration(T, flipped)
-                    again = self.ws.collide(self.world, cfg, standing=standing)
+                    again = self.ws.collide(
+                        self.world, cfg, standing=standing, sole_depth=sole_depth
+                    )
                     if not again:
                         joints, contacts = flipped, []
                     elif len(again) < len(contacts):

@@ -11,6 +11,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..robot import Contact
+from ..robot.sole import MAX_STANCE_SOLE_DEPTH
 from .balance import support_margin
 from .motion import interpolate_pose, pose_steps, swing_points
 from .reasons import Reason
@@ -95,7 +96,9 @@ class MotionRules:
             q = self.robot.configuration(T, joints)
         if self.ws.self_collisions(q):
             return Verdict(None, Reason.SELF_COLLISION, np.zeros(3))
-        contacts = self.ws.collide(self.world, q, standing=standing)
+        contacts = self.ws.collide(
+            self.world, q, standing=standing, sole_depth=MAX_STANCE_SOLE_DEPTH
+        )
         if not contacts:
             return None
         push = self._collision_push(T[:3, 3], contacts)

@@ -7,6 +7,7 @@ about 6x faster than driving python-fcl object by object (see docs/robots.md).""
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -151,6 +152,7 @@ class RobotWorkspace:
         *,
         ignore_feet: bool = True,
         standing: np.ndarray | None = None,
+        sole_depth: float | None = None,
     ) -> list[Contact]:
         """Contacts between the robot at pinocchio configuration q_full and the world.
 
@@ -158,10 +160,12 @@ class RobotWorkspace:
         patch, on a scene triangle near level, is the foot standing, not a collision
         (`robot.sole`); every other contact is reported, the feet's against risers, walls and
         virtual boxes included. `standing`: (4,) bool, the feet that stand (default all); a
-        foot in the air may touch nothing. Without `ignore_feet` every contact is reported."""
+        foot in the air may touch nothing. Without `ignore_feet` every contact is reported.
+        `sole_depth` (m): a standing sole contact deeper than this is reported however it
+        lies (a planted foot sunk into the tread as its shank tilts; the crawl's check)."""
         models = self._sync(world)
         mask = self._standing_mask(standing) if ignore_feet else None
-        return self._run(models, q_full, mask, self._all_shapes)
+        return self._run(models, q_full, mask, self._all_shapes, sole_depth)
 
     def collides(
         self, world: CollisionWorld, q_full: np.ndarray, *, ignore_feet: bool = True
@@ -192,17 +196,19 @@ class RobotWorkspace:
         q_full: np.ndarray,
         standing: np.ndarray | None,
         shapes: np.ndarray,
+        sole_depth: float | None = None,
     ) -> list[Contact]:
         """Contacts of the strict pairs, then of the soles' (patches forgiven unless
-        `standing` is None), then of `shapes` with the boxes (broad phase). Two models, so
-        that the common case, soles touching the ground and nothing else, loops over the few
-        sole pairs only."""
+        `standing` is None, and none deeper than `sole_depth`), then of `shapes` with the
+        boxes (broad phase). Two models, so that the common case, soles touching the ground
+        and nothing else, loops over the few sole pairs only."""
         model, data = self.robot.model, self.data
         pin.forwardKinematics(model, data, np.asarray(q_full, dtype=float))
         strict, soles = models
         out = strict.contacts(None) if strict.touches(model, data) else []
         if soles.touches(model, data):
-            out += soles.contacts(None if standing is None else self._patch(standing))
+            patches = None if standing is None else self._patch(standing)
+            out += soles.contacts(patches, sole_depth)
         return out + self._box_contacts(shapes)
 
     def _box_contacts(self, shapes: np.ndarray, *, first: bool = False) -> list[Contact]:
@@ -328,11 +334,15 @@ class _PairModel:
         return bool(pin.computeCollisions(self.model, self.data, False))
 
     def contacts(
-        self, patches: Callable[[int], tuple[np.ndarray, float] | None] | None
+        self,
+        patches: Callable[[int], tuple[np.ndarray, float] | None] | None,
+        max_depth: float | None = None,
     ) -> list[Contact]:
         """The contacts of the last computeCollisions on this model, less a standing foot's
         sole contacts in its foot patch (`patches(leg)`: world centre and squared radius, None
-        for a foot in the air; see `robot.sole.standing_contact`); None reports every one."""
+        for a foot in the air; see `robot.sole.standing_contact`); None reports every one. A
+        contact deeper than `max_depth` is reported even in the patch."""
+        deep = math.inf if max_depth is None else max_depth
         out: list[Contact] = []
         results = self.data.collisionResults  # index it: iterating copies every result
         for k in range(len(self.info)):
@@ -345,7 +355,11 @@ class _PairModel:
             faces = self.normals[k]
             for j in range(res.numContacts()):  # iterating getContacts() is slow
                 c = res.getContact(j)
-                if patch is not None and standing_contact(c.pos, faces[c.b2], *patch):
+                if (
+                    patch is not None
+                    and abs(c.penetration_depth) <= deep
+                    and standing_contact(c.pos, faces[c.b2], *patch)
+                ):
                     continue
                 out.append(_contact(c, link, obstacle, shape_leg, sole))
         return out

@@ -35,6 +35,11 @@ surface that steep a foot slips (a friction cone of μ ≈ 0.58), and risers and
 90°."""
 COS_STANDING_TILT = math.cos(math.radians(MAX_STANDING_TILT_DEG))
 
+MAX_STANCE_SOLE_DEPTH = 0.003
+"""The crawl refuses a planted sole deeper than this in the ground (m): as the shank tilts in
+stance, a foot whose contact ball is not centred on the foot point (ANYmal's) sinks, and the
+validator's `foot_in_wall` allows 5 mm; refusing at 3 mm lets learning move away first."""
+
 _RING = 32  # sides of the polygon standing in for a round shape's cross section
 
 
