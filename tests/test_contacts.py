@@ -318,3 +318,39 @@ def test_a_planted_sole_sunk_past_the_crawl_limit_is_refused():
         assert v.valid == ok, (sunk, v.reason)
         if not ok:
             assert v.reason == "foot" and v.push[2] > 0  # pushed up, out of the ground
+
+
+def test_a_shank_near_the_scene_is_refused_with_a_clearance():
+    """With `clearance` the crawl keeps the legs' non-sole shapes that far from the scene: a
+    wall piece a few mm from go1's calf touches nothing, is within 1 cm of it, and the crawl
+    with a 1 cm clearance refuses the stance (with none it stands)."""
+    go1 = load_robot("go1")
+    ws = go1.workspace()
+    q = np.array(go1.nominal_q)
+    foot = ws.forward(q)[0]
+    data = go1.model.createData()
+    pin.forwardKinematics(go1.model, data, q)
+    knee = data.oMi[go1.legs[0].joint_ids[2]].translation
+    mid = foot + 0.5 * (knee - foot)
+
+    def world_at(dx: float) -> CollisionWorld:
+        wall = trimesh.creation.box(extents=(0.004, 0.05, 0.02))
+        wall.apply_translation(mid + [dx, 0, 0])
+        return CollisionWorld(trimesh.util.concatenate([_ground(), wall]))
+
+    dx = 0.0
+    while ws.collide(world_at(dx), q):  # step the wall forward until it clears the calf
+        dx += 0.001
+    world = world_at(dx + 0.004)  # 4-5 mm from the calf
+    assert ws.collide(world, q) == []
+    near = ws.near(world, q, 0.01)
+    assert near and {c.link for c in near} == {"FL_calf"}
+    assert ws.near(world, q, 0.001) == []
+    assert ws.near(world_at(dx + 0.03), q, 0.01) == []
+    T, joints = go1.split_configuration(go1.nominal_q)
+    state = RobotState(
+        T[:3, 3], T[:3, :3], np.reshape(joints, (4, 3)), ws.forward(q), np.ones(4, bool), -1
+    )
+    assert StateValidityChecker(go1, ws, world).check_crawl(state).valid
+    v = StateValidityChecker(go1, ws, world, clearance=0.01).check_crawl(state)
+    assert v.reason == "collision" and v.push[0] < 0  # pushed back, away from the wall

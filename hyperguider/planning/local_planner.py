@@ -526,6 +526,7 @@ def validity_checker(robot, workspace, world, params: LocalPlannerParams) -> Sta
     return StateValidityChecker(
         robot, workspace, world, margin=params.balance_margin,
         joint_step_max=params.joint_step_max, spacing=params.check_spacing,
+        clearance=params.shank_clearance,
     )  # fmt: skip
 
 

@@ -72,6 +72,10 @@ class LocalPlannerParams:
     """(Crawl only.) The stride rule (`CrawlGait._within_stride`): the trunk steps on only as
     far as every standing foot, moved this much (m) farther behind along the step, stays
     within its leg's reach; else a half, a quarter or none of the step. 0: no rule."""
+    shank_clearance: float = 0.0
+    """(Crawl only.) The legs' shapes other than the soles (shanks above the foot, thighs)
+    keep this far (m) from the scene in every checked configuration: a calf a hair from a
+    nosing touches it in physics at the first tracking error. 0: touching only is refused."""
     joint_step_max: float = 0.3
     """(Crawl only.) Largest change (rad) of a planted leg's joint between two checked
     configurations (states and the motion between them); a swing leg's between two swing

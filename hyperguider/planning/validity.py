@@ -77,6 +77,7 @@ class StateValidityChecker(MotionRules):
         margin: float = DEFAULT_MARGIN,
         joint_step_max: float = DEFAULT_JOINT_STEP,
         spacing: float = DEFAULT_SPACING,
+        clearance: float = 0.0,
     ) -> None:
         self.robot = robot
         self.ws = workspace
@@ -89,6 +90,8 @@ class StateValidityChecker(MotionRules):
         """The balance margin (m) this robot gets."""
         self.joint_step_max = float(joint_step_max)
         self.spacing = float(spacing)
+        self.clearance = float(clearance)
+        """(Crawl.) The legs' shapes other than the soles keep this far (m) from the world."""
         trunk = np.linalg.norm(np.abs(robot.trunk_center) + robot.trunk_half_extents)
         feet = np.linalg.norm(self._nominal, axis=1).max()
         self._radius = float(max(trunk, feet))
@@ -148,6 +151,8 @@ class StateValidityChecker(MotionRules):
         joints, v = self._collisions(
             T, state.feet, joints, standing, flip=previous is None, sole_depth=MAX_STANCE_SOLE_DEPTH
         )
+        if v is None:
+            v = self._near(T, joints)
         if v is not None:
             return v
         v = self._balance(T, joints, state.feet, standing)

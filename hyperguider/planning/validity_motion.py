@@ -5,7 +5,7 @@ state, to keep each file one idea; `Verdict`, what every rule returns, lives her
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -100,9 +100,25 @@ class MotionRules:
             self.world, q, standing=standing, sole_depth=MAX_STANCE_SOLE_DEPTH
         )
         if not contacts:
-            return None
+            return self._near(T, joints, q)
         push = self._collision_push(T[:3, 3], contacts)
         return Verdict(None, Reason.MOTION, push, tuple(contacts))
+
+    def _near(
+        self, T: np.ndarray, joints: np.ndarray, q: np.ndarray | None = None
+    ) -> Verdict | None:
+        """With a `clearance`, a leg's shape other than its sole closer than that to the world
+        is a collision (pushed away from it), else None."""
+        if self.clearance <= 0:
+            return None
+        if q is None:
+            q = self.robot.configuration(T, joints)
+        contacts = self.ws.near(self.world, q, self.clearance)
+        if not contacts:
+            return None
+        return Verdict(
+            None, Reason.COLLISION, self._collision_push(T[:3, 3], contacts), tuple(contacts)
+        )
 
     def _motion(
         self, previous: RobotState, state: RobotState, joints: np.ndarray
@@ -191,6 +207,9 @@ class MotionRules:
             if contacts:
                 push = self._collision_push(T[:3, 3], contacts)
                 return Verdict(None, Reason.SWING, push, tuple(contacts), (k,))
+            v = self._near(T, q, cfg)
+            if v is not None:
+                return replace(v, reason=Reason.SWING, legs=(k,))
             if self.ws.self_collisions(cfg):  # issue 20
                 return Verdict(None, Reason.SELF_COLLISION, np.zeros(3), (), (k,))
             spare -= per_sample

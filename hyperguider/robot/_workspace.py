@@ -80,6 +80,10 @@ class RobotWorkspace:
         self._last_joint = [int(leg.joint_ids[2]) for leg in robot.legs]
         self._ball_centres = [np.array(b[:3]) for b in robot.foot_balls]
         self._leg_models: list[tuple[_PairModel, _PairModel]] = []
+        self._near: dict[float, _PairModel] = {}
+        """Per margin, the legs' non-sole shapes against the world (`near`)."""
+        self._objs: list = []
+        self._normals: list = []
         self._box_phase = BoxPhase(robot, _MAX_CONTACTS) if self.broadphase else None
         self._boxes: BoxSet = EMPTY
         n = robot.checked.model.ngeoms
@@ -190,6 +194,22 @@ class RobotWorkspace:
         mask[leg] = standing
         return self._run(self._leg_models[leg], q_full, mask, self._leg_shapes[leg])
 
+    def near(self, world: CollisionWorld, q_full: np.ndarray, margin: float) -> list[Contact]:
+        """Contacts of the legs' shapes other than the soles (shanks above the foot, thighs)
+        with the world closer than `margin` (m; coal's security margin): a shank a hair from
+        a nosing collides in physics at the first tracking error (issue 20)."""
+        self._sync(world)
+        pm = self._near.get(margin)
+        if pm is None:
+            shapes = self.robot.checked
+            ids = np.flatnonzero((shapes.leg >= 0) & ~shapes.sole)
+            pm = _PairModel(self.robot, ids, self._objs, self._normals, soles=False)
+            pm.widen(margin)
+            self._near[margin] = pm
+        model, data = self.robot.model, self.data
+        pin.forwardKinematics(model, data, np.asarray(q_full, dtype=float))
+        return pm.contacts(None) if pm.touches(model, data) else []
+
     def _run(
         self,
         models: tuple[_PairModel, _PairModel],
@@ -275,6 +295,8 @@ class RobotWorkspace:
             strict = _PairModel(robot, ids, objs, normals, soles=False)
             return strict, _PairModel(robot, ids, objs, normals, soles=True)
 
+        self._objs, self._normals = objs, normals
+        self._near = {}
         self._every = models(range(shapes.model.ngeoms))
         # Per leg its own shapes, for a swing or a candidate foothold checked alone.
         self._leg_models = [models(np.flatnonzero(shapes.leg == i)) for i in range(4)]
@@ -325,6 +347,11 @@ class _PairModel:
                 req.enable_contact = True
                 req.enable_cached_gjk_guess = False
         self.model, self.data = gm, gd
+
+    def widen(self, margin: float) -> None:
+        """Every pair reports a contact within `margin` (m) of touching, not only on touch."""
+        for req in self.data.collisionRequests:
+            req.security_margin = float(margin)
 
     def touches(self, model: pin.Model, data: pin.Data) -> bool:
         """Collide at the joint placements in `data` (after an FK): whether anything touches."""
