@@ -10,10 +10,11 @@ import pinocchio as pin
 import pytest
 import trimesh
 
+from hyperguider.planning.local_types import RobotState
 from hyperguider.planning.validity import StateValidityChecker
 from hyperguider.robot import CollisionWorld, list_robots, load_robot
 from hyperguider.robot.self_collision import srdf_file
-from hyperguider.robot.sole import MAX_STANDING_TILT_DEG
+from hyperguider.robot.sole import MAX_STANCE_SOLE_DEPTH, MAX_STANDING_TILT_DEG
 
 NAMES = [n for n, _ in list_robots()]
 
@@ -288,3 +289,68 @@ def test_an_unreadable_srdf_is_a_clear_error(tmp_path):
     (tmp_path / "srdf" / "go1.srdf").write_text("<robot")
     with pytest.raises(RobotError, match=r"cannot read the SRDF .*go1\.srdf"):
         SelfCollisionPairs(go1.model, go1.geometry, go1.geometry_links, go1.geometry_leg, urdf, [])
+
+
+def test_a_planted_sole_sunk_past_the_crawl_limit_is_refused():
+    """The crawl refuses a standing sole deeper than MAX_STANCE_SOLE_DEPTH in the ground (a
+    tilting ANYmal shank sank a planted foot 9 mm, past the validator's 5 mm): the same
+    stance 1 mm shallower than the limit stands, and the trot's check forgives both."""
+    go1 = load_robot("go1")
+    ws = go1.workspace()
+    world = CollisionWorld(_ground())
+    checker = StateValidityChecker(go1, ws, world)
+    T, joints = go1.split_configuration(go1.nominal_q)
+    joints = np.asarray(joints, dtype=float).reshape(4, 3)
+    feet = ws.forward(np.array(go1.nominal_q))
+    on = np.ones(4, dtype=bool)
+    for sunk, ok in ((MAX_STANCE_SOLE_DEPTH - 0.001, True), (MAX_STANCE_SOLE_DEPTH + 0.001, False)):
+        q = np.array(go1.nominal_q)
+        q[2] -= sunk
+        assert ws.collide(world, q) == []
+        deep = ws.collide(world, q, sole_depth=MAX_STANCE_SOLE_DEPTH)
+        assert (deep == []) == ok, sunk
+        assert all(c.foot and c.depth > MAX_STANCE_SOLE_DEPTH for c in deep)
+        down = np.array([0.0, 0.0, sunk])
+        p, f = T[:3, 3] - down, feet - down
+        assert checker.check(p, T[:3, :3], f, on, joints.reshape(-1)).valid
+        state = RobotState(p, T[:3, :3], joints, f, on, -1)
+        v = checker.check_crawl(state)
+        assert v.valid == ok, (sunk, v.reason)
+        if not ok:
+            assert v.reason == "foot" and v.push[2] > 0  # pushed up, out of the ground
+
+
+def test_a_shank_near_the_scene_is_refused_with_a_clearance():
+    """With `clearance` the crawl keeps the legs' non-sole shapes that far from the scene: a
+    wall piece a few mm from go1's calf touches nothing, is within 1 cm of it, and the crawl
+    with a 1 cm clearance refuses the stance (with none it stands)."""
+    go1 = load_robot("go1")
+    ws = go1.workspace()
+    q = np.array(go1.nominal_q)
+    foot = ws.forward(q)[0]
+    data = go1.model.createData()
+    pin.forwardKinematics(go1.model, data, q)
+    knee = data.oMi[go1.legs[0].joint_ids[2]].translation
+    mid = foot + 0.5 * (knee - foot)
+
+    def world_at(dx: float) -> CollisionWorld:
+        wall = trimesh.creation.box(extents=(0.004, 0.05, 0.02))
+        wall.apply_translation(mid + [dx, 0, 0])
+        return CollisionWorld(trimesh.util.concatenate([_ground(), wall]))
+
+    dx = 0.0
+    while ws.collide(world_at(dx), q):  # step the wall forward until it clears the calf
+        dx += 0.001
+    world = world_at(dx + 0.004)  # 4-5 mm from the calf
+    assert ws.collide(world, q) == []
+    near = ws.near(world, q, 0.01)
+    assert near and {c.link for c in near} == {"FL_calf"}
+    assert ws.near(world, q, 0.001) == []
+    assert ws.near(world_at(dx + 0.03), q, 0.01) == []
+    T, joints = go1.split_configuration(go1.nominal_q)
+    state = RobotState(
+        T[:3, 3], T[:3, :3], np.reshape(joints, (4, 3)), ws.forward(q), np.ones(4, bool), -1
+    )
+    assert StateValidityChecker(go1, ws, world).check_crawl(state).valid
+    v = StateValidityChecker(go1, ws, world, clearance=0.01).check_crawl(state)
+    assert v.reason == "collision" and v.push[0] < 0  # pushed back, away from the wall

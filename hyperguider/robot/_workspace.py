@@ -7,6 +7,7 @@ about 6x faster than driving python-fcl object by object (see docs/robots.md).""
 
 from __future__ import annotations
 
+import math
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -79,6 +80,10 @@ class RobotWorkspace:
         self._last_joint = [int(leg.joint_ids[2]) for leg in robot.legs]
         self._ball_centres = [np.array(b[:3]) for b in robot.foot_balls]
         self._leg_models: list[tuple[_PairModel, _PairModel]] = []
+        self._near: dict[float, _PairModel] = {}
+        """Per margin, the legs' non-sole shapes against the world (`near`)."""
+        self._objs: list = []
+        self._normals: list = []
         self._box_phase = BoxPhase(robot, _MAX_CONTACTS) if self.broadphase else None
         self._boxes: BoxSet = EMPTY
         n = robot.checked.model.ngeoms
@@ -151,6 +156,7 @@ class RobotWorkspace:
         *,
         ignore_feet: bool = True,
         standing: np.ndarray | None = None,
+        sole_depth: float | None = None,
     ) -> list[Contact]:
         """Contacts between the robot at pinocchio configuration q_full and the world.
 
@@ -158,10 +164,12 @@ class RobotWorkspace:
         patch, on a scene triangle near level, is the foot standing, not a collision
         (`robot.sole`); every other contact is reported, the feet's against risers, walls and
         virtual boxes included. `standing`: (4,) bool, the feet that stand (default all); a
-        foot in the air may touch nothing. Without `ignore_feet` every contact is reported."""
+        foot in the air may touch nothing. Without `ignore_feet` every contact is reported.
+        `sole_depth` (m): a standing sole contact deeper than this is reported however it
+        lies (a planted foot sunk into the tread as its shank tilts; the crawl's check)."""
         models = self._sync(world)
         mask = self._standing_mask(standing) if ignore_feet else None
-        return self._run(models, q_full, mask, self._all_shapes)
+        return self._run(models, q_full, mask, self._all_shapes, sole_depth)
 
     def collides(
         self, world: CollisionWorld, q_full: np.ndarray, *, ignore_feet: bool = True
@@ -186,23 +194,41 @@ class RobotWorkspace:
         mask[leg] = standing
         return self._run(self._leg_models[leg], q_full, mask, self._leg_shapes[leg])
 
+    def near(self, world: CollisionWorld, q_full: np.ndarray, margin: float) -> list[Contact]:
+        """Contacts of the legs' shapes other than the soles (shanks above the foot, thighs)
+        with the world closer than `margin` (m; coal's security margin): a shank a hair from
+        a nosing collides in physics at the first tracking error (issue 20)."""
+        self._sync(world)
+        pm = self._near.get(margin)
+        if pm is None:
+            shapes = self.robot.checked
+            ids = np.flatnonzero((shapes.leg >= 0) & ~shapes.sole)
+            pm = _PairModel(self.robot, ids, self._objs, self._normals, soles=False)
+            pm.widen(margin)
+            self._near[margin] = pm
+        model, data = self.robot.model, self.data
+        pin.forwardKinematics(model, data, np.asarray(q_full, dtype=float))
+        return pm.contacts(None) if pm.touches(model, data) else []
+
     def _run(
         self,
         models: tuple[_PairModel, _PairModel],
         q_full: np.ndarray,
         standing: np.ndarray | None,
         shapes: np.ndarray,
+        sole_depth: float | None = None,
     ) -> list[Contact]:
         """Contacts of the strict pairs, then of the soles' (patches forgiven unless
-        `standing` is None), then of `shapes` with the boxes (broad phase). Two models, so
-        that the common case, soles touching the ground and nothing else, loops over the few
-        sole pairs only."""
+        `standing` is None, and none deeper than `sole_depth`), then of `shapes` with the
+        boxes (broad phase). Two models, so that the common case, soles touching the ground
+        and nothing else, loops over the few sole pairs only."""
         model, data = self.robot.model, self.data
         pin.forwardKinematics(model, data, np.asarray(q_full, dtype=float))
         strict, soles = models
         out = strict.contacts(None) if strict.touches(model, data) else []
         if soles.touches(model, data):
-            out += soles.contacts(None if standing is None else self._patch(standing))
+            patches = None if standing is None else self._patch(standing)
+            out += soles.contacts(patches, sole_depth)
         return out + self._box_contacts(shapes)
 
     def _box_contacts(self, shapes: np.ndarray, *, first: bool = False) -> list[Contact]:
@@ -269,6 +295,8 @@ class RobotWorkspace:
             strict = _PairModel(robot, ids, objs, normals, soles=False)
             return strict, _PairModel(robot, ids, objs, normals, soles=True)
 
+        self._objs, self._normals = objs, normals
+        self._near = {}
         self._every = models(range(shapes.model.ngeoms))
         # Per leg its own shapes, for a swing or a candidate foothold checked alone.
         self._leg_models = [models(np.flatnonzero(shapes.leg == i)) for i in range(4)]
@@ -320,6 +348,11 @@ class _PairModel:
                 req.enable_cached_gjk_guess = False
         self.model, self.data = gm, gd
 
+    def widen(self, margin: float) -> None:
+        """Every pair reports a contact within `margin` (m) of touching, not only on touch."""
+        for req in self.data.collisionRequests:
+            req.security_margin = float(margin)
+
     def touches(self, model: pin.Model, data: pin.Data) -> bool:
         """Collide at the joint placements in `data` (after an FK): whether anything touches."""
         if not self.info:
@@ -328,11 +361,15 @@ class _PairModel:
         return bool(pin.computeCollisions(self.model, self.data, False))
 
     def contacts(
-        self, patches: Callable[[int], tuple[np.ndarray, float] | None] | None
+        self,
+        patches: Callable[[int], tuple[np.ndarray, float] | None] | None,
+        max_depth: float | None = None,
     ) -> list[Contact]:
         """The contacts of the last computeCollisions on this model, less a standing foot's
         sole contacts in its foot patch (`patches(leg)`: world centre and squared radius, None
-        for a foot in the air; see `robot.sole.standing_contact`); None reports every one."""
+        for a foot in the air; see `robot.sole.standing_contact`); None reports every one. A
+        contact deeper than `max_depth` is reported even in the patch."""
+        deep = math.inf if max_depth is None else max_depth
         out: list[Contact] = []
         results = self.data.collisionResults  # index it: iterating copies every result
         for k in range(len(self.info)):
@@ -345,7 +382,11 @@ class _PairModel:
             faces = self.normals[k]
             for j in range(res.numContacts()):  # iterating getContacts() is slow
                 c = res.getContact(j)
-                if patch is not None and standing_contact(c.pos, faces[c.b2], *patch):
+                if (
+                    patch is not None
+                    and abs(c.penetration_depth) <= deep
+                    and standing_contact(c.pos, faces[c.b2], *patch)
+                ):
                     continue
                 out.append(_contact(c, link, obstacle, shape_leg, sole))
         return out
