@@ -201,16 +201,25 @@ def test_a_scene_cut_into_tiles_collides_like_one_bvh(go1, ws, monkeypatch):
     assert np.array_equal(np.unique(corners, axis=0), np.unique(ref, axis=0))
     tiled = CollisionWorld(ground)
     assert len(tiled._snapshot()[1]) == len(tiles)
+    for a, b in _contacts_sunk_into_both(go1, ws, whole, tiled):
+        deep = max((c.depth for c in a), default=0.0)
+        assert max((c.depth for c in b), default=0.0) == pytest.approx(deep, abs=1e-9)
+
+
+def _contacts_sunk_into_both(go1, ws, world_a, world_b):
+    """go1's contacts with `world_a` and `world_b`, standing and sunk 6, 12 and 20 cm, feet
+    ignored or not: the pairs, after asserting that the same links touch in both worlds."""
     ws2 = go1.workspace()
+    pairs = []
     for dz in (0.0, -0.06, -0.12, -0.2):
         q = np.array(go1.nominal_q)
         q[2] += dz
         for feet in (True, False):
-            a = ws.collide(whole, q, ignore_feet=feet)
-            b = ws2.collide(tiled, q, ignore_feet=feet)
+            a = ws.collide(world_a, q, ignore_feet=feet)
+            b = ws2.collide(world_b, q, ignore_feet=feet)
             assert {c.link for c in a} == {c.link for c in b}, (dz, feet)
-            deep = max((c.depth for c in a), default=0.0)
-            assert max((c.depth for c in b), default=0.0) == pytest.approx(deep, abs=1e-9)
+            pairs.append((a, b))
+    return pairs
 
 
 def test_large_triangles_are_split_for_the_bvh(go1, ws, monkeypatch):
@@ -235,16 +244,9 @@ def test_large_triangles_are_split_for_the_bvh(go1, ws, monkeypatch):
     monkeypatch.setattr(_collision_world, "SPLIT_EDGE_M", 100.0)
     whole = CollisionWorld(ground)
     assert whole._snapshot()[1][0][1].num_tris == len(ground.faces)
-    ws2 = go1.workspace()
-    for dz in (0.0, -0.06, -0.12, -0.2):
-        q = np.array(go1.nominal_q)
-        q[2] += dz
-        for feet in (True, False):
-            a = ws.collide(whole, q, ignore_feet=feet)
-            b = ws2.collide(world, q, ignore_feet=feet)
-            # The same links; not the same depths: a deep shape escapes a small triangle
-            # sideways sooner than a large one, and nothing but reports reads a depth.
-            assert {c.link for c in a} == {c.link for c in b}, (dz, feet)
+    # The same links; not the same depths: a deep shape escapes a small triangle sideways
+    # sooner than a large one, and nothing but reports reads a depth.
+    assert _contacts_sunk_into_both(go1, ws, whole, world)
     monkeypatch.setattr(_collision_world, "SPLIT_EDGE_M", 0.25)
     monkeypatch.setattr(_collision_world, "SPLIT_BUDGET", 1000)
     v, f = _collision_world._split_large(np.asarray(ground.vertices), np.asarray(ground.faces))
