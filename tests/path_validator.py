@@ -336,7 +336,11 @@ def _robot(urdf: str, package_dirs: tuple[str, ...], names: tuple) -> ValidatorR
 def _builtin_scene(name: str) -> Path:
     import importlib.resources
 
-    path = Path(str(importlib.resources.files("hyperguider.builtin_scenes"))) / f"{name}.toml"
+    try:
+        folder = Path(str(importlib.resources.files("hyperguider.builtin_scenes")))
+    except ModuleNotFoundError:  # hyperguider imported from a checkout: its top-level scenes/
+        folder = Path(__file__).resolve().parents[1] / "scenes"
+    path = folder / f"{name}.toml"
     if not path.is_file():
         raise ValueError(f"scene {name!r} is not a built-in scene: pass its TOML file")
     return path
