@@ -7,7 +7,8 @@ accumulates the repulsive vector d (eq. 6). When d can no longer be absorbed aro
 global path is declared invalid there: the action weight of (g_{i-1} → g_i) and the positional
 weight of g_i are raised, the local path backs up to g_{i-1-j}, and a new global plan is
 requested. The weights it learns are written into the weight maps it was given; the caller
-decides whether to keep them.
+decides whether to keep them. What the walk changes lives in `_walk.Walk`, the learning rule in
+`learning_rule.LearningRule`, so that `solve` reads as the paper's loop.
 
 Where this goes past the paper (each measured in docs/benchmarks.md, and `paper_rules=True`
 restores the paper's choices for comparison):
@@ -24,10 +25,10 @@ restores the paper's choices for comparison):
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 import pinocchio as pin
@@ -35,38 +36,27 @@ import pinocchio as pin
 from ..errors import InvalidPoseError, NoPathError
 from ..mapping.grid import GridSpec
 from ..pose import Pose
+from ._start import start_refused
+from ._walk import Walk, repulsion
 from .crawl import CrawlGait
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlan, GlobalPlanner
-from .learning_rule import Failure, LearningRule, Probe, RuleMemory
+from .learning_rule import LearningRule, Probe, RuleMemory
 from .local_types import (
     FollowedPath,
     Invalidation,
     LocalPlannerParams,
     LocalResult,
     RobotState,
-    followed_path,
     path_length,
 )
 from .problem import PlanningProblem, TerminationCondition
-from .reasons import Reason, Stop, StopReason
-from .terrain import TerrainModel, yaw_frame, yaw_of
+from .reasons import Stop, StopReason
+from .terrain import TerrainModel, yaw_frame
 from .validity import StateValidityChecker, Verdict
-
-_START_FAILURES = {
-    Reason.COLLISION: "the robot collides there",
-    Reason.FOOT: "a foot stands against a riser, wall or edge there",
-    Reason.SELF_COLLISION: "the legs touch each other or the trunk there",
-    Reason.BALANCE: "the robot would tip over there",
-}
-"""What a failed start state says, by the rule that failed (else: the legs cannot reach)."""
 
 ProgressCallback = Callable[[int, int, int], None]
 """Called as (states so far, requests so far, target index) every few dozen states."""
-
-
-def _cell(v) -> tuple[int, int, int]:
-    return (int(v[0]), int(v[1]), int(v[2]))
 
 
 class LocalPlanner(CrawlGait):
@@ -152,13 +142,7 @@ class LocalPlanner(CrawlGait):
             feet[~on, 2] = hips_z[~on] - self.robot.standing_height
             v = self.checker.check(p, R, feet, on, joints)
         if not v.valid:
-            why = _START_FAILURES.get(v.reason)
-            if why is not None:
-                raise InvalidPoseError(f"{where}: {why}{_touching(v)}")
-            raise InvalidPoseError(
-                f"{where}: the legs cannot reach the ground from there "
-                f"(trunk height band {self.robot.height_band()[0]:.2f}..{self.h_th:.2f} m)"
-            )
+            raise start_refused(where, v, (self.robot.height_band()[0], self.h_th))
         return RobotState(p, R, np.asarray(v.joints).reshape(4, 3), feet, on, -1)
 
     # ----------------------------------------------------------------- one propagation step
@@ -280,13 +264,7 @@ class LocalPlanner(CrawlGait):
 
     def _repulsion(self, v: Verdict) -> np.ndarray:
         """One failed state's contribution to d (eq. 6)."""
-        prm = self.params
-        if prm.paper_rules:
-            hits = (Reason.COLLISION, Reason.FOOT, Reason.SWING, Reason.MOTION)
-            if v.reason in hits and v.contacts:
-                return 0.005 * v.push
-            return np.array([0.0, 0.0, -0.05 * self.h_th])
-        return prm.repulsion_gain * self.spec.voxel_size * v.push
+        return repulsion(v, self.params, self.spec.voxel_size, self.h_th)
 
     # ----------------------------------------------------------------- one iteration
     def run(
@@ -325,187 +303,73 @@ class LocalPlanner(CrawlGait):
         previous iteration's `LocalResult.memory` in a learning run (None: a fresh run)."""
         t0 = time.perf_counter()
         prm = self.params
-        spec = self.spec
-        vox = spec.voxel_size
-        planner = problem.planner
-        position_weights = problem.position_weights
-        action_weights = problem.action_weights
-        goal = problem.goal
-        standable = planner.standable
-
-        def request(cell, segment, yaw: float) -> GlobalPlan:
-            plan = planner.plan(
-                cell,
-                problem.targets,
-                first_segment=segment,
-                start_heading=planner.heading_of(yaw),  # None for the position-only search
-                action_weights=action_weights,
-                position_weights=position_weights,
-                max_expansions=prm.max_expansions,
-                cancel=term.cancel,
-                position_in_cost=not prm.paper_rules,
-            )
-            if on_global_plan is not None:
-                on_global_plan(plan)
-            return plan
-
-        s0 = self.initial_state(problem.start)
-        plan = request(problem.start_cell, 0, problem.start.yaw)
-        requests = 1
-        term.scale_budget(_cells_length(plan.cells) * vox, prm.time_budget_ref_m)
-        states: list[RobotState] = [s0]
-        # achieved[m] = (cell, waypoint segment, index into states) of the m-th reached g_i.
-        achieved: list[tuple[tuple[int, int, int], int, int]] = [(_cell(problem.start_cell), 0, 0)]
-        achieved_by = [1]  # the request whose plan each achieved cell was reached on
-        plan_base = 0  # achieved[plan_base] is where the plan followed now begins
-        centres = spec.index_to_world(plan.cells)
-        yaws = plan.yaws()  # the body's heading along a heading-aware plan, else None
-        n_cells = len(plan.cells)
-        i = 1 if n_cells > 1 else 0
-        d = np.zeros(3)
-        acc = np.zeros(4)
-        fails = 0
-        invalidations: list[Invalidation] = []
-        attempts = 0
-        escalations = 0
-        stopped: Stop | None = None
-        impassable = None
-        last_reason = ""
-        final_reached = False
+        standable = problem.planner.standable
+        request = partial(self._request, problem, term, on_global_plan)
+        start = self.initial_state(problem.start)
+        first = request(problem.start_cell, 0, problem.start.yaw)
+        walk = Walk(prm, self.spec, problem.goal, self.h_th, start, problem.start_cell, first)
+        term.scale_budget(walk.plan_length_m(), prm.time_budget_ref_m)
         self.learning.begin(memory)
-
-        while True:
-            stopped = term.check(attempts, len(states), requests)
-            if stopped:
-                break
-            last = i >= n_cells - 1
-            g = centres[i].copy()
-            if last and not plan.partial:
-                g[:2] = goal.xyz[:2]
-            target_xy = g[:2] + d[:2]
-            s = states[-1]
-            near_goal = last and np.linalg.norm(target_xy - s.position[:2]) < 2 * prm.step_max
-            if near_goal:
-                yaw = goal.yaw if not plan.partial else yaw_of(s.rotation)
-            else:
-                ahead = centres[min(i + prm.lookahead, n_cells - 1)][:2]
-                if last and not plan.partial:
-                    ahead = goal.xyz[:2]
-                heading = ahead + d[:2] - s.position[:2]
-                yaw = (
-                    math.atan2(heading[1], heading[0])
-                    if np.hypot(*heading) > 1e-6
-                    else yaw_of(s.rotation)
-                )
-                if yaws is not None:  # the heading the global search found the body fits at
-                    yaw = float(yaws[i])
-            target, frame = self._pose_over_ground(target_xy, g[2], yaw)
-            target[2] += d[2]
-            cand, new_acc, swing_path, dp_norm, dr_norm = self.propagate(s, target, frame, acc)
-            attempts += 1
+        stopped = impassable = None
+        while not (stopped := term.check(walk.attempts, len(walk.states), walk.requests)):
+            s = walk.states[-1]
+            target, frame = walk.target(self._pose_over_ground)
+            cand, acc, swing_path, moved, turned = self.propagate(s, target, frame, walk.acc)
+            walk.attempts += 1
             verdict = self.check(cand, swing_path, previous=s)
             if verdict.valid:
-                states.append(_accepted(cand, verdict))
-                acc = new_acc
-                fails = 0
-                if progress is not None and len(states) % 32 == 0:
-                    progress(len(states), requests, i)
-                reached = dp_norm < prm.step_max
-                if last:
-                    if reached and dr_norm < prm.rot_max and cand.swing < 0:
-                        final_reached = not plan.partial
-                        if plan.partial:
-                            stopped = Stop(
-                                StopReason.SEARCH_BUDGET,
-                                "the global search budget ran out before the goal",
-                            )
-                        break
-                elif reached:
-                    achieved.append((_cell(plan.cells[i]), int(plan.segment[i]), len(states) - 1))
-                    achieved_by.append(requests)
-                    i += 1
-                    d = np.zeros(3)
+                walk.accept(_accepted(cand, verdict), acc)
+                if progress is not None and len(walk.states) % 32 == 0:
+                    progress(len(walk.states), walk.requests, walk.i)
+                if walk.advance(moved, turned):
+                    break
                 continue
-
-            # Invalid state: accumulate the repulsive vector (eq. 6).
-            fails += 1
-            last_reason = verdict.reason
-            d = d + self._repulsion(verdict)
-            gi = _cell(plan.cells[i])
-            there = spec.world_to_index(centres[i] + d)
-            if prm.paper_rules:
-                absorbed = _cell(there) == gi
-            else:
-                # d may carry the trunk into a neighbouring cell as long as that is standable.
-                inside = bool(np.all(there >= 0) and np.all(there < standable.shape))
-                absorbed = (
-                    inside
-                    and (_cell(there) == gi or bool(standable[tuple(there)]))
-                    and float(np.linalg.norm(d)) <= 2.0 * vox
-                )
-            if absorbed and fails < prm.max_attempts:
+            if walk.absorb(verdict, standable):
                 continue
-
             # The global path is invalid around g_i: learn, back up, request a new plan.
-            prev = _cell(plan.cells[i - 1]) if i > 0 else gi
-            failure = Failure(
-                gi, prev, d.copy(), verdict, last and not plan.partial, plan.cells, i, goal.xyz
+            answer = self.learning.invalidate(
+                walk.failure(verdict), standable, problem.position_weights, problem.action_weights
             )
-            answer = self.learning.invalidate(failure, standable, position_weights, action_weights)
-            invalidations.append(answer.invalidation)
-            escalations += answer.escalation > 0
-            stopped = term.may_request(requests) or answer.stop
+            walk.learned(answer)
+            stopped = term.may_request(walk.requests) or answer.stop
             if stopped:
                 impassable = answer.impassable if stopped is answer.stop else None
                 break
-            j = answer.backup
-            back = max(0, len(achieved) - 1 - j)
-            from_cell, segment, state_index = achieved[back]
-            del achieved[back + 1 :]
-            del achieved_by[back + 1 :]
-            del states[state_index + 1 :]
             try:
-                plan = request(from_cell, segment, yaw_of(states[state_index].rotation))
+                walk.follow(request(*walk.back_up(answer.backup)))
             except NoPathError as exc:
-                where = tuple(np.round(spec.index_to_world(np.array(gi)), 2).tolist())
-                stopped = Stop(
-                    StopReason.NO_GLOBAL_PATH,
-                    f"no global path after learning around {where}: {exc}",
-                )
+                why = f"no global path after learning around {walk.where()}: {exc}"
+                stopped = Stop(StopReason.NO_GLOBAL_PATH, why)
                 break
-            requests += 1
-            plan_base = back
-            centres = spec.index_to_world(plan.cells)
-            yaws = plan.yaws()  # the body's heading along a heading-aware plan, else None
-            n_cells = len(plan.cells)
-            i = 1 if n_cells > 1 else 0
-            d = np.zeros(3)
-            acc = np.zeros(4)
-            fails = 0
+        return walk.result(stopped, impassable, time.perf_counter() - t0, self.learning.memory)
 
-        if final_reached:
-            stopped = Stop(StopReason.REACHED, "")
-        elif stopped is None:
-            stopped = Stop(StopReason.STUCK, f"stopped ({last_reason or 'unknown'})")
-        base = min(plan_base, len(achieved))
-        followed = followed_path(
-            [a[0] for a in achieved[:base]], achieved_by[:base], plan, requests
+    def _request(
+        self,
+        problem: PlanningProblem,
+        term: TerminationCondition,
+        on_global_plan: Callable[[GlobalPlan], None] | None,
+        cell,
+        segment: int,
+        yaw: float,
+    ) -> GlobalPlan:
+        """A global plan from `cell` (in waypoint segment `segment`, the body at `yaw`) through
+        the problem's targets, on the weights learned so far."""
+        prm = self.params
+        planner = problem.planner
+        plan = planner.plan(
+            cell,
+            problem.targets,
+            first_segment=segment,
+            start_heading=planner.heading_of(yaw),  # None for the position-only search
+            action_weights=problem.action_weights,
+            position_weights=problem.position_weights,
+            max_expansions=prm.max_expansions,
+            cancel=term.cancel,
+            position_in_cost=not prm.paper_rules,
         )
-        return LocalResult(
-            states=states,
-            requests=requests,
-            reached_goal=final_reached,
-            global_plan=plan,
-            invalidations=invalidations,
-            attempts=attempts,
-            partial_reason=stopped.detail,
-            stop_reason=stopped.reason,
-            time_s=time.perf_counter() - t0,
-            followed=followed,
-            impassable=impassable,
-            escalations=escalations,
-            memory=self.learning.memory(final_reached),
-        )
+        if on_global_plan is not None:
+            on_global_plan(plan)
+        return plan
 
 
 __all__ = [
@@ -530,22 +394,6 @@ def validity_checker(robot, workspace, world, params: LocalPlannerParams) -> Sta
     )  # fmt: skip
 
 
-def _touching(v: Verdict) -> str:
-    """' (RR_calf touches the scene at z = 0.028 m, 3 mm deep)': the deepest contact of a
-    failed start, so that a bump in a scan's floor reads as one."""
-    if not v.contacts:
-        return ""
-    c = max(v.contacts, key=lambda c: c.depth)
-    what = "the scene" if c.obstacle is None else f"obstacle {c.obstacle}"
-    return f" ({c.link} touches {what} at z = {c.point[2]:.3f} m, {1000 * c.depth:.0f} mm deep)"
-
-
 def _accepted(cand: RobotState, verdict: Verdict) -> RobotState:
     """The candidate with the joints (and a swing's landing joints) its check found."""
     return replace(cand, joints=np.asarray(verdict.joints).reshape(4, 3), landing=verdict.landing)
-
-
-def _cells_length(cells: np.ndarray) -> float:
-    """Length of a path of cells, in cells."""
-    steps = np.diff(np.asarray(cells, dtype=float).reshape(-1, 3), axis=0)
-    return float(np.linalg.norm(steps, axis=1).sum())
