@@ -51,21 +51,29 @@ def _pull_gizmo_x(page, client, app, key: GizmoKey, center) -> None:
     grabbed = False
     # Grab the gizmo's x arrow (a few spots along it, in case software rendering hit-tests a
     # pixel off): the app tells when a drag began. If none took, the page may not have drawn
-    # the new camera yet (one CI run): set it again and retry once.
-    for offset in ((-0.6, -1.0, 0.8), (-0.5, -1.1, 0.7)):
-        look(client, center, offset)
-        for frac in (0.55, 0.7, 0.4, 0.85):
-            a, b = project(
-                client.camera,
-                np.array([center + [frac * s, 0, 0], center + [frac * s + 0.25, 0, 0]]),
-            )
-            page.mouse.move(*a)
-            page.mouse.down()
-            page.mouse.move(*(a + (b - a) / 6))
-            if wait(lambda: key in app.edit_layer.dragging, 20.0):
-                grabbed = True
+    # the new camera yet (one CI run): set it again and retry. A spot that misses can only be
+    # told by waiting, so the first round waits briefly (a hit reaches the app in well under a
+    # second on a quiet machine); then every spot again with the long wait a loaded one needs.
+    # (No render request in between: one during a drag cancels the drag in the page.)
+    for patience in (3.0, 20.0):
+        for offset in ((-0.6, -1.0, 0.8), (-0.5, -1.1, 0.7)):
+            look(client, center, offset)
+            for frac in (0.55, 0.7, 0.4, 0.85):
+                a, b = project(
+                    client.camera,
+                    np.array([center + [frac * s, 0, 0], center + [frac * s + 0.25, 0, 0]]),
+                )
+                page.mouse.move(*a)
+                page.mouse.down()
+                page.mouse.move(*(a + (b - a) / 6))
+                if wait(lambda: key in app.edit_layer.dragging, patience):
+                    grabbed = True
+                    break
+                page.mouse.up()
+                # A drag that began late ends with this release; wait for the app to see it.
+                wait(lambda: key not in app.edit_layer.dragging, patience)
+            if grabbed:
                 break
-            page.mouse.up()
         if grabbed:
             break
     assert grabbed, f"no spot along the {key} gizmo's x arrow started a drag"
