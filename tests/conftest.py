@@ -26,3 +26,69 @@ def browser():
         b = pw.chromium.launch(executable_path=exe, args=CHROMIUM_ARGS)
         yield b
         b.close()
+
+
+_MYPY: dict = {}
+
+
+def _runs_test_types(config) -> bool:
+    """Whether this session's arguments reach tests/test_types.py: no paths (pyproject's
+    testpaths), the tests folder, or that file."""
+    start = str(config.invocation_params.dir)
+    args = [os.path.abspath(os.path.join(start, a.split("::")[0])) for a in config.args]
+    here = os.path.dirname(os.path.abspath(__file__))
+    return any(
+        a in (here, os.path.dirname(here), os.path.join(here, "test_types.py")) for a in args
+    )
+
+
+def pytest_configure(config):
+    """Start mypy in the background (tests/_mypy_run.py) once per session, in xdist's
+    controller or the only process, where tests/test_types.py will run."""
+    if hasattr(config, "workerinput") or not _runs_test_types(config):
+        return
+    from _mypy_run import start
+
+    _MYPY["child"] = start()
+
+
+def pytest_unconfigure(config):
+    child = _MYPY.pop("child", None)
+    if child is not None and child.poll() is None:
+        child.kill()
+        child.wait()
+
+
+# The test files that take longest (seconds per file, summed from a --durations=0 run on a quiet
+# machine, 2026-12-18). With `--dist loadfile` each file runs whole on one worker, and xdist
+# hands files out in collection order; tests/test_xr_*.py sort last, so a long file handed out
+# at the end ran while the other worker sat idle. Handing out the long files first (the longest
+# processing time rule) lets the short ones fill both workers at the end. A file not listed
+# keeps its place after these; a stale number only costs balance, never a test.
+_HEAVY = {
+    "test_browser_edits.py": 79,
+    "test_experiments.py": 60,
+    "test_browser.py": 56,
+    "test_xr_browser.py": 56,
+    "test_fuzz.py": 46,
+    "test_plans_walkable.py": 45,
+    "test_load.py": 31,
+    "test_heading_astar.py": 30,  # numba compiles the heading kernels on first use
+    "test_indoor_scenes.py": 25,
+    "test_app.py": 24,
+    "test_scene.py": 22,
+    "test_export.py": 20,
+    "test_browser_tools.py": 19,
+    "test_reproducible.py": 18,
+    "test_serve_url.py": 17,
+    "test_foxglove_live.py": 17,
+    # Last: it collects the verdict of the mypy run started with the session (tests/_mypy_run.py),
+    # which by then has had the whole session to finish.
+    "test_types.py": -1,
+}
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """Longest files first, tests/test_types.py last (see _HEAVY); within a file the order
+    stays as written."""
+    items.sort(key=lambda item: -_HEAVY.get(item.path.name, 0))

@@ -54,7 +54,8 @@ def _pull_gizmo_x(page, client, app, key: GizmoKey, center) -> None:
     # the new camera yet (one CI run): set it again and retry. A spot that misses can only be
     # told by waiting, so the first round waits briefly (a hit reaches the app in well under a
     # second on a quiet machine); then every spot again with the long wait a loaded one needs.
-    # (No render request in between: one during a drag cancels the drag in the page.)
+    # (No render request in between: in one loaded run, a render asked for mid-drag left the
+    # gizmo where it was.)
     for patience in (3.0, 20.0):
         for offset in ((-0.6, -1.0, 0.8), (-0.5, -1.1, 0.7)):
             look(client, center, offset)

@@ -3,24 +3,14 @@ a few keep named error codes off until fixed), so a typed contract broken anywhe
 
 from __future__ import annotations
 
-import subprocess
-import sys
-from pathlib import Path
-
 import pytest
-
-ROOT = Path(__file__).resolve().parents[1]
+from _mypy_run import verdict
 
 
 @pytest.mark.slow
 @pytest.mark.timeout(900)  # a cold run checks ~150 modules; warm runs reuse .mypy_cache
 def test_the_package_type_checks():
     pytest.importorskip("mypy")
-    run = subprocess.run(
-        [sys.executable, "-m", "mypy", "--config-file", str(ROOT / "pyproject.toml")],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=840,
-    )
-    assert run.returncode == 0, f"mypy found type errors:\n{run.stdout[-6000:]}{run.stderr[-2000:]}"
+    # conftest.py started mypy when the session began (tests/_mypy_run.py): collect its verdict.
+    rc, out = verdict(timeout=840)
+    assert rc == 0, f"mypy found type errors:\n{out[-8000:]}"
