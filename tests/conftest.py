@@ -43,9 +43,15 @@ def _runs_test_types(config) -> bool:
 
 
 def pytest_configure(config):
-    """Start mypy in the background (tests/_mypy_run.py) once per session, in xdist's
-    controller or the only process, where tests/test_types.py will run."""
-    if hasattr(config, "workerinput") or not _runs_test_types(config):
+    """In xdist's controller or the only process: hand files out in this file's order, and
+    start mypy in the background (tests/_mypy_run.py) where tests/test_types.py will run."""
+    if hasattr(config, "workerinput"):
+        return
+    # xdist (3.6+) hands out --dist loadfile's files by their number of tests, most first,
+    # unless told not to; keep the order pytest_collection_modifyitems below gives instead.
+    if hasattr(config.option, "loadscopereorder"):
+        config.option.loadscopereorder = False
+    if not _runs_test_types(config):
         return
     from _mypy_run import start
 
