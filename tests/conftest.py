@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 
 import pytest
 
@@ -59,10 +60,18 @@ def pytest_configure(config):
 
 
 def pytest_unconfigure(config):
+    """Stop a mypy run nobody waited for and remove its result folder."""
     child = _MYPY.pop("child", None)
-    if child is not None and child.poll() is None:
+    if child is None:
+        return
+    if child.poll() is None:
         child.kill()
         child.wait()
+    from _mypy_run import ENV
+
+    folder = os.environ.pop(ENV, "")
+    if folder:
+        shutil.rmtree(folder, ignore_errors=True)
 
 
 # The test files that take longest (seconds per file, summed from a --durations=0 run on a quiet
