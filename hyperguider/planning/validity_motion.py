@@ -74,18 +74,15 @@ class MotionRules:
     ) -> tuple[np.ndarray, Verdict | None]:
         """`joints` with `legs` re-solved for their feet at trunk pose T, seeded with their
         current values (so they stay on their branch); continuity-checked."""
-        out = joints.copy()
         local = (feet - T[:3, 3]) @ T[:3, :3]
-        for i in np.flatnonzero(legs):
-            q3, ok = self.ws.leg_ik(int(i), local[i], joints[3 * i : 3 * i + 3])
-            if not ok:
-                ok_mask = np.ones(4, dtype=bool)
-                ok_mask[i] = False
-                return out, self._ik_failure(T, feet, ok_mask)
-            if np.abs(q3 - joints[3 * i : 3 * i + 3]).max() > self.joint_step_max:
-                return out, Verdict(None, Reason.CONTINUITY, np.zeros(3), (), (int(i),))
-            out[3 * i : 3 * i + 3] = q3
-        return out, None
+        out, i, ik = self.ws.stance_ik(local, legs, joints, self.joint_step_max)
+        if i < 0:
+            return out, None
+        if ik:
+            ok_mask = np.ones(4, dtype=bool)
+            ok_mask[i] = False
+            return out, self._ik_failure(T, feet, ok_mask)
+        return out, Verdict(None, Reason.CONTINUITY, np.zeros(3), (), (i,))
 
     def _motion_collision(
         self, T: np.ndarray, joints: np.ndarray, standing: np.ndarray, q: np.ndarray | None = None

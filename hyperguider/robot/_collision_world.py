@@ -124,9 +124,7 @@ class CollisionWorld:
         normals, indexed as coal numbers the triangles in a contact."""
         return self._normals
 
-    def _snapshot(
-        self, *, boxes: bool = True
-    ) -> tuple[int, list[tuple[str | None, Any, pin.SE3]]]:
+    def _snapshot(self, *, boxes: bool = True) -> tuple[int, list[tuple[str | None, Any, pin.SE3]]]:
         """(version, [(box id or None for the scene, coal shape, placement)]): the scene's
         BVHs first, then (with `boxes`) every box, for a workspace that pairs all of them."""
         with self._lock:

@@ -25,6 +25,8 @@ _LO = 48
 _HI = 51
 _REACH = 54
 CHAIN_SIZE = 55
+IK_TOL = 1e-6
+"""Largest foot-position error (m) of a solved leg."""
 
 
 def pack_chain(
@@ -167,26 +169,69 @@ def _newton(c, target, q, tol, max_iter):  # pragma: no cover - numba
 
 
 @njit(cache=True)
-def leg_ik(c: np.ndarray, target: np.ndarray, seeds: np.ndarray, tol: float):
-    """Joint angles putting the foot on target (trunk frame), tried from each seed row in turn.
-
-    Returns (q (3,), ok). ok is False when the target is beyond the leg's reach or no seed
-    converges within the limits; q is then the closest configuration found."""
+def _solve_rows(c, target, seeds, first, tol, out):  # pragma: no cover - numba
+    """`leg_ik` from seed rows `first`.. of `seeds`, the answer written to `out` (3,)."""
     d0 = target[0] - c[_TR]
     d1 = target[1] - c[_TR + 1]
     d2 = target[2] - c[_TR + 2]
-    best = seeds[0].copy()
+    for k in range(3):
+        out[k] = seeds[first, k]
     if np.sqrt(d0 * d0 + d1 * d1 + d2 * d2) > c[_REACH]:
-        return best, False
+        return False
     best_err = 1e18
     q = np.empty(3)
-    for s in range(seeds.shape[0]):
+    for s in range(first, seeds.shape[0]):
         for k in range(3):
             q[k] = min(max(seeds[s, k], c[_LO + k]), c[_HI + k])
         err = _newton(c, target, q, tol, 30)
         if err < best_err:
             best_err = err
-            best[:] = q
+            out[:] = q
         if err < tol:
-            return best, True
-    return best, False
+            return True
+    return False
+
+
+@njit(cache=True)
+def leg_ik(c: np.ndarray, target: np.ndarray, seeds: np.ndarray, tol: float):
+    """Joint angles putting the foot on target (trunk frame), tried from each seed row in turn.
+
+    Returns (q (3,), ok). ok is False when the target is beyond the leg's reach or no seed
+    converges within the limits; q is then the closest configuration found."""
+    best = np.empty(3)
+    ok = _solve_rows(c, target, seeds, 0, tol, best)
+    return best, ok
+
+
+@njit(cache=True)
+def legs_ik(chains, targets, seeds, first, tol, joints, ok):  # pragma: no cover - numba
+    """Every leg's `leg_ik` in one call (Python's per-call cost is most of one leg's solve):
+    leg i from its seed rows `first`.. of `seeds[i]`, into `joints` (12,) and `ok` (4,)."""
+    q = np.empty(3)
+    for i in range(chains.shape[0]):
+        ok[i] = _solve_rows(chains[i], targets[i], seeds[i], first, tol, q)
+        for k in range(3):
+            joints[3 * i + k] = q[k]
+
+
+@njit(cache=True)
+def stance_ik(chains, targets, seeds, legs, step, tol, joints):  # pragma: no cover - numba
+    """`legs` (4,) bool re-solved for their `targets` seeded with their values in `joints`
+    (12,), in place, each checked to move no joint more than `step`; stops at the first leg
+    that fails. Returns (that leg or -1, whether it failed the IK (else the step))."""
+    q = np.empty(3)
+    for i in range(chains.shape[0]):
+        if not legs[i]:
+            continue
+        for k in range(3):
+            seeds[i, 0, k] = joints[3 * i + k]
+        if not _solve_rows(chains[i], targets[i], seeds[i], 0, tol, q):
+            return i, True
+        jump = 0.0
+        for k in range(3):
+            jump = max(jump, abs(q[k] - joints[3 * i + k]))
+        if jump > step:
+            return i, False
+        for k in range(3):
+            joints[3 * i + k] = q[k]
+    return -1, False

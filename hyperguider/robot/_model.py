@@ -23,8 +23,6 @@ from hyperguider.robot.self_collision import SelfCollisionPairs
 from hyperguider.robot.sole import checked_shapes
 from hyperguider.robot.stance import max_step, scan_band, srdf_standing, translation
 
-_IK_TOL = 1e-6  # metres
-
 COMFORT_BAND = 0.3
 """Half-width of the global planner's trunk-height band, as a fraction of standing height."""
 
@@ -182,7 +180,7 @@ class Quadruped:
         return self._fallback_seeds[leg]
 
     def _ik(self, leg: int, target: np.ndarray, seeds: np.ndarray) -> tuple[np.ndarray, bool]:
-        return kin.leg_ik(self._chains[leg], target, seeds, _IK_TOL)
+        return kin.leg_ik(self._chains[leg], target, seeds, kin.IK_TOL)
 
     def _points_in_foot_balls(self) -> np.ndarray:
         """(P,) bool: support points of non-element last-link shapes inside their foot ball."""

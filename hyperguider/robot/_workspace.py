@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from hyperguider.robot import _kinematics as kin
 from hyperguider.robot._box_phase import EMPTY, BoxPhase, BoxSet
 from hyperguider.robot._collision_world import CollisionWorld
 from hyperguider.robot.self_collision import SelfCollision
@@ -69,6 +70,13 @@ class RobotWorkspace:
         self.data = robot.model.createData()
         """Pinocchio Data owned by this workspace."""
         self._seed = [np.empty((len(robot._seeds(i)) + 1, 3)) for i in range(4)]
+        self._chains = np.stack(robot._chains)
+        rows = {len(robot._seeds(i)) for i in range(4)}
+        self._seeds4: np.ndarray | None = None
+        """(4, 1 + fallback rows, 3): per leg a seed row, then its fallback seeds (legs with
+        as many fallback seeds each, as every robot's: else None and `full_ik` loops)."""
+        if len(rows) == 1:
+            self._seeds4 = np.stack([np.vstack([np.zeros(3), robot._seeds(i)]) for i in range(4)])
         self._world: CollisionWorld | None = None
         self._world_version = -1
         self._every: tuple[_PairModel, _PairModel] | None = None
@@ -106,7 +114,7 @@ class RobotWorkspace:
             seeds = self._seed[leg_index]
             seeds[0] = q_seed
             seeds[1:] = fallback
-        q, ok = robot._ik(leg_index, target, seeds)
+        q, ok = kin.leg_ik(self._chains[leg_index], target, seeds, kin.IK_TOL)
         return q, bool(ok)
 
     def full_ik(
@@ -120,10 +128,41 @@ class RobotWorkspace:
         seed = None if q_seed is None else np.asarray(q_seed, dtype=float).reshape(12)
         joints = np.empty(12)
         ok = np.zeros(4, dtype=bool)
+        seeds = self._seeds4
+        if seeds is not None:  # one kernel call for the four legs
+            if seed is not None:
+                seeds[:, 0] = seed.reshape(4, 3)
+            first = 0 if seed is not None else 1
+            kin.legs_ik(self._chains, local, seeds, first, kin.IK_TOL, joints, ok)
+            return joints, ok
         for i in range(4):
             s = None if seed is None else seed[3 * i : 3 * i + 3]
             joints[3 * i : 3 * i + 3], ok[i] = self.leg_ik(i, local[i], s)
         return joints, ok
+
+    def stance_ik(
+        self, local: np.ndarray, legs: np.ndarray, joints: np.ndarray, step: float
+    ) -> tuple[np.ndarray, int, bool]:
+        """`joints` (12,) with `legs` (4,) bool re-solved for their trunk-frame foot points
+        `local` (4, 3), each seeded with its own joints (it stays on its knee branch) and
+        moving no joint more than `step` (rad). Returns (the joints, the first leg that
+        failed or -1, whether it failed the IK rather than the step). One kernel call: the
+        motion checks re-solve the standing legs at every configuration they sample."""
+        out = np.array(joints, dtype=float).reshape(12)
+        seeds = self._seeds4
+        mask = np.asarray(legs, dtype=bool).reshape(4)
+        if seeds is None:
+            for i in np.flatnonzero(mask):
+                q3, ok = self.leg_ik(int(i), local[i], out[3 * i : 3 * i + 3])
+                if not ok:
+                    return out, int(i), True
+                if np.abs(q3 - out[3 * i : 3 * i + 3]).max() > step:
+                    return out, int(i), False
+                out[3 * i : 3 * i + 3] = q3
+            return out, -1, False
+        target = np.ascontiguousarray(local, dtype=float).reshape(4, 3)
+        leg, ik = kin.stance_ik(self._chains, target, seeds, mask, float(step), kin.IK_TOL, out)
+        return out, int(leg), bool(ik)
 
     def forward(self, q_full: np.ndarray) -> np.ndarray:
         """(4, 3) world foot positions for a pinocchio q (pinocchio's own FK)."""
