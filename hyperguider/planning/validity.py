@@ -102,6 +102,9 @@ class StateValidityChecker(MotionRules):
         """The heaviest leg's share of the robot's mass: a swing foot moving by x moves the
         centre of mass by at most about this times x (twice it is allowed for, since a knee
         may move more than the foot)."""
+        # Load the compiled balance kernels now (from numba's cache, ~50 ms each a process),
+        # not in the first plan's first check. `inward` runs `_margin`, `_hull`, `_inward`.
+        inward(self._nominal, np.zeros(3), self.margin)
 
     def _knee_flip_allowed(self, i: int) -> bool:
         leg = self.robot.legs[i]
@@ -148,14 +151,14 @@ class StateValidityChecker(MotionRules):
                 return v
         T = self.trunk_pose(state.position, state.rotation)
         standing = self._standing(state)
-        joints, v = self._collisions(
+        joints, v, cfg = self._collisions(
             T, state.feet, joints, standing, flip=previous is None, sole_depth=MAX_STANCE_SOLE_DEPTH
         )
         if v is None:
-            v = self._near(T, joints)
+            v = self._near(T, joints, cfg)
         if v is not None:
             return v
-        v = self._balance(T, joints, state.feet, standing)
+        v = self._balance(T, joints, state.feet, standing, cfg)
         if v is not None:
             return v
         if previous is not None:
@@ -285,10 +288,11 @@ class StateValidityChecker(MotionRules):
         *,
         flip: bool,
         sole_depth: float | None = None,
-    ) -> tuple[np.ndarray, Verdict | None]:
-        """(the joints, None) when the robot touches nothing, else the collision; with `flip`
-        (a first state, no leg planted yet) a colliding leg may take its other knee branch;
-        a planted sole deeper than `sole_depth` in the ground is a collision (the crawl's)."""
+    ) -> tuple[np.ndarray, Verdict | None, np.ndarray]:
+        """(the joints, None, their pinocchio configuration) when the robot touches nothing,
+        else the collision; with `flip` (a first state, no leg planted yet) a colliding leg
+        may take its other knee branch; a planted sole deeper than `sole_depth` in the ground
+        is a collision (the crawl's)."""
         robot = self.robot
         cfg = robot.configuration(T, joints)
         contacts = self.ws.collide(self.world, cfg, standing=standing, sole_depth=sole_depth)
@@ -310,13 +314,14 @@ class StateValidityChecker(MotionRules):
             feet_only = all(c.foot and c.obstacle is None for c in contacts)
             reason = Reason.FOOT if feet_only else Reason.COLLISION
             push = self._collision_push(T[:3, 3], contacts)
-            return joints, Verdict(None, reason, push, tuple(contacts))
+            return joints, Verdict(None, reason, push, tuple(contacts)), cfg
         # Self-collision (issue 20): legs against legs and the trunk, less the SRDF's pairs.
-        mine = self.ws.self_collisions(robot.configuration(T, joints))
+        # `cfg` is the configuration of `joints` here (a flip that cleared set both).
+        mine = self.ws.self_collisions(cfg)
         if mine:
             legs = tuple(sorted({i for c in mine for i in c.legs if i >= 0}))
-            return joints, Verdict(None, Reason.SELF_COLLISION, np.zeros(3), (), legs)
-        return joints, None
+            return joints, Verdict(None, Reason.SELF_COLLISION, np.zeros(3), (), legs), cfg
+        return joints, None, cfg
 
     # ------------------------------------------------------------------- the paper's gait
     def check(
@@ -339,7 +344,7 @@ class StateValidityChecker(MotionRules):
         if v is not None:
             return v
         T = self.trunk_pose(position, rotation)
-        joints, v = self._collisions(T, feet, joints, on, flip=True)
+        joints, v, _ = self._collisions(T, feet, joints, on, flip=True)
         if v is not None:
             return v
         if swing >= 0 and swing_path is not None and len(swing_path):

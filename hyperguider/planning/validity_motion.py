@@ -9,11 +9,12 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
 from ..robot import Contact
 from ..robot.sole import MAX_STANCE_SOLE_DEPTH
 from .balance import support_margin
-from .motion import interpolate_pose, pose_steps, swing_points
+from .motion import pose_steps, swing_points
 from .reasons import Reason
 
 if TYPE_CHECKING:
@@ -66,6 +67,22 @@ class _Chain:
     apex: int
 
 
+class _Line:
+    """The trunk's way between two poses, as `motion.interpolate_pose` lays it out (the same
+    poses bit for bit), the rotation's logarithm taken once instead of at every sample."""
+
+    def __init__(self, p0: np.ndarray, R0: np.ndarray, p1: np.ndarray, R1: np.ndarray) -> None:
+        self.p0, self.p1, self.R0 = np.asarray(p0), np.asarray(p1), np.asarray(R0)
+        self.w = pin.log3(self.R0.T @ R1)
+
+    def at(self, u: float) -> np.ndarray:
+        """4x4 trunk pose a fraction `u` of the way."""
+        T = np.eye(4)
+        T[:3, :3] = self.R0 @ pin.exp3(u * self.w)
+        T[:3, 3] = (1.0 - u) * self.p0 + u * self.p1
+        return T
+
+
 class MotionRules:
     """The motion rules; mixed into `StateValidityChecker`, whose state they use."""
 
@@ -85,13 +102,20 @@ class MotionRules:
         return out, Verdict(None, Reason.CONTINUITY, np.zeros(3), (), (i,))
 
     def _motion_collision(
-        self, T: np.ndarray, joints: np.ndarray, standing: np.ndarray, q: np.ndarray | None = None
+        self,
+        T: np.ndarray,
+        joints: np.ndarray,
+        standing: np.ndarray,
+        q: np.ndarray | None = None,
+        *,
+        self_checked: bool = False,
     ) -> Verdict | None:
         """A collision (strict feet: `standing` soles only on their patch) or a self-collision
-        of one configuration between two states."""
+        (unless `self_checked`: the caller found none at `q`) of one configuration between
+        two states."""
         if q is None:
             q = self.robot.configuration(T, joints)
-        if self.ws.self_collisions(q):
+        if not self_checked and self.ws.self_collisions(q):
             return Verdict(None, Reason.SELF_COLLISION, np.zeros(3))
         contacts = self.ws.collide(
             self.world, q, standing=standing, sole_depth=MAX_STANCE_SOLE_DEPTH
@@ -127,11 +151,14 @@ class MotionRules:
             return None
         planted = self._standing(state) & self._standing(previous)
         q = np.asarray(previous.joints, dtype=float).reshape(12).copy()
+        line = _Line(p0, R0, p1, R1)
+        loose = np.repeat(~planted, 3)  # not planted in both (none in a crawl): interpolated
+        before = previous.joints.reshape(-1)
         for j in range(1, n):
             u = j / n
-            T = interpolate_pose(p0, R0, p1, R1, u)
-            loose = ~planted  # not planted in both (none in a crawl): joints interpolated
-            q = np.where(np.repeat(loose, 3), (1 - u) * previous.joints.reshape(-1) + u * joints, q)
+            T = line.at(u)
+            if loose.any():
+                q = np.where(loose, (1 - u) * before + u * joints, q)
             q, v = self._stance_ik(T, state.feet, planted, q)
             cfg = self.robot.configuration(T, q)
             if v is None:
@@ -162,11 +189,12 @@ class MotionRules:
         new = np.zeros(len(pts), dtype=bool)
         level = 0.0
         T = self.trunk_pose(p0, R0)
+        line = _Line(p0, R0, p1, R1)
         chain = _Chain(poses, out, new, apex)
         for i, (point, u) in enumerate(zip(pts, levels, strict=True)):
             if u != level:
                 level = float(u)
-                T = interpolate_pose(p0, R0, p1, R1, level)
+                T = line.at(level)
                 if level >= 1.0:
                     T = self.trunk_pose(p1, R1)
                 q, v = self._stance_ik(T, state.feet, stance, q)
@@ -211,7 +239,7 @@ class MotionRules:
                 return Verdict(None, Reason.SELF_COLLISION, np.zeros(3), (), (k,))
             spare -= per_sample
             if chain.new_level[i]:
-                v = self._motion_collision(T, q, stance, cfg)
+                v = self._motion_collision(T, q, stance, cfg, self_checked=True)
                 if v is not None:
                     return v
                 spare = -1.0

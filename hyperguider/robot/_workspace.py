@@ -97,6 +97,11 @@ class RobotWorkspace:
         n = robot.checked.model.ngeoms
         self._all_shapes = np.arange(n)
         self._leg_shapes = [np.flatnonzero(robot.checked.leg == i) for i in range(4)]
+        # Load the compiled IK kernels now (once a process, from numba's cache: ~50 ms each),
+        # not in the first plan's first check.
+        stand = np.asarray(robot.nominal_feet_in_trunk, dtype=float)
+        self.full_ik(np.eye(4), stand, np.asarray(robot.nominal_joints, dtype=float))
+        self.stance_ik(stand, np.ones(4, dtype=bool), robot.nominal_joints, 0.3)
 
     # -------------------------------------------------------------------------- kinematics
     def leg_ik(
