@@ -191,7 +191,11 @@ class MotionRules:
         T = self.trunk_pose(p0, R0)
         line = _Line(p0, R0, p1, R1)
         chain = _Chain(poses, out, new, apex)
-        for i, (point, u) in enumerate(zip(pts, levels, strict=True)):
+        # The points in runs of one trunk pose: the standing legs re-solved where the trunk
+        # moved, then the run's swing-leg IK by continuation in one kernel call.
+        cuts = np.flatnonzero(np.diff(levels) != 0) + 1
+        for a, b in zip(np.r_[0, cuts], np.r_[cuts, len(pts)], strict=True):
+            u = levels[a]
             if u != level:
                 level = float(u)
                 T = line.at(level)
@@ -200,19 +204,21 @@ class MotionRules:
                 q, v = self._stance_ik(T, state.feet, stance, q)
                 if v is not None:
                     return chain, v
-                new[i] = level < 1.0
-            local = T[:3, :3].T @ (point - T[:3, 3])
-            q3, ok = self.ws.leg_ik(k, local, q[3 * k : 3 * k + 3])
-            if not ok:
-                feet = np.zeros((4, 3))
-                feet[k] = point
-                v = self._ik_failure(T, feet, np.arange(4) != k)
-                return chain, Verdict(None, Reason.SWING, v.push, (), (k,))
-            if np.abs(q3 - q[3 * k : 3 * k + 3]).max() > self.joint_step_max:
+                new[a] = level < 1.0
+            local = np.stack([T[:3, :3].T @ (point - T[:3, 3]) for point in pts[a:b]])
+            q3s, bad, ik = self.ws.chain_ik(k, local, q[3 * k : 3 * k + 3], self.joint_step_max)
+            end = b if bad < 0 else a + bad
+            out[a:end] = q
+            out[a:end, 3 * k : 3 * k + 3] = q3s[: end - a]
+            poses.extend([T] * (end - a))
+            if bad >= 0:
+                if ik:
+                    feet = np.zeros((4, 3))
+                    feet[k] = pts[end]
+                    v = self._ik_failure(T, feet, np.arange(4) != k)
+                    return chain, Verdict(None, Reason.SWING, v.push, (), (k,))
                 return chain, Verdict(None, Reason.CONTINUITY, np.zeros(3), (), (k,))
-            q[3 * k : 3 * k + 3] = q3
-            poses.append(T)
-            out[i] = q
+            q[3 * k : 3 * k + 3] = q3s[-1]
         return chain, None
 
     def _swing_samples(self, state: RobotState, chain: _Chain) -> Verdict | None:

@@ -235,3 +235,26 @@ def stance_ik(chains, targets, seeds, legs, step, tol, joints):  # pragma: no co
         for k in range(3):
             joints[3 * i + k] = q[k]
     return -1, False
+
+
+@njit(cache=True)
+def chain_ik(c, targets, seeds, q3, step, tol, out):  # pragma: no cover - numba
+    """One leg by continuation along `targets` (m, 3): each point's IK seeded with the one
+    before's (from `q3`, in place), checked to move no joint more than `step`; the answers
+    in `out` (m, 3). Returns (the first point that failed or -1, whether it failed the IK
+    (else the step))."""
+    q = np.empty(3)
+    for j in range(targets.shape[0]):
+        for k in range(3):
+            seeds[0, k] = q3[k]
+        if not _solve_rows(c, targets[j], seeds, 0, tol, q):
+            return j, True
+        jump = 0.0
+        for k in range(3):
+            jump = max(jump, abs(q[k] - q3[k]))
+        if jump > step:
+            return j, False
+        for k in range(3):
+            q3[k] = q[k]
+            out[j, k] = q[k]
+    return -1, False

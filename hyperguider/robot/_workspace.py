@@ -102,6 +102,7 @@ class RobotWorkspace:
         stand = np.asarray(robot.nominal_feet_in_trunk, dtype=float)
         self.full_ik(np.eye(4), stand, np.asarray(robot.nominal_joints, dtype=float))
         self.stance_ik(stand, np.ones(4, dtype=bool), robot.nominal_joints, 0.3)
+        self.chain_ik(0, stand[:1], robot.nominal_joints[:3], 0.3)
 
     # -------------------------------------------------------------------------- kinematics
     def leg_ik(
@@ -168,6 +169,21 @@ class RobotWorkspace:
         target = np.ascontiguousarray(local, dtype=float).reshape(4, 3)
         leg, ik = kin.stance_ik(self._chains, target, seeds, mask, float(step), kin.IK_TOL, out)
         return out, int(leg), bool(ik)
+
+    def chain_ik(
+        self, leg: int, targets: np.ndarray, q3: np.ndarray, step: float
+    ) -> tuple[np.ndarray, int, bool]:
+        """Leg `leg` solved by continuation along trunk-frame foot points `targets` (m, 3),
+        from joints `q3`, no joint moving more than `step` (rad) between two points (a swing
+        sampled along its way). Returns (the (m, 3) joints, valid up to the first point that
+        failed, that point or -1, whether it failed the IK rather than the step)."""
+        pts = np.ascontiguousarray(targets, dtype=float).reshape(-1, 3)
+        out = np.empty_like(pts)
+        seeds = self._seed[leg]
+        seeds[1:] = self.robot._seeds(leg)
+        q = np.array(q3, dtype=float).reshape(3)
+        j, ik = kin.chain_ik(self._chains[leg], pts, seeds, q, float(step), kin.IK_TOL, out)
+        return out, int(j), bool(ik)
 
     def forward(self, q_full: np.ndarray) -> np.ndarray:
         """(4, 3) world foot positions for a pinocchio q (pinocchio's own FK)."""
