@@ -13,7 +13,7 @@ it), so the shares add up to the iteration. The wrappers cost a few microseconds
 take the split from the instrumented run, the totals from the plain one.
 
 - collision: `RobotWorkspace.collide`, `collide_leg`, `self_collisions`, `near` (coal)
-- IK: `RobotWorkspace.full_ik`, `stance_ik`, `leg_ik`
+- IK: `RobotWorkspace.full_ik`, `stance_ik`, `chain_ik`, `leg_ik`
 - balance: the centre of mass and its margin (`StateValidityChecker.com`, `_balance`,
   `balanced_position`'s own work)
 - motion: the configurations between two states (`_motion`, `_motion_collision`'s own work)
@@ -58,6 +58,7 @@ CATEGORIES = {
     "IK": [
         (_workspace.RobotWorkspace, "full_ik"),
         (_workspace.RobotWorkspace, "stance_ik"),
+        (_workspace.RobotWorkspace, "chain_ik"),
         (_workspace.RobotWorkspace, "leg_ik"),
     ],
     "balance": [
