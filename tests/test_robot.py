@@ -138,6 +138,55 @@ def test_full_ik_and_configuration_round_trip(go1, ws):
     assert list(ok) == [False, True, True, True]
 
 
+def test_batched_ik_answers_as_one_leg_at_a_time(go1, ws):
+    """full_ik, stance_ik and chain_ik solve all legs or points in one kernel call each; they
+    give leg_ik's joints bit for bit, and stop where its loop would, for the same reason."""
+    rng = np.random.default_rng(7)
+    nominal = np.asarray(go1.nominal_feet_in_trunk)
+    seed0 = np.asarray(go1.nominal_joints, dtype=float)
+    failures = {"stance": 0, "chain": 0}
+    for trial in range(60):
+        local = nominal + rng.normal(scale=0.04, size=(4, 3))
+        if trial % 10 == 0:
+            local[trial % 4, 2] -= 1.0  # out of reach
+        seed = seed0 + rng.normal(scale=0.1, size=12)
+        one = [ws.leg_ik(i, local[i], seed[3 * i : 3 * i + 3]) for i in range(4)]
+        joints, ok = ws.full_ik(np.eye(4), local, seed)
+        assert np.array_equal(joints, np.concatenate([q for q, _ in one]))
+        assert list(ok) == [k for _, k in one]
+        legs = rng.random(4) < 0.75
+        step = 0.15
+        expect, fail = seed.copy(), (-1, False)
+        for i in np.flatnonzero(legs):
+            q, k = ws.leg_ik(int(i), local[i], expect[3 * i : 3 * i + 3])
+            if not k or np.abs(q - expect[3 * i : 3 * i + 3]).max() > step:
+                fail = (int(i), not k)
+                break
+            expect[3 * i : 3 * i + 3] = q
+        got, leg, ik = ws.stance_ik(local, legs, seed, step)
+        assert (leg, ik) == fail and np.array_equal(got, expect)
+        failures["stance"] += leg >= 0
+    # A swing leg along a line of points, by continuation, one leg_ik call per point.
+    for trial in range(20):
+        start = nominal[1] + rng.normal(scale=0.02, size=3)
+        stop = start + [0.0, 0.0, 0.06 if trial % 4 else 0.9]  # the last: out of reach
+        pts = start + np.linspace(0.0, 1.0, 12)[:, None] * (stop - start)
+        q, expect, fail = seed0[3:6].copy(), [], (-1, False)
+        for j, p in enumerate(pts):
+            q3, k = ws.leg_ik(1, p, q)
+            if not k or np.abs(q3 - q).max() > 0.3:
+                fail = (j, not k)
+                break
+            expect.append(q3)
+            q = q3
+        got, bad, ik = ws.chain_ik(1, pts, seed0[3:6], 0.3)
+        assert (bad, ik) == fail
+        n = len(expect)
+        assert np.array_equal(got[:n], np.reshape(expect, (n, 3)))
+        failures["chain"] += bad >= 0
+    assert all(failures.values()), failures  # the failing cases were exercised too
+
+
 def test_go1_height_band_and_standability(go1):
     h_min, h_max = go1.height_band()
     assert h_min < go1.standing_height < h_max < 0.45
