@@ -9,11 +9,12 @@ from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
+import pinocchio as pin
 
 from ..robot import Contact
 from ..robot.sole import MAX_STANCE_SOLE_DEPTH
 from .balance import support_margin
-from .motion import interpolate_pose, pose_steps, swing_points
+from .motion import pose_steps, swing_points
 from .reasons import Reason
 
 if TYPE_CHECKING:
@@ -66,6 +67,22 @@ class _Chain:
     apex: int
 
 
+class _Line:
+    """The trunk's way between two poses, as `motion.interpolate_pose` lays it out (the same
+    poses bit for bit), the rotation's logarithm taken once instead of at every sample."""
+
+    def __init__(self, p0: np.ndarray, R0: np.ndarray, p1: np.ndarray, R1: np.ndarray) -> None:
+        self.p0, self.p1, self.R0 = np.asarray(p0), np.asarray(p1), np.asarray(R0)
+        self.w = pin.log3(self.R0.T @ R1)
+
+    def at(self, u: float) -> np.ndarray:
+        """4x4 trunk pose a fraction `u` of the way."""
+        T = np.eye(4)
+        T[:3, :3] = self.R0 @ pin.exp3(u * self.w)
+        T[:3, 3] = (1.0 - u) * self.p0 + u * self.p1
+        return T
+
+
 class MotionRules:
     """The motion rules; mixed into `StateValidityChecker`, whose state they use."""
 
@@ -74,27 +91,31 @@ class MotionRules:
     ) -> tuple[np.ndarray, Verdict | None]:
         """`joints` with `legs` re-solved for their feet at trunk pose T, seeded with their
         current values (so they stay on their branch); continuity-checked."""
-        out = joints.copy()
         local = (feet - T[:3, 3]) @ T[:3, :3]
-        for i in np.flatnonzero(legs):
-            q3, ok = self.ws.leg_ik(int(i), local[i], joints[3 * i : 3 * i + 3])
-            if not ok:
-                ok_mask = np.ones(4, dtype=bool)
-                ok_mask[i] = False
-                return out, self._ik_failure(T, feet, ok_mask)
-            if np.abs(q3 - joints[3 * i : 3 * i + 3]).max() > self.joint_step_max:
-                return out, Verdict(None, Reason.CONTINUITY, np.zeros(3), (), (int(i),))
-            out[3 * i : 3 * i + 3] = q3
-        return out, None
+        out, i, ik = self.ws.stance_ik(local, legs, joints, self.joint_step_max)
+        if i < 0:
+            return out, None
+        if ik:
+            ok_mask = np.ones(4, dtype=bool)
+            ok_mask[i] = False
+            return out, self._ik_failure(T, feet, ok_mask)
+        return out, Verdict(None, Reason.CONTINUITY, np.zeros(3), (), (i,))
 
     def _motion_collision(
-        self, T: np.ndarray, joints: np.ndarray, standing: np.ndarray, q: np.ndarray | None = None
+        self,
+        T: np.ndarray,
+        joints: np.ndarray,
+        standing: np.ndarray,
+        q: np.ndarray | None = None,
+        *,
+        self_checked: bool = False,
     ) -> Verdict | None:
         """A collision (strict feet: `standing` soles only on their patch) or a self-collision
-        of one configuration between two states."""
+        (unless `self_checked`: the caller found none at `q`) of one configuration between
+        two states."""
         if q is None:
             q = self.robot.configuration(T, joints)
-        if self.ws.self_collisions(q):
+        if not self_checked and self.ws.self_collisions(q):
             return Verdict(None, Reason.SELF_COLLISION, np.zeros(3))
         contacts = self.ws.collide(
             self.world, q, standing=standing, sole_depth=MAX_STANCE_SOLE_DEPTH
@@ -130,11 +151,14 @@ class MotionRules:
             return None
         planted = self._standing(state) & self._standing(previous)
         q = np.asarray(previous.joints, dtype=float).reshape(12).copy()
+        line = _Line(p0, R0, p1, R1)
+        loose = np.repeat(~planted, 3)  # not planted in both (none in a crawl): interpolated
+        before = previous.joints.reshape(-1)
         for j in range(1, n):
             u = j / n
-            T = interpolate_pose(p0, R0, p1, R1, u)
-            loose = ~planted  # not planted in both (none in a crawl): joints interpolated
-            q = np.where(np.repeat(loose, 3), (1 - u) * previous.joints.reshape(-1) + u * joints, q)
+            T = line.at(u)
+            if loose.any():
+                q = np.where(loose, (1 - u) * before + u * joints, q)
             q, v = self._stance_ik(T, state.feet, planted, q)
             cfg = self.robot.configuration(T, q)
             if v is None:
@@ -165,29 +189,36 @@ class MotionRules:
         new = np.zeros(len(pts), dtype=bool)
         level = 0.0
         T = self.trunk_pose(p0, R0)
+        line = _Line(p0, R0, p1, R1)
         chain = _Chain(poses, out, new, apex)
-        for i, (point, u) in enumerate(zip(pts, levels, strict=True)):
+        # The points in runs of one trunk pose: the standing legs re-solved where the trunk
+        # moved, then the run's swing-leg IK by continuation in one kernel call.
+        cuts = np.flatnonzero(np.diff(levels) != 0) + 1
+        for a, b in zip(np.r_[0, cuts], np.r_[cuts, len(pts)], strict=True):
+            u = levels[a]
             if u != level:
                 level = float(u)
-                T = interpolate_pose(p0, R0, p1, R1, level)
+                T = line.at(level)
                 if level >= 1.0:
                     T = self.trunk_pose(p1, R1)
                 q, v = self._stance_ik(T, state.feet, stance, q)
                 if v is not None:
                     return chain, v
-                new[i] = level < 1.0
-            local = T[:3, :3].T @ (point - T[:3, 3])
-            q3, ok = self.ws.leg_ik(k, local, q[3 * k : 3 * k + 3])
-            if not ok:
-                feet = np.zeros((4, 3))
-                feet[k] = point
-                v = self._ik_failure(T, feet, np.arange(4) != k)
-                return chain, Verdict(None, Reason.SWING, v.push, (), (k,))
-            if np.abs(q3 - q[3 * k : 3 * k + 3]).max() > self.joint_step_max:
+                new[a] = level < 1.0
+            local = np.stack([T[:3, :3].T @ (point - T[:3, 3]) for point in pts[a:b]])
+            q3s, bad, ik = self.ws.chain_ik(k, local, q[3 * k : 3 * k + 3], self.joint_step_max)
+            end = b if bad < 0 else a + bad
+            out[a:end] = q
+            out[a:end, 3 * k : 3 * k + 3] = q3s[: end - a]
+            poses.extend([T] * (end - a))
+            if bad >= 0:
+                if ik:
+                    feet = np.zeros((4, 3))
+                    feet[k] = pts[end]
+                    v = self._ik_failure(T, feet, np.arange(4) != k)
+                    return chain, Verdict(None, Reason.SWING, v.push, (), (k,))
                 return chain, Verdict(None, Reason.CONTINUITY, np.zeros(3), (), (k,))
-            q[3 * k : 3 * k + 3] = q3
-            poses.append(T)
-            out[i] = q
+            q[3 * k : 3 * k + 3] = q3s[-1]
         return chain, None
 
     def _swing_samples(self, state: RobotState, chain: _Chain) -> Verdict | None:
@@ -214,7 +245,7 @@ class MotionRules:
                 return Verdict(None, Reason.SELF_COLLISION, np.zeros(3), (), (k,))
             spare -= per_sample
             if chain.new_level[i]:
-                v = self._motion_collision(T, q, stance, cfg)
+                v = self._motion_collision(T, q, stance, cfg, self_checked=True)
                 if v is not None:
                     return v
                 spare = -1.0

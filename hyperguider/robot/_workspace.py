@@ -18,6 +18,7 @@ import pinocchio as pin
 
 from hyperguider.robot._box_phase import EMPTY, BoxPhase, BoxSet
 from hyperguider.robot._collision_world import CollisionWorld
+from hyperguider.robot._workspace_ik import LegIK
 from hyperguider.robot.self_collision import SelfCollision
 from hyperguider.robot.sole import standing_contact
 
@@ -49,7 +50,7 @@ class Contact:
     foot against a riser, a wall, a nosing edge or a box, or a foot in the air touching."""
 
 
-class RobotWorkspace:
+class RobotWorkspace(LegIK):
     """Scratch buffers for one thread: IK, forward kinematics and collision checks.
 
     Make one per thread with `Quadruped.workspace()`; never share one between threads.
@@ -69,6 +70,13 @@ class RobotWorkspace:
         self.data = robot.model.createData()
         """Pinocchio Data owned by this workspace."""
         self._seed = [np.empty((len(robot._seeds(i)) + 1, 3)) for i in range(4)]
+        self._chains = np.stack(robot._chains)
+        rows = {len(robot._seeds(i)) for i in range(4)}
+        self._seeds4: np.ndarray | None = None
+        """(4, 1 + fallback rows, 3): per leg a seed row, then its fallback seeds (legs with
+        as many fallback seeds each, as every robot's: else None and `full_ik` loops)."""
+        if len(rows) == 1:
+            self._seeds4 = np.stack([np.vstack([np.zeros(3), robot._seeds(i)]) for i in range(4)])
         self._world: CollisionWorld | None = None
         self._world_version = -1
         self._every: tuple[_PairModel, _PairModel] | None = None
@@ -89,42 +97,14 @@ class RobotWorkspace:
         n = robot.checked.model.ngeoms
         self._all_shapes = np.arange(n)
         self._leg_shapes = [np.flatnonzero(robot.checked.leg == i) for i in range(4)]
+        # Load the compiled IK kernels now (once a process, from numba's cache: ~50 ms each),
+        # not in the first plan's first check.
+        stand = np.asarray(robot.nominal_feet_in_trunk, dtype=float)
+        self.full_ik(np.eye(4), stand, np.asarray(robot.nominal_joints, dtype=float))
+        self.stance_ik(stand, np.ones(4, dtype=bool), robot.nominal_joints, 0.3)
+        self.chain_ik(0, stand[:1], robot.nominal_joints[:3], 0.3)
 
     # -------------------------------------------------------------------------- kinematics
-    def leg_ik(
-        self, leg_index: int, foot_in_trunk: np.ndarray, q_seed: np.ndarray | None = None
-    ) -> tuple[np.ndarray, bool]:
-        """Joint angles (3,) within limits putting leg `leg_index`'s foot at a trunk-frame point.
-
-        Newton steps from q_seed (then the stance pose); ok is False when unreachable."""
-        robot = self.robot
-        target = np.asarray(foot_in_trunk, dtype=float).reshape(3)
-        fallback = robot._seeds(leg_index)
-        if q_seed is None:
-            seeds = fallback
-        else:
-            seeds = self._seed[leg_index]
-            seeds[0] = q_seed
-            seeds[1:] = fallback
-        q, ok = robot._ik(leg_index, target, seeds)
-        return q, bool(ok)
-
-    def full_ik(
-        self, trunk_pose: np.ndarray, feet_world: np.ndarray, q_seed: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """(12 joint angles, ok per leg (4,) bool) putting the feet at world points for a 4x4
-        world trunk pose. q_seed: 12 joint angles (e.g. the previous state's)."""
-        T = np.asarray(trunk_pose, dtype=float)
-        feet = np.asarray(feet_world, dtype=float).reshape(4, 3)
-        local = (feet - T[:3, 3]) @ T[:3, :3]
-        seed = None if q_seed is None else np.asarray(q_seed, dtype=float).reshape(12)
-        joints = np.empty(12)
-        ok = np.zeros(4, dtype=bool)
-        for i in range(4):
-            s = None if seed is None else seed[3 * i : 3 * i + 3]
-            joints[3 * i : 3 * i + 3], ok[i] = self.leg_ik(i, local[i], s)
-        return joints, ok
-
     def forward(self, q_full: np.ndarray) -> np.ndarray:
         """(4, 3) world foot positions for a pinocchio q (pinocchio's own FK)."""
         model, data = self.robot.model, self.data
