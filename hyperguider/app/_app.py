@@ -7,7 +7,8 @@ two results; gizmo drags go through the edit pump; GUI callbacks run on viser's 
 call session edits. The rooms: `_redraw.py` (flags, draw thread), `_painter.py` (one pass),
 `_status.py` (the status panel, pure), `_actions.py` (operator actions and placement),
 `_notices.py` (notices, errors, the guard), `_files.py` (save and export), `_switch.py`
-(swapping sessions), `_hosts.py` (what each panel component needs of the app)."""
+(swapping sessions), `_simulate.py` (the Simulate button's replays), `_hosts.py` (what each
+panel component needs of the app)."""
 
 from __future__ import annotations
 
@@ -61,7 +62,7 @@ from ._switch import SessionSwitcher
 log = logging.getLogger(__name__)
 
 
-class OperatorApp(Simulation):
+class OperatorApp:
     """The viser front end of one Session, behind its gate on `host:port` (`url` opens it).
     `close()` stops it (also on `with`)."""
 
@@ -212,6 +213,12 @@ class OperatorApp(Simulation):
                 atomic=self.server.atomic,
             ),
         )
+        self.simulation = Simulation(
+            lambda: self.session, self.server, (self.controls.sim_progress,
+            self.controls.sim_result), self.painter.lock, notices.notify, notices.report_error,
+            self.request_redraw,
+        )  # fmt: skip
+        self.simulate = self.simulation.simulate  # the panel's button and tests call it so
         self.switcher = SessionSwitcher(
             lambda: self.session, self.install, self.report_error, self.request_redraw
         )
@@ -251,6 +258,11 @@ class OperatorApp(Simulation):
     def url(self) -> str:
         """The gate's URL with the token inside: the one link an operator needs."""
         return self.gate.url
+
+    @property
+    def sim_report(self):
+        """The last finished replay's `SimReport` (None before the first)."""
+        return self.simulation.report
 
     @property
     def draws(self) -> int:
