@@ -1,18 +1,17 @@
 """The operator's handles on the edit state: start and goal gizmos (position and yaw), virtual
-obstacle boxes with their gizmos, waypoint gizmos; and the pump that turns drags into session
-edits at a bounded rate.
+obstacle boxes with their gizmos, waypoint gizmos. Drags go to the session through the edit
+pump (`_edit_pump.py`), at a bounded rate.
 
 Preview and commit: while a gizmo moves, each pose (the latest one, at most every
-`PREVIEW_INTERVAL_S`) is only *previewed* (the global path alone, nothing learned, nothing in
-the history); the pose is committed as an edit (local planner and learning) when the drag ends
-or when the hand has rested on it for `REST_S`."""
+`_edit_pump.PREVIEW_INTERVAL_S`) is only *previewed* (the global path alone, nothing learned,
+nothing in the history); the pose is committed as an edit (local planner and learning) when the
+drag ends or when the hand has rested on it for `REST_S`."""
 
 from __future__ import annotations
 
 import logging
 import math
 import threading
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -21,7 +20,8 @@ import numpy as np
 import viser
 import viser.transforms as vtf
 
-from ..errors import HyperGuiderError, SessionError
+from ..errors import SessionError
+from ._edit_pump import EditPump
 from ._gizmo_key import GOAL, START, GizmoKey, Handle
 from ._redraw import Redraw
 
@@ -33,8 +33,6 @@ BOX_COLOR = (235, 140, 40)
 SELECTED_COLOR = (250, 200, 40)
 WAYPOINT_COLOR = (120, 80, 220)
 
-PREVIEW_INTERVAL_S = 0.05
-"""At most this often a drag's latest pose is previewed (a global plan takes ~10 ms)."""
 REST_S = 0.4
 """A gizmo held still this long mid-drag is committed as if let go: long enough that a hand
 moving on (pointer updates come every ~16 ms while it moves) never commits a pose it passes
@@ -65,109 +63,6 @@ def yaw_from_wxyz(wxyz) -> float:
 
 def yaw_wxyz(yaw: float) -> np.ndarray:
     return vtf.SO3.from_z_radians(float(yaw)).wxyz
-
-
-class EditPump:
-    """Sends the latest pending edit per key at most every `interval` seconds (drag end: now),
-    and a key's deferred edit once nothing new came for it in its delay (the hand rested).
-
-    Edits run on the pump's own thread, so a gizmo callback never waits for the session."""
-
-    def __init__(
-        self,
-        on_error: Callable[[GizmoKey, BaseException, bool], None],
-        interval: float = PREVIEW_INTERVAL_S,
-    ) -> None:
-        self.interval = float(interval)
-        self.on_error = on_error
-        self._cond = threading.Condition()
-        self._pending: dict[GizmoKey, tuple[Callable[[], None], bool]] = {}
-        self._deferred: dict[GizmoKey, tuple[float, Callable[[], None]]] = {}
-        self._last: dict[GizmoKey, float] = {}
-        self._busy = False
-        self._closed = False
-        self.sent = 0
-        """Edits actually sent to the session (for tests and measurements)."""
-        self._thread = threading.Thread(target=self._loop, name="hyperguider-edits", daemon=True)
-        self._thread.start()
-
-    def submit(self, key: GizmoKey, fn: Callable[[], None], *, final: bool = False) -> None:
-        with self._cond:
-            prev = self._pending.get(key)
-            self._pending[key] = (fn, final or (prev is not None and prev[1]))
-            if final:
-                self._last.pop(key, None)
-                self._deferred.pop(key, None)
-            self._cond.notify_all()
-
-    def defer(self, key: GizmoKey, fn: Callable[[], None], delay: float) -> None:
-        """Send `fn` for `key` once `delay` seconds pass with no newer `defer` or final
-        `submit` for it (each call restarts the wait)."""
-        with self._cond:
-            self._deferred[key] = (time.monotonic() + float(delay), fn)
-            self._cond.notify_all()
-
-    def flush(self, timeout: float = 5.0) -> bool:
-        """Wait until every pending edit was sent (tests, render)."""
-        deadline = time.monotonic() + timeout
-        with self._cond:
-            while self._pending or self._deferred or self._busy:
-                left = deadline - time.monotonic()
-                if left <= 0:
-                    return False
-                self._cond.wait(min(left, 0.05))
-            return True
-
-    def close(self) -> None:
-        with self._cond:
-            self._closed = True
-            self._cond.notify_all()
-
-    def _loop(self) -> None:
-        while True:
-            with self._cond:
-                while True:
-                    if self._closed:
-                        return
-                    now = time.monotonic()
-                    due = None
-                    wait = None
-                    for key, (_, final) in self._pending.items():
-                        t = self._last.get(key, -1e9) + (0.0 if final else self.interval)
-                        if t <= now:
-                            due = key
-                            break
-                        wait = t - now if wait is None else min(wait, t - now)
-                    if due is not None:
-                        fn, final = self._pending.pop(due)
-                        self._last[due] = now
-                        self._busy = True
-                        break
-                    for key, (t, _) in self._deferred.items():
-                        if key in self._pending:
-                            continue  # its latest pose goes first
-                        if t <= now:
-                            due = key
-                            break
-                        wait = t - now if wait is None else min(wait, t - now)
-                    if due is not None:
-                        _, fn = self._deferred.pop(due)
-                        final = False
-                        self._busy = True
-                        break
-                    self._cond.wait(wait)
-            try:
-                fn()
-                self.sent += 1
-            except HyperGuiderError as exc:
-                self.on_error(due, exc, final)
-            except Exception as exc:  # never let a bad edit stop the pump
-                log.exception("edit %s failed", due)
-                self.on_error(due, exc, final)
-            finally:
-                with self._cond:
-                    self._busy = False
-                    self._cond.notify_all()
 
 
 @dataclass(frozen=True)
