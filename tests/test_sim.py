@@ -238,6 +238,14 @@ def test_a_crawl_plan_walks_in_the_sim_without_falling(crawl):
     assert rep.goal_error_m < 0.03 and rep.reached
     assert rep.max_tilt_error_deg < 10.0 and rep.max_foot_slip_m < 0.02
     assert rep.time_scale == 2.0 and rep.plan_time_s == pytest.approx(2 * times[-1], abs=1e-3)
+    # the feet do not chatter: a foot makes and breaks contact about once per swing, not
+    # dozens of times (servos stiff enough to fight the ground: 58 contact segments here at
+    # 0.005 rad of hold error, against 10 for a clean walk; docs/simulate.md)
+    swing = np.array([s.swing for s in states])
+    lifts = sum(int(((swing[1:] == leg) & (swing[:-1] != leg)).sum()) for leg in range(4))
+    c = rep.contact_trace
+    segments = int(c[0].sum()) + int((c[1:] & ~c[:-1]).sum())
+    assert segments <= 2 * (lifts + 4), (segments, lifts)
 
 
 def test_a_crawl_tampered_to_stand_on_one_side_falls(crawl):

@@ -20,11 +20,14 @@ ROBOT_GROUP = 1
 """contype of the robot's geoms; the scene's conaffinity. Robot pairs never collide (no
 self-collision: the planner does not check it yet either), the robot and the scene do."""
 ROBOT_RGBA = "0.25 0.35 0.6 1"
-HOLD_ERROR_RAD = 0.005
+HOLD_ERROR_RAD = 0.01
 """The joint PD's stiffness: the error at which it gives the torque that holds a quarter of
-the robot's weight at its standing height. At 0.01 rad go1's trunk sagged ~3 mm on three
-feet, its knees bent more, and a calf that the plan keeps 0.1 mm off a stair nose touched it
-(docs/simulate.md); at 0.005 rad the same 200 states end 3.5 mm off, nothing touching."""
+the robot's weight at its standing height. Stiffer is not better with four feet down: the
+legs' references are consistent with the planned footholds, not with where the feet landed,
+and the mismatch becomes internal forces that a stiff servo makes large. On go1's crawl
+(stairs10) 0.005 rad (1 760 N·m/rad) made the feet chatter (1 565 contact segments, 2.26 m of
+summed stance slip) and the heading drift 7.9°; 0.01 rad gave 565 segments, 1.73 m and 3.2°,
+and the walk went on 63 states further (docs/simulate.md)."""
 DAMPING_TIME_S = 0.02
 """kv = kp · this: the servo's velocity gain as a time constant."""
 
