@@ -27,7 +27,8 @@ legs' references are consistent with the planned footholds, not with where the f
 and the mismatch becomes internal forces that a stiff servo makes large. On go1's crawl
 (stairs10) 0.005 rad (1 760 N·m/rad) made the feet chatter (1 565 contact segments, 2.26 m of
 summed stance slip) and the heading drift 7.9°; 0.01 rad gave 565 segments, 1.73 m and 3.2°,
-and the walk went on 63 states further (docs/simulate.md)."""
+and the walk went on 63 states further; a1's crawl arrived at 0.01 rad and ended 0.30 m off at
+0.005. At 0.02 rad go1 tipped over at state 224 (docs/simulate.md)."""
 DAMPING_TIME_S = 0.02
 """kv = kp · this: the servo's velocity gain as a time constant."""
 
