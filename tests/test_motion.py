@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import coal
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -305,31 +306,37 @@ def test_the_stride_rule_shortens_the_step_before_a_lagging_leg_runs_out_of_reac
                        ahead.position + step)  # fmt: skip
 
 
-def test_a_touch_down_puts_anymals_sole_sphere_on_the_ground():
-    """ANYmal's foot frame lies 2.3 cm below its sphere's centre, so with a tilted shank a
-    foothold at the standing pose's `sole_offset` sinks the sphere or lifts it; the crawl's
-    touch-down is corrected so that the sphere's lowest point meets the ground."""
-    with Session("stairs10", "anymal_b", autoplan=False, params=CRAWL) as s:
-        lp = s.world.local_planner(s.params)
-        s0 = lp.initial_state(s.state.start)
-        robot, ws = lp.robot, lp.ws
-        data, gdata = robot.model.createData(), pin.GeometryData(robot.geometry)
-        R = s0.rotation @ pin.rpy.rpyToMatrix(0.0, 0.35, 0.0)  # pitched: the shanks tilt
-        T = lp.checker.trunk_pose(s0.position, R)
-        ground = s0.feet[0, 2] - robot.sole_offset
-
-        def sole_bottom(foot):
-            q3, ok = ws.leg_ik(0, R.T @ (foot - s0.position), s0.joints[0])
-            assert ok
-            joints = s0.joints.reshape(-1).copy()
-            joints[:3] = q3
-            return foot[2] - robot.sole_drops(robot.configuration(T, joints), data, gdata)[0]
-
-        assert abs(sole_bottom(s0.feet[0]) - ground) > 0.002  # uncorrected: off the ground
-        fixed = lp._on_sole(s0.position, R, 0, s0.feet[0], s0.joints)
-        assert np.allclose(fixed[:2], s0.feet[0, :2])
-        assert abs(sole_bottom(fixed) - ground) < 5e-4
-    # A foot centred on its frame (go1's) keeps its foothold as planned.
+def test_a_planted_anymal_foot_keeps_its_sphere_on_the_ground_as_the_shank_tilts():
+    """ANYmal's foot frame lies 2.3 cm below its sphere's centre. Planted at the frame, the
+    sphere swung with the shank and rolled into the tread as the trunk moved (up to 9 mm on
+    stairs10), and the crawl's stance sole-depth rule then stopped both ANYmals short of the
+    goal. The foot point is now the sphere's centre (`legs.ball_feet`): however the trunk
+    pitches over a planted foot, the sphere's lowest point stays `sole_offset` below it."""
+    for name in ("anymal_b", "anymal_c"):
+        robot = load_robot(name)
+        leg = robot.legs[0]
+        last = [go for go in robot.geometry.geometryObjects if go.parentJoint == leg.joint_ids[2]]
+        balls = [go for go in last if isinstance(go.geometry, coal.Sphere)]
+        assert np.allclose(leg.foot_offset, balls[0].placement.translation)
+        assert robot.sole_offset == pytest.approx(balls[0].geometry.radius, abs=1e-6)
+        with Session("stairs10", name, autoplan=False, params=CRAWL) as s:
+            lp = s.world.local_planner(s.params)
+            s0 = lp.initial_state(s.state.start)
+            data, gdata = robot.model.createData(), pin.GeometryData(robot.geometry)
+            bottoms = []
+            for pitch in (-0.2, 0.0, 0.2, 0.35):  # the shank tilts over the planted foot
+                R = s0.rotation @ pin.rpy.rpyToMatrix(0.0, pitch, 0.0)
+                q3, ok = lp.ws.leg_ik(0, R.T @ (s0.feet[0] - s0.position), s0.joints[0])
+                assert ok
+                joints = s0.joints.reshape(-1).copy()
+                joints[:3] = q3
+                q = robot.configuration(lp.checker.trunk_pose(s0.position, R), joints)
+                bottoms.append(s0.feet[0, 2] - robot.sole_drops(q, data, gdata)[0])
+                assert np.allclose(lp.ws.forward(q)[0], s0.feet[0], atol=1e-5)
+            assert np.ptp(bottoms) < 2e-4
+    # A foot centred on its frame (go1's) keeps its foot point and its foothold as planned.
+    go1 = load_robot("go1")
+    assert all(not leg.ball_shift.any() for leg in go1.legs)
     with Session("stairs10", autoplan=False, params=CRAWL) as s:
         lp = s.world.local_planner(s.params)
         s0 = lp.initial_state(s.state.start)

@@ -18,7 +18,7 @@ from hyperguider.mapping.standable import Standability
 from hyperguider.robot import _kinematics as kin
 from hyperguider.robot._workspace import RobotWorkspace
 from hyperguider.robot.geometry import collision_geometry, local_corners, support_points
-from hyperguider.robot.legs import Leg, find_legs, frozen, trunk_frame
+from hyperguider.robot.legs import Leg, ball_feet, find_legs, frozen, trunk_frame
 from hyperguider.robot.self_collision import SelfCollisionPairs
 from hyperguider.robot.sole import checked_shapes
 from hyperguider.robot.stance import max_step, scan_band, srdf_standing, translation
@@ -56,6 +56,14 @@ class Quadruped:
         self.upper = np.concatenate([leg.upper for leg in self.legs])
         """(12,) upper joint limits."""
         geo = collision_geometry(self.model, path, self.legs)
+        balls = ball_feet(self.model, self.legs, geo.model, geo.contact_element)
+        if any(a is not b for a, b in zip(balls, self.legs, strict=True)):
+            self.legs = balls  # type: ignore[assignment]
+            self._chains = [
+                kin.pack_chain(g.placements, g.axes, g.foot_offset, g.lower, g.upper, g.reach)
+                for g in self.legs
+            ]
+            geo = collision_geometry(self.model, path, self.legs)
         self.geometry: pin.GeometryModel = geo.model
         """The checked collision shapes (coal), meshes as convex hulls."""
         self.geometry_links = geo.links
@@ -222,7 +230,7 @@ class Quadruped:
         out = np.empty(4)
         for i, leg in enumerate(self.legs):
             mine = self.geometry_is_foot & (self.geometry_leg == i)
-            z = pin.updateFramePlacement(self.model, data, leg.foot_frame).translation[2]
+            z = (pin.updateFramePlacement(self.model, data, leg.foot_frame) * leg.ball_shift)[2]
             out[i] = z - (low[mine].min() if mine.any() else z)
         return out
 

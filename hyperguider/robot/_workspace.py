@@ -131,7 +131,7 @@ class RobotWorkspace:
         pin.forwardKinematics(model, data, np.asarray(q_full, dtype=float))
         out = np.empty((4, 3))
         for i, leg in enumerate(self.robot.legs):
-            out[i] = pin.updateFramePlacement(model, data, leg.foot_frame).translation
+            out[i] = pin.updateFramePlacement(model, data, leg.foot_frame) * leg.ball_shift
         return out
 
     # --------------------------------------------------------------------------- collision

@@ -6,10 +6,11 @@ the link frame on the last joint farthest from it; legs are named from the hips'
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
+import coal
 import numpy as np
 import pinocchio as pin
 
@@ -60,9 +61,12 @@ class Leg:
     axes: np.ndarray
     """(3, 3) each joint's axis in its own frame."""
     foot_offset: np.ndarray
-    """(3,) the foot point in the last joint's frame."""
+    """(3,) the foot point in the last joint's frame: the foot frame's origin, or the centre
+    of a round foot that is not centred on it (`ball_feet`)."""
     reach: float
     """Upper bound on the hip-to-foot distance (sum of link offsets)."""
+    ball_shift: np.ndarray = field(default_factory=lambda: frozen(np.zeros(3)))
+    """(3,) the foot point in the foot frame: zero, or a round foot's centre (`ball_feet`)."""
 
 
 def _joint_axis(joint: Any) -> np.ndarray:
@@ -148,6 +152,44 @@ def find_legs(model: pin.Model, path: Path) -> tuple[Leg, Leg, Leg, Leg]:
             raise RobotError(f"{path}: cannot tell left from right {prefix} hips")
         named += [(prefix + "L", left), (prefix + "R", right)]
     return tuple(Leg(name=n, **legs[i]) for n, i in named)  # type: ignore[return-value]
+
+
+BALL_SHIFT_MIN = 1e-3
+"""A round foot whose centre lies farther than this (m) from its foot frame gets its centre as
+the foot point (`ball_feet`)."""
+
+
+def ball_feet(
+    model: pin.Model, legs: tuple[Leg, ...], geometry: pin.GeometryModel, element: np.ndarray
+) -> tuple[Leg, ...]:
+    """`legs`, each leg whose contact element is a single sphere off its foot frame (ANYmal's
+    sits 2.3 cm above it, along the shank) with that sphere's centre as its foot point.
+
+    Why: the planner plants the foot point and puts it `sole_offset` above the ground. A ball
+    rests on the ground below its centre however the shank tilts, but a point off the centre
+    swings with the shank: planted, the sphere rolled up to 9 mm into the tread as the trunk
+    moved over it (issue 20), and the crawl's stance sole-depth rule then stopped the ANYmals
+    short of the goal. Other feet are returned as they are."""
+    out = []
+    for leg in legs:
+        mine = [
+            go
+            for g, go in enumerate(geometry.geometryObjects)
+            if element[g] and go.parentJoint == leg.joint_ids[2]
+        ]
+        centre = mine[0].placement.translation if len(mine) == 1 else None
+        if (
+            centre is None
+            or not isinstance(mine[0].geometry, coal.Sphere)
+            or np.linalg.norm(centre - leg.foot_offset) <= BALL_SHIFT_MIN
+        ):
+            out.append(leg)
+            continue
+        frame = model.frames[leg.foot_frame].placement
+        shift = frame.rotation.T @ (centre - frame.translation)
+        reach = leg.reach - float(np.linalg.norm(leg.foot_offset)) + float(np.linalg.norm(centre))
+        out.append(replace(leg, foot_offset=frozen(centre), ball_shift=frozen(shift), reach=reach))
+    return tuple(out)
 
 
 def _foot_frame(model: pin.Model, joint: int) -> int | None:
