@@ -306,6 +306,23 @@ def test_the_stride_rule_shortens_the_step_before_a_lagging_leg_runs_out_of_reac
                        ahead.position + step)  # fmt: skip
 
 
+def test_min_stride_puts_a_foothold_ahead_of_where_the_foot_stood(go1):
+    """HyQ walked in place: each front swing shifts its trunk back over the hind feet, and a
+    foothold placed under that trunk's hip lands where the foot stood. With `min_stride` a
+    swing lands at least that share of the standing height ahead of its foot; without it,
+    a foot standing ahead of its nominal foothold swings back."""
+    stairs, lp, s0 = go1
+    lead = np.array([lp.params.step_lead, 0.0, 0.0])
+    back = s0.position - [0.1, 0.0, 0.0]  # the trunk shifted 10 cm back to lift a front foot
+    h = lp.robot.standing_height
+    swings = {}
+    for share in (0.0, 0.2):
+        planner = stairs.world.local_planner(dataclasses.replace(lp.params, min_stride=share))
+        swings[share] = planner._swing_state(s0, back, s0.rotation, 0, lead).touchdown
+    assert swings[0.0][0] < s0.feet[0, 0]
+    assert swings[0.2][0] >= s0.feet[0, 0] + 0.2 * h - 1e-6
+
+
 def test_a_planted_anymal_foot_keeps_its_sphere_on_the_ground_as_the_shank_tilts():
     """ANYmal's foot frame lies 2.3 cm below its sphere's centre. Planted at the frame, the
     sphere swung with the shank and rolled into the tread as the trunk moved (up to 9 mm on

@@ -218,12 +218,28 @@ class CrawlGait:
             out[2] = z
         return out
 
+    def _stride_lead(
+        self, s: RobotState, p: np.ndarray, R: np.ndarray, leg: int, lead: np.ndarray
+    ) -> np.ndarray:
+        """The foothold's extra lead (`min_stride`): enough that the nominal foothold (under
+        the hip of the trunk at (p, R), `lead` ahead) lies at least `min_stride` times the
+        standing height ahead of where the foot stands, along the direction of travel."""
+        share = self.params.min_stride
+        n = float(np.linalg.norm(lead))
+        if share <= 0 or n < 1e-9:
+            return np.zeros(3)
+        ahead = lead / n
+        base = p + R @ (self._hips[leg] + self.terrain.offsets[leg]) + lead
+        short = share * self.robot.standing_height - float((base - s.feet[leg]) @ ahead)
+        return ahead * max(short, 0.0)
+
     def _swing_state(
         self, s: RobotState, p: np.ndarray, R: np.ndarray, leg: int, lead: np.ndarray
     ) -> RobotState:
         """Leg `leg` lifted from `s` toward its foothold, the trunk at (p, R), the foot shown
         at the swing's apex."""
         prm = self.params
+        lead = lead + self._stride_lead(s, p, R, leg, lead)
         touchdown = self._touchdown(p, R, leg, lead, s.joints)
         touchdown_on = bool(np.isfinite(touchdown[2]))
         if not touchdown_on:
@@ -231,9 +247,7 @@ class CrawlGait:
             touchdown[2] = hip[2] - self.robot.standing_height
         else:
             touchdown = self._on_sole(p, R, leg, touchdown, s.joints)
-        _, apex = self.terrain.swing_arc(
-            s.feet[leg], touchdown, prm.swing_clearance, self._sole, 1
-        )
+        _, apex = self.terrain.swing_arc(s.feet[leg], touchdown, prm.swing_clearance, self._sole, 1)
         feet = s.feet.copy()
         feet[leg] = apex
         on = s.on_surface.copy()

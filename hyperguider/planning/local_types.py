@@ -72,6 +72,13 @@ class LocalPlannerParams:
     """(Crawl only.) The stride rule (`CrawlGait._within_stride`): the trunk steps on only as
     far as every standing foot, moved this much (m) farther behind along the step, stays
     within its leg's reach; else a half, a quarter or none of the step. 0: no rule."""
+    min_stride: float = 0.0
+    """(Crawl only.) A swing's foothold lands at least this share of the standing height ahead
+    of where its foot stood, along the direction of travel (`CrawlGait._stride_lead`; 0: off).
+    The foothold is placed under the hip of the swing state's trunk; HyQ's centre of mass lies
+    3.9 cm ahead of its feet's middle, so each front swing first shifts the trunk 5-10 cm back
+    over the hind feet, and a front foot placed under that hip landed where it stood: the
+    robot walked in place (20,000 states at x = -1.0 m). Scaled with the leg, as a step is."""
     shank_clearance: float = 0.0
     """(Crawl only.) The legs' shapes other than the soles (shanks above the foot, thighs)
     keep this far (m) from the scene in every checked configuration: a calf a hair from a
