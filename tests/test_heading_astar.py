@@ -289,3 +289,24 @@ def test_backward_rows_follow_each_cells_runs():
     assert add_runs(1, (1 << nh) - 1, nh, state, base, 12) == 13
     assert run_row(1, 0, (1 << nh) - 1, nh, state) == 12
     assert (state[:2] >> 32 == 7).all()  # the generation stamp (the mask's "known") stays
+
+
+def test_guided_backward_search_is_heavier_than_the_guide(monkeypatch):
+    """On a guided grid the backward heuristic search is weighted by `BACK_WEIGHT` (1.25), not
+    the guide's 1.05: through a room of staggered walls it expands fewer (cell, run) nodes,
+    and the way stays within that weight of the unguided heading search's optimum."""
+    import hyperguider.planning.heading_astar as ha
+    from hyperguider.planning.guide import CoarseGuide
+
+    spec, occ = _room(nx=160, ny=60)
+    for n, i in enumerate(range(20, 150, 20)):  # walls from alternate sides, gaps of 0.8 m
+        _wall(occ, i, i + 2, 0, 44) if n % 2 == 0 else _wall(occ, i, i + 2, 16, 60)
+    std, fp = _maps(spec, occ)
+    start, goal = (5, 30, K), (155, 30, K)
+    guide = CoarseGuide(std).for_goal(start)
+    exact = heading_astar(std, occ, fp, start, goal, start_heading=0)
+    heavy = heading_astar(std, occ, fp, start, goal, start_heading=0, guide=guide, weight=1.05)
+    monkeypatch.setattr(ha, "BACK_WEIGHT", 1.05)
+    light = heading_astar(std, occ, fp, start, goal, start_heading=0, guide=guide, weight=1.05)
+    assert heavy.heuristic_expansions < light.heuristic_expansions
+    assert exact.cost - 1e-9 <= heavy.cost <= 1.25 * 1.05 * exact.cost

@@ -29,7 +29,6 @@ import numpy as np
 from ._astar_kernel import (
     CANCELLED,
     FOUND,
-    GUIDE_WEIGHT,
     NO_PATH,
     PARTIAL,
     _grow,
@@ -59,7 +58,7 @@ def _edge(m, a, mult):
 
 @nb.njit(cache=True, nogil=True)
 def _resume(target, trav, occ, shape, fp, offsets, actions, mult, lo, bstate, bmask, base, back,
-            si, sj, sk, guide, cancel, poll):  # fmt: skip
+            si, sj, sk, guide, back_weight, cancel, poll):  # fmt: skip
     """Run the backward search until node `target` (cell * H + first bin of its run) is
     closed. `lo`: each move's cost at its cheapest heading (where both runs are full).
     `back` = (keys, g, slot, heap, size, count, expansions): rows of (cell, run) nodes, a
@@ -137,7 +136,7 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, mult, lo, bstate, bm
                     continue  # closed: exact (consistent order) or guided (never reopened)
                 h = _octile(float(si - pi), float(sj - pj), float(sk - pk))
                 if use_guide:
-                    h = GUIDE_WEIGHT * max(h, _guided(gtab, gnext, gdims, gfac, pi, pj, pk))
+                    h = back_weight * max(h, _guided(gtab, gnext, gdims, gfac, pi, pj, pk))
                 g[q] = cost
                 if new:
                     i = size
@@ -217,7 +216,7 @@ def _room(keys, g, parent, slot, heap, size, count):
 @nb.njit(cache=True, nogil=True)
 def search(
     trav, occ, shape, fp, starts, goal, offsets, actions, mult, turn_cost,
-    bstate, bmask, bgen, use_field, weight, guide, corridor,
+    bstate, bmask, bgen, use_field, weight, guide, back_weight, corridor,
     pos_keys, pos_rows, pos_bits, pos_values, has_pos, pos_in_cost,
     act_keys, act_rows, act_bits, act_table, has_act,
     max_expansions, cancel, poll, capacity,
@@ -279,7 +278,8 @@ def search(
         if (sm >> h0) & 1:
             st, back = _resume(
                 s_flat * nh + run_of(sm, h0, nh)[0], trav, occ, shape, fp, offsets, actions,
-                mult, lo, bstate, bmask, base, back, si, sj, sk, guide, cancel, poll,
+                mult, lo, bstate, bmask, base, back, si, sj, sk, guide, back_weight, cancel,
+                poll,
             )  # fmt: skip
             if st == CANCELLED:
                 return CANCELLED, -1, 0, np.full(1, -1, np.int64), bg, bkeys, 1, back[6]
@@ -365,7 +365,7 @@ def search(
                 elif r < 0 or bg[r] == np.inf or bslot[r] != 0:  # not closed backwards yet
                     st, back = _resume(
                         nc * nh + first, trav, occ, shape, fp, offsets, actions, mult, lo, bstate,
-                        bmask, base, back, si, sj, sk, guide, cancel, poll,
+                        bmask, base, back, si, sj, sk, guide, back_weight, cancel, poll,
                     )  # fmt: skip
                     if st == CANCELLED:
                         return CANCELLED, -1, expansions, keys, g, parent, bits, back[6]

@@ -48,6 +48,14 @@ TURN_COST = 0.5
 LATERAL = 0.1
 """Extra cost per unit of |sin| between a move and the heading (sideways: +25 %)."""
 
+BACK_WEIGHT = 1.25
+"""On guided grids, the weight of the backward heuristic search on the guide's estimate. It is
+weighted A* there, as the position-only search is guided, but heavier than the guide's 1.05:
+on the 50 m building the backward search then expands 25-28k (cell, run) nodes instead of
+152-159k, with the forward search 8-10k, and the way costs 2.7-4.0 % more than the disk's
+(2.1-2.6 % at 1.05); 1.5 and 2.0 starve the forward search of a good estimate (110-146k
+expansions). benchmarks/bench_heading.py measures it."""
+
 _CANCEL_POLL = 4096
 _TABLE_START = 1 << 14
 
@@ -157,8 +165,8 @@ def heading_astar(
             status, end, expansions, keys, g, parent, bits, back = _hk.search(  # type: ignore[call-arg]  # numba dispatcher
                 q.trav, occ, q.dims, fp, starts, t_flat, q.offsets, ACTIONS,
                 move_multipliers(nh, lateral), float(turn_cost), bufs.state, bufs.parent,
-                bufs.gen, bool(exact_heuristic), float(weight), q.guide, corridor, *q.weights,
-                q.limit, q.cancel, _CANCEL_POLL, _TABLE_START,
+                bufs.gen, bool(exact_heuristic), float(weight), q.guide, float(BACK_WEIGHT),
+                corridor, *q.weights, q.limit, q.cancel, _CANCEL_POLL, _TABLE_START,
             )  # fmt: skip
             if status != _hk.NO_PATH:
                 break  # else, in a corridor, try again without
