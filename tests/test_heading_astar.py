@@ -94,6 +94,19 @@ def test_bend_refused_without_a_bay_turned_in_one():
     planner = GlobalPlanner(std, spec, footprints=fp, occupied=occ)
     with pytest.raises(BodyBlockedError, match="too narrow to pass or turn"):
         planner.plan(start, [goal], start_heading=0)
+    # With a `narrowest` hook the answer says where: the disk's way, handed to it, passes
+    # the corner, the place the body cannot turn in.
+    seen = []
+
+    def narrowest(cells):
+        seen.append(cells)
+        return "at the corner"
+
+    planner = GlobalPlanner(std, spec, footprints=fp, occupied=occ, narrowest=narrowest)
+    with pytest.raises(BodyBlockedError, match="narrowest place on the disk's way: at the corner"):
+        planner.plan(start, [goal], start_heading=0)
+    assert tuple(seen[0][0]) == start and tuple(seen[0][-1]) == goal
+    assert np.any((seen[0][:, 0] >= 24) & (seen[0][:, 1] < 28))  # through the corner
 
     spec, occ, std, fp, start, goal = _l_bend(bay=True)
     path = heading_astar(std, occ, fp, start, goal, start_heading=0)

@@ -115,7 +115,7 @@ class GlobalPlanner:
 
     def __init__(
         self, standable: np.ndarray, spec: GridSpec, guide=None, explain=None, *,
-        footprints=None, occupied: np.ndarray | None = None,
+        footprints=None, occupied: np.ndarray | None = None, narrowest=None,
     ) -> None:  # fmt: skip
         self.standable = standable
         self.spec = spec
@@ -127,6 +127,10 @@ class GlobalPlanner:
         self.explain = explain
         """(start cell, goal cell) -> one clause saying what separates them, or None: added
         to the error when no path joins two waypoints (`PlanningWorld.separation_clause`)."""
+        self.narrowest = narrowest
+        """(N, 3) cells of the disk's way -> one clause naming its narrowest place, or None:
+        added to the error when the cells join two waypoints but the body fits along no way
+        (`PlanningWorld.narrowest_clause`), so the answer says where."""
 
     def heading_of(self, yaw: float) -> int | None:
         """The heading bin of a yaw (rad) for a heading-aware planner, else None."""
@@ -189,12 +193,21 @@ class GlobalPlanner:
                     back += path.heuristic_expansions
             except BodyBlockedError as exc:
                 half = self.footprints.shape.half_length
-                raise BodyBlockedError(
+                message = (
                     f"no way from {where(self.spec, here)} to {where(self.spec, target)} for "
                     f"the body ({2 * half:.2f} m long) at any of {self.footprints.headings} "
                     "headings, though the cells join them: a passage on the way is too narrow "
                     "to pass or turn in"
-                ) from exc
+                )
+                if self.narrowest is not None:
+                    disk = grid_astar(
+                        self.standable, here, target, **search,
+                        guide=None if self.guide is None else self.guide.for_goal(target),
+                    )  # fmt: skip
+                    message += (
+                        f"; the narrowest place on the disk's way: {self.narrowest(disk.cells)}"
+                    )
+                raise BodyBlockedError(message) from exc
             except NoPathError as exc:
                 last = len(targets) - 1
                 names = ("start" if s == first_segment else f"waypoint {s}", "goal")

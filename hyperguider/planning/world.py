@@ -42,13 +42,11 @@ GUIDE_MIN_CELLS = 16_000_000
 of `planning.guide`; smaller ones keep the exact A*, whose cost there is a few ms."""
 
 
-HEADING_AWARE = False
-"""Default of `PlanningWorld.heading_aware`. Off for now: with the body-aware heuristic the
-heading search is within 1-3.4x the position-only expansions on trap, doorway, two-level,
-apartment and office, but 7x on `corridor` (~1 s), and on the 50 m building a first path
-costs ~2.4x the position-only search's CPU (1.36 s on a quiet core before the backward search
-lost its hash table, ~1.18 s loaded after; the issue asks 1 s; stairs10 ~20 ms).
-benchmarks/bench_heading.py measures it."""
+HEADING_AWARE = True
+"""Default of `PlanningWorld.heading_aware`: the global search knows the body's heading
+(issue 21), over (cell, heading) with the footprint checked per heading (`heading_astar`).
+Off, it is the position-only search of the paper (`grid_astar`, an isotropic disk).
+benchmarks/bench_heading.py compares the two."""
 
 
 class WorldData:
@@ -249,6 +247,7 @@ class PlanningWorld:
         return GlobalPlanner(
             standable, self.spec, guide, self.separation_clause,
             footprints=self.footprints(), occupied=self.voxels.occupied,
+            narrowest=self.narrowest_clause,
         )  # fmt: skip
 
     def needs(self):
@@ -265,6 +264,11 @@ class PlanningWorld:
     def separation_clause(self, start, goal) -> str:
         """`separation(...).text`: one clause for the 'cannot be reached' error."""
         return self.separation(start, goal).text
+
+    def narrowest_clause(self, cells: np.ndarray) -> str:
+        """The narrowest place along a path of cells, as `Passage.text` says it."""
+        tight = self.narrowest_passages(cells, 1)
+        return tight[0].text(self.needs()) if tight else "none measured"
 
     def narrowest_passages(self, cells: np.ndarray, k: int = 3) -> list[Passage]:
         """The k narrowest places along a path of this world's cells."""
