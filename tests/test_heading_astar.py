@@ -323,3 +323,21 @@ def test_guided_backward_search_is_heavier_than_the_guide(monkeypatch):
     light = heading_astar(std, occ, fp, start, goal, start_heading=0, guide=guide, weight=1.05)
     assert heavy.heuristic_expansions < light.heuristic_expansions
     assert exact.cost - 1e-9 <= heavy.cost <= 1.25 * 1.05 * exact.cost
+
+
+def test_weights_in_the_move_costs_reach_the_heuristic():
+    """With `position_in_cost` (the local planner's requests) the backward heuristic search
+    pays each cell's positional weight as the forward moves do: across a costly strip the
+    search stays optimal (the octile search's cost) and expands few nodes. Before, the
+    heuristic knew the lengths only, and every heading of every cell before the strip was
+    expanded (stairs10's terrain prior: 41.5k nodes instead of 174)."""
+    spec, occ = _room()
+    std, fp = _maps(spec, occ)
+    strip = {(i, j, k): 8.0 for i in range(28, 32) for j in range(60) for k in range(10)}
+    start, goal = (10, 30, K), (50, 30, K)
+    kw = dict(start_heading=0, position_weights=strip, position_in_cost=True)
+    exact = heading_astar(std, occ, fp, start, goal, **kw)
+    octile = heading_astar(std, occ, fp, start, goal, exact_heuristic=False, **kw)
+    assert exact.cost == pytest.approx(octile.cost, abs=1e-9)
+    assert exact.cost >= 40 + 4 * 8.0 - 1e-9  # across the strip: it pays for it
+    assert exact.expansions <= 2 * len(exact.cells)

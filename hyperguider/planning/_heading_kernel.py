@@ -58,7 +58,7 @@ def _edge(m, a, mult):
 
 @nb.njit(cache=True, nogil=True)
 def _resume(target, trav, occ, shape, fp, offsets, actions, mult, lo, bstate, bmask, base, back,
-            si, sj, sk, guide, back_weight, cancel, poll):  # fmt: skip
+            si, sj, sk, guide, back_weight, pos, cancel, poll):  # fmt: skip
     """Run the backward search until node `target` (cell * H + first bin of its run) is
     closed. `lo`: each move's cost at its cheapest heading (where both runs are full).
     `back` = (keys, g, slot, heap, size, count, expansions): rows of (cell, run) nodes, a
@@ -100,6 +100,10 @@ def _resume(target, trav, occ, shape, fp, offsets, actions, mult, lo, bstate, bm
         cj = (cur - ci * plane) // nz
         ck = cur - ci * plane - cj * nz
         gcur = g[row]
+        if pos[4]:  # positional weights in the move costs: entering cur costs its weight
+            w = _hash_find(pos[0], pos[1], pos[2], cur)
+            if w >= 0:
+                gcur += pos[3][w]
         for a in range(26):  # p = cur - actions[a]
             pi = ci - actions[a, 0]
             pj = cj - actions[a, 1]
@@ -244,6 +248,7 @@ def search(
     sj = (s_flat - si * plane) // nz
     sk = s_flat - si * plane - sj * nz
     base = bgen << 32
+    pos = (pos_keys, pos_rows, pos_bits, pos_values, has_pos and pos_in_cost)
     lo = np.empty(26)  # each move's cheapest heading: its relaxed cost where all headings fit
     for a in range(26):
         lo[a] = _edge((1 << nh) - 1, a, mult)
@@ -278,8 +283,8 @@ def search(
         if (sm >> h0) & 1:
             st, back = _resume(
                 s_flat * nh + run_of(sm, h0, nh)[0], trav, occ, shape, fp, offsets, actions,
-                mult, lo, bstate, bmask, base, back, si, sj, sk, guide, back_weight, cancel,
-                poll,
+                mult, lo, bstate, bmask, base, back, si, sj, sk, guide, back_weight, pos,
+                cancel, poll,
             )  # fmt: skip
             if st == CANCELLED:
                 return CANCELLED, -1, 0, np.full(1, -1, np.int64), bg, bkeys, 1, back[6]
@@ -365,7 +370,8 @@ def search(
                 elif r < 0 or bg[r] == np.inf or bslot[r] != 0:  # not closed backwards yet
                     st, back = _resume(
                         nc * nh + first, trav, occ, shape, fp, offsets, actions, mult, lo, bstate,
-                        bmask, base, back, si, sj, sk, guide, back_weight, cancel, poll,
+                        bmask, base, back, si, sj, sk, guide, back_weight, pos, cancel,
+                        poll,
                     )  # fmt: skip
                     if st == CANCELLED:
                         return CANCELLED, -1, expansions, keys, g, parent, bits, back[6]
