@@ -94,6 +94,19 @@ def test_bend_refused_without_a_bay_turned_in_one():
     planner = GlobalPlanner(std, spec, footprints=fp, occupied=occ)
     with pytest.raises(BodyBlockedError, match="too narrow to pass or turn"):
         planner.plan(start, [goal], start_heading=0)
+    # With a `narrowest` hook the answer says where: the disk's way, handed to it, passes
+    # the corner, the place the body cannot turn in.
+    seen = []
+
+    def narrowest(cells):
+        seen.append(cells)
+        return "at the corner"
+
+    planner = GlobalPlanner(std, spec, footprints=fp, occupied=occ, narrowest=narrowest)
+    with pytest.raises(BodyBlockedError, match="narrowest place on the disk's way: at the corner"):
+        planner.plan(start, [goal], start_heading=0)
+    assert tuple(seen[0][0]) == start and tuple(seen[0][-1]) == goal
+    assert np.any((seen[0][:, 0] >= 24) & (seen[0][:, 1] < 28))  # through the corner
 
     spec, occ, std, fp, start, goal = _l_bend(bay=True)
     path = heading_astar(std, occ, fp, start, goal, start_heading=0)
@@ -289,3 +302,42 @@ def test_backward_rows_follow_each_cells_runs():
     assert add_runs(1, (1 << nh) - 1, nh, state, base, 12) == 13
     assert run_row(1, 0, (1 << nh) - 1, nh, state) == 12
     assert (state[:2] >> 32 == 7).all()  # the generation stamp (the mask's "known") stays
+
+
+def test_guided_backward_search_is_heavier_than_the_guide(monkeypatch):
+    """On a guided grid the backward heuristic search is weighted by `BACK_WEIGHT` (1.25), not
+    the guide's 1.05: through a room of staggered walls it expands fewer (cell, run) nodes,
+    and the way stays within that weight of the unguided heading search's optimum."""
+    import hyperguider.planning.heading_astar as ha
+    from hyperguider.planning.guide import CoarseGuide
+
+    spec, occ = _room(nx=160, ny=60)
+    for n, i in enumerate(range(20, 150, 20)):  # walls from alternate sides, gaps of 0.8 m
+        _wall(occ, i, i + 2, 0, 44) if n % 2 == 0 else _wall(occ, i, i + 2, 16, 60)
+    std, fp = _maps(spec, occ)
+    start, goal = (5, 30, K), (155, 30, K)
+    guide = CoarseGuide(std).for_goal(start)
+    exact = heading_astar(std, occ, fp, start, goal, start_heading=0)
+    heavy = heading_astar(std, occ, fp, start, goal, start_heading=0, guide=guide, weight=1.05)
+    monkeypatch.setattr(ha, "BACK_WEIGHT", 1.05)
+    light = heading_astar(std, occ, fp, start, goal, start_heading=0, guide=guide, weight=1.05)
+    assert heavy.heuristic_expansions < light.heuristic_expansions
+    assert exact.cost - 1e-9 <= heavy.cost <= 1.25 * 1.05 * exact.cost
+
+
+def test_weights_in_the_move_costs_reach_the_heuristic():
+    """With `position_in_cost` (the local planner's requests) the backward heuristic search
+    pays each cell's positional weight as the forward moves do: across a costly strip the
+    search stays optimal (the octile search's cost) and expands few nodes. Before, the
+    heuristic knew the lengths only, and every heading of every cell before the strip was
+    expanded (stairs10's terrain prior: 41.5k nodes instead of 174)."""
+    spec, occ = _room()
+    std, fp = _maps(spec, occ)
+    strip = {(i, j, k): 8.0 for i in range(28, 32) for j in range(60) for k in range(10)}
+    start, goal = (10, 30, K), (50, 30, K)
+    kw = dict(start_heading=0, position_weights=strip, position_in_cost=True)
+    exact = heading_astar(std, occ, fp, start, goal, **kw)
+    octile = heading_astar(std, occ, fp, start, goal, exact_heuristic=False, **kw)
+    assert exact.cost == pytest.approx(octile.cost, abs=1e-9)
+    assert exact.cost >= 40 + 4 * 8.0 - 1e-9  # across the strip: it pays for it
+    assert exact.expansions <= 2 * len(exact.cells)
