@@ -217,3 +217,29 @@ def test_a_passage_the_map_leaves_room_in_is_never_called_impassable():
     narrow.begin(memory)
     later = [narrow.invalidate(_failure(), standable, pos, act) for _ in range(6)]
     assert all(a.impassable is None for a in later)
+
+
+def test_failures_alternating_between_two_places_escalate_and_end_the_iteration():
+    # Two places farther apart than a body width, each failing in turn and teaching nothing
+    # new after its first failure: before the per-place counts, each failure reset the other's
+    # count and learning never escalated, so the iteration ran on until max_requests.
+    prm = LocalPlannerParams(escalations=2)
+    rule = _rule(prm, measured=0.54)  # the map leaves room: no verdict, only the cap
+    standable = np.zeros((40, 40, 6), bool)
+    standable[:, :, 2] = True
+    pos, act = PositionWeights(), ActionWeights()
+    a, b = _failure((10, 20, 2), (9, 20, 2)), _failure((30, 20, 2), (29, 20, 2))
+    answers = [rule.invalidate(f, standable, pos, act) for f in [a, b] * 10]
+    assert [x.escalation for x in answers[:6]] == [0, 0, 1, 1, 2, 2]
+    stops = [i for i, x in enumerate(answers) if x.stop is not None]
+    assert stops, "the alternation was never bounded"
+    first = answers[stops[0]]
+    assert first.stop.reason is StopReason.STUCK and first.impassable is None
+    # The first fruitless alternation is the third failure; the cap counts from there.
+    assert stops[0] == 2 + 7 - 1  # 7 = max_alternations(2): both places past 2 escalations, +1
+    assert "alternated between (1.53, 1.03) m and (0.53, 1.03) m" in first.stop.detail
+    # Where the map confirms a place too narrow, the alternation reaches the verdict instead.
+    narrow = _rule(prm, measured=0.40)
+    got = [narrow.invalidate(f, standable, pos, act) for f in [a, b] * 10]
+    verdicts = [x.impassable for x in got if x.impassable is not None]
+    assert verdicts and verdicts[0].cause == "turn"

@@ -13,6 +13,12 @@ it (narrower than the robot needs to pass or to turn, or too low) and in a run w
 iteration reached the goal; elsewhere the rule keeps escalating and work bounds end the
 iteration.
 
+Failures that alternate between two places cannot dodge this: the rule keeps a repeat count
+for each of the last `RECENT_PLACES` places, so A, B, A, B escalates both; and an iteration
+whose failures alternate between them without teaching anything new stops after
+`max_alternations` such failures (`StopReason.STUCK`, a line naming both places), where the
+map leaves room and no verdict comes.
+
 The planner holds one rule and calls `begin` at the start of each iteration (with the
 previous iteration's `RuleMemory`, so that a passage that stalls iteration after iteration
 escalates too), `invalidate` at each failure and `memory` at the end: that is the whole
@@ -47,6 +53,15 @@ _OFFSETS = np.array(
      if (dx, dy, dz) != (0, 0, 0)]
 )  # fmt: skip
 """The 26 neighbour moves, as `mapping.actions` indexes them by their difference."""
+
+RECENT_PLACES = 2
+"""Places whose repeat counts the rule keeps (the last failure's and the one before it)."""
+
+
+def max_alternations(escalations: int) -> int:
+    """Fruitless failures alternating between recent places that end an iteration: enough for
+    both places to pass their `escalations` (and get their verdict, if the map confirms one)."""
+    return RECENT_PLACES * (escalations + 1) + 1
 
 
 @dataclass(frozen=True)
@@ -155,6 +170,10 @@ class LearningRule:
         self._place = memory.place
         self._repeats = memory.repeats
         self._got_through = memory.got_through
+        self._others: list[tuple[Cell, int]] = []
+        """The other recent places (most recent first) and their repeat counts."""
+        self._alternations = 0
+        """Fruitless failures in a row that moved between recent places (this iteration)."""
 
     def memory(self, reached_goal: bool) -> RuleMemory:
         """What the next iteration starts from, after one that did (or did not) reach the
@@ -194,7 +213,22 @@ class LearningRule:
         if prm.paper_rules or prm.escalations is None:
             return Response(inv, j)
 
+        before = self._place
         k = self._escalation(gi, learned)
+        moved = before is not None and self._place is not None and before != self._place
+        alternated = moved and not learned and k > 0
+        if alternated:
+            self._alternations += 1
+        elif learned:
+            self._alternations = 0
+        if self._alternations >= max_alternations(prm.escalations):
+            a, b = (self.spec.index_to_world(np.asarray(c)) for c in (before, self._place))
+            text = (
+                f"learning stalled: {self._alternations} failures in a row alternated between "
+                f"({a[0]:.2f}, {a[1]:.2f}) m and ({b[0]:.2f}, {b[1]:.2f}) m and taught nothing "
+                "new"
+            )
+            return Response(inv, j, k, stop=Stop(StopReason.STUCK, text))
         if k == 0:
             return Response(inv, j)
         if k > prm.escalations:
@@ -210,12 +244,21 @@ class LearningRule:
         return Response(inv, prm.max_backup + k, k)
 
     def _escalation(self, gi: Cell, learned: bool) -> int:
-        """How many failures in a row at this place taught nothing new (0: not a repeat)."""
+        """How many failures at this place taught nothing new (0: not a repeat). A place is
+        one of the last `RECENT_PLACES` failures' places within the body's width of g_i."""
         place = self._place
-        near = place is not None and self._near(place, gi)
-        if not near:
-            self._place, self._repeats = gi, 0
-            return 0
+        if place is None or not self._near(place, gi):
+            recent = [(p, r) for p, r in self._others if self._near(p, gi)]
+            if place is not None:
+                self._others.insert(0, (place, self._repeats))
+            if recent:  # back at a recent place: its count goes on
+                self._others.remove(recent[0])
+                self._place, self._repeats = recent[0]
+            else:
+                self._place, self._repeats = gi, 0
+            del self._others[RECENT_PLACES - 1 :]
+            if not recent:
+                return 0
         if not learned:
             self._repeats += 1
         return self._repeats
@@ -356,6 +399,7 @@ def _xyz(p) -> tuple[float, ...]:
 
 __all__ = [
     "MAX_SPREAD",
+    "RECENT_PLACES",
     "Failure",
     "Impassable",
     "LearningRule",
@@ -363,5 +407,6 @@ __all__ = [
     "Probe",
     "Response",
     "RuleMemory",
+    "max_alternations",
     "passage_probe",
 ]
