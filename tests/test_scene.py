@@ -37,8 +37,10 @@ BUILTINS = [
     "multiterrain",
     "office",
     "office-scan",
+    "rough-corridor",
     "stairs10",
     "stairs10-low",
+    "stones",
     "trap",
     "two-level",
 ]
@@ -124,7 +126,7 @@ def test_builtin_loads_with_finite_geometry_and_supported_poses(name):
 
 
 def test_operator_boxes_are_read_and_checked_with_their_key_path():
-    for name in ("trap", "corridor", "detour"):
+    for name in ("trap", "corridor", "detour", "stones", "rough-corridor"):
         scene = load_scene(name)
         assert scene.operator_boxes, name
         for box in scene.operator_boxes:  # the scripted operator never boxes in start or goal
