@@ -8,12 +8,12 @@ import argparse
 import json
 from pathlib import Path
 
-from .cli import _obstacle
+from .cli_args import obstacle_box
 
 
 def _boxes(text: str) -> list:
     """`--boxes "cx,cy,cz,sx,sy,sz[,yaw_deg];..."`: boxes as (cx, cy, cz, sx, sy, sz, yaw)."""
-    return [(*c, *s, y) for c, s, y in (_obstacle(t) for t in text.split(";") if t.strip())]
+    return [(*c, *s, y) for c, s, y in (obstacle_box(t) for t in text.split(";") if t.strip())]
 
 
 def _param(text: str) -> tuple[str, object]:

@@ -6,7 +6,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .cli import _int_range
+from .cli_args import int_range
 
 
 def add_render(sub) -> None:
@@ -19,11 +19,11 @@ def add_render(sub) -> None:
     p.add_argument("--robot", default=None)
     p.add_argument("--session", default=None, metavar="FILE")
     p.add_argument("--out", required=True, metavar="FILE.png")
-    p.add_argument("--width", type=_int_range(16, 4096, "width"), default=1280)
-    p.add_argument("--height", type=_int_range(16, 4096, "height"), default=720)
+    p.add_argument("--width", type=int_range(16, 4096, "width"), default=1280)
+    p.add_argument("--height", type=int_range(16, 4096, "height"), default=720)
     p.add_argument(
         "--learn",
-        type=_int_range(0, 1000, "learning iterations"),
+        type=int_range(0, 1000, "learning iterations"),
         default=0,
         help="learning iterations before the shot",
     )
@@ -100,7 +100,7 @@ def _add_render_view(p: argparse.ArgumentParser) -> None:
                    help="hide geometry above this height, m; off: no cut; scene (default): the "
                    "scene file's cut_above, if any")  # fmt: skip
     p.add_argument("--ghost", action="store_true", help="draw the cut-away part faint")
-    p.add_argument("--frame", type=_int_range(0, None, "frame"), default=None,
+    p.add_argument("--frame", type=int_range(0, None, "frame"), default=None,
                    help="local-path state the robot shows (default: the last)")  # fmt: skip
     p.add_argument("--look", choices=("report", "app"), default="report",
                    help="report: flat light, fast (default); app: the app's shadows and "

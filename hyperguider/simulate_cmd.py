@@ -11,17 +11,14 @@ import sys
 
 def add_simulate(sub) -> None:
     """The `simulate` subcommand's arguments."""
-    from .cli import _int_range, _voxel_size, add_gait_argument
+    from .cli_args import add_gait_argument, add_scene_arguments
 
     p = sub.add_parser("simulate", help="replay a plan in MuJoCo physics (the `sim` extra)")
-    p.add_argument(
-        "--scene", default=None, help="scene name or .toml (default: the --path's, else stairs10)"
+    add_scene_arguments(
+        p,
+        scene_default=None,
+        scene_help="scene name or .toml (default: the --path's, else stairs10)",
     )
-    p.add_argument("--robot", default=None, help="robot name or URDF path (default: the scene's)")
-    p.add_argument(
-        "--voxel-size", type=_voxel_size, default=None, help="0.005..1 m (default: the scene's)"
-    )
-    p.add_argument("--max-iterations", type=_int_range(1, 1000, "max iterations"), default=10)
     p.add_argument(
         "--path", default=None, metavar="FILE", help="replay this hyperguider-path JSON, no plan"
     )
