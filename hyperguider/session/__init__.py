@@ -27,7 +27,7 @@ from .jobs import Status as Status
 from .persist import resume_into as resume_into
 from .persist import save_session as save_session
 from .reader import read_session_file as read_session_file
-from .scheduler import StandableMap as StandableMap
-from .scheduler import verdict_in_force as verdict_in_force
+from .results import StandableMap as StandableMap
+from .results import verdict_in_force as verdict_in_force
 from .snapshot import SessionSnapshot as SessionSnapshot
 from .state import EditState as EditState

@@ -38,7 +38,8 @@ from .fileformat import SessionFile
 from .history import EditHistory
 from .jobs import Status
 from .persist import open_saved_scene, open_session, save_session
-from .scheduler import PlanResult, Scheduler
+from .results import PlanResult
+from .scheduler import Scheduler
 from .snapshot import SessionSnapshot
 from .state import EditState
 

@@ -30,7 +30,7 @@ from .delta import chain, pose_json, waypoint_json
 from .state import EditState
 
 if TYPE_CHECKING:  # annotations only; the scheduler imports nothing from the file format
-    from .scheduler import PlanResult
+    from .results import PlanResult
 
 SESSION_FORMAT = "hyperguider-session"
 """Value of the `format` field of a session file."""

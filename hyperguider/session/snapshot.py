@@ -10,7 +10,7 @@ import numpy as np
 from ..planning.learning import IterationStats
 from .fileformat import JournalMark
 from .jobs import Progress, Status
-from .scheduler import PlanResult, StandableMap
+from .results import PlanResult, StandableMap
 from .state import EditState
 
 if TYPE_CHECKING:

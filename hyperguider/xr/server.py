@@ -14,19 +14,15 @@ from __future__ import annotations
 
 import asyncio
 import logging
-import mimetypes
 import time
 from collections.abc import Callable
-from importlib import resources
 from pathlib import Path
-from urllib.parse import parse_qs, urlsplit
 
 from websockets.asyncio.server import ServerConnection, broadcast, serve
-from websockets.datastructures import Headers
 from websockets.exceptions import ConnectionClosed
-from websockets.http11 import Request, Response
+from websockets.http11 import Request
 
-from ..access import OriginPolicy, check_token, is_loopback, new_token, shown_host, token_matches
+from ..access import OriginPolicy, check_token, is_loopback, new_token, shown_host
 from ..errors import HyperGuiderError
 from ..loop_thread import LoopThread
 from ..session import (
@@ -41,23 +37,17 @@ from ..session import (
     StatusChanged,
 )
 from . import messages, payloads, protocol
+from ._http import PATH, answer_request, bundle_files
 from .cert import server_tls
 
 log = logging.getLogger(__name__)
 
-PATH = "/xr/"
-WS_PATH = "/xr/ws"
 SESSION_POLL_S = 0.25
 """How often the bridge looks whether the app swapped its Session (another scene or robot)."""
 
 
 class XRError(HyperGuiderError):
     """The XR bridge cannot start (port taken, unreadable TLS files, bad token)."""
-
-
-def static_dir() -> Path:
-    """The built client bundle shipped in the package (hyperguider/xr/static)."""
-    return Path(str(resources.files("hyperguider.xr") / "static"))
 
 
 class XRBridge:
@@ -96,7 +86,7 @@ class XRBridge:
                 self._ssl = server_tls(*tls)
             except HyperGuiderError as exc:
                 raise XRError(str(exc)) from exc
-        self._files = {p.name: p for p in static_dir().glob("*") if p.is_file()}
+        self._files = bundle_files()
         self.clients: set[ServerConnection] = set()
         self.errors = 0
         """Client messages answered with `error` (tests and the soak read it)."""
@@ -163,47 +153,9 @@ class XRBridge:
 
     # ================================================================== HTTP, origin, token
     def _process_request(self, connection: ServerConnection, request: Request):
-        url = urlsplit(request.path)
         policy = self._policy
         assert policy is not None  # set before the bridge reports ready
-        why = policy.refusal(request.headers)
-        if why is not None:
-            log.warning("XR: refused a request (%s)", why)
-            return connection.respond(403, f"{why}\n")
-        if url.path == WS_PATH:
-            if self.token is not None:
-                given = parse_qs(url.query).get("token", [""])[0]
-                if not token_matches(given, self.token):
-                    log.warning("XR: refused a websocket with a wrong or missing token")
-                    return connection.respond(403, "access token missing or wrong\n")
-            return None
-        if url.path == "/favicon.ico":
-            return Response(204, "No Content", Headers(), b"")
-        if url.path in ("/xr", "/"):
-            return Response(
-                302,
-                "Found",
-                Headers([("Location", PATH + (f"?{url.query}" if url.query else ""))]),
-                b"",
-            )
-        name = url.path[len(PATH) :] if url.path.startswith(PATH) else None
-        if name == "":
-            name = "index.html"
-        path = self._files.get(name) if name else None
-        if path is None:
-            return connection.respond(404, "not found\n")
-        ctype = mimetypes.guess_type(path.name)[0] or "application/octet-stream"
-        if ctype.startswith("text/") or ctype.endswith("javascript"):
-            ctype += "; charset=utf-8"
-        headers = Headers(
-            [
-                ("Content-Type", ctype),
-                ("Cache-Control", "no-cache"),
-                ("X-Content-Type-Options", "nosniff"),
-                ("Content-Security-Policy", "default-src 'self'; connect-src 'self' ws: wss:"),
-            ]
-        )
-        return Response(200, "OK", headers, path.read_bytes())
+        return answer_request(connection, request, policy, self.token, self._files)
 
     # ================================================================== session following
     def _follow_session(self) -> bool:
