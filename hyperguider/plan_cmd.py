@@ -10,6 +10,7 @@ import sys
 import time
 
 from .cli_args import add_gait_argument, add_obstacle_argument, add_scene_arguments
+from .errors import HyperGuiderError
 
 
 def add_plan(sub) -> None:
@@ -118,7 +119,9 @@ def run_plan(args: argparse.Namespace) -> int:
         from .scene_info import load_warnings
         from .session import OperatorNotice
 
-        _print_warnings(load_warnings(session.model, session.snapshot().standable.cells))
+        standable = session.snapshot().standable
+        assert standable is not None  # published when the session's maps are built
+        _print_warnings(load_warnings(session.model, standable.cells))
 
         def note(ev) -> None:
             if isinstance(ev, OperatorNotice):
@@ -139,15 +142,17 @@ def run_plan(args: argparse.Namespace) -> int:
             t1 = time.perf_counter()
             plan = session.plan_global()
             dt = time.perf_counter() - t1
-            standable = int(session.snapshot().standable.cells.sum())
+            n_standable = int(standable.cells.sum())
             print(f"{header}  grid {spec.shape}")
-            print(f"standable cells {standable}  (maps built in {setup:.2f} s)")
+            print(f"standable cells {n_standable}  (maps built in {setup:.2f} s)")
             print(
                 f"global path: cost {plan.cost:.3f} voxels ({plan.cost * spec.voxel_size:.3f} m)"
                 f"  cells {len(plan.cells)}  expansions {plan.expansions}  time {dt * 1000:.1f} ms"
             )
             return 0
         result = session.learn(args.max_iterations)
+        if result is None:  # only another thread's request replaces it; none here
+            raise HyperGuiderError("the learning run was replaced by a newer request")
         print(f"{header}  (setup {setup:.2f} s)")
         print(result.table())
         print(

@@ -129,7 +129,7 @@ def _color(ctx: Context, path: str, value: Any) -> tuple[int, int, int]:
         raise ctx.error(path, f"must be [r, g, b] (0-255) or '#rrggbb', got {_describe(value)}")
     out = []
     for i, v in enumerate(value):
-        c = _number(ctx, f"{path}[{i}]", v, "nonneg", True)
+        c = int(_number(ctx, f"{path}[{i}]", v, "nonneg", True))
         if c > 255:
             raise ctx.error(f"{path}[{i}]", f"must be at most 255, got {c}")
         out.append(c)
