@@ -74,8 +74,8 @@ def run(scene: str, n: int, broadphase: bool, reps: int, seed: int) -> dict:
                 s.plan()
                 s.wait()
                 cpu.append(time.process_time() - c0)
-                times.append(s.result.stats.time_s)
-            st = s.result.stats
+                times.append(s.snapshot().result.stats.time_s)
+            st = s.snapshot().result.stats
             return {
                 "first": first,
                 "median": statistics.median(times),

@@ -48,7 +48,7 @@ def main() -> None:
             v = PathValidator(
                 str(s.robot.urdf_path), [str(package_share_dir())], mesh.vertices, mesh.faces
             )
-            docs, names = states_document(s.robot, s.result.states)
+            docs, names = states_document(s.robot, s.snapshot().result.states)
             rep = v.check(docs, names)
             print(
                 f"| {robot} | {'yes' if result.converged else 'no'} | "

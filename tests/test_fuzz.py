@@ -403,8 +403,9 @@ class FuzzSession:
         s.reset_weights()
         s.plan()
         assert s.wait(60)
-        assert s.status[0] == "idle", s.status
-        result = s.result
+        snap = s.snapshot()
+        assert snap.status == "idle", (snap.status, snap.detail)
+        result = snap.result
         assert result is not None and result.stats.reached_goal
         return result.global_plan.cells
 
@@ -431,8 +432,9 @@ class FuzzSession:
         self.failures.clear()
         s.plan()
         assert s.wait(60), "planning did not return"
-        status, detail = s.status
-        assert status in ("idle", "error"), s.status
+        snap = s.snapshot()
+        status, detail = snap.status, snap.detail
+        assert status in ("idle", "error"), (status, detail)
         if status == "error":
             assert detail.strip()
         for event in self.failures:
@@ -549,8 +551,9 @@ def check_thousands(scene, n: int = 2000, seed: int = 3) -> dict[str, float]:
         s.plan()
         assert s.wait(600), f"planning with {n} boxes did not return"
         plan_s = time.perf_counter() - t0
-        status, detail = s.status
-        assert status == "idle" or (status == "error" and detail), s.status
+        snap = s.snapshot()
+        status, detail = snap.status, snap.detail
+        assert status == "idle" or (status == "error" and detail), (status, detail)
         while len(s.state.obstacles) < MAX_OBSTACLES:
             s.add_obstacle([1.4, 0.9, 1.0], [0.01, 0.01, 0.01])
         with pytest.raises(SessionError, match=f"at most {MAX_OBSTACLES}"):

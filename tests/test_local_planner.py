@@ -312,7 +312,8 @@ def test_iteration_budget_returns_the_partial_path_reported_as_partial():
         assert "max_states" in it.partial_reason and it.stop_reason == "max_states"
         # The best path so far is kept and shown, and the session says it is partial.
         assert 1 < it.path_states == len(s.result.states)
-        assert s.status[0] == "error" and "goal not reached" in s.status[1]
+        snap = s.snapshot()
+        assert snap.status == "error" and "goal not reached" in snap.detail
 
 
 def test_turning_on_the_spot_is_a_one_cell_plan_that_reaches_the_goal_yaw():

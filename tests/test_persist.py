@@ -139,7 +139,7 @@ def test_round_trip_restores_state_weights_and_the_same_plan(fresh, tmp_path):
         assert loaded.wait(60)
         fresh.plan()
         assert fresh.wait(60)
-        a, b = fresh.result, loaded.result
+        a, b = fresh.snapshot().result, loaded.snapshot().result
         assert a is not None and b is not None
         np.testing.assert_array_equal(a.global_plan.cells, b.global_plan.cells)
         assert len(a.states) == len(b.states)

@@ -28,7 +28,7 @@ BOX_ON_PATH = ((0.5, 0.0, 0.1), (0.2, 0.2, 0.2))
 @pytest.fixture(scope="module")
 def session():
     with Session(tiny_scene("preview")) as s:
-        assert s.wait(300) and s.result is not None
+        assert s.wait(300) and s.snapshot().result is not None
         yield s
 
 
@@ -77,7 +77,7 @@ def test_preview_learns_nothing_and_keeps_state_history_and_result(session):
 def test_preview_failures_are_quiet(session):
     oid = session.add_obstacle((0.9, -0.5, 0.1), (0.2, 0.2, 0.2))
     assert session.wait(120)
-    status0 = session.status
+    status0 = (session.snapshot().status, session.snapshot().detail)
     events, unsub = _collect(session)
     try:
         # Refused before planning: inside scene geometry, outside the map.
@@ -94,7 +94,8 @@ def test_preview_failures_are_quiet(session):
     assert f"inside obstacle {oid}" in previews[2].message
     assert previews[2].focus == pytest.approx(session.state.start.xyz)
     assert not any(isinstance(e, PlanningFailed | StatusChanged) for e in events)
-    assert session.status == status0 and session.status[0] != Status.ERROR
+    snap = session.snapshot()
+    assert (snap.status, snap.detail) == status0 and snap.status != Status.ERROR
     # Malformed input is still refused at once, as for any edit.
     with pytest.raises(SessionError):
         session.set_goal((np.nan, 0.0, 0.3), preview=True)
@@ -113,7 +114,8 @@ def test_a_preview_pre_empts_the_committed_plan_which_still_finishes(session):
         unsub()
     version = session.state.version
     assert any(isinstance(e, PreviewReady) for e in events)
-    assert session.result is not None and session.result.version == version
+    result = session.snapshot().result
+    assert result is not None and result.version == version
     assert session.state.goal.position[1] == pytest.approx(goal.position[1] + 0.1)
     done = [e for e in events if isinstance(e, IterationFinished)]
     assert done and done[-1].version == version

@@ -116,9 +116,9 @@ def test_same_weights_and_path_whether_background_plans_finish_first_or_not():
 
 def test_background_plans_never_commit_weights():
     with Session(SCENE) as s:
-        assert s.wait(300) and s.result is not None
+        assert s.wait(300) and s.snapshot().result is not None
         s.add_obstacle(*BOX_ON_PATH)
-        assert s.wait(300) and s.result is not None
+        assert s.wait(300) and s.snapshot().result is not None
         assert s.result.stats.requests > 1  # it did learn inside the iteration ...
         assert len(s.position_weights) == 0  # ... but committed nothing
         first = s.learn(1).iterations[0]

@@ -103,13 +103,14 @@ def test_sealing_the_goal_reports_error_and_recovers(session):
         session.plan()
         assert session.wait(60)
         assert any(isinstance(e, PlanningFailed) for e in events)
-        assert session.status[0] == "error"
+        assert session.snapshot().status == "error"
         for oid in ids:
             session.remove_obstacle(oid)
         session.plan()
         assert session.wait(60)
-        assert session.status[0] == "idle"
-        assert session.result is not None and session.result.stats.reached_goal
+        assert session.snapshot().status == "idle"
+        result = session.snapshot().result
+        assert result is not None and result.stats.reached_goal
     finally:
         unsub()
 
@@ -128,7 +129,7 @@ def test_edit_cancels_stale_work_and_result_matches_final_state(session):
     final = session.state.version
     done = [e for e in events if isinstance(e, IterationFinished)]
     assert done and done[-1].version == final
-    assert session.result.version == final
+    assert session.snapshot().result.version == final
     # Far fewer full iterations than edits: stale ones were cancelled.
     assert len(done) < 8
     session.set_goal(g.xyz, g.yaw)
@@ -185,7 +186,7 @@ def test_subscriber_exception_does_not_break_planning(session):
     try:
         session.plan()
         assert session.wait(60)
-        assert session.status[0] == "idle"
+        assert session.snapshot().status == "idle"
     finally:
         unsub()
 
@@ -207,5 +208,5 @@ def test_status_events_and_edit_events(session):
     assert edits[1].version == edits[0].version + 1
     statuses = [e for e in events if isinstance(e, StatusChanged)]
     assert all(isinstance(e.status, Status) for e in statuses)
-    assert isinstance(session.status[0], Status)
+    assert isinstance(session.snapshot().status, Status)
     assert not [e for e in statuses if e.status is Status.ERROR]

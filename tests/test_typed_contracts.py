@@ -176,6 +176,20 @@ def test_the_old_session_methods_moved_to_the_edits_group_warn_and_still_work(ti
             s.add_obstacle([0.0, 0.0, 0.1], [0.2, 0.2, 0.2])
 
 
+def test_status_and_result_are_read_from_the_snapshot_and_the_old_names_warn(tiny_toml):
+    from hyperguider import Session
+
+    with Session(str(tiny_toml), autoplan=False) as s:
+        s.plan()
+        assert s.wait(300)
+        snap = s.snapshot()
+        assert snap.result is not None and snap.result.version == snap.state.version
+        with pytest.warns(DeprecationWarning, match=r"Session.snapshot\(\).result"):
+            assert s.result is snap.result
+        with pytest.warns(DeprecationWarning, match=r"Session.snapshot\(\).status"):
+            assert s.status == (snap.status, snap.detail)
+
+
 class _Recorder:
     """Stands in for a Session: records the edits an edit layer sends."""
 

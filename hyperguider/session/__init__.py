@@ -1,7 +1,6 @@
 """The session layer: the one owner of an operator's state and of the planner thread."""
 
 from .autosave import Autosaver as Autosaver
-from .core import PlanResult as PlanResult
 from .core import Session as Session
 from .core import load_session as load_session
 from .edits import Edit as Edit
@@ -27,6 +26,7 @@ from .jobs import Status as Status
 from .persist import resume_into as resume_into
 from .persist import save_session as save_session
 from .reader import read_session_file as read_session_file
+from .results import PlanResult as PlanResult
 from .results import StandableMap as StandableMap
 from .results import verdict_in_force as verdict_in_force
 from .snapshot import SessionSnapshot as SessionSnapshot

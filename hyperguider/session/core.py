@@ -31,14 +31,13 @@ from ..robot import load_robot
 from ..scene import Scene, load_scene
 from . import verbs
 from .autosave import Autosaver
-from .durable import EditLog, Make, Moved
+from .durable import EditLog, Make
 from .edits import Edit, EditKind
 from .events import EventHub, Subscriber
 from .fileformat import SessionFile
 from .history import EditHistory
-from .jobs import Status
+from .moved import Moved, snapshot_result, snapshot_status
 from .persist import open_saved_scene, open_session, save_session
-from .results import PlanResult
 from .scheduler import Scheduler
 from .snapshot import SessionSnapshot
 from .state import EditState
@@ -132,16 +131,6 @@ class Session:
             return self._history.state
 
     @property
-    def status(self) -> tuple[Status, str]:
-        with self._lock:
-            return self._scheduler.status
-
-    @property
-    def result(self) -> PlanResult | None:
-        with self._lock:
-            return self._scheduler.result
-
-    @property
     def position_weights(self) -> PositionWeights:
         """A copy of the learned positional weights."""
         with self._lock:
@@ -166,6 +155,11 @@ class Session:
     # Scene queries are the model's (`session.model.scene_hit`, `.ground_below`).
     scene_hit = Moved("model", "scene_hit")
     ground_below = Moved("model", "ground_below")
+
+    # Status and result are the snapshot's (`snapshot().status`, `.detail`, `.result`): one
+    # read model, so a reader never pairs a status with the result of another instant.
+    status = Moved("snapshot", "status", read=snapshot_status, new="Session.snapshot().status")
+    result = Moved("snapshot", "result", read=snapshot_result, new="Session.snapshot().result")
 
     # ================================================================== persistence
     def save(self, path: str | os.PathLike[str], *, meta: dict[str, Any] | None = None) -> None:
@@ -395,4 +389,4 @@ def _session_for(file: SessionFile) -> Session:
         raise SessionError(f"{file.path}: cannot open the saved session: {exc}") from exc
 
 
-__all__ = ["PlanResult", "Session", "SessionSnapshot", "Status", "load_session"]
+__all__ = ["Session", "load_session"]

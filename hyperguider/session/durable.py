@@ -11,7 +11,6 @@ resumed file's whole history and journal replay live here too.
 from __future__ import annotations
 
 import threading
-import warnings
 from collections.abc import Callable
 from functools import partial
 from typing import Any
@@ -208,27 +207,4 @@ class EditLog:
         return len(records)
 
 
-class Moved:
-    """A Session member that moved into one of its groups (`edits`, `model`): the old name
-    still works, with a DeprecationWarning that names the new one (nothing is deprecated
-    silently)."""
-
-    def __init__(self, group: str, new_name: str) -> None:
-        self.group = group
-        self.new_name = new_name
-        self.old_name = new_name
-
-    def __set_name__(self, owner: type, name: str) -> None:
-        self.old_name = name
-
-    def __get__(self, obj: Any, owner: type | None = None) -> Any:
-        if obj is None:
-            return self
-        new = f"Session.{self.group}.{self.new_name}"
-        warnings.warn(
-            f"Session.{self.old_name} is deprecated; use {new}", DeprecationWarning, stacklevel=2
-        )
-        return getattr(getattr(obj, self.group), self.new_name)
-
-
-__all__ = ["EditLog", "Make", "Moved"]
+__all__ = ["EditLog", "Make"]
