@@ -42,12 +42,17 @@ def int_range(lo: int, hi: int | None, what: str) -> Callable[[str], int]:
     return parse
 
 
+def number(text: str, what: str) -> float:
+    """`text` as a float, or the argparse error that names `what`."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{what} must be a number, got {text!r}") from None
+
+
 def voxel_size(text: str) -> float:
     """An argparse type: a voxel size in metres, 0.005..1."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"voxel size must be a number, got {text!r}") from None
+    value = number(text, "voxel size")
     if not (math.isfinite(value) and 0.005 <= value <= 1.0):
         raise argparse.ArgumentTypeError(f"voxel size must be 0.005..1 m, got {text}")
     return value
@@ -100,6 +105,7 @@ __all__ = [
     "add_obstacle_argument",
     "add_scene_arguments",
     "int_range",
+    "number",
     "obstacle_box",
     "voxel_size",
 ]

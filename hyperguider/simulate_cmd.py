@@ -8,6 +8,8 @@ import argparse
 import json
 import sys
 
+from .cli_args import number
+
 
 def add_simulate(sub) -> None:
     """The `simulate` subcommand's arguments."""
@@ -56,10 +58,7 @@ def _default_scale() -> float:
 
 
 def _time_scale(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"time scale must be a number, got {text!r}") from None
+    v = number(text, "time scale")
     if not (0.1 <= v <= 100):
         raise argparse.ArgumentTypeError(f"time scale must be between 0.1 and 100, got {v:g}")
     return v
