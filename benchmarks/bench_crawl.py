@@ -53,7 +53,7 @@ def run_robot(scene: str, robot: str, iterations: int, gait: str, budget: float 
             "learning_s": round(float(result.total_time_s), 2),
             "reason": its[-1].partial_reason,
         }
-        if s.result is None or not s.result.states:
+        if s.snapshot().result is None or not s.snapshot().result.states:
             return row
         with tempfile.TemporaryDirectory() as tmp:
             out = s.export(Path(tmp) / "path.json")
@@ -65,7 +65,7 @@ def run_robot(scene: str, robot: str, iterations: int, gait: str, budget: float 
         row["max_joint_jump_rad"] = round(report.largest_joint_jump, 3)
         row["deepest_foot_mm"] = round(report.worst_foot_penetration * 1000, 2)
         try:
-            times = state_times(s.robot, s.result.states)
+            times = state_times(s.robot, s.snapshot().result.states)
             row["execution_s"] = round(float(times[-1]), 1)
         except Exception as exc:  # noqa: BLE001 - the row still says the rest
             row["execution_s"] = f"n/a ({exc})"

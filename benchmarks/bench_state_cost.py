@@ -141,7 +141,7 @@ def _run(scene: str, robot: str, gait: str, record: list | None = None) -> dict:
         params = replace(gait_params(gait), time_budget_s=None)
         with Session(scene, robot, autoplan=False, params=params) as s:
             it = s.learn(1).iterations[-1]
-            states = list(s.result.states) if s.result is not None else []
+            states = list(s.snapshot().result.states) if s.snapshot().result is not None else []
     finally:
         lp_mod.LocalPlanner.solve = solve
     if record is not None:

@@ -608,7 +608,7 @@ def fresh_plan(session, state, position_weights, action_weights, timeout: float 
             raise TimeoutError(f"the fresh headless plan took over {timeout} s")
         return (
             first[0] if first else None,
-            fresh.result,
+            fresh.snapshot().result,
             failed[-1] if failed else None,
             fresh.position_weights,
             fresh.action_weights,

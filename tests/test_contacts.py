@@ -263,7 +263,7 @@ def test_stairs10_paths_keep_feet_out_of_risers_and_legs_apart(name):
         ws = robot.workspace()
         risers = _steep_part(s.world.mesh)
         worst = 0.0
-        for st in s.result.states:
+        for st in s.snapshot().result.states:
             T = np.eye(4)
             T[:3, :3], T[:3, 3] = st.rotation, st.position
             q = robot.configuration(T, np.asarray(st.joints).reshape(-1))

@@ -561,7 +561,9 @@ def check_thousands(scene, n: int = 2000, seed: int = 3) -> dict[str, float]:
         assert len(s.state.obstacles) == MAX_OBSTACLES
         s.clear_obstacles()
         s.plan()
-        assert s.wait(60) and s.status[0] == "idle" and s.result.stats.reached_goal
+        assert (
+            s.wait(60) and s.snapshot().status == "idle" and s.snapshot().result.stats.reached_goal
+        )
     return {"add_s": add_s, "plan_s": plan_s}
 
 

@@ -130,7 +130,7 @@ def test_the_closed_corridor_gets_a_true_verdict_in_one_iteration(closed):
     # body disk the global map tests (so only the body could find it out).
     assert 1.2 <= v.position[0] <= 2.0 and abs(v.position[1]) <= 0.4
     cell = s.world.spec.world_to_index(v.position)
-    plan = np.asarray(s.result.global_plan.cells)
+    plan = np.asarray(s.snapshot().result.global_plan.cells)
     at = int(np.argmin(np.abs(plan - cell).sum(axis=1)))
     width = profile(s.world.occupied, s.world.spec, s.world.standability, plan).width[at]
     assert needs.width <= width < needs.turn

@@ -311,7 +311,7 @@ def test_iteration_budget_returns_the_partial_path_reported_as_partial():
         assert not it.reached_goal
         assert "max_states" in it.partial_reason and it.stop_reason == "max_states"
         # The best path so far is kept and shown, and the session says it is partial.
-        assert 1 < it.path_states == len(s.result.states)
+        assert 1 < it.path_states == len(s.snapshot().result.states)
         snap = s.snapshot()
         assert snap.status == "error" and "goal not reached" in snap.detail
 
@@ -322,9 +322,9 @@ def test_turning_on_the_spot_is_a_one_cell_plan_that_reaches_the_goal_yaw():
         s.set_goal((p[0] + 0.01, p[1], p[2]), math.radians(90))
         result = s.learn(3)
         assert result.converged and result.iterations[-1].requests == 1
-        last = s.result.states[-1]
+        last = s.snapshot().result.states[-1]
         assert last.rpy[2] == pytest.approx(math.radians(90), abs=s.params.rot_max)
-        assert len(s.result.global_plan.cells) == 1
+        assert len(s.snapshot().result.global_plan.cells) == 1
 
 
 def test_the_time_budget_grows_with_the_first_global_paths_length(monkeypatch):

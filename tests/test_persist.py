@@ -114,7 +114,7 @@ def test_round_trip_restores_state_weights_and_the_same_plan(fresh, tmp_path):
     _edit(fresh)
     fresh.plan()
     assert fresh.wait(60)
-    assert fresh.result is not None and fresh.result.stats.reached_goal
+    assert fresh.snapshot().result is not None and fresh.snapshot().result.stats.reached_goal
     path = tmp_path / "s.hgsession"
     save_session(fresh, path)
 
@@ -125,8 +125,8 @@ def test_round_trip_restores_state_weights_and_the_same_plan(fresh, tmp_path):
     assert file.state == fresh.state
     assert file.position_weights == fresh.position_weights and len(file.position_weights) > 30
     assert file.action_weights == fresh.action_weights
-    assert file.result == fileformat.ResultSummary.of(fresh.result)
-    assert file.result.stats.path_states == len(fresh.result.states)
+    assert file.result == fileformat.ResultSummary.of(fresh.snapshot().result)
+    assert file.result.stats.path_states == len(fresh.snapshot().result.states)
     assert file.history == fresh.snapshot().history
 
     loaded = load_session(path)
@@ -594,9 +594,14 @@ def test_autosave_after_planning_iteration(fresh, tmp_path):
             if path.exists() and read_session_file(path).result is not None:
                 break
             time.sleep(0.02)
-        assert saver.writes >= 1, (saver.failures, saver.last_error, fresh.status, fresh.result)
+        assert saver.writes >= 1, (
+            saver.failures,
+            saver.last_error,
+            fresh.snapshot().status,
+            fresh.snapshot().result,
+        )
     file = read_session_file(path)
-    assert file.result is not None and file.result.stats == fresh.result.stats
+    assert file.result is not None and file.result.stats == fresh.snapshot().result.stats
 
 
 def test_autosave_never_blocks_the_session_during_a_slow_write(fresh, tmp_path, monkeypatch):

@@ -48,7 +48,7 @@ def test_go1_passes_a_045_m_doorway(tmp_path):
         result = s.learn(10)
         _assert_walkable(s, result, tmp_path)
         # It went through the doorway (y in [0.375, 0.825] at x = 0), not round the wall.
-        trunk = np.array([st.position for st in s.result.states])
+        trunk = np.array([st.position for st in s.snapshot().result.states])
         at_wall = trunk[np.argmin(np.abs(trunk[:, 0]))]
         assert 0.375 < at_wall[1] < 0.825
 
@@ -99,10 +99,12 @@ fill = false
         result = s.learn(10)
         report = _assert_walkable(s, result, tmp_path)
         # The feet stood on the platform's downward-facing triangles at the end.
-        assert np.allclose(s.result.states[-1].feet[:, 2], 0.1 + s.robot.sole_offset, atol=1e-6)
+        assert np.allclose(
+            s.snapshot().result.states[-1].feet[:, 2], 0.1 + s.robot.sole_offset, atol=1e-6
+        )
         # ... and the validator, from its own kinematics and its own copy of that floor, agrees.
         assert report.states[-1].supporting == 4
-        assert np.allclose(report.states[-1].feet, s.result.states[-1].feet, atol=1e-6)
+        assert np.allclose(report.states[-1].feet, s.snapshot().result.states[-1].feet, atol=1e-6)
 
 
 def test_exported_path_document_passes_the_validator(tmp_path, capsys):

@@ -119,7 +119,7 @@ def test_background_plans_never_commit_weights():
         assert s.wait(300) and s.snapshot().result is not None
         s.add_obstacle(*BOX_ON_PATH)
         assert s.wait(300) and s.snapshot().result is not None
-        assert s.result.stats.requests > 1  # it did learn inside the iteration ...
+        assert s.snapshot().result.stats.requests > 1  # it did learn inside the iteration ...
         assert len(s.position_weights) == 0  # ... but committed nothing
         first = s.learn(1).iterations[0]
         # learn() takes the finished background iteration as its first one.
@@ -146,7 +146,7 @@ def test_a_cancelled_iteration_leaves_no_weights(monkeypatch):
         release.set()
         assert s.wait(300)
         assert len(s.position_weights) == 0 and len(s.action_weights) == 0
-        assert s.result is not None and s.snapshot().history[-1].requests > 1
+        assert s.snapshot().result is not None and s.snapshot().history[-1].requests > 1
 
 
 class _SlowMachine:

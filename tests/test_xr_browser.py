@@ -78,7 +78,7 @@ def _until(pred, timeout=60.0) -> bool:
 
 
 def _global_cells(app) -> np.ndarray:
-    return np.asarray(app.session.result.global_plan.cells)
+    return np.asarray(app.session.snapshot().result.global_plan.cells)
 
 
 def test_enter_vr_grab_an_obstacle_and_move_it(page, app):
