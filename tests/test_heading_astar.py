@@ -183,12 +183,18 @@ def test_heuristic_is_admissible_on_random_grids():
 
 def test_stairs10_heading_aware_plan():
     from hyperguider import load_robot
+    from hyperguider.planning import world as world_module
     from hyperguider.planning.world import PlanningWorld
     from hyperguider.scene import load_scene
 
     scene = load_scene("stairs10")
     world = PlanningWorld(scene, load_robot("go1"), heading_aware=True)
+    # The world loaded the heading kernels on a background thread, for the arrays it hands
+    # them: the first plan compiles and loads nothing (run alone, this fails without it).
+    world_module._HEADING_WARM.join()
+    loaded = list(hk.search.signatures)
     plan = world.plan_global(world.seat(scene.start), world.seat(scene.goal))
+    assert list(hk.search.signatures) == loaded
     assert not plan.partial and plan.headings is not None
     assert len(plan.headings) == len(plan.cells) and plan.heading_bins == 16
     assert tuple(plan.cells[-1]) == world.snap(world.seat(scene.goal), "goal")

@@ -201,6 +201,27 @@ def heading_astar(
     )
 
 
+def warm_kernels() -> None:
+    """Load (or compile) the search's numba kernels with a plan on a 12 x 12 x 8 grid, with
+    the array flags `PlanningWorld` passes (its standable cells writable, its occupied voxels
+    a read-only view: numba compiles each combination apart), so
+    that a process's first real plan is not charged ~0.3 s for it. `PlanningWorld` runs it
+    once per process, on a background thread."""
+    from hyperguider.mapping import GridSpec, Standability, standable_cells
+    from hyperguider.mapping.footprint import BodyShape, heading_footprints
+
+    spec = GridSpec((0.0, 0.0, 0.0), 0.05, (12, 12, 8))
+    occ = np.zeros(spec.shape, bool)
+    occ[:, :, 0] = True
+    params = Standability(0.1, 0.3, 0.05, 0.05, 0.05)
+    std = standable_cells(occ, spec, params)
+    box = (-0.1, 0.1, -0.05, 0.05)
+    fp = heading_footprints(BodyShape(box, box, -0.05), spec, params)
+    cells = np.argwhere(std)
+    occ.setflags(write=False)
+    heading_astar(std, occ, fp, tuple(cells[0]), tuple(cells[-1]), start_heading=0)
+
+
 def _columns(footprints: HeadingFootprints) -> tuple[np.ndarray, np.ndarray]:
     """(union, need): the (U, 2) columns (di, dj) some heading's footprint covers, and
     (H, 2, ceil(U / 64)) uint64 words, bit u of need[h, kind] set where heading h's rows of
@@ -235,4 +256,5 @@ __all__ = [
     "HeadingPath",
     "heading_astar",
     "heading_of_yaw",
+    "warm_kernels",
 ]

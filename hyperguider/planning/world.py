@@ -159,6 +159,8 @@ class PlanningWorld:
         """Plan globally over (cell, heading) with the body's footprint (`heading_astar`)."""
         self._footprints = None
         _warm_up(robot)
+        if self.heading_aware:
+            _warm_heading()
 
     # ------------------------------------------------------------------ the model's parts
     @property
@@ -339,6 +341,25 @@ def _warm_up(robot) -> None:
     ws = robot.workspace()
     ws.leg_ik(0, np.asarray(robot.nominal_feet_in_trunk[0]), None)
     _WARM = True
+
+
+_HEADING_WARM: threading.Thread | None = None
+
+
+def _warm_heading() -> threading.Thread:
+    """Load the heading search's kernels on a background thread, once per process: the
+    operator's first plan then finds them loaded (numba's compiler lock makes a plan that
+    comes sooner wait for the load, not repeat it). Not at import: CLI commands that never
+    plan would pay for it."""
+    global _HEADING_WARM
+    if _HEADING_WARM is None:
+        from .heading_astar import warm_kernels
+
+        _HEADING_WARM = threading.Thread(
+            target=warm_kernels, name="hyperguider-heading-warm", daemon=True
+        )
+        _HEADING_WARM.start()
+    return _HEADING_WARM
 
 
 def box_contains(box: BoxObstacle, point: np.ndarray) -> bool:
