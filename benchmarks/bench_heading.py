@@ -20,8 +20,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import numpy as np
-
 SCENES = ("stairs10", "doorway", "corridor", "trap", "two-level", "apartment", "office")
 
 
@@ -63,21 +61,9 @@ def _no_weights():
 
 
 def _warm() -> None:
-    from hyperguider.mapping import GridSpec, Standability, standable_cells
-    from hyperguider.mapping.footprint import BodyShape, heading_footprints
-    from hyperguider.planning.heading_astar import heading_astar
+    from hyperguider.planning.heading_astar import warm_kernels
 
-    spec = GridSpec((0.0, 0.0, 0.0), 0.05, (12, 12, 8))
-    occ = np.zeros(spec.shape, bool)
-    occ[:, :, 0] = True
-    params = Standability(0.1, 0.3, 0.05, 0.05, 0.05)
-    std = standable_cells(occ, spec, params)
-    fp = heading_footprints(BodyShape((-0.1, 0.1, -0.05, 0.05), (-0.1, 0.1, -0.05, 0.05), -0.05),
-                            spec, params)  # fmt: skip
-    cells = np.argwhere(std)
-    for arr in (std, occ):  # the world's maps are read-only: numba compiles those apart
-        arr.setflags(write=False)
-    heading_astar(std, occ, fp, tuple(cells[0]), tuple(cells[-1]), start_heading=0)
+    warm_kernels()  # what PlanningWorld does on its background thread
 
 
 def main() -> None:
