@@ -121,6 +121,22 @@ def test_ik_unreachable_is_not_ok(go1, ws):
     assert np.all(q >= go1.legs[0].lower) and np.all(q <= go1.legs[0].upper)
 
 
+def test_configuration_is_pinocchios_xyzquat_for_every_rotation(go1):
+    """The one-kernel configuration gives SE3ToXYZQUAT's quaternion, in both of the method's
+    branches (trace above zero, and turns near a half turn about each axis)."""
+    rng = np.random.default_rng(3)
+    turns = [pin.exp3(rng.normal(size=3) * rng.uniform(0.0, 3.1)) for _ in range(200)]
+    turns += [pin.exp3(np.eye(3)[k] * 3.1) for k in range(3)]
+    for R in turns:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, rng.normal(size=3)
+        joints = rng.normal(size=12)
+        ref = np.zeros(go1.model.nq)
+        ref[:7] = pin.SE3ToXYZQUAT(pin.SE3(R, T[:3, 3]))
+        ref[go1.joint_q_index] = joints
+        assert np.allclose(go1.configuration(T, joints), ref, atol=1e-12)
+
+
 def test_full_ik_and_configuration_round_trip(go1, ws):
     T = _pose(go1.standing_height - 0.03, 1.0, 2.0)
     c, s = np.cos(0.4), np.sin(0.4)

@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import math
 
+import numba as nb
 import numpy as np
 import pinocchio as pin
 
-from .footholds import SurfaceQuery
+from .footholds import SurfaceQuery, _query
 
 
 def yaw_frame(yaw: float) -> np.ndarray:
@@ -49,6 +50,8 @@ class TerrainModel:
         self.window = float(window)
         self.max_tilt = float(max_tilt)
         self._samples = np.linspace(-window, window, 5)
+        # Load the compiled plane kernel now (from numba's cache), not in the first plan.
+        self.trunk_pose(np.zeros(2), 0.0, 0.0)
 
     def ground_under_hips(
         self, position: np.ndarray, yaw: float, top: float
@@ -74,22 +77,18 @@ class TerrainModel:
         """(trunk height, rotation) standing over the ground at `xy` with heading `yaw`:
         roll and pitch from the plane through the ground around the hips (clamped), height the
         standing height above the mean ground under the hips. None where no hip finds ground.
-        `z_hint`: a trunk height near the wanted level (the ground is searched below it)."""
-        p = np.array([xy[0], xy[1], z_hint])
-        pts, mean = self.ground_under_hips(p, yaw, z_hint + 0.05)
-        flat = pts.reshape(-1, 3)
-        ok = np.isfinite(flat[:, 2])
-        if ok.sum() < 3 or np.isfinite(mean).sum() < 2:
-            return None
-        R = yaw_frame(yaw)
-        local = (flat[ok] - p) @ R  # heading frame: x forward, y left
-        # Least-squares plane z = c0 + c1 x + c2 y through the samples (normal equations).
-        A = np.empty((len(local), 3))
-        A[:, 0] = 1.0
-        A[:, 1:] = local[:, :2]
-        try:
-            coef = np.linalg.solve(A.T @ A, A.T @ flat[ok, 2])
-        except np.linalg.LinAlgError:
+        `z_hint`: a trunk height near the wanted level (the ground is searched below it).
+
+        The samples, their ground and the plane are one numba call (`_plane_under_hips`):
+        the numpy version of the same steps (`ground_under_hips` plus a least-squares solve)
+        cost ~220 us a call, about one call per local-planner state."""
+        sq = self.surface
+        coef = np.empty(3)
+        ok = _plane_under_hips(
+            float(xy[0]), float(xy[1]), float(z_hint), float(yaw), self.hips, self._samples,
+            self.max_drop, sq._tri, sq._origin, sq._cell, sq._shape, sq._starts, sq._ids, coef,
+        )  # fmt: skip
+        if not ok:
             return None
         pitch = -math.atan(coef[1])  # nose up on a rising slope (pinocchio: +pitch = nose down)
         roll = math.atan(coef[2])
@@ -122,9 +121,10 @@ class TerrainModel:
         base = hips + self.offsets[legs] @ rotation.T + lead
         heading = Ryaw[:, 0]
         probe = np.array([0.0, -edge_margin, edge_margin])
-        pts = base[:, None, None, :] + (shifts[None, :, None] + probe[None, None, :])[
-            ..., None
-        ] * heading
+        pts = (
+            base[:, None, None, :]
+            + (shifts[None, :, None] + probe[None, None, :])[..., None] * heading
+        )
         pts[..., 2] = hips[:, 2, None, None] + 0.02
         z = self.surface.height_below(pts.reshape(-1, 3), self.max_drop).reshape(pts.shape[:3])
         with np.errstate(invalid="ignore"):
@@ -166,6 +166,75 @@ class TerrainModel:
         mid = (lift + land) / 2
         mid[2] = apex
         return pts, mid
+
+
+@nb.njit(cache=True, nogil=True)
+def _plane_under_hips(
+    x, y, z_hint, yaw, hips, samples, max_drop, tri, origin, cell, shape, starts, ids, coef
+):  # pragma: no cover - numba
+    """`TerrainModel.trunk_pose`'s ground plane: the ground below `samples` along the heading
+    around each hip (level trunk at (x, y, z_hint), searched from 5 cm above it), and the
+    least-squares plane z = c0 + c1 u + c2 v through them in the heading frame (u forward, v
+    left, origin under the trunk), into `coef`. False (no plane) with fewer than 3 samples on
+    ground, fewer than 2 hips with any, or a singular fit: samples on one line (the ground
+    found under one side's hips only) say nothing of the tilt across it."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    n = hips.shape[0] * samples.shape[0]
+    pts = np.empty((n, 3))
+    k = 0
+    for i in range(hips.shape[0]):
+        hx = x + c * hips[i, 0] - s * hips[i, 1]
+        hy = y + s * hips[i, 0] + c * hips[i, 1]
+        for j in range(samples.shape[0]):
+            pts[k, 0] = hx + samples[j] * c
+            pts[k, 1] = hy + samples[j] * s
+            pts[k, 2] = z_hint + 0.05
+            k += 1
+    z = np.empty(n)
+    t = np.empty(n, dtype=np.int64)
+    _query(pts, max_drop, tri, origin, cell, shape, starts, ids, z, t)
+    # Normal equations of the fit, summed over the samples on ground.
+    s0 = su = sv = suu = suv = svv = sz = suz = svz = 0.0
+    hips_on = 0
+    for i in range(hips.shape[0]):
+        any_on = False
+        for j in range(samples.shape[0]):
+            k = i * samples.shape[0] + j
+            if not np.isfinite(z[k]):
+                continue
+            any_on = True
+            dx, dy = pts[k, 0] - x, pts[k, 1] - y
+            u = c * dx + s * dy
+            v = -s * dx + c * dy
+            s0 += 1.0
+            su += u
+            sv += v
+            suu += u * u
+            suv += u * v
+            svv += v * v
+            sz += z[k]
+            suz += u * z[k]
+            svz += v * z[k]
+        if any_on:
+            hips_on += 1
+    if s0 < 3 or hips_on < 2:
+        return False
+    # Solve [[s0 su sv] [su suu suv] [sv suv svv]] coef = [sz suz svz] (Cramer's rule).
+    a00, a01, a02, a11, a12, a22 = s0, su, sv, suu, suv, svv
+    m00 = a11 * a22 - a12 * a12
+    m01 = a02 * a12 - a01 * a22
+    m02 = a01 * a12 - a02 * a11
+    det = a00 * m00 + a01 * m01 + a02 * m02
+    scale = abs(a00) * (abs(a11) * abs(a22) + a12 * a12) + 1e-300
+    if abs(det) <= 1e-12 * scale:
+        return False
+    m11 = a00 * a22 - a02 * a02
+    m12 = a01 * a02 - a00 * a12
+    m22 = a00 * a11 - a01 * a01
+    coef[0] = (m00 * sz + m01 * suz + m02 * svz) / det
+    coef[1] = (m01 * sz + m11 * suz + m12 * svz) / det
+    coef[2] = (m02 * sz + m12 * suz + m22 * svz) / det
+    return True
 
 
 __all__ = ["TerrainModel", "yaw_frame", "yaw_of"]

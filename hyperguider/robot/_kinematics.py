@@ -258,3 +258,39 @@ def chain_ik(c, targets, seeds, q3, step, tol, out):  # pragma: no cover - numba
             q3[k] = q[k]
             out[j, k] = q[k]
     return -1, False
+
+
+@njit(cache=True)
+def configuration(T, joints, index, q):  # pragma: no cover - numba
+    """Pinocchio q from a 4x4 trunk pose and 12 joints, into `q` (zeroed here): position,
+    unit quaternion (x, y, z, w) of the rotation (Eigen's method, as pinocchio's
+    SE3ToXYZQUAT), the joints at `index`. One call: building it with pinocchio's SE3 and
+    numpy cost ~10 us, and the crawl builds ~11 a state."""
+    for k in range(q.shape[0]):
+        q[k] = 0.0
+    for k in range(3):
+        q[k] = T[k, 3]
+    tr = T[0, 0] + T[1, 1] + T[2, 2]
+    if tr > 0.0:
+        t = np.sqrt(tr + 1.0)
+        q[6] = 0.5 * t
+        t = 0.5 / t
+        q[3] = (T[2, 1] - T[1, 2]) * t
+        q[4] = (T[0, 2] - T[2, 0]) * t
+        q[5] = (T[1, 0] - T[0, 1]) * t
+    else:
+        i = 0
+        if T[1, 1] > T[0, 0]:
+            i = 1
+        if T[2, 2] > T[i, i]:
+            i = 2
+        j = (i + 1) % 3
+        k = (j + 1) % 3
+        t = np.sqrt(T[i, i] - T[j, j] - T[k, k] + 1.0)
+        q[3 + i] = 0.5 * t
+        t = 0.5 / t
+        q[6] = (T[k, j] - T[j, k]) * t
+        q[3 + j] = (T[j, i] + T[i, j]) * t
+        q[3 + k] = (T[k, i] + T[i, k]) * t
+    for k in range(index.shape[0]):
+        q[index[k]] = joints[k]

@@ -101,9 +101,8 @@ class Quadruped:
         j = np.asarray(joints, dtype=float).reshape(-1)
         if T.shape != (4, 4) or j.shape != (12,):
             raise RobotError(f"need a 4x4 trunk pose and 12 joints, got {T.shape} and {j.shape}")
-        q = np.zeros(self.model.nq)
-        q[:7] = pin.SE3ToXYZQUAT(pin.SE3(T[:3, :3], T[:3, 3]))
-        q[self.joint_q_index] = j
+        q = np.empty(self.model.nq)
+        kin.configuration(T, j, self.joint_q_index, q)
         return q
 
     def split_configuration(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

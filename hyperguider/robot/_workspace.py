@@ -103,6 +103,7 @@ class RobotWorkspace(LegIK):
         self.full_ik(np.eye(4), stand, np.asarray(robot.nominal_joints, dtype=float))
         self.stance_ik(stand, np.ones(4, dtype=bool), robot.nominal_joints, 0.3)
         self.chain_ik(0, stand[:1], robot.nominal_joints[:3], 0.3)
+        robot.configuration(np.eye(4), robot.nominal_joints)
 
     # -------------------------------------------------------------------------- kinematics
     def forward(self, q_full: np.ndarray) -> np.ndarray:
