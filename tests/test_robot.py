@@ -137,6 +137,24 @@ def test_configuration_is_pinocchios_xyzquat_for_every_rotation(go1):
         assert np.allclose(go1.configuration(T, joints), ref, atol=1e-12)
 
 
+def test_pose_on_line_is_motions_interpolated_pose():
+    """The trunk's way in one kernel (`_kinematics.pose_on_line`, the motion checks'
+    samples) is `motion.interpolate_pose`: R0 exp3(u log3(R0^T R1)), positions on the line,
+    turns large, small and below exp3's series threshold."""
+    from hyperguider.planning.motion import interpolate_pose
+    from hyperguider.robot._kinematics import pose_on_line
+
+    rng = np.random.default_rng(5)
+    for scale in (1e-9, 1e-4, 0.1, 1.0, 3.0):
+        for _ in range(100):
+            R0 = pin.exp3(rng.normal(size=3))
+            R1 = pin.exp3(rng.normal(size=3) * scale) @ R0
+            p0, p1, u = rng.normal(size=3), rng.normal(size=3), rng.uniform()
+            T = np.empty((4, 4))
+            pose_on_line(p0, p1, R0, np.asarray(pin.log3(R0.T @ R1)), u, T)
+            assert np.allclose(T, interpolate_pose(p0, R0, p1, R1, u), atol=1e-12)
+
+
 def test_full_ik_and_configuration_round_trip(go1, ws):
     T = _pose(go1.standing_height - 0.03, 1.0, 2.0)
     c, s = np.cos(0.4), np.sin(0.4)

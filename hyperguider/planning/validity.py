@@ -50,7 +50,7 @@ from ..robot import CollisionWorld, Contact, RobotWorkspace
 from ..robot.sole import MAX_STANCE_SOLE_DEPTH
 from .balance import inward, stance_margin, support_margin
 from .reasons import Reason
-from .validity_motion import MotionRules, Verdict, _flat, _unit
+from .validity_motion import MotionRules, Verdict, _flat, _Line, _unit
 
 if TYPE_CHECKING:
     from .local_types import RobotState
@@ -105,6 +105,7 @@ class StateValidityChecker(MotionRules):
         # Load the compiled balance kernels now (from numba's cache, ~50 ms each a process),
         # not in the first plan's first check. `inward` runs `_margin`, `_hull`, `_inward`.
         inward(self._nominal, np.zeros(3), self.margin)
+        _Line(np.zeros(3), np.eye(3), np.ones(3), np.eye(3)).at(0.5)  # and the trunk's way
 
     def _knee_flip_allowed(self, i: int) -> bool:
         leg = self.robot.legs[i]
@@ -235,8 +236,8 @@ class StateValidityChecker(MotionRules):
     ) -> tuple[np.ndarray, Verdict | None]:
         """Joint angles for the feet, or the IK failure."""
         T = self.trunk_pose(position, rotation)
-        joints, ok = self.ws.full_ik(T, feet, np.asarray(seed, dtype=float).reshape(-1))
-        if not np.all(ok):
+        joints, ok = self.ws.full_ik(T, feet, seed)
+        if not ok.all():
             return joints, self._ik_failure(T, feet, ok)
         return joints, None
 

@@ -12,6 +12,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..robot import Contact
+from ..robot._kinematics import pose_on_line
 from ..robot.sole import MAX_STANCE_SOLE_DEPTH
 from .balance import support_margin
 from .motion import pose_steps, swing_points
@@ -69,17 +70,19 @@ class _Chain:
 
 class _Line:
     """The trunk's way between two poses, as `motion.interpolate_pose` lays it out (the same
-    poses bit for bit), the rotation's logarithm taken once instead of at every sample."""
+    poses to rounding), the rotation's logarithm taken once instead of at every sample."""
 
     def __init__(self, p0: np.ndarray, R0: np.ndarray, p1: np.ndarray, R1: np.ndarray) -> None:
-        self.p0, self.p1, self.R0 = np.asarray(p0), np.asarray(p1), np.asarray(R0)
-        self.w = pin.log3(self.R0.T @ R1)
+        self.p0 = np.asarray(p0, dtype=float)
+        self.p1 = np.asarray(p1, dtype=float)
+        self.R0 = np.ascontiguousarray(R0, dtype=float)
+        self.w = np.asarray(pin.log3(self.R0.T @ R1), dtype=float)
 
     def at(self, u: float) -> np.ndarray:
-        """4x4 trunk pose a fraction `u` of the way."""
-        T = np.eye(4)
-        T[:3, :3] = self.R0 @ pin.exp3(u * self.w)
-        T[:3, 3] = (1.0 - u) * self.p0 + u * self.p1
+        """4x4 trunk pose a fraction `u` of the way (one kernel call: with pinocchio's exp3
+        and numpy it cost ~20 us, ~3 a crawl state)."""
+        T = np.empty((4, 4))
+        pose_on_line(self.p0, self.p1, self.R0, self.w, float(u), T)
         return T
 
 

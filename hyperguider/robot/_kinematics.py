@@ -294,3 +294,52 @@ def configuration(T, joints, index, q):  # pragma: no cover - numba
         q[3 + k] = (T[k, i] + T[i, k]) * t
     for k in range(index.shape[0]):
         q[index[k]] = joints[k]
+
+
+@njit(cache=True)
+def legs_ik_world(chains, T, feet, seeds, first, tol, joints, ok):  # pragma: no cover - numba
+    """`legs_ik` for world foot points `feet` (4, 3) and a 4x4 world trunk pose `T`: the
+    points taken into the trunk frame here, in the same call. Returns whether all solved."""
+    local = np.empty((4, 3))
+    for i in range(4):
+        d0 = feet[i, 0] - T[0, 3]
+        d1 = feet[i, 1] - T[1, 3]
+        d2 = feet[i, 2] - T[2, 3]
+        for k in range(3):
+            local[i, k] = d0 * T[0, k] + d1 * T[1, k] + d2 * T[2, k]
+    legs_ik(chains, local, seeds, first, tol, joints, ok)
+    for i in range(4):
+        if not ok[i]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def pose_on_line(p0, p1, R0, w, u, T):  # pragma: no cover - numba
+    """The 4x4 trunk pose `T` a fraction `u` of the way from (p0, R0) to (p1, R0 exp(w)):
+    R0 exp3(u w) (Rodrigues) and the straight line between the positions."""
+    x, y, z = u * w[0], u * w[1], u * w[2]
+    th2 = x * x + y * y + z * z
+    th = np.sqrt(th2)
+    if th < 1e-6:  # the series, as pinocchio's exp3 near zero
+        a = 1.0 - th2 / 6.0
+        b = 0.5 - th2 / 24.0
+    else:
+        a = np.sin(th) / th
+        b = (1.0 - np.cos(th)) / th2
+    E = np.empty((3, 3))
+    E[0, 0] = 1.0 - b * (y * y + z * z)
+    E[0, 1] = -a * z + b * x * y
+    E[0, 2] = a * y + b * x * z
+    E[1, 0] = a * z + b * x * y
+    E[1, 1] = 1.0 - b * (x * x + z * z)
+    E[1, 2] = -a * x + b * y * z
+    E[2, 0] = -a * y + b * x * z
+    E[2, 1] = a * x + b * y * z
+    E[2, 2] = 1.0 - b * (x * x + y * y)
+    for i in range(3):
+        for j in range(3):
+            T[i, j] = R0[i, 0] * E[0, j] + R0[i, 1] * E[1, j] + R0[i, 2] * E[2, j]
+        T[i, 3] = (1.0 - u) * p0[i] + u * p1[i]
+        T[3, i] = 0.0
+    T[3, 3] = 1.0

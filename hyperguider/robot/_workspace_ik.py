@@ -48,17 +48,17 @@ class LegIK:
         world trunk pose. q_seed: 12 joint angles (e.g. the previous state's)."""
         T = np.asarray(trunk_pose, dtype=float)
         feet = np.asarray(feet_world, dtype=float).reshape(4, 3)
-        local = (feet - T[:3, 3]) @ T[:3, :3]
         seed = None if q_seed is None else np.asarray(q_seed, dtype=float).reshape(12)
         joints = np.empty(12)
         ok = np.zeros(4, dtype=bool)
         seeds = self._seeds4
-        if seeds is not None:  # one kernel call for the four legs
+        if seeds is not None:  # one kernel call for the four legs, the frame change in it
             if seed is not None:
                 seeds[:, 0] = seed.reshape(4, 3)
             first = 0 if seed is not None else 1
-            kin.legs_ik(self._chains, local, seeds, first, kin.IK_TOL, joints, ok)
+            kin.legs_ik_world(self._chains, T, feet, seeds, first, kin.IK_TOL, joints, ok)
             return joints, ok
+        local = (feet - T[:3, 3]) @ T[:3, :3]
         for i in range(4):
             s = None if seed is None else seed[3 * i : 3 * i + 3]
             joints[3 * i : 3 * i + 3], ok[i] = self.leg_ik(i, local[i], s)
