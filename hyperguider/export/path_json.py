@@ -38,11 +38,15 @@ def _time_law(plan: PlanExport, speed: float) -> dict:
 
     timing = GaitTiming(max_speed=float(speed))
     swing, shift = timing.phases(plan.robot.standing_height)
+    trunk, foot = timing.accelerations(plan.robot)
     return {
         "max_speed": timing.max_speed,
         "max_turn_rate": timing.max_turn_rate,
         "swing_s": swing,
         "shift_s": shift,
+        "zmp_tolerance": timing.zmp_tolerance,
+        "max_trunk_accel": trunk,
+        "max_foot_accel": foot,
         "joint_velocity_limits": "urdf",
     }
 

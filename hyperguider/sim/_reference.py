@@ -22,13 +22,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..planning.motion import interpolate_pose
+from ..planning.timing import TRUNK_RADIUS_M
 
 SPACING_M = 0.01
 """No foot or trunk point moves more than this between two reference samples."""
 BRANCH_JUMP_RAD = 0.3
 """A joint that moves more than this between two samples has switched IK branch."""
-TRUNK_RADIUS_M = 0.5
-"""A trunk rotation moves a point this far out by angle × radius (the spacing's count)."""
 
 
 @dataclass(frozen=True)
