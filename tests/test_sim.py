@@ -18,6 +18,7 @@ from hyperguider.cli import main  # noqa: E402
 from hyperguider.errors import SimulationError  # noqa: E402
 from hyperguider.export import PlanExport, write_path_document  # noqa: E402
 from hyperguider.planning.local_types import RobotState  # noqa: E402
+from hyperguider.planning.timing import GaitTiming  # noqa: E402
 from hyperguider.pose import Pose  # noqa: E402
 from hyperguider.robot import load_robot  # noqa: E402
 from hyperguider.scene import load_scene  # noqa: E402
@@ -174,10 +175,14 @@ def test_a_path_document_replays_and_the_json_has_every_key(stairs, tmp_path, ca
     assert REPORT_KEYS <= set(report)
     assert report["simulator"]["name"] == "mujoco" and report["simulator"]["version"]
     assert report["reached"] is True and report["fell"] is False
-    # 0.5 s standing at the start, one body shift (the time law's 0.17 s, time scale 2), 0.5 s
-    # held at the end, no more
+    # 0.5 s standing at the start, one body shift (5 mm within the trunk's acceleration bound:
+    # √(6·0.005 m / 0.36 m/s²) = 0.29 s, time scale 2), 0.5 s held at the end, no more
     assert report["sim_time_s"] == pytest.approx(1.0 + report["plan_time_s"], abs=0.01)
-    assert report["time_scale"] == 2.0 and report["plan_time_s"] < 0.4
+    a_trunk, _ = GaitTiming().accelerations(robot)
+    shift = (6 * 0.005 / a_trunk) ** 0.5
+    assert report["time_scale"] == 2.0 and report["plan_time_s"] == pytest.approx(
+        2 * shift, abs=2e-3
+    )
     assert "reached the goal" in capsys.readouterr().out
 
 
@@ -240,7 +245,8 @@ def test_a_crawl_plan_walks_in_the_sim_without_falling(crawl):
     assert rep.time_scale == 2.0 and rep.plan_time_s == pytest.approx(2 * times[-1], abs=1e-3)
     # the feet do not chatter: a foot makes and breaks contact about once per swing, not
     # dozens of times (servos stiff enough to fight the ground: 58 contact segments here at
-    # 0.005 rad of hold error, against 10 for a clean walk; docs/simulate.md)
+    # 0.005 rad of hold error, against 10 for a clean walk; 27 at time scale 1 under the crawl's
+    # time law; docs/simulate.md)
     swing = np.array([s.swing for s in states])
     lifts = sum(int(((swing[1:] == leg) & (swing[:-1] != leg)).sum()) for leg in range(4))
     c = rep.contact_trace
