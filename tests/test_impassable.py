@@ -2,7 +2,8 @@
 nothing escalates (weights spread over the passage, the failing heading band blocked, a
 longer back-up), and after a bounded number of repeats the passage is declared impassable
 with one true line; the verdict reaches the session's events, status, app and XR, and an
-operator's edit clears it."""
+operator's edit clears it. Where the heading-aware global search proves the body fits nowhere
+on the way (`BodyBlockedError`), the same verdict comes at once, through the same channel."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import pytest
 from hyperguider import LocalPlannerParams, Session
 from hyperguider.mapping import ActionWeights, PositionWeights, action_index
 from hyperguider.mapping.grid import GridSpec
+from hyperguider.planning.heading_astar import BodyBlockedError
 from hyperguider.planning.learning_rule import Failure, LearningRule, Measured
 from hyperguider.planning.passability import BodyNeeds, profile
 from hyperguider.planning.reasons import StopReason
@@ -102,10 +104,19 @@ def test_a_failure_that_teaches_something_or_moves_on_does_not_escalate():
     assert all(off.invalidate(_failure(), standable, pos, act).stop is None for _ in range(20))
 
 
+def _position_only(s: Session) -> Session:
+    """The session planning on the position-only map (the body disk), as before the heading-
+    aware search: the S-passage is its blind spot, so only the local planner finds it out and
+    its escalation is what answers (the heading-aware map answers at once, tested below)."""
+    s.world.heading_aware = False
+    return s
+
+
 @pytest.fixture(scope="module")
 def closed():
-    """The corridor with its first barrier's wall gap shut, the goal just past it."""
-    with Session("corridor", autoplan=False) as s:
+    """The corridor with its first barrier's wall gap shut, the goal just past it, on the
+    position-only map: the case where the local planner's escalation must find the verdict."""
+    with _position_only(Session("corridor", autoplan=False)) as s:
         events = []
         s.subscribe(events.append)
         box = s.add_obstacle(*CLOSE_NORTH_GAP)
@@ -150,11 +161,89 @@ def test_the_closed_corridor_gets_a_true_verdict_in_one_iteration(closed):
 
 def test_without_escalation_the_same_passage_only_runs_out_of_requests():
     params = LocalPlannerParams(escalations=None, max_requests=60)
-    with Session("corridor", autoplan=False, params=params) as s:
+    with _position_only(Session("corridor", autoplan=False, params=params)) as s:
         s.add_obstacle(*CLOSE_NORTH_GAP)
         s.set_goal((2.8, 0.0, 0.28))
         (it,) = s.learn(1).iterations
         assert it.stop_reason == "max_requests" and it.requests == 60
+
+
+@pytest.fixture(scope="module")
+def blocked():
+    """The same closed corridor on the default, heading-aware map."""
+    with Session("corridor", autoplan=False) as s:
+        events = []
+        s.subscribe(events.append)
+        s.add_obstacle(*CLOSE_NORTH_GAP)
+        s.set_goal((2.8, 0.0, 0.28))
+        result = s.learn(10)
+        yield s, result, events
+
+
+def test_the_heading_aware_map_answers_the_closed_corridor_before_a_step(blocked):
+    s, result, events = blocked
+    assert s.world.heading_aware
+    # The global search proves the body fits at no heading through the S-passage: one
+    # request, no step, and the answer is the impassable verdict (not an error raised).
+    (it,) = result.iterations
+    assert it.stop_reason == "impassable" and it.requests == 1 and it.path_states == 1
+    assert not result.converged
+    v = result.impassable
+    needs = s.world.needs()
+    assert v.cause == "turn" and v.needed == needs.turn
+    assert v.text == (
+        f"no way through at ({v.position[0]:.2f}, {v.position[1]:.2f}) m: free width "
+        f"{v.measured:.2f} m where go1 needs {needs.turn:.2f} m to turn "
+        "(the body fits at none of 16 headings)"
+    )
+    # True against the map: the narrowest place of the disk's way, in the S-passage, as wide
+    # as measured there, wide enough for the disk and too narrow to turn in.
+    assert 0.9 <= v.position[0] <= 2.1 and abs(v.position[1]) <= 0.4
+    start, goal = s.world.seat(s.state.start), s.world.seat(s.state.goal)
+    s.world.heading_aware = False
+    try:
+        disk = np.asarray(s.world.plan_global(start, goal).cells)
+    finally:
+        s.world.heading_aware = True
+    width = profile(s.world.occupied, s.world.spec, s.world.standability, disk).width
+    assert v.measured == pytest.approx(width.min())
+    assert needs.width <= v.measured < needs.turn
+    # The search itself raises it, with this verdict on the error.
+    with pytest.raises(BodyBlockedError, match="at any of 16 headings") as err:
+        s.world.plan_global(start, goal)
+    assert err.value.verdict.text == v.text
+    # It reaches the operator as learning's verdict does: event, result, status line, XR.
+    (ev,) = [e for e in events if isinstance(e, PassageImpassable)]
+    assert ev.text == v.text and ev.version == s.state.version
+    snap = s.snapshot()
+    assert verdict_in_force(snap.result, snap.state.version) is v
+    assert snap.status == "error" and v.text in snap.detail
+    from hyperguider.xr import payloads
+
+    assert v.text in msgspec.json.decode(payloads.status_message(snap))["detail"]
+    # An edit clears it.
+    s.set_goal((2.8, 0.1, 0.28))
+    assert verdict_in_force(s.snapshot().result, s.state.version) is None
+
+
+def test_a_blocked_body_verdict_claims_only_the_size_it_measured():
+    from hyperguider.planning.blocked import blocked_verdict
+    from hyperguider.planning.passability import Passage
+
+    def at(width, headroom=math.inf):
+        return Passage(0, np.array([1.0, 2.0, 0.3]), width, headroom, 0.0)
+
+    assert blocked_verdict(None, NEEDS, 16) is None  # nothing measured: no place to name
+    narrow = blocked_verdict(at(0.30), NEEDS, 16)
+    assert (narrow.cause, narrow.needed) == ("width", NEEDS.width)
+    assert "free width 0.30 m where go1 needs 0.35 m to pass" in narrow.text
+    assert blocked_verdict(at(0.40), NEEDS, 16).cause == "turn"
+    low = blocked_verdict(at(0.60, headroom=0.2), NEEDS, 16)
+    assert low.cause == "headroom" and "headroom 0.20 m where go1 needs 0.30 m" in low.text
+    # Wide and high enough where measured: it says so, and claims no size.
+    wide = blocked_verdict(at(0.60), NEEDS, 16)
+    assert wide.cause == "body" and math.isnan(wide.needed)
+    assert "free width 0.60 m (go1 needs 0.35 m to pass, 0.48 m to turn), yet" in wide.text
 
 
 def test_an_edit_clears_the_verdict_and_learning_resumes(closed):

@@ -115,7 +115,7 @@ class GlobalPlanner:
 
     def __init__(
         self, standable: np.ndarray, spec: GridSpec, guide=None, explain=None, *,
-        footprints=None, occupied: np.ndarray | None = None, narrowest=None,
+        footprints=None, occupied: np.ndarray | None = None, narrowest=None, blocked=None,
     ) -> None:  # fmt: skip
         self.standable = standable
         self.spec = spec
@@ -131,6 +131,9 @@ class GlobalPlanner:
         """(N, 3) cells of the disk's way -> one clause naming its narrowest place, or None:
         added to the error when the cells join two waypoints but the body fits along no way
         (`PlanningWorld.narrowest_clause`), so the answer says where."""
+        self.blocked = blocked
+        """(N, 3) cells of the disk's way -> the `Impassable` verdict the error carries, or
+        None (`PlanningWorld.blocked_verdict`): the answer reaches the operator as learning's."""
 
     def heading_of(self, yaw: float) -> int | None:
         """The heading bin of a yaw (rad) for a heading-aware planner, else None."""
@@ -199,15 +202,18 @@ class GlobalPlanner:
                     "headings, though the cells join them: a passage on the way is too narrow "
                     "to pass or turn in"
                 )
-                if self.narrowest is not None:
+                verdict = None
+                if self.narrowest is not None or self.blocked is not None:
                     disk = grid_astar(
                         self.standable, here, target, **search,
                         guide=None if self.guide is None else self.guide.for_goal(target),
                     )  # fmt: skip
-                    message += (
-                        f"; the narrowest place on the disk's way: {self.narrowest(disk.cells)}"
-                    )
-                raise BodyBlockedError(message) from exc
+                    if self.narrowest is not None:
+                        where_ = self.narrowest(disk.cells)
+                        message += f"; the narrowest place on the disk's way: {where_}"
+                    if self.blocked is not None:
+                        verdict = self.blocked(disk.cells)
+                raise BodyBlockedError(message, verdict) from exc
             except NoPathError as exc:
                 last = len(targets) - 1
                 names = ("start" if s == first_segment else f"waypoint {s}", "goal")

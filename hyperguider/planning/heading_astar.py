@@ -62,7 +62,12 @@ _TABLE_START = 1 << 14
 
 class BodyBlockedError(NoPathError):
     """The cells join start and goal, but the body's footprint fits at no heading along any
-    way between them (a disk of its half-width would pass)."""
+    way between them (a disk of its half-width would pass). `verdict`: the place as an
+    impassable verdict (`planning.blocked.blocked_verdict`) where the planner measured one."""
+
+    def __init__(self, message: str, verdict: Any = None) -> None:
+        super().__init__(message)
+        self.verdict = verdict
 
 
 @dataclass(frozen=True)

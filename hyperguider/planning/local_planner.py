@@ -41,6 +41,7 @@ from ._walk import Walk, repulsion
 from .crawl import CrawlGait
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlan, GlobalPlanner
+from .heading_astar import BodyBlockedError
 from .learning_rule import LearningRule, Probe, RuleMemory
 from .local_types import (
     FollowedPath,
@@ -306,7 +307,12 @@ class LocalPlanner(CrawlGait):
         standable = problem.planner.standable
         request = partial(self._request, problem, term, on_global_plan)
         start = self.initial_state(problem.start)
-        first = request(problem.start_cell, 0, problem.start.yaw)
+        try:
+            first = request(problem.start_cell, 0, problem.start.yaw)
+        except BodyBlockedError as exc:  # the body fits nowhere: a verdict, before any step
+            if exc.verdict is None:
+                raise
+            return _blocked(start, exc.verdict, time.perf_counter() - t0)
         walk = Walk(prm, self.spec, problem.goal, self.h_th, start, problem.start_cell, first)
         term.scale_budget(walk.plan_length_m(), prm.time_budget_ref_m)
         self.learning.begin(memory)
@@ -391,6 +397,16 @@ def validity_checker(robot, workspace, world, params: LocalPlannerParams) -> Sta
         robot, workspace, world, margin=params.balance_margin,
         joint_step_max=params.joint_step_max, spacing=params.check_spacing,
         clearance=params.shank_clearance,
+    )  # fmt: skip
+
+
+def _blocked(start: RobotState, verdict, time_s: float) -> LocalResult:
+    """The iteration the heading-aware global search ended at its first request: the body
+    fits nowhere on the way, so the verdict stands at once (`planning.blocked`)."""
+    return LocalResult(
+        states=[start], requests=1, reached_goal=False, global_plan=None,
+        partial_reason=verdict.text, stop_reason=StopReason.IMPASSABLE, time_s=time_s,
+        impassable=verdict,
     )  # fmt: skip
 
 

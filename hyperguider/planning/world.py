@@ -247,7 +247,7 @@ class PlanningWorld:
         return GlobalPlanner(
             standable, self.spec, guide, self.separation_clause,
             footprints=self.footprints(), occupied=self.voxels.occupied,
-            narrowest=self.narrowest_clause,
+            narrowest=self.narrowest_clause, blocked=self.blocked_verdict,
         )  # fmt: skip
 
     def needs(self):
@@ -269,6 +269,16 @@ class PlanningWorld:
         """The narrowest place along a path of cells, as `Passage.text` says it."""
         tight = self.narrowest_passages(cells, 1)
         return tight[0].text(self.needs()) if tight else "none measured"
+
+    def blocked_verdict(self, cells: np.ndarray):
+        """The impassable verdict for a body that fits nowhere along the disk's way `cells`:
+        its narrowest place, measured (`blocked.blocked_verdict`; None: nothing measured)."""
+        from .blocked import blocked_verdict
+
+        tight = self.narrowest_passages(cells, 1)
+        return blocked_verdict(
+            tight[0] if tight else None, self.needs(), self.footprints().headings
+        )
 
     def narrowest_passages(self, cells: np.ndarray, k: int = 3) -> list[Passage]:
         """The k narrowest places along a path of this world's cells."""
