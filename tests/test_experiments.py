@@ -23,12 +23,16 @@ from hyperguider.experiments import (
 from hyperguider.experiments.operators import bootstrap_ci, draw_boxes, weight_clusters
 from hyperguider.scene import load_scene
 
-# A small trap: the straight way runs through a 0.46 m dog-leg that the global map lets the
-# trunk into and the local planner cannot turn the body in (weights at its mouth), beside an
-# open gap at the end of the wall; a box over the dog-leg sends the path through the gap.
+# A small pit between start and goal, crossed on two stepping stones joined by a 5 cm spine:
+# the global map (heading-aware or not) checks support under the trunk's centre only, so the
+# spine looks walkable, and only the feet find the gaps, one failed step after another (the
+# autonomous run learns weights at the pit's edge and does not reach the goal within 10
+# requests). The way round is the 0.8 m of floor north of the pit; a box over the pit sends
+# the path there (1 request). (The dog-leg this scene was before, a passage the trunk enters
+# and the body cannot turn in, the heading-aware map walks round at once, learning nothing.)
 TINY = """
 [scene]
-name = "dog-leg"
+name = "tiny-stones"
 voxel_size = 0.05
 robot = "go1"
 
@@ -40,48 +44,33 @@ max = [2.6, 1.6]
 position = [-0.6, 0.0, 0.28]
 
 [scene.goal]
-position = [2.2, 0.6, 0.28]
+position = [2.2, 0.0, 0.28]
+
+[[gap]]
+name = "pit"
+min = [0.4, -1.4]
+max = [1.2, 0.8]
+depth = 0.5
 
 [[box]]
-name = "south"
-center = [0.800, -0.415, 0.4]
-size = [1.000, 0.370, 0.8]
+name = "spine"
+center = [0.8, 0.0, -0.25]
+size = [0.8, 0.05, 0.5]
 
 [[box]]
-name = "a"
-center = [1.165, 0.000, 0.4]
-size = [0.270, 0.460, 0.8]
+name = "stone-1"
+center = [0.6, 0.0, -0.25]
+size = [0.15, 0.35, 0.5]
 
 [[box]]
-name = "bw"
-center = [0.435, 0.300, 0.4]
-size = [0.270, 0.140, 0.8]
-
-[[box]]
-name = "be"
-center = [1.165, 0.300, 0.4]
-size = [0.270, 0.140, 0.8]
-
-[[box]]
-name = "c"
-center = [0.435, 0.600, 0.4]
-size = [0.270, 0.460, 0.8]
-
-[[box]]
-name = "north"
-center = [0.800, 0.930, 0.4]
-size = [1.000, 0.200, 0.8]
-
-[[box]]
-name = "wall"
-center = [0.800, -1.000, 0.4]
-size = [0.200, 0.800, 0.8]
+name = "stone-2"
+center = [1.0, 0.0, -0.25]
+size = [0.15, 0.35, 0.5]
 
 [[operator_box]]
-name = "over-the-dog-leg"
-center = [0.8, 0.3, 0.4]
-size = [1.1, 1.2, 0.8]
-yaw_deg = 10
+name = "over-the-pit"
+center = [0.8, -0.3, 0.2]
+size = [1.0, 2.4, 0.8]
 """
 
 
@@ -205,7 +194,7 @@ def test_pool_records_dead_and_hung_workers_and_carries_on():
 
 
 def test_cli_guided_uses_the_scene_files_boxes(tiny, tmp_path, capsys):
-    assert load_scene(tiny).operator_boxes[0].name == "over-the-dog-leg"
+    assert load_scene(tiny).operator_boxes[0].name == "over-the-pit"
     out = tmp_path / "guided"
     rc = main(
         [
@@ -229,7 +218,7 @@ def test_cli_guided_uses_the_scene_files_boxes(tiny, tmp_path, capsys):
     doc = _results(out)
     guided = _by_name(doc)["guided"]["result"]
     assert len(guided["spec"]["boxes"]) == 1
-    assert np.allclose(guided["spec"]["boxes"][0][:3], [0.8, 0.3, 0.4])
+    assert np.allclose(guided["spec"]["boxes"][0][:3], [0.8, -0.3, 0.2])
     assert set(doc["summary"]) >= {"iteration1_time_s", "total_time_s", "final_states"}
     text = (out / "report.md").read_text()
     assert "Table II" in text and "(weights.png)" in text
