@@ -183,6 +183,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         result = session.learn(args.max_iterations)
         print(f"{header}  (setup {setup:.2f} s)")
         print(result.table())
+        if result.impassable is not None:  # learning's verdict, or the global search's
+            print(result.impassable.text)
         print(
             f"{'converged' if result.converged else 'not converged'} after "
             f"{len(result.iterations)} iterations, {result.total_time_s:.2f} s in all"

@@ -332,3 +332,12 @@ def test_failures_alternating_between_two_places_escalate_and_end_the_iteration(
     got = [narrow.invalidate(f, standable, pos, act) for f in [a, b] * 10]
     verdicts = [x.impassable for x in got if x.impassable is not None]
     assert verdicts and verdicts[0].cause == "turn"
+
+
+def test_plan_prints_the_verdict_line(capsys):
+    from hyperguider.cli import main
+
+    argv = ["plan", "--scene", "corridor", "--obstacle=1.6,1.125,0.4,1.0,0.75,0.8"]
+    assert main([*argv, "--max-iterations", "3"]) == 1  # the goal is not reached
+    out = capsys.readouterr().out
+    assert "no way through at (" in out and "(the body fits at none of 16 headings)" in out
