@@ -37,11 +37,12 @@ class IterationStats:
     stop_reason: StopReason = StopReason.REACHED
     """Why the iteration ended, as a name (a session file's text becomes the enum here)."""
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "stop_reason", StopReason(self.stop_reason))
     escalations: int = 0
     """Failures that repeated at one passage and taught nothing (the learning rule
     escalated)."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "stop_reason", StopReason(self.stop_reason))
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -153,8 +153,8 @@ def _chords(
     for sign in (1.0, -1.0):
         p = rel[:, None, None, :] + (sign / h) * u[:, :, None, :] * t[None, None, :, None]
         idx = np.floor(p).astype(np.int32)  # (n, D, S, 2)
-        inside = (idx >= 0).all(-1) & (idx[..., 0] < blocked.shape[0]) & (
-            idx[..., 1] < blocked.shape[1]
+        inside = (
+            (idx >= 0).all(-1) & (idx[..., 0] < blocked.shape[0]) & (idx[..., 1] < blocked.shape[1])
         )
         ii = np.clip(idx[..., 0], 0, blocked.shape[0] - 1)
         jj = np.clip(idx[..., 1], 0, blocked.shape[1] - 1)
