@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -252,3 +253,8 @@ def _cell(v) -> Cell:
 
 
 __all__ = ["Walk", "repulsion"]
+
+
+def accepted(cand: RobotState, verdict: Verdict) -> RobotState:
+    """The candidate with the joints (and a swing's landing joints) its check found."""
+    return replace(cand, joints=np.asarray(verdict.joints).reshape(4, 3), landing=verdict.landing)

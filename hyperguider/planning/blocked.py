@@ -13,7 +13,9 @@ import math
 import numpy as np
 
 from .learning_rule import Impassable
+from .local_types import LocalResult, RobotState
 from .passability import BodyNeeds, Passage
+from .reasons import StopReason
 
 
 def blocked_verdict(passage: Passage | None, needs: BodyNeeds, headings: int) -> Impassable | None:
@@ -50,3 +52,13 @@ def blocked_verdict(passage: Passage | None, needs: BodyNeeds, headings: int) ->
 
 
 __all__ = ["blocked_verdict"]
+
+
+def blocked_result(start: RobotState, verdict: Impassable, time_s: float) -> LocalResult:
+    """The iteration the heading-aware global search ended at its first request: the body
+    fits nowhere on the way, so the verdict stands at once, after one request and one state."""
+    return LocalResult(
+        states=[start], requests=1, reached_goal=False, global_plan=None,
+        partial_reason=verdict.text, stop_reason=StopReason.IMPASSABLE, time_s=time_s,
+        impassable=verdict,
+    )  # fmt: skip

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 from functools import partial
 
 import numpy as np
@@ -37,7 +36,8 @@ from ..errors import InvalidPoseError, NoPathError
 from ..mapping.grid import GridSpec
 from ..pose import Pose
 from ._start import start_refused
-from ._walk import Walk, repulsion
+from ._walk import Walk, accepted, repulsion
+from .blocked import blocked_result
 from .crawl import CrawlGait
 from .footholds import SurfaceQuery
 from .global_planner import GlobalPlan, GlobalPlanner
@@ -260,7 +260,7 @@ class LocalPlanner(CrawlGait):
         of eq. 6 for this failure, the failed rule)."""
         v = self.check(cand, previous=previous)
         if v.valid:
-            return _accepted(cand, v), np.zeros(3), ""
+            return accepted(cand, v), np.zeros(3), ""
         return None, self._repulsion(v), v.reason
 
     def _repulsion(self, v: Verdict) -> np.ndarray:
@@ -312,7 +312,7 @@ class LocalPlanner(CrawlGait):
         except BodyBlockedError as exc:  # the body fits nowhere: a verdict, before any step
             if exc.verdict is None:
                 raise
-            return _blocked(start, exc.verdict, time.perf_counter() - t0)
+            return blocked_result(start, exc.verdict, time.perf_counter() - t0)
         walk = Walk(prm, self.spec, problem.goal, self.h_th, start, problem.start_cell, first)
         term.scale_budget(walk.plan_length_m(), prm.time_budget_ref_m)
         self.learning.begin(memory)
@@ -324,7 +324,7 @@ class LocalPlanner(CrawlGait):
             walk.attempts += 1
             verdict = self.check(cand, swing_path, previous=s)
             if verdict.valid:
-                walk.accept(_accepted(cand, verdict), acc)
+                walk.accept(accepted(cand, verdict), acc)
                 if progress is not None and len(walk.states) % 32 == 0:
                     progress(len(walk.states), walk.requests, walk.i)
                 if walk.advance(moved, turned):
@@ -398,18 +398,3 @@ def validity_checker(robot, workspace, world, params: LocalPlannerParams) -> Sta
         joint_step_max=params.joint_step_max, spacing=params.check_spacing,
         clearance=params.shank_clearance,
     )  # fmt: skip
-
-
-def _blocked(start: RobotState, verdict, time_s: float) -> LocalResult:
-    """The iteration the heading-aware global search ended at its first request: the body
-    fits nowhere on the way, so the verdict stands at once (`planning.blocked`)."""
-    return LocalResult(
-        states=[start], requests=1, reached_goal=False, global_plan=None,
-        partial_reason=verdict.text, stop_reason=StopReason.IMPASSABLE, time_s=time_s,
-        impassable=verdict,
-    )  # fmt: skip
-
-
-def _accepted(cand: RobotState, verdict: Verdict) -> RobotState:
-    """The candidate with the joints (and a swing's landing joints) its check found."""
-    return replace(cand, joints=np.asarray(verdict.joints).reshape(4, 3), landing=verdict.landing)
