@@ -4,7 +4,7 @@ validator (tests/path_validator.py, every rule in `RULES`), and the counts that 
 iteration costs (states, check calls). One robot at a time; a row per robot.
 
     python benchmarks/bench_crawl.py [--scene stairs10] [--robots go1,a1,...] [--iterations 10]
-        [--gait crawl|paper] [--budget S] [--json OUT]
+        [--gait crawl|paper] [--budget S] [--min-stride F] [--aim-factor N] [--json OUT]
 
 Times are wall-clock on whatever machine runs it: say whether it was loaded.
 """
@@ -32,10 +32,22 @@ from hyperguider.planning.timing import state_times  # noqa: E402
 from hyperguider.robot import list_robots  # noqa: E402
 
 
-def run_robot(scene: str, robot: str, iterations: int, gait: str, budget: float | None) -> dict:
+def run_robot(
+    scene: str,
+    robot: str,
+    iterations: int,
+    gait: str,
+    budget: float | None,
+    min_stride: float | None = None,
+    aim_factor: int | None = None,
+) -> dict:
     """One robot's row: convergence, states, every rule's failing-state count, the worst COM
     margin and largest planted-leg joint jump the validator measured, and the cost."""
     params = replace(gait_params(gait), time_budget_s=budget)
+    if min_stride is not None:
+        params = replace(params, min_stride=min_stride)
+    if aim_factor is not None:
+        params = replace(params, aim_factor=aim_factor)
     t0 = time.perf_counter()
     with Session(scene, robot, autoplan=False, params=params) as s:
         result = s.learn(iterations)
@@ -82,6 +94,8 @@ def main() -> None:
     ap.add_argument(
         "--budget", type=float, default=None, help="seconds per iteration (default: none)"
     )
+    ap.add_argument("--min-stride", type=float, default=None, help="LocalPlannerParams.min_stride")
+    ap.add_argument("--aim-factor", type=int, default=None, help="LocalPlannerParams.aim_factor")
     ap.add_argument("--json", help="append each row as a JSON line here")
     args = ap.parse_args()
     print(
@@ -95,7 +109,15 @@ def main() -> None:
     )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for robot in args.robots.split(","):
-        row = run_robot(args.scene, robot, args.iterations, args.gait, args.budget)
+        row = run_robot(
+            args.scene,
+            robot,
+            args.iterations,
+            args.gait,
+            args.budget,
+            args.min_stride,
+            args.aim_factor,
+        )
         fails = row.get("failing", {})
         bad = ", ".join(f"{r} {n}" for r, n in fails.items() if n) or "none"
         print(

@@ -373,3 +373,38 @@ def test_the_gait_is_one_parameter_the_cli_sets():
         assert prm.gait == "crawl" and prm.time_budget_s == CRAWL_TIME_BUDGET_S
         paper = gait_params(build_parser().parse_args([cmd]).gait)
         assert paper == LocalPlannerParams(time_budget_s=GUARD_S)
+
+
+def test_the_crawl_aims_its_heading_far_enough_that_a_body_shift_does_not_yaw_it(go1):
+    """laikago's and b1's thighs hit their trunks (`self_collision`, 0.3 rad of hip
+    abduction inward): aimed from the trunk at a point `lookahead` cells (15 cm) ahead, the
+    heading swung with every body shift's 5 cm sway (0.2-0.4 rad of yaw on a straight
+    flight), and a yawed trunk swings its hips sideways over the planted feet. The crawl
+    aims `aim_factor` times as far; the paper's gait as before."""
+    from hyperguider.planning._walk import Walk
+    from hyperguider.planning.global_planner import GlobalPlan
+    from hyperguider.planning.terrain import yaw_of
+    from hyperguider.pose import Pose
+
+    stairs, lp, start = go1
+    spec = lp.spec
+    c0 = np.asarray(spec.world_to_index(start.position))
+    cells = np.array([c0 + [k, 0, 0] for k in range(12 * lp.params.lookahead)])
+    plan = GlobalPlan(cells, np.zeros(len(cells), dtype=int), 0.0, 0)
+    centre = spec.index_to_world(c0)
+    here = np.array([centre[0], centre[1], start.position[2]]) - start.position
+    stance = dataclasses.replace(start, position=start.position + here, feet=start.feet + here)
+    swayed = dataclasses.replace(stance, position=stance.position + [0.0, 0.05, 0.0])
+
+    def over(xy, z, yaw):
+        return np.array([xy[0], xy[1], z]), pin.rpy.rpyToMatrix(0.0, 0.0, yaw)
+
+    yaws = {}
+    for gait in ("paper", "crawl"):
+        prm = dataclasses.replace(lp.params, gait=gait, aim_factor=3)
+        walk = Walk(prm, spec, Pose(tuple(spec.index_to_world(cells[-1]))), lp.h_th, stance,
+                    tuple(int(v) for v in c0), plan)  # fmt: skip
+        walk.accept(swayed, np.zeros(4))
+        yaws[gait] = yaw_of(walk.target(over)[1])
+    assert yaws["paper"] < -0.2  # atan(5 cm / 15 cm) toward the path from the swayed trunk
+    assert -0.12 < yaws["crawl"] < 0.0  # atan(5 cm / 45 cm)

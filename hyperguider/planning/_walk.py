@@ -115,7 +115,9 @@ class Walk:
         if near_goal:
             yaw = self.goal.yaw if not self.plan.partial else yaw_of(s.rotation)
         else:
-            ahead = self.centres[min(self.i + prm.lookahead, self.n_cells - 1)][:2]
+            # The crawl may aim farther, so that its body shifts do not yaw it (aim_factor).
+            far = prm.lookahead * (prm.aim_factor if prm.gait == "crawl" else 1)
+            ahead = self.centres[min(self.i + far, self.n_cells - 1)][:2]
             if self.at_goal:
                 ahead = self.goal.xyz[:2]
             heading = ahead + self.d[:2] - s.position[:2]

@@ -72,6 +72,14 @@ class LocalPlannerParams:
     """(Crawl only.) The stride rule (`CrawlGait._within_stride`): the trunk steps on only as
     far as every standing foot, moved this much (m) farther behind along the step, stays
     within its leg's reach; else a half, a quarter or none of the step. 0: no rule."""
+    aim_factor: int = 1
+    """(Crawl only.) The crawl aims its heading `lookahead` times this many cells ahead. A body
+    shift sways the trunk sideways by about 5 cm; aimed from there at a point 3 cells (15 cm)
+    ahead, the heading swung 0.2-0.4 rad with every shift, and a yawed trunk swings its hind
+    hips over the planted hind feet until a hind thigh folds into the trunk (laikago, b1:
+    `self_collision`, 0.3 rad of hip abduction inward). 3 (45 cm) with `min_stride` 0.1:
+    laikago reaches the goal in 16 requests against 53 (docs/robots.md); 1: as before (go1,
+    go2, a1 are tuned at 1; at 3 alone the trunk walks in place)."""
     min_stride: float = 0.0
     """(Crawl only.) A swing's foothold lands at least this share of the standing height ahead
     of where its foot stood, along the direction of travel (`CrawlGait._stride_lead`; 0: off).
