@@ -78,8 +78,8 @@ class LocalPlannerParams:
     ahead, the heading swung 0.2-0.4 rad with every shift, and a yawed trunk swings its hind
     hips over the planted hind feet until a hind thigh folds into the trunk (laikago, b1:
     `self_collision`, 0.3 rad of hip abduction inward). 3 (45 cm) with `min_stride` 0.1:
-    laikago reaches the goal in 16 requests against 53 (docs/robots.md); 1: as before (go1,
-    go2, a1 are tuned at 1; at 3 alone the trunk walks in place)."""
+    laikago reaches the goal in 16 requests against 53, anymal_c and b1 learn more
+    (docs/robots.md); at 3 alone laikago walks in place. 1: as before (go1, go2, a1)."""
     min_stride: float = 0.0
     """(Crawl only.) A swing's foothold lands at least this share of the standing height ahead
     of where its foot stood, along the direction of travel (`CrawlGait._stride_lead`; 0: off).
