@@ -235,9 +235,10 @@ def astar_search(
     expansions = 0
     best = start
     while True:
+        # int64, not the literals 1 and 0 numba's typing sees first: one build of _search, not two
         status, end, expansions, size, best, best_d2 = _search(
-            trav, shape, g, parent, state, gen, heap, size,
-            expansions, best, best_d2, offsets, actions, lengths, goal, pos_keys, pos_rows,
+            trav, shape, g, parent, state, gen, heap, np.int64(size), np.int64(expansions),
+            best, best_d2, offsets, actions, lengths, goal, pos_keys, pos_rows,
             pos_bits, pos_values, has_pos_weight, pos_in_cost, act_keys, act_rows, act_bits,
             act_table, has_action_weight, max_expansions, cancel, poll, guide, gparent, gdims,
             gfac, use_guide,

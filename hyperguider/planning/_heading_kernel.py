@@ -272,7 +272,7 @@ def search(
         bheap[3 * bsize + 2] = q
         bsize += 1
         _sift_up(bsize - 1, bheap, bslot, 0)
-    back = (bkeys, bg, bslot, bheap, bsize, bcount, 0)
+    back = (bkeys, bg, bslot, bheap, bsize, bcount, np.int64(0))  # int64: one _resume build
     sm = known_mask(s_flat, occ, plane, nz, fp, bstate, bmask, base)
     for n in range(len(starts) if corridor else 0):  # once to the start, then no more
         h0 = starts[n] - s_flat * nh
@@ -311,7 +311,9 @@ def search(
     expansions = 0
     while size > 0:
         if 2 * (count + 28) > len(keys) or 3 * (size + 28) > len(heap):
-            keys, g, parent, slot, bits, heap = _room(keys, g, parent, slot, heap, size, count)
+            keys, g, parent, slot, bits, heap = _room(
+                keys, g, parent, slot, heap, np.int64(size), np.int64(count)
+            )  # int64, not the literal 0 typing sees first: one build of _room, not two
         if expansions % poll == 0 and cancel[0] != 0:
             return CANCELLED, -1, expansions, keys, g, parent, bits, back[6]
         if expansions >= max_expansions:
