@@ -183,7 +183,8 @@ def _block(occ: np.ndarray, spec: GridSpec, params: Standability) -> np.ndarray:
     r = fp.shape[0] // 2
     offsets = (np.argwhere(fp) - r).astype(np.int64)
     rise_n = rise_cells(spec, params)
-    occ = np.ascontiguousarray(occ)
+    occ = np.ascontiguousarray(occ).view()
+    occ.setflags(write=False)  # read-only always: one kernel build, not one per flag
     out = np.empty(occ.shape, dtype=np.bool_)
     bits = np.zeros((occ.shape[0], occ.shape[1], (occ.shape[2] + 63) >> 6), np.uint64)
     rows = row_chunks(occ.shape[0], occ.size)

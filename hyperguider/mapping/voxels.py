@@ -114,7 +114,8 @@ def _voxelize_kernel(tris: np.ndarray, out: np.ndarray, hs: float) -> None:
     column along the axis the triangle's normal points most along, and only over the span of
     that column its plane crosses; the exact SAT test then decides each voxel.
     """
-    _voxelize_labelled(tris, out, np.zeros((1, 1, 1), np.uint8), 0, False, hs)
+    # int64 and bool, not literals: the same build as the labelled call in voxelize_mesh
+    _voxelize_labelled(tris, out, np.zeros((1, 1, 1), np.uint8), np.int64(0), np.bool_(False), hs)
 
 
 @numba.njit(cache=True, nogil=True)

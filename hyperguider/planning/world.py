@@ -333,7 +333,8 @@ def _warm_up(robot) -> None:
     grid = np.ones((3, 3, 3), dtype=bool)
     grid_astar(grid, (0, 0, 0), (2, 2, 2))
     ws = robot.workspace()
-    ws.leg_ik(0, np.asarray(robot.nominal_feet_in_trunk[0]), None)
+    # A writable copy, as the planner's targets are: a read-only one is a kernel build of its own
+    ws.leg_ik(0, np.array(robot.nominal_feet_in_trunk[0]), None)
     _WARM = True
 
 

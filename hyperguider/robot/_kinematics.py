@@ -186,7 +186,8 @@ def leg_ik(c: np.ndarray, target: np.ndarray, seeds: np.ndarray, tol: float):
         err = _newton(c, target, q, tol, 30)
         if err < best_err:
             best_err = err
-            best[:] = q
+            for k in range(3):  # not best[:] = q: its shape check costs ~5 s to compile
+                best[k] = q[k]
         if err < tol:
             return best, True
     return best, False
