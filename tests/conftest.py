@@ -30,37 +30,68 @@ def browser():
 
 
 _MYPY: dict = {}
+_WARM: dict = {}
 
 
-def _runs_test_types(config) -> bool:
-    """Whether this session's arguments reach tests/test_types.py: no paths (pyproject's
-    testpaths), the tests folder, or that file."""
+def _reaches(config, *files: str) -> bool:
+    """Whether this session's arguments reach the whole tests folder (no paths: pyproject's
+    testpaths; the tests folder; the checkout) or one of `files` in it."""
     start = str(config.invocation_params.dir)
     args = [os.path.abspath(os.path.join(start, a.split("::")[0])) for a in config.args]
     here = os.path.dirname(os.path.abspath(__file__))
-    return any(
-        a in (here, os.path.dirname(here), os.path.join(here, "test_types.py")) for a in args
-    )
+    whole = (here, os.path.dirname(here), *(os.path.join(here, f) for f in files))
+    return any(a in whole for a in args)
 
 
 def pytest_configure(config):
-    """In xdist's controller or the only process: hand files out in this file's order, and
-    start mypy in the background (tests/_mypy_run.py) where tests/test_types.py will run."""
+    """In xdist's controller or the only process: hand files out in this file's order, start
+    mypy in the background (tests/_mypy_run.py) where tests/test_types.py will run, and
+    compile numba's kernels once (tests/_numba_warm.py) where two or more workers run the
+    whole suite."""
     if hasattr(config, "workerinput"):
         return
     # xdist (3.6+) hands out --dist loadfile's files by their number of tests, most first,
     # unless told not to; keep the order pytest_collection_modifyitems below gives instead.
     if hasattr(config.option, "loadscopereorder"):
         config.option.loadscopereorder = False
-    if not _runs_test_types(config):
+    if not _reaches(config, "test_types.py"):
         return
     from _mypy_run import start
 
     _MYPY["child"] = start()
+    if (getattr(config.option, "numprocesses", None) or 0) >= 2 and _reaches(config):
+        import _numba_warm
+
+        _WARM["child"] = _numba_warm.start()
+
+
+def pytest_collection_finish(session):
+    """In an xdist worker: wait for the numba warm-up to end before the first test, so that the
+    kernels are loaded from its cache, not compiled a second time here."""
+    if hasattr(session.config, "workerinput"):
+        import _numba_warm
+
+        _numba_warm.wait()
+
+
+def pytest_terminal_summary(terminalreporter):
+    """Say so where the numba warm-up failed (it costs time only, never a test)."""
+    started = _WARM.pop("child", None)
+    if started:
+        import _numba_warm
+
+        line = _numba_warm.verdict(*started)
+        if line:
+            terminalreporter.write_line(line)
 
 
 def pytest_unconfigure(config):
     """Stop a mypy run nobody waited for and remove its result folder."""
+    started = _WARM.pop("child", None)
+    if started:
+        import _numba_warm
+
+        _numba_warm.verdict(*started)
     child = _MYPY.pop("child", None)
     if child is None:
         return
