@@ -25,7 +25,7 @@ from hyperguider.planning import LocalPlannerParams
 from hyperguider.scene import scene_from_dict
 from hyperguider.scene._schema import TOP, Field
 from hyperguider.session import EditState, PlanningFailed, Session, read_session_file, save_session
-from hyperguider.session.state import MAX_OBSTACLES
+from hyperguider.session.state import MAX_OBSTACLES, make_box
 
 FUZZ = settings(
     deadline=None,
@@ -551,8 +551,13 @@ def check_thousands(scene, n: int = 2000, seed: int = 3) -> dict[str, float]:
         plan_s = time.perf_counter() - t0
         status, detail = s.status
         assert status == "idle" or (status == "error" and detail), s.status
-        while len(s.state.obstacles) < MAX_OBSTACLES:
-            s.add_obstacle([1.4, 0.9, 1.0], [0.01, 0.01, 0.01])
+        # Up to one below the limit in one restore (3000 more session edits cost ~5-12 s of
+        # CPU, each one's journal delta O(boxes)), then the last box the session accepts.
+        full, last = s.state, make_box([1.4, 0.9, 1.0], [0.01, 0.01, 0.01], 0.0)
+        while len(full.obstacles) < MAX_OBSTACLES - 1:
+            full = full.with_obstacle(last)[0]
+        s.restore(full)
+        s.add_obstacle([1.4, 0.9, 1.0], [0.01, 0.01, 0.01])
         with pytest.raises(SessionError, match=f"at most {MAX_OBSTACLES}"):
             s.add_obstacle([1.4, 0.9, 1.0], [0.01, 0.01, 0.01])
         assert len(s.state.obstacles) == MAX_OBSTACLES

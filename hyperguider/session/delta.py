@@ -40,7 +40,13 @@ def delta(a: EditState, b: EditState) -> dict[str, Any]:
     if a.obstacles != b.obstacles:
         old, new = dict(a.obstacles), dict(b.obstacles)
         gone = [k for k in old if k not in new]
-        put = [box_json(k, box) for k, box in b.obstacles if old.get(k) != box]
+        # `is` first: an edit keeps every other box as it was, and comparing each by value made
+        # each of n edits O(n) dataclass compares (the fuzz test's 5000 boxes: ~12 s CPU)
+        put = [
+            box_json(k, box)
+            for k, box in b.obstacles
+            if old.get(k) is not box and old.get(k) != box
+        ]
         if gone:
             d["remove"] = gone
         if put:
