@@ -116,11 +116,11 @@ _HEAVY = {
     "test_experiments.py": 60,
     "test_browser.py": 56,
     "test_xr_browser.py": 56,
-    "test_fuzz.py": 46,
     "test_plans_walkable.py": 45,
     "test_load.py": 31,
     "test_heading_astar.py": 30,  # numba compiles the heading kernels on first use
     "test_indoor_scenes.py": 25,
+    "test_fuzz.py": 24,  # 46 before the 2000-box fill and whole plans per example went (CPU x0.52)
     "test_app.py": 24,
     "test_scene.py": 22,
     "test_export.py": 20,

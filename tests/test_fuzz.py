@@ -392,6 +392,7 @@ class FuzzSession:
         self.failures: list[PlanningFailed] = []
         self.session.subscribe(self._on_event)
         self.reference = self._plan_good()
+        np.testing.assert_array_equal(self._global_good(), self.reference)
 
     def _on_event(self, event) -> None:
         if isinstance(event, PlanningFailed):
@@ -407,6 +408,14 @@ class FuzzSession:
         result = s.result
         assert result is not None and result.stats.reached_goal
         return result.global_plan.cells
+
+    def _global_good(self) -> np.ndarray:
+        """The good state's global plan alone: its cells tell that the maps (boxes, weights) are
+        back as they were, for ~1 % of a whole plan's CPU."""
+        s = self.session
+        assert s.state == self.good
+        s.reset_weights()
+        return s.plan_global().cells
 
     def run(self, ops: list[tuple]) -> list[str]:
         """Apply `ops`, check the session, plan, go back to the good state and plan again;
@@ -443,7 +452,9 @@ class FuzzSession:
                 break
             assert s.undo(), "the known-good state is no longer reachable by undo"
         assert s.state == self.good
-        np.testing.assert_array_equal(self._plan_good(), self.reference)
+        # The global plan, not a whole one: the whole plan was half of each example's CPU, and
+        # test_the_fuzzed_session_still_plans_its_good_state plans it whole after all of them.
+        np.testing.assert_array_equal(self._global_good(), self.reference)
         return outcomes
 
 
@@ -458,6 +469,12 @@ def fuzz_session():
 @given(ops=st.lists(operations, min_size=1, max_size=6))
 def test_session_edits_succeed_or_raise_clear_errors(fuzz_session, ops):
     fuzz_session.run(ops)
+
+
+def test_the_fuzzed_session_still_plans_its_good_state(fuzz_session):
+    """After every example of the edit fuzzing (each checked the good state's global plan):
+    the whole plan, local planner included, reaches the goal along the same cells."""
+    np.testing.assert_array_equal(fuzz_session._plan_good(), fuzz_session.reference)
 
 
 # ================================================================== session files
