@@ -48,6 +48,14 @@ TURN_COST = 0.5
 LATERAL = 0.1
 """Extra cost per unit of |sin| between a move and the heading (sideways: +25 %)."""
 
+BACK_WEIGHT = 1.25
+"""On guided grids, the weight of the backward heuristic search on the guide's estimate. It is
+weighted A* there, as the position-only search is guided, but heavier than the guide's 1.05:
+on the 50 m building the backward search then expands 25-28k (cell, run) nodes instead of
+152-159k, with the forward search 8-10k, and the way costs 2.7-4.0 % more than the disk's
+(2.1-2.6 % at 1.05); 1.5 and 2.0 starve the forward search of a good estimate (110-146k
+expansions). benchmarks/bench_heading.py measures it."""
+
 _CANCEL_POLL = 4096
 _TABLE_START = 1 << 14
 
@@ -157,8 +165,8 @@ def heading_astar(
             status, end, expansions, keys, g, parent, bits, back = _hk.search(  # type: ignore[call-arg]  # numba dispatcher
                 q.trav, occ, q.dims, fp, starts, t_flat, q.offsets, ACTIONS,
                 move_multipliers(nh, lateral), float(turn_cost), bufs.state, bufs.parent,
-                bufs.gen, bool(exact_heuristic), float(weight), q.guide, corridor, *q.weights,
-                q.limit, q.cancel, _CANCEL_POLL, _TABLE_START,
+                bufs.gen, bool(exact_heuristic), float(weight), q.guide, float(BACK_WEIGHT),
+                corridor, *q.weights, q.limit, q.cancel, _CANCEL_POLL, _TABLE_START,
             )  # fmt: skip
             if status != _hk.NO_PATH:
                 break  # else, in a corridor, try again without
@@ -191,6 +199,27 @@ def heading_astar(
         heuristic_expansions=int(back),
         partial=status == _hk.PARTIAL,
     )
+
+
+def warm_kernels() -> None:
+    """Load (or compile) the search's numba kernels with a plan on a 12 x 12 x 8 grid, with
+    the array flags `PlanningWorld` passes (its standable cells writable, its occupied voxels
+    a read-only view: numba compiles each combination apart), so
+    that a process's first real plan is not charged ~0.3 s for it. `PlanningWorld` runs it
+    once per process, on a background thread."""
+    from hyperguider.mapping import GridSpec, Standability, standable_cells
+    from hyperguider.mapping.footprint import BodyShape, heading_footprints
+
+    spec = GridSpec((0.0, 0.0, 0.0), 0.05, (12, 12, 8))
+    occ = np.zeros(spec.shape, bool)
+    occ[:, :, 0] = True
+    params = Standability(0.1, 0.3, 0.05, 0.05, 0.05)
+    std = standable_cells(occ, spec, params)
+    box = (-0.1, 0.1, -0.05, 0.05)
+    fp = heading_footprints(BodyShape(box, box, -0.05), spec, params)
+    cells = np.argwhere(std)
+    occ.setflags(write=False)
+    heading_astar(std, occ, fp, tuple(cells[0]), tuple(cells[-1]), start_heading=0)
 
 
 def _columns(footprints: HeadingFootprints) -> tuple[np.ndarray, np.ndarray]:
@@ -227,4 +256,5 @@ __all__ = [
     "HeadingPath",
     "heading_astar",
     "heading_of_yaw",
+    "warm_kernels",
 ]

@@ -42,13 +42,11 @@ GUIDE_MIN_CELLS = 16_000_000
 of `planning.guide`; smaller ones keep the exact A*, whose cost there is a few ms."""
 
 
-HEADING_AWARE = False
-"""Default of `PlanningWorld.heading_aware`. Off for now: with the body-aware heuristic the
-heading search is within 1-3.4x the position-only expansions on trap, doorway, two-level,
-apartment and office, but 7x on `corridor` (~1 s), and on the 50 m building a first path
-costs ~2.4x the position-only search's CPU (1.36 s on a quiet core before the backward search
-lost its hash table, ~1.18 s loaded after; the issue asks 1 s; stairs10 ~20 ms).
-benchmarks/bench_heading.py measures it."""
+HEADING_AWARE = True
+"""Default of `PlanningWorld.heading_aware`: the global search knows the body's heading
+(issue 21), over (cell, heading) with the footprint checked per heading (`heading_astar`).
+Off, it is the position-only search of the paper (`grid_astar`, an isotropic disk).
+benchmarks/bench_heading.py compares the two."""
 
 
 class WorldData:
@@ -161,6 +159,8 @@ class PlanningWorld:
         """Plan globally over (cell, heading) with the body's footprint (`heading_astar`)."""
         self._footprints = None
         _warm_up(robot)
+        if self.heading_aware:
+            _warm_heading()
 
     # ------------------------------------------------------------------ the model's parts
     @property
@@ -249,6 +249,7 @@ class PlanningWorld:
         return GlobalPlanner(
             standable, self.spec, guide, self.separation_clause,
             footprints=self.footprints(), occupied=self.voxels.occupied,
+            narrowest=self.narrowest_clause,
         )  # fmt: skip
 
     def needs(self):
@@ -265,6 +266,11 @@ class PlanningWorld:
     def separation_clause(self, start, goal) -> str:
         """`separation(...).text`: one clause for the 'cannot be reached' error."""
         return self.separation(start, goal).text
+
+    def narrowest_clause(self, cells: np.ndarray) -> str:
+        """The narrowest place along a path of cells, as `Passage.text` says it."""
+        tight = self.narrowest_passages(cells, 1)
+        return tight[0].text(self.needs()) if tight else "none measured"
 
     def narrowest_passages(self, cells: np.ndarray, k: int = 3) -> list[Passage]:
         """The k narrowest places along a path of this world's cells."""
@@ -336,6 +342,25 @@ def _warm_up(robot) -> None:
     # A writable copy, as the planner's targets are: a read-only one is a kernel build of its own
     ws.leg_ik(0, np.array(robot.nominal_feet_in_trunk[0]), None)
     _WARM = True
+
+
+_HEADING_WARM: threading.Thread | None = None
+
+
+def _warm_heading() -> threading.Thread:
+    """Load the heading search's kernels on a background thread, once per process: the
+    operator's first plan then finds them loaded (numba's compiler lock makes a plan that
+    comes sooner wait for the load, not repeat it). Not at import: CLI commands that never
+    plan would pay for it."""
+    global _HEADING_WARM
+    if _HEADING_WARM is None:
+        from .heading_astar import warm_kernels
+
+        _HEADING_WARM = threading.Thread(
+            target=warm_kernels, name="hyperguider-heading-warm", daemon=True
+        )
+        _HEADING_WARM.start()
+    return _HEADING_WARM
 
 
 def box_contains(box: BoxObstacle, point: np.ndarray) -> bool:
