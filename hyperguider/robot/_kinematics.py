@@ -200,7 +200,7 @@ def leg_ik(c: np.ndarray, target: np.ndarray, seeds: np.ndarray, tol: float):
     Returns (q (3,), ok). ok is False when the target is beyond the leg's reach or no seed
     converges within the limits; q is then the closest configuration found."""
     best = np.empty(3)
-    ok = _solve_rows(c, target, seeds, 0, tol, best)
+    ok = _solve_rows(c, target, seeds, np.int64(0), tol, best)  # int64: legs_ik's build
     return best, ok
 
 
@@ -226,7 +226,7 @@ def stance_ik(chains, targets, seeds, legs, step, tol, joints):  # pragma: no co
             continue
         for k in range(3):
             seeds[i, 0, k] = joints[3 * i + k]
-        if not _solve_rows(chains[i], targets[i], seeds[i], 0, tol, q):
+        if not _solve_rows(chains[i], targets[i], seeds[i], np.int64(0), tol, q):
             return i, True
         jump = 0.0
         for k in range(3):
@@ -248,7 +248,7 @@ def chain_ik(c, targets, seeds, q3, step, tol, out):  # pragma: no cover - numba
     for j in range(targets.shape[0]):
         for k in range(3):
             seeds[0, k] = q3[k]
-        if not _solve_rows(c, targets[j], seeds, 0, tol, q):
+        if not _solve_rows(c, targets[j], seeds, np.int64(0), tol, q):
             return j, True
         jump = 0.0
         for k in range(3):
