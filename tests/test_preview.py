@@ -11,6 +11,7 @@ import pytest
 from _app_scenes import tiny_scene
 
 from hyperguider import Session, SessionError
+from hyperguider.planning import world as world_mod
 from hyperguider.session import (
     EditApplied,
     IterationFinished,
@@ -27,7 +28,13 @@ BOX_ON_PATH = ((0.5, 0.0, 0.1), (0.2, 0.2, 0.2))
 
 @pytest.fixture(scope="module")
 def session():
-    with Session(tiny_scene("preview")) as s:
+    # Learning on a committed edit is tested here, so the global path must walk into the box:
+    # the heading-aware search (on by default since issue 21) routes the body around it and
+    # the local planner then walks it in one request, learning nothing.
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(world_mod, "HEADING_AWARE", False)
+        s = Session(tiny_scene("preview"))
+    with s:
         assert s.wait(300) and s.snapshot().result is not None
         yield s
 

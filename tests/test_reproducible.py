@@ -12,12 +12,21 @@ import numpy as np
 import pytest
 
 from hyperguider import Session
+from hyperguider.planning import world as world_mod
 from hyperguider.scene import load_scene
 from hyperguider.session import JobKind, pipeline, scheduler
 
 SCENE = load_scene("stairs10")
 BOX_ON_PATH = ((1.35, 0.0, 0.6), (0.2, 0.2, 0.2))
 """A 0.2 m box on the 5th tread: the local planner learns around it (several requests)."""
+
+
+@pytest.fixture(autouse=True)
+def _position_only_global_search(monkeypatch):
+    """Learning is what these tests reproduce, so the global path must walk into the box: the
+    heading-aware search (on by default since issue 21) already routes the body around it,
+    and the local planner then walks it in one request, learning nothing."""
+    monkeypatch.setattr(world_mod, "HEADING_AWARE", False)
 
 
 def _script(session: Session) -> dict:

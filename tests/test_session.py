@@ -42,7 +42,9 @@ def test_plan_publishes_global_path_then_iteration(session):
     events, unsub = _collect(session)
     try:
         session.plan()
-        assert session.wait(60)
+        # The file's first plan: a cold numba cache compiles the heading-aware global search's
+        # kernels (on by default since issue 21), over a minute on a loaded machine.
+        assert session.wait(300)
     finally:
         unsub()
     kinds = [type(e) for e in events]
