@@ -14,6 +14,7 @@ from path_validator import PathValidator, states_document
 
 from hyperguider import InvalidPoseError, LocalPlannerParams, Session
 from hyperguider.mapping import ActionWeights, BoxObstacle, PositionWeights, action_index
+from hyperguider.planning import world as world_mod
 from hyperguider.planning.learning import learn
 from hyperguider.planning.local_planner import RobotState
 from hyperguider.pose import Pose
@@ -24,6 +25,14 @@ from hyperguider.robot import package_share_dir
 def stairs():
     with Session("stairs10", autoplan=False) as s:
         yield s
+
+
+@pytest.fixture
+def position_only(monkeypatch):
+    """The box-on-the-5th-tread tests are about learning, so the global path must walk into
+    the box: the heading-aware search (on by default since issue 21) routes the body around
+    it and the first request reaches the goal, learning nothing."""
+    monkeypatch.setattr(world_mod, "HEADING_AWARE", False)
 
 
 def _planner(session):
@@ -223,6 +232,7 @@ def test_local_path_is_sound_for_an_independent_validator(stairs):
     assert report.worst_penetration <= 0.005
 
 
+@pytest.mark.usefixtures("position_only")
 def test_invalidations_raise_the_weights_they_name():
     with Session("stairs10", autoplan=False) as s:
         s.add_obstacle(center=(1.35, 0.0, 0.6), size=(0.2, 0.2, 0.2))
@@ -253,6 +263,7 @@ def test_invalidations_raise_the_weights_they_name():
         assert len(f.replans) == len(f.pieces) - 1
 
 
+@pytest.mark.usefixtures("position_only")
 def test_learning_loop_converges_and_weights_only_grow():
     with Session("stairs10", autoplan=False) as s:
         s.add_obstacle(center=(1.35, 0.0, 0.6), size=(0.2, 0.2, 0.2))
@@ -272,6 +283,7 @@ def test_learning_loop_converges_and_weights_only_grow():
         assert counts == sorted(counts) and counts[0] > 0
 
 
+@pytest.mark.usefixtures("position_only")
 def test_paper_rules_learn_one_cell_per_failure():
     params = LocalPlannerParams(paper_rules=True, time_budget_s=10)
     with Session("stairs10", autoplan=False, params=params) as s:
