@@ -365,14 +365,18 @@ def test_the_documented_foxglove_layout_is_the_generated_one():
         assert topic in CHANNELS and f'"{topic}' in text
 
 
-def test_exports_carry_the_whole_followed_global_path_not_the_last_piece():
+def test_exports_carry_the_whole_followed_global_path_not_the_last_piece(monkeypatch):
     """A box mid-staircase makes the local planner replan; the plan file, the XR frame and
     the session file's summary must all hold the global path from the start cell to the goal
     cell (the last plan alone starts where the robot backed up to)."""
+    from hyperguider.planning import world as world_mod
     from hyperguider.session.fileformat import ResultSummary
     from hyperguider.xr import protocol
     from hyperguider.xr.payloads import result_frame
 
+    # The replan needs a global path into the box: the heading-aware search (on by default
+    # since issue 21) routes the body around it, and one piece is then the whole path.
+    monkeypatch.setattr(world_mod, "HEADING_AWARE", False)
     with Session("stairs10", autoplan=False) as s:
         s.add_obstacle(center=(1.35, 0.0, 0.6), size=(0.2, 0.2, 0.2))
         s.iterate()
