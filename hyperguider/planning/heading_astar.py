@@ -8,9 +8,9 @@ one request after another. Here a node is a standable trunk cell and one of
 free in the voxel map, as Nav2's Smac Hybrid-A* and state-lattice planners check a
 non-circular footprint per heading bin.
 
-Moves: the 26 neighbour moves keeping the heading, costing ‖a‖ (1 + LATERAL |sin|) of the
-angle between the move and the heading (a quadruped walks sideways, but slower), plus the
-action weight; and turning on the spot by one bin, costing TURN_COST voxels, wherever the body
+Moves: the 26 neighbour moves keeping the heading, costing ‖a‖ (1 + LATERAL |sin θ| +
+BACKWARD max(0, -cos θ)) of the angle θ between the move and the heading (a quadruped walks
+sideways, but slower, and backwards slow and blind), plus the action weight; and turning on the spot by one bin, costing TURN_COST voxels, wherever the body
 fits at the new heading. The heuristic is the exact cost-to-go of a relaxed position-only
 graph, whose moves join two cells only where some heading fits at both (`_heading_kernel`):
 admissible and consistent, it knows the passages the body cannot pass at any heading or
@@ -46,7 +46,15 @@ from hyperguider.planning.grid_astar import (
 TURN_COST = 0.5
 """Cost (voxels) of turning on the spot by one heading bin (22.5° with 16 bins)."""
 LATERAL = 0.1
-"""Extra cost per unit of |sin| between a move and the heading (sideways: +25 %)."""
+"""Extra cost per unit of |sin| between a move and the heading (sideways: +10 %)."""
+BACKWARD = 1.0
+"""Extra cost per unit of -cos between a move and the heading, for moves more than 90° off it
+(straight back: twice a forward move). Without it a move 180° off the heading cost what the
+forward one did, and the plan walked whole routes backwards (apartment-scan living->bedroom1,
+office-scan open-office->office2 with go1: 100 % of the moves > 100° off the heading). With 1,
+a straight back-up longer than 8 TURN_COST = 4 voxels (20 cm at 5 cm) costs more than turning
+around on the spot, so the search turns (on the spot, or in an arc where the body fits), while
+a short back-up step, or a longer one where no turn fits, stays possible (finite)."""
 
 BACK_WEIGHT = 1.25
 """On guided grids, the weight of the backward heuristic search on the guide's estimate. It is
@@ -87,17 +95,22 @@ class HeadingPath:
     partial: bool = False
 
 
-def move_multipliers(headings: int, lateral: float = LATERAL) -> np.ndarray:
-    """(headings, 26) cost of each neighbour move at each heading: ‖a‖ (1 + lateral |sin θ|),
-    θ the angle between the move's horizontal part and the heading (vertical moves: ‖a‖)."""
+def move_multipliers(
+    headings: int, lateral: float = LATERAL, backward: float = BACKWARD
+) -> np.ndarray:
+    """(headings, 26) cost of each neighbour move at each heading: ‖a‖ (1 + lateral |sin θ| +
+    backward max(0, -cos θ)), θ the angle between the move's horizontal part and the heading
+    (vertical moves: ‖a‖). Every entry is >= ‖a‖, which the octile heuristic relies on."""
     yaw = 2 * math.pi * np.arange(headings) / headings
     ax = ACTIONS[:, 0].astype(float)
     ay = ACTIONS[:, 1].astype(float)
     norm = np.hypot(ax, ay)
     with np.errstate(invalid="ignore", divide="ignore"):
         sin = np.abs(np.cos(yaw)[:, None] * ay[None] - np.sin(yaw)[:, None] * ax[None]) / norm
+        cos = (np.cos(yaw)[:, None] * ax[None] + np.sin(yaw)[:, None] * ay[None]) / norm
     sin = np.where(norm[None] > 0, sin, 0.0)
-    return ACTION_LENGTHS[None, :] * (1.0 + lateral * sin)
+    back = np.where(norm[None] > 0, np.maximum(0.0, -cos), 0.0)
+    return ACTION_LENGTHS[None, :] * (1.0 + lateral * sin + backward * back)
 
 
 def heading_of_yaw(yaw: float, headings: int) -> int:
@@ -115,6 +128,7 @@ def heading_astar(
     start_heading: int | None = None,
     turn_cost: float = TURN_COST,
     lateral: float = LATERAL,
+    backward: float = BACKWARD,
     exact_heuristic: bool = True,
     weight: float = 1.0,
     **options: Unpack[SearchOptions],
@@ -137,11 +151,10 @@ def heading_astar(
         raise PlanningError(
             f"footprints must be HeadingFootprints, got {type(footprints).__name__}"
         )
-    if not (
-        math.isfinite(turn_cost) and turn_cost >= 0 and math.isfinite(lateral) and lateral >= 0
-    ):
+    if not all(math.isfinite(v) and v >= 0 for v in (turn_cost, lateral, backward)):
         raise PlanningError(
-            f"turn_cost and lateral must be finite and >= 0, got {turn_cost}, {lateral}"
+            "turn_cost, lateral and backward must be finite and >= 0, got "
+            f"{turn_cost}, {lateral}, {backward}"
         )
     if not (math.isfinite(weight) and weight >= 1):
         raise PlanningError(f"weight must be a finite number >= 1, got {weight}")
@@ -169,7 +182,7 @@ def heading_astar(
         for corridor in (True, False) if q.guide[4] and exact_heuristic else (False,):
             status, end, expansions, keys, g, parent, bits, back = _hk.search(  # type: ignore[call-arg]  # numba dispatcher
                 q.trav, occ, q.dims, fp, starts, t_flat, q.offsets, ACTIONS,
-                move_multipliers(nh, lateral), float(turn_cost), bufs.state, bufs.parent,
+                move_multipliers(nh, lateral, backward), float(turn_cost), bufs.state, bufs.parent,
                 bufs.gen, bool(exact_heuristic), float(weight), q.guide, float(BACK_WEIGHT),
                 corridor, *q.weights, q.limit, q.cancel, _CANCEL_POLL, _TABLE_START,
             )  # fmt: skip
@@ -255,6 +268,7 @@ def _next_generation(bufs) -> None:
 
 
 __all__ = [
+    "BACKWARD",
     "LATERAL",
     "BodyBlockedError",
     "TURN_COST",
