@@ -146,6 +146,34 @@ def test_turns_on_the_spot_only_where_the_body_fits():
     assert not np.any(in_corridor[1:][turned[turned + 1 < len(path.cells)]])
 
 
+def test_turns_around_rather_than_walking_backwards():
+    """Open room, the start heading pointing away from the goal (west, goal 2 m east): the
+    plan turns on the spot and walks forwards; at least 90 % of its moves lie within 90° of
+    the heading they are made at (without BACKWARD, every one of them is backwards)."""
+    spec, occ = _room()
+    std, fp = _maps(spec, occ)
+    path = heading_astar(std, occ, fp, (10, 30, K), (50, 34, K), start_heading=8)
+    d = np.diff(path.cells, axis=0)
+    moved = np.any(d[:, :2] != 0, axis=1)
+    assert np.count_nonzero(~moved) >= 6  # at least 135° on the spot
+    yaw = 2 * np.pi * path.headings[:-1][moved] / fp.headings
+    cos = (np.cos(yaw) * d[moved, 0] + np.sin(yaw) * d[moved, 1]) / np.hypot(*d[moved, :2].T)
+    assert np.mean(cos >= -1e-9) >= 0.9
+
+
+def test_backs_up_where_no_turn_fits():
+    """A dead-end corridor the body fits only lengthwise, facing its closed end with the goal
+    behind: turning is impossible, so the plan backs out (a finite, dearer move)."""
+    spec, occ = _room()
+    _wall(occ, 0, 60, 0, 60)
+    occ[5:30, 10:50, 1:] = False  # room
+    occ[30:58, 27:33, 1:] = False  # corridor east of it
+    std, fp = _maps(spec, occ)
+    path = heading_astar(std, occ, fp, (46, 30, K), (15, 30, K), start_heading=0)
+    in_corridor = path.cells[:, 0] >= 32
+    assert set(path.headings[in_corridor].tolist()) == {0}  # backed out facing east
+
+
 def test_heuristic_is_admissible_on_random_grids():
     """Seeded random pillar fields: the heading search costs at least the position-only
     search, and the position-only distance heuristic finds the same optimum as the octile
@@ -177,6 +205,11 @@ def test_heuristic_is_admissible_on_random_grids():
         assert exact.cost == pytest.approx(octile.cost, abs=1e-9)
         heavy = heading_astar(std, occ, fp, s, t, weight=1.5)  # weighted A*: bounded
         assert exact.cost - 1e-9 <= heavy.cost <= 1.5 * exact.cost + 1e-9
+        h0 = int(rng.integers(fp.headings))  # backward moves cost more only from a heading
+        facing = heading_astar(std, occ, fp, s, t, start_heading=h0)
+        blind = heading_astar(std, occ, fp, s, t, start_heading=h0, exact_heuristic=False)
+        assert facing.cost == pytest.approx(blind.cost, abs=1e-9)
+        assert facing.cost >= exact.cost - 1e-9
         solved += 1
     assert solved >= 10
 

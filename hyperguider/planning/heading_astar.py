@@ -8,18 +8,19 @@ one request after another. Here a node is a standable trunk cell and one of
 free in the voxel map, as Nav2's Smac Hybrid-A* and state-lattice planners check a
 non-circular footprint per heading bin.
 
-Moves: the 26 neighbour moves keeping the heading, costing ‖a‖ (1 + LATERAL |sin θ| +
-BACKWARD max(0, -cos θ)) of the angle θ between the move and the heading (a quadruped walks
-sideways, but slower, and backwards slow and blind), plus the action weight; and turning on the spot by one bin, costing TURN_COST voxels, wherever the body
-fits at the new heading. The heuristic is the exact cost-to-go of a relaxed position-only
-graph, whose moves join two cells only where some heading fits at both (`_heading_kernel`):
-admissible and consistent, it knows the passages the body cannot pass at any heading or
-cannot carry one heading through, and it is computed lazily by a backward search from the
-goal, resumed for each cell the forward search reaches (with a coarse guide, as on large
+Moves: the 26 neighbour moves keeping the heading, costing ‖a‖ (1 + LATERAL |sin θ| + BACKWARD
+max(0, -cos θ)) of the angle θ between the move and the heading (a quadruped walks sideways, but
+slower, and backwards slow and blind), plus the action weight; and turning on the spot by one bin,
+costing TURN_COST voxels, wherever the body fits at the new heading. The heuristic is the exact
+cost-to-go of a relaxed position-only graph, whose moves join two cells only where some heading fits
+at both, at the cheapest such heading's cost (`_heading_kernel`): admissible and consistent for any
+multipliers (a real move pays at least that, turns >= 0), it knows the passages the body cannot pass
+at any heading or cannot carry one heading through, and it is computed lazily by a backward search
+from the goal, resumed for each cell the forward search reaches (with a coarse guide, as on large
 buildings, that search is guided as the position-only search is, and so approximate).
-`weight` > 1 makes it weighted A*; `GlobalPlanner` uses the guide's factor where the grid is
-guided. Positional weights enter as in `grid_astar` (heuristic, or with `position_in_cost` the cost
-of moves).
+`weight` > 1 makes it weighted A*; `GlobalPlanner` uses the guide's factor where the grid is guided.
+Positional weights enter as in `grid_astar` (heuristic, or with `position_in_cost` the cost of
+moves).
 """
 
 from __future__ import annotations
