@@ -205,7 +205,8 @@ def test_heuristic_is_admissible_on_random_grids():
         assert exact.cost == pytest.approx(octile.cost, abs=1e-9)
         heavy = heading_astar(std, occ, fp, s, t, weight=1.5)  # weighted A*: bounded
         assert exact.cost - 1e-9 <= heavy.cost <= 1.5 * exact.cost + 1e-9
-        h0 = int(rng.integers(fp.headings))  # backward moves cost more only from a heading
+        fit = [h for h in range(fp.headings) if _fits(occ, fp, s, h)]
+        h0 = int(rng.choice(fit))  # backward moves cost more only from a known heading
         facing = heading_astar(std, occ, fp, s, t, start_heading=h0)
         blind = heading_astar(std, occ, fp, s, t, start_heading=h0, exact_heuristic=False)
         assert facing.cost == pytest.approx(blind.cost, abs=1e-9)
