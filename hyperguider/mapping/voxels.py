@@ -115,7 +115,7 @@ def _voxelize_kernel(tris: np.ndarray, out: np.ndarray, hs: float) -> None:
     that column its plane crosses; the exact SAT test then decides each voxel.
     """
     # int64 and bool, not literals: the same build as the labelled call in voxelize_mesh
-    _voxelize_labelled(tris, out, np.zeros((1, 1, 1), np.uint8), np.int64(0), np.bool_(False), hs)
+    _voxelize_labelled(tris, out, np.zeros((1, 1, 1), np.uint8), np.int64(0), np.bool_(False), hs)  # type: ignore[arg-type]
 
 
 @numba.njit(cache=True, nogil=True)

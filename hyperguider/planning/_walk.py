@@ -127,7 +127,11 @@ class Walk:
                 if np.hypot(*heading) > 1e-6
                 else yaw_of(s.rotation)
             )
-            if self.yaws is not None:  # the heading the global search found the body fits at
+            # The heading the global search found the body fits at. Not for the crawl: held at
+            # one steady yaw its touch-downs land where the feet stood and it walks in place
+            # (stairs10: 20,000 states, go1, go2 and a1 alike; docs/robots.md), so it keeps
+            # aiming at the path ahead, as it did before the heading-aware search.
+            if self.yaws is not None and prm.gait != "crawl":
                 yaw = float(self.yaws[self.i])
         target, frame = over_ground(target_xy, g[2], yaw)
         target[2] += self.d[2]

@@ -105,8 +105,10 @@ class Quadruped:
     # ----------------------------------------------------------------- configuration vectors
     def configuration(self, trunk_pose: np.ndarray, joints: np.ndarray) -> np.ndarray:
         """Pinocchio q (nq,) from a 4x4 world trunk pose and 12 joint angles in leg order."""
-        T = np.asarray(trunk_pose, dtype=float)
-        j = np.asarray(joints, dtype=float).reshape(-1)
+        # Writable C-contiguous copies: a read-only or strided argument would be a second
+        # numba build of the kernel (seconds; tests/test_numba_warm.py counts them).
+        T = np.array(trunk_pose, dtype=float, order="C")
+        j = np.array(joints, dtype=float, order="C").reshape(-1)
         if T.shape != (4, 4) or j.shape != (12,):
             raise RobotError(f"need a 4x4 trunk pose and 12 joints, got {T.shape} and {j.shape}")
         q = np.empty(self.model.nq)

@@ -46,8 +46,9 @@ class LegIK:
     ) -> tuple[np.ndarray, np.ndarray]:
         """(12 joint angles, ok per leg (4,) bool) putting the feet at world points for a 4x4
         world trunk pose. q_seed: 12 joint angles (e.g. the previous state's)."""
-        T = np.asarray(trunk_pose, dtype=float)
-        feet = np.asarray(feet_world, dtype=float).reshape(4, 3)
+        # Writable C-contiguous copies: one numba build of the kernel (tests/test_numba_warm.py)
+        T = np.array(trunk_pose, dtype=float, order="C")
+        feet = np.array(feet_world, dtype=float, order="C").reshape(4, 3)
         seed = None if q_seed is None else np.asarray(q_seed, dtype=float).reshape(12)
         joints = np.empty(12)
         ok = np.zeros(4, dtype=bool)
