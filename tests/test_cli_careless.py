@@ -165,12 +165,15 @@ def _serve_until_ready(argv: list[str], cwd: Path, env: dict) -> tuple[int, str]
     try:
         out.until(lambda line: "save" in line, 120)
     finally:
-        code = stop(proc, signal.SIGINT, 60)
+        # Generous: on CI's 2 loaded cores the first plan and the final save can take a minute
+        # (one run in two was killed at 60 s); what is checked here is where serve saves.
+        code = stop(proc, signal.SIGINT, 150)
         out.rest(30)
     return code, "\n".join(out.seen)
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(600)
 def test_serve_autosaves_into_the_user_data_folder_or_the_named_session(tmp_path):
     env = dict(os.environ, XDG_DATA_HOME=str(tmp_path / "data"))
     with socket.socket() as s:
